@@ -1,0 +1,36 @@
+# mvrec — the two commands a new user runs: `make demo` and `make test`.
+# Each creates .venv, installs what is missing (Python packages, and the system library
+# libusb-1.0-0 that Open3D's wheel links against), then does its job.
+
+PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3 2>/dev/null)
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.mvrec-installed
+
+.PHONY: demo test lint bench clean sysdeps
+
+demo: $(STAMP)
+	$(BIN)/mvrec demo
+
+test: $(STAMP) lint
+	$(BIN)/python -m pytest
+
+lint: $(STAMP)
+	$(BIN)/ruff check src tests
+	$(BIN)/mypy
+
+bench: $(STAMP)
+	$(BIN)/mvrec bench sim --json out/bench/sim.json
+
+sysdeps:
+	@sh scripts/sysdeps.sh "$(PYTHON)"
+
+$(STAMP): pyproject.toml scripts/sysdeps.sh
+	@sh scripts/sysdeps.sh "$(PYTHON)"
+	@test -x $(BIN)/python || "$(PYTHON)" -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test,lint]'
+	@touch $(STAMP)
+
+clean:
+	rm -rf $(VENV) out build src/*.egg-info .pytest_cache .mypy_cache .ruff_cache

@@ -1,0 +1,182 @@
+"""Validation helpers for the public boundary (STYLE §5).
+
+Each ``check_*`` coerces its argument and raises :class:`mvrec.errors.InputError` naming the
+argument, the expected shape or range, and what arrived.  Never ``assert``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, DTypeLike, NDArray
+
+from mvrec.errors import InputError
+
+__all__ = [
+    "check_array",
+    "check_finite",
+    "check_image",
+    "check_positive",
+    "check_probabilities",
+    "check_transform",
+    "readonly",
+]
+
+
+def _shape_text(shape: Sequence[int | None]) -> str:
+    return "(" + ", ".join("n" if s is None or s < 0 else str(s) for s in shape) + ")"
+
+
+def check_array(
+    value: ArrayLike,
+    name: str,
+    *,
+    shape: Sequence[int | None] | None = None,
+    dtype: DTypeLike = np.float64,
+    finite: bool = False,
+    source: str | None = None,
+) -> NDArray[Any]:
+    """Coerce ``value`` to an array of ``dtype`` and check its shape.
+
+    Parameters
+    ----------
+    value : array-like
+        What the caller passed.
+    name : str
+        The argument's name, used in the message.
+    shape : sequence of int or None, optional
+        Expected shape; ``None`` or a negative entry matches any length on that axis.
+    dtype : dtype, default float64
+        Target dtype.
+    finite : bool, default False
+        Also require every value to be finite (no NaN or inf).
+    source : str, optional
+        File path the value came from, for the message.
+
+    Raises
+    ------
+    InputError
+        If the value cannot be converted, or has the wrong shape or non-finite values.
+    """
+    try:
+        arr = np.asarray(value, dtype=dtype)
+    except (TypeError, ValueError) as exc:
+        raise InputError(
+            f"{name} must be convertible to a {np.dtype(dtype).name} array; got {type(value).__name__} ({exc})",
+            source=source,
+        ) from None
+    if shape is not None:
+        ok = arr.ndim == len(shape) and all(
+            s is None or s < 0 or s == d for s, d in zip(shape, arr.shape, strict=True)
+        )
+        if not ok:
+            raise InputError(
+                f"{name} must have shape {_shape_text(shape)}; got {arr.shape}", source=source
+            )
+    if finite and arr.size and not np.all(np.isfinite(arr)):
+        bad = int(np.count_nonzero(~np.isfinite(arr)))
+        raise InputError(
+            f"{name} must be finite; {bad} of {arr.size} values are NaN or inf", source=source
+        )
+    return arr
+
+
+def check_finite(value: float, name: str, *, source: str | None = None) -> float:
+    """Return ``value`` as a float, raising if it is NaN or infinite."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number; got {value!r}", source=source) from None
+    if not np.isfinite(v):
+        raise InputError(f"{name} must be finite; got {v}", source=source)
+    return v
+
+
+def check_positive(value: float, name: str, *, strict: bool = True, source: str | None = None) -> float:
+    """Return ``value`` as a finite float > 0 (or ≥ 0 with ``strict=False``)."""
+    v = check_finite(value, name, source=source)
+    if (strict and v <= 0) or (not strict and v < 0):
+        want = "> 0" if strict else ">= 0"
+        raise InputError(f"{name} must be {want}; got {v}", source=source)
+    return v
+
+
+def check_transform(
+    value: ArrayLike, name: str, *, tol: float = 1e-6, source: str | None = None
+) -> NDArray[np.float64]:
+    """Check a 4×4 rigid transform: finite, orthonormal rotation with det +1, last row 0 0 0 1.
+
+    Parameters
+    ----------
+    tol : float, default 1e-6
+        Tolerance on ``R Rᵀ = I``, ``det R = 1`` and the last row.
+    """
+    T = check_array(value, name, shape=(4, 4), finite=True, source=source)
+    R = T[:3, :3]
+    if not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0], atol=tol):
+        raise InputError(f"{name} must have last row [0, 0, 0, 1]; got {T[3].tolist()}", source=source)
+    err = float(np.max(np.abs(R @ R.T - np.eye(3))))
+    if err > tol or abs(np.linalg.det(R) - 1.0) > tol:
+        raise InputError(
+            f"{name} rotation part must be orthonormal with det +1 (tolerance {tol}); "
+            f"max |R Rᵀ − I| = {err:.3g}, det = {np.linalg.det(R):.6f}. "
+            "Re-orthonormalise it (e.g. scipy Rotation.from_matrix) before passing it.",
+            source=source,
+        )
+    return T
+
+
+def check_image(
+    value: ArrayLike,
+    name: str,
+    *,
+    channels: int | None,
+    dtype: DTypeLike,
+    size: tuple[int, int] | None = None,
+    source: str | None = None,
+) -> NDArray[Any]:
+    """Check an image array: (H, W) if ``channels`` is None, else (H, W, channels).
+
+    ``size`` is (height, width) when given.
+    """
+    arr = np.asarray(value)
+    want_ndim = 2 if channels is None else 3
+    if arr.ndim != want_ndim or (channels is not None and arr.shape[2] != channels):
+        want = "(H, W)" if channels is None else f"(H, W, {channels})"
+        raise InputError(f"{name} must have shape {want}; got {arr.shape}", source=source)
+    if arr.dtype != np.dtype(dtype):
+        raise InputError(f"{name} must have dtype {np.dtype(dtype).name}; got {arr.dtype}", source=source)
+    if size is not None and arr.shape[:2] != tuple(size):
+        raise InputError(
+            f"{name} must be {size[1]}×{size[0]} (width×height) to match the camera; "
+            f"got {arr.shape[1]}×{arr.shape[0]}",
+            source=source,
+        )
+    return arr
+
+
+def check_probabilities(
+    value: ArrayLike, name: str, *, axis: int | None = -1, atol: float = 1e-6
+) -> NDArray[np.float64]:
+    """Check non-negative finite probabilities that sum to 1 along ``axis`` (all if None)."""
+    p = check_array(value, name, finite=True)
+    if np.any(p < 0):
+        raise InputError(f"{name} must be non-negative; min is {p.min():.3g}")
+    s = p.sum(axis=axis)
+    if not np.allclose(s, 1.0, atol=atol):
+        raise InputError(f"{name} must sum to 1 along axis {axis}; sums range {np.min(s):.6g}..{np.max(s):.6g}")
+    return p
+
+
+def readonly(arr: NDArray[Any]) -> NDArray[Any]:
+    """Return a read-only view of ``arr``'s data, copying unless it is read-only already.
+
+    The caller's array stays writable; the frozen dataclass holds its own copy.
+    """
+    if not arr.flags.writeable:
+        return arr
+    out = arr.copy()
+    out.setflags(write=False)
+    return out

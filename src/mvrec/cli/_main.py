@@ -1,0 +1,52 @@
+"""Entry point: ``mvrec <command> ...``; user errors exit 2 with one message, no traceback."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+
+from mvrec import __version__
+from mvrec.errors import MVRecError
+
+Handler = Callable[[argparse.Namespace], int]
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.print_usage(sys.stderr)
+        self.exit(2, f"mvrec: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="mvrec",
+        description="Multi-view, multi-observer object recognition: simulate, recognise, evaluate.",
+    )
+    parser.add_argument("--version", action="version", version=f"mvrec {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    from mvrec.cli import _commands
+
+    _commands.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the CLI; returns the exit status (0 ok, 2 bad input)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    handler: Handler = args.handler
+    try:
+        return handler(args)
+    except MVRecError as exc:
+        if args.debug:
+            raise
+        print(f"mvrec: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("mvrec: interrupted", file=sys.stderr)
+        return 130

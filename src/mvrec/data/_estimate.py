@@ -1,0 +1,119 @@
+"""What a recogniser returns at each time step (DESIGN §3)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mvrec._checks import check_finite, check_transform, readonly
+from mvrec._typing import Transform
+from mvrec.errors import InputError
+
+__all__ = ["UNKNOWN", "ObjectEstimate", "SceneEstimate"]
+
+UNKNOWN = "unknown"
+"""Model name of an object that matches no model in the database."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class ObjectEstimate:
+    """One recognised (or unknown) object at one time step.
+
+    Attributes
+    ----------
+    track_id : int
+        Identity of the object over time (tracker id or instance id).
+    model : str
+        Model name, or :data:`UNKNOWN`.
+    confidence : float
+        In [0, 1].
+    aspect_index : int, optional
+        Index of the aspect (view) hypothesis, for methods that have aspects.
+    aspect_angle : float, optional
+        Angle of that aspect, radians.
+    T_world_obj : (4, 4) array, optional
+        Pose, for methods that estimate it.
+    distribution : mapping of hypothesis label to probability
+        The full distribution over hypotheses (e.g. ``"robot_a/3"`` → 0.2), if the method has one.
+    belief, disbelief, ignorance : float, optional
+        Dempster–Shafer triple for the object hypothesis; they sum to 1.
+    observers : tuple of str
+        Observers whose evidence went into this estimate.
+    """
+
+    track_id: int
+    model: str
+    confidence: float
+    aspect_index: int | None = None
+    aspect_angle: float | None = None
+    T_world_obj: Transform | None = None
+    distribution: Mapping[str, float] = field(default_factory=dict)
+    belief: float | None = None
+    disbelief: float | None = None
+    ignorance: float | None = None
+    observers: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        c = check_finite(self.confidence, "confidence")
+        if not 0.0 <= c <= 1.0 + 1e-9:
+            raise InputError(f"confidence must lie in [0, 1]; got {c}")
+        object.__setattr__(self, "confidence", min(c, 1.0))
+        if self.T_world_obj is not None:
+            object.__setattr__(self, "T_world_obj", readonly(check_transform(self.T_world_obj, "T_world_obj")))
+        object.__setattr__(self, "distribution", dict(self.distribution))
+        triple = (self.belief, self.disbelief, self.ignorance)
+        if any(v is not None for v in triple):
+            if any(v is None for v in triple):
+                raise InputError("belief, disbelief and ignorance go together: give all three or none")
+            vals = [check_finite(v, n) for v, n in zip(triple, ("belief", "disbelief", "ignorance"), strict=True)]  # type: ignore[arg-type]
+            if min(vals) < -1e-9 or abs(sum(vals) - 1.0) > 1e-6:
+                raise InputError(f"belief + disbelief + ignorance must be non-negative and sum to 1; got {vals}")
+        object.__setattr__(self, "observers", tuple(self.observers))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class SceneEstimate:
+    """Everything a recogniser believes about the scene at time ``t``.
+
+    Attributes
+    ----------
+    t : float
+        Seconds.
+    objects : tuple of ObjectEstimate
+    notes : tuple of str
+        Degenerate situations met at this step (total conflict, no edge points, ...), said
+        plainly instead of being hidden as NaN (DESIGN §6).
+    """
+
+    t: float
+    objects: tuple[ObjectEstimate, ...] = ()
+    notes: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "t", check_finite(self.t, "t"))
+        object.__setattr__(self, "objects", tuple(self.objects))
+        object.__setattr__(self, "notes", tuple(self.notes))
+
+    def best(self) -> ObjectEstimate | None:
+        """The most confident object estimate, or None if there is none."""
+        return max(self.objects, key=lambda o: o.confidence, default=None)
+
+    def to_dict(self) -> dict[str, object]:
+        """Plain-data form for JSON output."""
+        out = []
+        for o in self.objects:
+            d: dict[str, object] = {"track_id": o.track_id, "model": o.model, "confidence": o.confidence}
+            if o.aspect_index is not None:
+                d["aspect_index"] = o.aspect_index
+            if o.aspect_angle is not None:
+                d["aspect_angle_deg"] = float(np.degrees(o.aspect_angle))
+            if o.T_world_obj is not None:
+                d["T_world_obj"] = o.T_world_obj.tolist()
+            if o.belief is not None:
+                d["belief"], d["disbelief"], d["ignorance"] = o.belief, o.disbelief, o.ignorance
+            if o.distribution:
+                d["distribution"] = dict(o.distribution)
+            out.append(d)
+        return {"t": self.t, "objects": out, "notes": list(self.notes)}

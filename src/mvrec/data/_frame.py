@@ -1,0 +1,264 @@
+"""Frames, ground truth and sequences (DESIGN §3)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mvrec._checks import check_finite, check_image, check_transform, readonly
+from mvrec._typing import DepthImage, FloatArray, Image, Transform
+from mvrec.errors import InputError
+from mvrec.geometry import CameraIntrinsics
+
+__all__ = ["Frame", "FrameGroundTruth", "ObjectGroundTruth", "Sequence", "SceneEvent"]
+
+
+def _opt_transform(value: object, name: str) -> Transform | None:
+    return None if value is None else readonly(check_transform(value, name))  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class Frame:
+    """One observer's image pair at time ``t``.
+
+    Attributes
+    ----------
+    t : float
+        Time stamp in seconds.
+    observer : str
+        Name of the observer (robot or camera) that took the frame.
+    intrinsics : CameraIntrinsics
+        Pinhole intrinsics of both images (registered depth).
+    rgb : ndarray, shape (H, W, 3), uint8, optional
+    depth : ndarray, shape (H, W), float32, optional
+        Metres, 0 = no data.
+    T_world_cam : ndarray, shape (4, 4), optional
+        True camera pose, if known.
+    T_odom_cam : ndarray, shape (4, 4), optional
+        Camera pose the robot believes (odometry).
+    mask : ndarray, shape (H, W), int32, optional
+        Region labels from an upstream tracker or segmenter (0 = background).
+    rois : tuple of (x, y, w, h), optional
+        Regions of interest from an upstream tracker, in pixels.
+    index : int
+        Frame number within its observer's stream.
+    """
+
+    t: float
+    observer: str
+    intrinsics: CameraIntrinsics
+    rgb: Image | None = None
+    depth: DepthImage | None = None
+    T_world_cam: Transform | None = None
+    T_odom_cam: Transform | None = None
+    mask: np.ndarray | None = None
+    rois: tuple[tuple[int, int, int, int], ...] = ()
+    index: int = 0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "t", check_finite(self.t, "t"))
+        if not isinstance(self.observer, str) or not self.observer:
+            raise InputError(f"observer must be a non-empty string; got {self.observer!r}")
+        if not isinstance(self.intrinsics, CameraIntrinsics):
+            raise InputError(f"intrinsics must be a CameraIntrinsics; got {type(self.intrinsics).__name__}")
+        size = self.intrinsics.shape
+        if self.rgb is not None:
+            object.__setattr__(self, "rgb", readonly(check_image(self.rgb, "rgb", channels=3, dtype=np.uint8, size=size)))
+        if self.depth is not None:
+            d = check_image(self.depth, "depth", channels=None, dtype=np.float32, size=size)
+            if not np.all(np.isfinite(d)) or np.any(d < 0):
+                raise InputError("depth must be finite and ≥ 0 metres (use 0 for no data); found NaN, inf or negative values")
+            object.__setattr__(self, "depth", readonly(d))
+        if self.mask is not None:
+            m = check_image(np.asarray(self.mask).astype(np.int32), "mask", channels=None, dtype=np.int32, size=size)
+            object.__setattr__(self, "mask", readonly(m))
+        object.__setattr__(self, "T_world_cam", _opt_transform(self.T_world_cam, "T_world_cam"))
+        object.__setattr__(self, "T_odom_cam", _opt_transform(self.T_odom_cam, "T_odom_cam"))
+        rois = tuple(tuple(int(x) for x in r) for r in self.rois)
+        for r in rois:
+            if len(r) != 4 or r[2] <= 0 or r[3] <= 0:
+                raise InputError(f"each roi must be (x, y, w, h) with w, h > 0; got {r}")
+        object.__setattr__(self, "rois", rois)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class ObjectGroundTruth:
+    """Ground truth of one object instance in one frame.
+
+    Attributes
+    ----------
+    instance_id : int
+        Instance number, stable over the sequence (≥ 1; 0 is background in masks).
+    model : str
+        Name of the object model.
+    T_cam_obj : ndarray, shape (4, 4)
+        Pose of the object in the camera frame (metres).
+    T_world_obj : ndarray, shape (4, 4), optional
+        Pose in the world frame, where the camera pose is known.
+    visible_fraction : float
+        Visible pixels over pixels of the object rendered alone, in [0, 1] (BOP's visib_fract).
+    px_count_all : int
+        Pixels of the object rendered alone.
+    px_count_visib : int
+        Visible pixels.
+    bbox_visib : (x, y, w, h)
+        Bounding box of the visible pixels (−1s if none).
+    in_database : bool
+        False for distractors (objects that are not in the model database).
+    """
+
+    instance_id: int
+    model: str
+    T_cam_obj: Transform
+    T_world_obj: Transform | None = None
+    visible_fraction: float = 1.0
+    px_count_all: int = 0
+    px_count_visib: int = 0
+    bbox_visib: tuple[int, int, int, int] = (-1, -1, -1, -1)
+    in_database: bool = True
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "T_cam_obj", readonly(check_transform(self.T_cam_obj, "T_cam_obj")))
+        object.__setattr__(self, "T_world_obj", _opt_transform(self.T_world_obj, "T_world_obj"))
+        vf = check_finite(self.visible_fraction, "visible_fraction")
+        if not 0.0 <= vf <= 1.0:
+            raise InputError(f"visible_fraction must lie in [0, 1]; got {vf}")
+        object.__setattr__(self, "visible_fraction", vf)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class FrameGroundTruth:
+    """Ground truth of one frame: every object instance, and masks if rendered.
+
+    Attributes
+    ----------
+    objects : tuple of ObjectGroundTruth
+    instance_mask : ndarray, shape (H, W), int32, optional
+        Visible instance id per pixel, 0 = background.
+    part_mask : ndarray, shape (H, W), int32, optional
+        Visible part per pixel as ``instance_id * 1000 + part_index + 1``, 0 = none.
+    part_names : mapping of model name to tuple of part names
+    """
+
+    objects: tuple[ObjectGroundTruth, ...] = ()
+    instance_mask: np.ndarray | None = None
+    part_mask: np.ndarray | None = None
+    part_names: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "objects", tuple(self.objects))
+        for name in ("instance_mask", "part_mask"):
+            m = getattr(self, name)
+            if m is not None:
+                m = np.asarray(m)
+                if m.ndim != 2:
+                    raise InputError(f"{name} must be (H, W); got {m.shape}")
+                object.__setattr__(self, name, readonly(m.astype(np.int32)))
+
+    def by_instance(self, instance_id: int) -> ObjectGroundTruth:
+        for o in self.objects:
+            if o.instance_id == instance_id:
+                return o
+        raise InputError(f"no ground truth for instance {instance_id}; have {[o.instance_id for o in self.objects]}")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SceneEvent:
+    """A change of the world at time ``t``: an object moves, appears or disappears.
+
+    Attributes
+    ----------
+    t : float
+        Seconds.
+    kind : {"move", "add", "remove"}
+    instance_id : int
+    model : str
+    T_world_obj : ndarray (4, 4), optional
+        New pose, for "move" and "add".
+    """
+
+    t: float
+    kind: str
+    instance_id: int
+    model: str = ""
+    T_world_obj: Transform | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "t", check_finite(self.t, "t"))
+        if self.kind not in ("move", "add", "remove"):
+            raise InputError(f"event kind must be 'move', 'add' or 'remove'; got {self.kind!r}")
+        if self.kind != "remove" and self.T_world_obj is None:
+            raise InputError(f"a {self.kind!r} event needs T_world_obj")
+        object.__setattr__(self, "T_world_obj", _opt_transform(self.T_world_obj, "T_world_obj"))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class Sequence:
+    """Frames of one or more observers, in time order, with ground truth if any.
+
+    Attributes
+    ----------
+    frames : tuple of Frame
+        Sorted by (t, observer).
+    ground_truth : tuple of FrameGroundTruth, optional
+        One per frame, same order.
+    events : tuple of SceneEvent
+    models : tuple of str
+        Names of the models in the database the sequence was made for.
+    name : str
+    """
+
+    frames: tuple[Frame, ...]
+    ground_truth: tuple[FrameGroundTruth, ...] | None = None
+    events: tuple[SceneEvent, ...] = ()
+    models: tuple[str, ...] = ()
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        frames = tuple(self.frames)
+        object.__setattr__(self, "frames", frames)
+        if self.ground_truth is not None:
+            gt = tuple(self.ground_truth)
+            if len(gt) != len(frames):
+                raise InputError(f"ground_truth must have one entry per frame ({len(frames)}); got {len(gt)}")
+            object.__setattr__(self, "ground_truth", gt)
+        object.__setattr__(self, "events", tuple(sorted(self.events, key=lambda e: e.t)))
+        object.__setattr__(self, "models", tuple(self.models))
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    @property
+    def observers(self) -> tuple[str, ...]:
+        """Observer names in order of first appearance."""
+        return tuple(dict.fromkeys(f.observer for f in self.frames))
+
+    @property
+    def times(self) -> FloatArray:
+        """Distinct time stamps (s), sorted."""
+        return np.unique(np.array([f.t for f in self.frames], dtype=np.float64))
+
+    def steps(self) -> Iterator[tuple[float, tuple[Frame, ...]]]:
+        """Iterate over time steps: (t, all observers' frames at t), as ``Recognizer.step`` takes."""
+        by_t: dict[float, list[Frame]] = {}
+        for f in self.frames:
+            by_t.setdefault(f.t, []).append(f)
+        for t in sorted(by_t):
+            yield t, tuple(by_t[t])
+
+    def observer_frames(self, observer: str) -> tuple[Frame, ...]:
+        """All frames of one observer, in time order."""
+        if observer not in self.observers:
+            raise InputError(f"unknown observer {observer!r}; the sequence has {list(self.observers)}")
+        return tuple(f for f in self.frames if f.observer == observer)
+
+    def ground_truth_of(self, frame: Frame) -> FrameGroundTruth:
+        if self.ground_truth is None:
+            raise InputError("this sequence has no ground truth")
+        for f, g in zip(self.frames, self.ground_truth, strict=True):
+            if f is frame:
+                return g
+        raise InputError("frame is not in this sequence")
+

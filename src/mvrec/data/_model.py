@@ -1,0 +1,224 @@
+"""Object models and the model database with its descriptor cache (DESIGN §3)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from mvrec._checks import check_array, check_transform, readonly
+from mvrec._typing import FloatArray, Transform
+from mvrec.errors import InputError
+from mvrec.geometry import TriangleMesh
+
+__all__ = ["ContinuousSymmetry", "ModelDatabase", "ObjectModel"]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ContinuousSymmetry:
+    """A continuous rotational symmetry about ``axis`` through ``offset`` (BOP's models_info).
+
+    Attributes
+    ----------
+    axis : (3,) unit vector in the model frame
+    offset : (3,) a point on the axis, metres
+    """
+
+    axis: tuple[float, float, float]
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        a = check_array(self.axis, "axis", shape=(3,), finite=True)
+        n = float(np.linalg.norm(a))
+        if n < 1e-9:
+            raise InputError("symmetry axis must be non-zero")
+        object.__setattr__(self, "axis", tuple(float(x) for x in a / n))
+        o = check_array(self.offset, "offset", shape=(3,), finite=True)
+        object.__setattr__(self, "offset", tuple(float(x) for x in o))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class ObjectModel:
+    """A known rigid object.
+
+    Attributes
+    ----------
+    name : str
+        Unique name in its database (used in results and files).
+    mesh : TriangleMesh, optional
+        Surface in the object frame, metres.  Part labels, if any, live on the mesh.
+    kind : str
+        Object category (e.g. "mug", "chair", "imported").
+    symmetries_discrete : tuple of (4, 4) arrays
+        Transforms S with ``mesh == S · mesh`` (identity implied, not listed).
+    symmetries_continuous : tuple of ContinuousSymmetry
+    aspects : ndarray, shape (n_aspects, 3), optional
+        Unit view directions (object frame, from the object towards the camera) used by
+        appearance and global-descriptor recognisers.
+    source_files : tuple of str
+        Files the model was read from, hashed into :meth:`content_hash`.
+    obj_id : int
+        Numeric id for BOP files (1-based); 0 = not assigned.
+    """
+
+    name: str
+    mesh: TriangleMesh | None = None
+    kind: str = "generic"
+    symmetries_discrete: tuple[Transform, ...] = ()
+    symmetries_continuous: tuple[ContinuousSymmetry, ...] = ()
+    aspects: FloatArray | None = None
+    source_files: tuple[str, ...] = ()
+    obj_id: int = 0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name or any(c.isspace() for c in self.name):
+            raise InputError(f"model name must be a non-empty string without spaces; got {self.name!r}")
+        if self.mesh is not None and not isinstance(self.mesh, TriangleMesh):
+            raise InputError(f"mesh must be a mvrec.geometry.TriangleMesh; got {type(self.mesh).__name__}")
+        syms = tuple(readonly(check_transform(S, f"symmetries_discrete[{i}]")) for i, S in enumerate(self.symmetries_discrete))
+        object.__setattr__(self, "symmetries_discrete", syms)
+        object.__setattr__(self, "symmetries_continuous", tuple(self.symmetries_continuous))
+        if self.aspects is not None:
+            a = check_array(self.aspects, "aspects", shape=(None, 3), finite=True)
+            n = np.linalg.norm(a, axis=1, keepdims=True)
+            if np.any(n < 1e-9):
+                raise InputError("aspects must be non-zero view directions")
+            object.__setattr__(self, "aspects", readonly(a / n))
+        object.__setattr__(self, "source_files", tuple(str(p) for p in self.source_files))
+        if int(self.obj_id) < 0:
+            raise InputError(f"obj_id must be ≥ 0; got {self.obj_id}")
+
+    @property
+    def part_names(self) -> tuple[str, ...]:
+        return () if self.mesh is None else self.mesh.part_names
+
+    def content_hash(self) -> str:
+        """SHA-256 over the model's source files (their bytes) and its in-memory mesh.
+
+        A model whose files or mesh change gets a new hash, so cached descriptors computed from
+        the old version are never returned.
+        """
+        h = hashlib.sha256(self.name.encode())
+        for p in self.source_files:
+            try:
+                h.update(Path(p).read_bytes())
+            except OSError as exc:
+                raise InputError(f"cannot read model file to hash it: {exc}", source=p) from None
+        if self.mesh is not None:
+            h.update(self.mesh.content_hash().encode())
+        for S in self.symmetries_discrete:
+            h.update(S.tobytes())
+        if self.aspects is not None:
+            h.update(self.aspects.tobytes())
+        return h.hexdigest()
+
+
+DescriptorArrays = Mapping[str, np.ndarray]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class ModelDatabase:
+    """A set of object models with an on-disk cache of trained descriptors.
+
+    Descriptors are cached under ``cache_dir/<model>/<descriptor>-<key>.npz`` where ``key`` is a
+    SHA-256 of the model's :meth:`ObjectModel.content_hash` and the descriptor's parameters, so a
+    changed model or parameter can never be served stale features (cf. V4R issue #38).
+
+    Attributes
+    ----------
+    models : tuple of ObjectModel
+    cache_dir : str, optional
+        Where descriptors are cached; ``None`` keeps them in memory only.
+    """
+
+    models: tuple[ObjectModel, ...]
+    cache_dir: str | None = None
+    _memory: dict[str, dict[str, np.ndarray]] = field(default_factory=dict, repr=False)
+
+    def __post_init__(self) -> None:
+        models = tuple(self.models)
+        names = [m.name for m in models]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise InputError(f"model names must be unique in a database; repeated: {dup}")
+        object.__setattr__(self, "models", models)
+
+    def __len__(self) -> int:
+        return len(self.models)
+
+    def __iter__(self) -> Iterator[ObjectModel]:
+        return iter(self.models)
+
+    def __contains__(self, name: object) -> bool:
+        return any(m.name == name for m in self.models)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(m.name for m in self.models)
+
+    def __getitem__(self, name: str) -> ObjectModel:
+        for m in self.models:
+            if m.name == name:
+                return m
+        raise InputError(f"no model named {name!r}; the database has {list(self.names)}")
+
+    @staticmethod
+    def cache_key(model: ObjectModel, descriptor: str, params: Mapping[str, object]) -> str:
+        """The cache key: SHA-256 of the model hash, the descriptor name and its parameters."""
+        try:
+            ptext = json.dumps(dict(params), sort_keys=True, default=str)
+        except TypeError as exc:
+            raise InputError(f"descriptor params must be JSON-serialisable: {exc}") from None
+        return hashlib.sha256(f"{model.content_hash()}|{descriptor}|{ptext}".encode()).hexdigest()[:32]
+
+    def descriptors(
+        self,
+        name: str,
+        descriptor: str,
+        params: Mapping[str, object],
+        compute: Callable[[ObjectModel], DescriptorArrays],
+    ) -> dict[str, np.ndarray]:
+        """Cached descriptors of model ``name``; ``compute(model)`` runs only on a cache miss.
+
+        Parameters
+        ----------
+        name : str
+            Model name.
+        descriptor : str
+            Descriptor family (e.g. ``"vfh"``), part of the cache file name.
+        params : mapping
+            Every parameter that changes the result; part of the key.
+        compute : callable
+            ``compute(model) -> {array name: ndarray}``.
+        """
+        model = self[name]
+        key = self.cache_key(model, descriptor, params)
+        mem_key = f"{name}/{descriptor}-{key}"
+        if mem_key in self._memory:
+            return dict(self._memory[mem_key])
+        path = None
+        if self.cache_dir is not None:
+            path = Path(self.cache_dir) / name / f"{descriptor}-{key}.npz"
+            if path.exists():
+                try:
+                    with np.load(path, allow_pickle=False) as z:
+                        arrays = {k: z[k] for k in z.files}
+                except (OSError, ValueError) as exc:
+                    raise InputError(
+                        f"descriptor cache file is corrupt ({exc}); delete it to recompute", source=str(path)
+                    ) from None
+                self._memory[mem_key] = arrays
+                return dict(arrays)
+        arrays = {str(k): np.asarray(v) for k, v in compute(model).items()}
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(f".tmp{os.getpid()}.npz")
+            np.savez(tmp, **arrays)  # type: ignore[arg-type]
+            tmp.replace(path)
+        self._memory[mem_key] = arrays
+        return dict(arrays)

@@ -1,0 +1,61 @@
+"""Exception types and the failure value shared by every layer.
+
+Invalid input raises :class:`InputError` (a :class:`ValueError`), whose message names the file
+or argument, what was expected, what arrived and how to fix it.  A legal but degenerate outcome
+(total conflict, zero posterior mass, too few correspondences) is not an exception: it is
+returned as a falsy :class:`Failed` value (STYLE §6).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["ConfigError", "DependencyError", "Failed", "InputError", "MVRecError"]
+
+
+class MVRecError(Exception):
+    """Base class of every error raised by mvrec."""
+
+
+class InputError(MVRecError, ValueError):
+    """Bad input: a file, an array or an argument that is not what was expected.
+
+    Parameters
+    ----------
+    message : str
+        What was expected, what came, and how to fix it.
+    source : str, optional
+        The file path or argument name the problem is in; prefixed to the message.
+    """
+
+    def __init__(self, message: str, *, source: str | None = None) -> None:
+        self.source = source
+        self.detail = message
+        super().__init__(f"{source}: {message}" if source else message)
+
+
+class ConfigError(InputError):
+    """A configuration value out of range or of the wrong kind."""
+
+
+class DependencyError(MVRecError, ImportError):
+    """An optional dependency is missing; the message names what to install."""
+
+
+@dataclass(frozen=True, slots=True)
+class Failed:
+    """A degenerate but legal outcome, returned instead of a result.
+
+    It is falsy, so callers write ``if not result: ...``.
+
+    Examples
+    --------
+    >>> r = Failed("fewer than three correspondences")
+    >>> bool(r), r.reason
+    (False, 'fewer than three correspondences')
+    """
+
+    reason: str
+
+    def __bool__(self) -> bool:
+        return False

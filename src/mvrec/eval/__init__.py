@@ -1,0 +1,3 @@
+"""eval layer (DESIGN §2)."""
+
+__all__: list[str] = []

@@ -1,0 +1,3 @@
+"""fusion layer (DESIGN §2)."""
+
+__all__: list[str] = []

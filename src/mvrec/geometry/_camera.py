@@ -1,0 +1,154 @@
+"""Pinhole camera intrinsics and projection / back-projection (OpenCV convention).
+
+Camera frame: x right, y down, z forward (DESIGN §3).  Images are indexed (row, column) =
+(v, u); pixel centres sit at integer coordinates, so ``u = fx·x/z + cx``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from mvrec._checks import check_array, check_positive
+from mvrec._typing import DepthImage, FloatArray, Points3D
+from mvrec.errors import InputError
+
+__all__ = [
+    "CameraIntrinsics",
+    "depth_from_points",
+    "points_from_depth",
+    "project_points",
+]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class CameraIntrinsics:
+    """Pinhole intrinsics.
+
+    Attributes
+    ----------
+    fx, fy : float
+        Focal lengths in pixels.
+    cx, cy : float
+        Principal point in pixels (column, row).
+    width, height : int
+        Image size in pixels.
+    """
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    width: int
+    height: int
+
+    def __post_init__(self) -> None:
+        for name in ("fx", "fy"):
+            check_positive(getattr(self, name), name)
+        for name in ("cx", "cy"):
+            v = getattr(self, name)
+            if not np.isfinite(v):
+                raise InputError(f"{name} must be finite; got {v}")
+        for name in ("width", "height"):
+            v = getattr(self, name)
+            if int(v) != v or v <= 0:
+                raise InputError(f"{name} must be a positive integer (pixels); got {v!r}")
+            object.__setattr__(self, name, int(v))
+        for name in ("fx", "fy", "cx", "cy"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+
+    @classmethod
+    def from_matrix(cls, K: ArrayLike, width: int, height: int) -> CameraIntrinsics:
+        """From a row-major 3×3 camera matrix ``K``."""
+        K = check_array(K, "K", shape=(3, 3), finite=True)
+        if abs(K[0, 1]) > 1e-9 or abs(K[1, 0]) > 1e-9 or not np.allclose(K[2], [0, 0, 1]):
+            raise InputError(
+                f"K must be [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] (no skew); got {K.tolist()}"
+            )
+        return cls(fx=K[0, 0], fy=K[1, 1], cx=K[0, 2], cy=K[1, 2], width=width, height=height)
+
+    @classmethod
+    def default(cls, width: int = 640, height: int = 480) -> CameraIntrinsics:
+        """The PrimeSense/Kinect default: f = 525 px, principal point at the image centre."""
+        return cls(fx=525.0, fy=525.0, cx=(width - 1) / 2, cy=(height - 1) / 2, width=width, height=height)
+
+    @property
+    def K(self) -> FloatArray:
+        """Row-major 3×3 camera matrix."""
+        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """Image shape (height, width)."""
+        return (self.height, self.width)
+
+    def scaled(self, factor: float) -> CameraIntrinsics:
+        """Intrinsics of the image resized by ``factor`` (pixel-centre convention)."""
+        f = check_positive(factor, "factor")
+        return CameraIntrinsics(
+            fx=self.fx * f,
+            fy=self.fy * f,
+            cx=(self.cx + 0.5) * f - 0.5,
+            cy=(self.cy + 0.5) * f - 0.5,
+            width=round(self.width * f),
+            height=round(self.height * f),
+        )
+
+
+def project_points(points_cam: ArrayLike, intrinsics: CameraIntrinsics) -> FloatArray:
+    """Project (n, 3) camera-frame points to (n, 2) pixel coordinates (u, v).
+
+    Points with z ≤ 0 give NaN.
+    """
+    p = check_array(points_cam, "points_cam", shape=(None, 3))
+    z = p[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        uv = np.stack([intrinsics.fx * p[:, 0] / z + intrinsics.cx, intrinsics.fy * p[:, 1] / z + intrinsics.cy], axis=1)
+    uv[~(z > 0)] = np.nan
+    return uv
+
+
+def points_from_depth(depth: ArrayLike, intrinsics: CameraIntrinsics) -> Points3D:
+    """Back-project a depth image (metres, 0 = no data) to an organised (H, W, 3) cloud.
+
+    Pixels without depth become NaN, so the cloud stays organised.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> K = CameraIntrinsics(fx=2, fy=2, cx=0.5, cy=0.5, width=2, height=2)
+    >>> pts = points_from_depth(np.array([[1.0, 0.0], [2.0, 2.0]], dtype=np.float32), K)
+    >>> pts.shape, bool(np.isnan(pts[0, 1, 0])), pts[1, 1].tolist()
+    ((2, 2, 3), True, [0.5, 0.5, 2.0])
+    """
+    d = np.asarray(depth)
+    if d.shape != intrinsics.shape:
+        raise InputError(f"depth must have shape {intrinsics.shape} (H, W) to match the intrinsics; got {d.shape}")
+    d = d.astype(np.float64)
+    v, u = np.mgrid[0 : intrinsics.height, 0 : intrinsics.width]
+    pts = np.empty(d.shape + (3,), dtype=np.float64)
+    pts[..., 0] = (u - intrinsics.cx) / intrinsics.fx * d
+    pts[..., 1] = (v - intrinsics.cy) / intrinsics.fy * d
+    pts[..., 2] = d
+    pts[~(d > 0) | ~np.isfinite(d)] = np.nan
+    return pts
+
+
+def depth_from_points(points_cam: ArrayLike, intrinsics: CameraIntrinsics) -> DepthImage:
+    """Z-buffer (n, 3) camera-frame points into a depth image (metres, 0 = no data).
+
+    Each point lands in the pixel it projects into; the nearest wins.  An organised (H, W, 3)
+    cloud is accepted too.
+    """
+    p = np.asarray(points_cam, dtype=np.float64).reshape(-1, 3)
+    ok = np.all(np.isfinite(p), axis=1) & (p[:, 2] > 0)
+    p = p[ok]
+    uv = np.rint(project_points(p, intrinsics)).astype(np.int64)
+    inside = (uv[:, 0] >= 0) & (uv[:, 0] < intrinsics.width) & (uv[:, 1] >= 0) & (uv[:, 1] < intrinsics.height)
+    uv, z = uv[inside], p[inside, 2]
+    depth = np.full(intrinsics.shape, np.inf)
+    np.minimum.at(depth, (uv[:, 1], uv[:, 0]), z)
+    depth[~np.isfinite(depth)] = 0.0
+    return depth.astype(np.float32)

@@ -1,0 +1,3 @@
+"""perception layer (DESIGN §2)."""
+
+__all__: list[str] = []

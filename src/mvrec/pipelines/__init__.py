@@ -1,0 +1,3 @@
+"""pipelines layer (DESIGN §2)."""
+
+__all__: list[str] = []

@@ -1,0 +1,3 @@
+"""sim layer (DESIGN §2)."""
+
+__all__: list[str] = []

@@ -1,0 +1,3 @@
+"""tracking layer (DESIGN §2)."""
+
+__all__: list[str] = []

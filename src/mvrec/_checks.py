@@ -72,14 +72,10 @@ def check_array(
             s is None or s < 0 or s == d for s, d in zip(shape, arr.shape, strict=True)
         )
         if not ok:
-            raise InputError(
-                f"{name} must have shape {_shape_text(shape)}; got {arr.shape}", source=source
-            )
+            raise InputError(f"{name} must have shape {_shape_text(shape)}; got {arr.shape}", source=source)
     if finite and arr.size and not np.all(np.isfinite(arr)):
         bad = int(np.count_nonzero(~np.isfinite(arr)))
-        raise InputError(
-            f"{name} must be finite; {bad} of {arr.size} values are NaN or inf", source=source
-        )
+        raise InputError(f"{name} must be finite; {bad} of {arr.size} values are NaN or inf", source=source)
     return arr
 
 
@@ -166,7 +162,9 @@ def check_probabilities(
         raise InputError(f"{name} must be non-negative; min is {p.min():.3g}")
     s = p.sum(axis=axis)
     if not np.allclose(s, 1.0, atol=atol):
-        raise InputError(f"{name} must sum to 1 along axis {axis}; sums range {np.min(s):.6g}..{np.max(s):.6g}")
+        raise InputError(
+            f"{name} must sum to 1 along axis {axis}; sums range {np.min(s):.6g}..{np.max(s):.6g}"
+        )
     return p
 
 

@@ -1,9 +1,9 @@
 """Data model (frames, models, sequences, estimates) and the readers and writers of file formats."""
 
-from mvrec.data._estimate import UNKNOWN, ObjectEstimate, SceneEstimate
-from mvrec.data._frame import Frame, FrameGroundTruth, ObjectGroundTruth, SceneEvent, Sequence
-from mvrec.data._model import ContinuousSymmetry, ModelDatabase, ObjectModel
-from mvrec.data._recognizer import Recognizer
+from mvrec.data.estimate import UNKNOWN, ObjectEstimate, SceneEstimate
+from mvrec.data.frame import Frame, FrameGroundTruth, ObjectGroundTruth, SceneEvent, Sequence
+from mvrec.data.model import ContinuousSymmetry, ModelDatabase, ObjectModel
+from mvrec.data.recognizer import Recognizer
 from mvrec.geometry import CameraIntrinsics, PointCloud, TriangleMesh
 
 __all__ = [

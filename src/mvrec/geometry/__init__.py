@@ -1,8 +1,13 @@
 """Geometry: SE(3) transforms, pinhole cameras, meshes, point clouds (bottom layer)."""
 
-from mvrec.geometry._camera import CameraIntrinsics, depth_from_points, points_from_depth, project_points
-from mvrec.geometry._mesh import PointCloud, TriangleMesh
-from mvrec.geometry._se3 import (
+from mvrec.geometry.camera import (
+    CameraIntrinsics,
+    depth_from_points,
+    points_from_depth,
+    project_points,
+)
+from mvrec.geometry.mesh import PointCloud, TriangleMesh
+from mvrec.geometry.se3 import (
     compose,
     invert,
     quaternion_from_transform,

@@ -80,7 +80,10 @@ class ObjectModel:
             raise InputError(f"model name must be a non-empty string without spaces; got {self.name!r}")
         if self.mesh is not None and not isinstance(self.mesh, TriangleMesh):
             raise InputError(f"mesh must be a mvrec.geometry.TriangleMesh; got {type(self.mesh).__name__}")
-        syms = tuple(readonly(check_transform(S, f"symmetries_discrete[{i}]")) for i, S in enumerate(self.symmetries_discrete))
+        syms = tuple(
+            readonly(check_transform(S, f"symmetries_discrete[{i}]"))
+            for i, S in enumerate(self.symmetries_discrete)
+        )
         object.__setattr__(self, "symmetries_discrete", syms)
         object.__setattr__(self, "symmetries_continuous", tuple(self.symmetries_continuous))
         if self.aspects is not None:
@@ -218,7 +221,7 @@ class ModelDatabase:
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)
             tmp = path.with_suffix(f".tmp{os.getpid()}.npz")
-            np.savez(tmp, **arrays)  # type: ignore[arg-type]
+            np.savez(tmp, **arrays)
             tmp.replace(path)
         self._memory[mem_key] = arrays
         return dict(arrays)

@@ -12,7 +12,7 @@ from mvrec._typing import DepthImage, FloatArray, Image, Transform
 from mvrec.errors import InputError
 from mvrec.geometry import CameraIntrinsics
 
-__all__ = ["Frame", "FrameGroundTruth", "ObjectGroundTruth", "Sequence", "SceneEvent"]
+__all__ = ["Frame", "FrameGroundTruth", "ObjectGroundTruth", "SceneEvent", "Sequence"]
 
 
 def _opt_transform(value: object, name: str) -> Transform | None:
@@ -65,14 +65,20 @@ class Frame:
             raise InputError(f"intrinsics must be a CameraIntrinsics; got {type(self.intrinsics).__name__}")
         size = self.intrinsics.shape
         if self.rgb is not None:
-            object.__setattr__(self, "rgb", readonly(check_image(self.rgb, "rgb", channels=3, dtype=np.uint8, size=size)))
+            object.__setattr__(
+                self, "rgb", readonly(check_image(self.rgb, "rgb", channels=3, dtype=np.uint8, size=size))
+            )
         if self.depth is not None:
             d = check_image(self.depth, "depth", channels=None, dtype=np.float32, size=size)
             if not np.all(np.isfinite(d)) or np.any(d < 0):
-                raise InputError("depth must be finite and ≥ 0 metres (use 0 for no data); found NaN, inf or negative values")
+                raise InputError(
+                    "depth must be finite and ≥ 0 metres (use 0 for no data); found NaN, inf or negative values"
+                )
             object.__setattr__(self, "depth", readonly(d))
         if self.mask is not None:
-            m = check_image(np.asarray(self.mask).astype(np.int32), "mask", channels=None, dtype=np.int32, size=size)
+            m = check_image(
+                np.asarray(self.mask).astype(np.int32), "mask", channels=None, dtype=np.int32, size=size
+            )
             object.__setattr__(self, "mask", readonly(m))
         object.__setattr__(self, "T_world_cam", _opt_transform(self.T_world_cam, "T_world_cam"))
         object.__setattr__(self, "T_odom_cam", _opt_transform(self.T_odom_cam, "T_odom_cam"))
@@ -161,7 +167,9 @@ class FrameGroundTruth:
         for o in self.objects:
             if o.instance_id == instance_id:
                 return o
-        raise InputError(f"no ground truth for instance {instance_id}; have {[o.instance_id for o in self.objects]}")
+        raise InputError(
+            f"no ground truth for instance {instance_id}; have {[o.instance_id for o in self.objects]}"
+        )
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -261,4 +269,3 @@ class Sequence:
             if f is frame:
                 return g
         raise InputError("frame is not in this sequence")
-

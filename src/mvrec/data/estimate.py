@@ -61,15 +61,21 @@ class ObjectEstimate:
             raise InputError(f"confidence must lie in [0, 1]; got {c}")
         object.__setattr__(self, "confidence", min(c, 1.0))
         if self.T_world_obj is not None:
-            object.__setattr__(self, "T_world_obj", readonly(check_transform(self.T_world_obj, "T_world_obj")))
+            object.__setattr__(
+                self, "T_world_obj", readonly(check_transform(self.T_world_obj, "T_world_obj"))
+            )
         object.__setattr__(self, "distribution", dict(self.distribution))
         triple = (self.belief, self.disbelief, self.ignorance)
         if any(v is not None for v in triple):
             if any(v is None for v in triple):
                 raise InputError("belief, disbelief and ignorance go together: give all three or none")
-            vals = [check_finite(v, n) for v, n in zip(triple, ("belief", "disbelief", "ignorance"), strict=True)]  # type: ignore[arg-type]
+            vals = [
+                check_finite(v, n) for v, n in zip(triple, ("belief", "disbelief", "ignorance"), strict=True)
+            ]  # type: ignore[arg-type]
             if min(vals) < -1e-9 or abs(sum(vals) - 1.0) > 1e-6:
-                raise InputError(f"belief + disbelief + ignorance must be non-negative and sum to 1; got {vals}")
+                raise InputError(
+                    f"belief + disbelief + ignorance must be non-negative and sum to 1; got {vals}"
+                )
         object.__setattr__(self, "observers", tuple(self.observers))
 
 

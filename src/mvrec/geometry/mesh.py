@@ -7,6 +7,7 @@ dataclasses and converts to Open3D at the point of use (:meth:`TriangleMesh.to_o
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 from dataclasses import dataclass, field
@@ -16,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from mvrec._checks import check_array, readonly
-from mvrec._typing import FloatArray, Points3D, Transform
+from mvrec._typing import FloatArray, Points3D
 from mvrec.errors import InputError
 
 __all__ = ["PointCloud", "TriangleMesh"]
@@ -56,9 +57,7 @@ class TriangleMesh:
         v = check_array(self.vertices, "vertices", shape=(None, 3), finite=True)
         f = check_array(self.triangles, "triangles", shape=(None, 3), dtype=np.int64)
         if f.size and (f.min() < 0 or f.max() >= len(v)):
-            raise InputError(
-                f"triangles index vertices 0..{len(v) - 1}; got indices {f.min()}..{f.max()}"
-            )
+            raise InputError(f"triangles index vertices 0..{len(v) - 1}; got indices {f.min()}..{f.max()}")
         object.__setattr__(self, "vertices", readonly(v))
         object.__setattr__(self, "triangles", readonly(f))
         if self.triangle_uvs is not None:
@@ -89,11 +88,11 @@ class TriangleMesh:
     # ------------------------------------------------------------------ derived values
     @property
     def n_vertices(self) -> int:
-        return int(len(self.vertices))
+        return len(self.vertices)
 
     @property
     def n_triangles(self) -> int:
-        return int(len(self.triangles))
+        return len(self.triangles)
 
     @property
     def bounds(self) -> FloatArray:
@@ -116,10 +115,8 @@ class TriangleMesh:
         from scipy.spatial.distance import pdist
 
         v = self.vertices
-        try:
+        with contextlib.suppress(QhullError, ValueError):
             v = v[ConvexHull(v).vertices]
-        except (QhullError, ValueError):
-            pass
         return float(pdist(v).max()) if len(v) > 1 else 0.0
 
     def triangle_normals(self) -> FloatArray:
@@ -237,7 +234,8 @@ class TriangleMesh:
         import open3d as o3d
 
         m = o3d.geometry.TriangleMesh(
-            o3d.utility.Vector3dVector(self.vertices), o3d.utility.Vector3iVector(self.triangles.astype(np.int32))
+            o3d.utility.Vector3dVector(self.vertices),
+            o3d.utility.Vector3iVector(self.triangles.astype(np.int32)),
         )
         if self.vertex_colors is not None:
             m.vertex_colors = o3d.utility.Vector3dVector(self.vertex_colors)
@@ -279,11 +277,11 @@ class PointCloud:
         lead = p.shape[:-1]
         if self.colors is not None:
             c = np.asarray(self.colors)
-            if c.shape != lead + (3,) or c.dtype != np.uint8:
-                raise InputError(f"colors must be uint8 with shape {lead + (3,)}; got {c.dtype} {c.shape}")
+            if c.shape != (*lead, 3) or c.dtype != np.uint8:
+                raise InputError(f"colors must be uint8 with shape {(*lead, 3)}; got {c.dtype} {c.shape}")
             object.__setattr__(self, "colors", readonly(c))
         if self.normals is not None:
-            n = check_array(self.normals, "normals", shape=lead + (3,))
+            n = check_array(self.normals, "normals", shape=(*lead, 3))
             object.__setattr__(self, "normals", readonly(n))
         fields = {}
         for k, v in self.fields.items():

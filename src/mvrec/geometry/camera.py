@@ -64,9 +64,7 @@ class CameraIntrinsics:
         """From a row-major 3×3 camera matrix ``K``."""
         K = check_array(K, "K", shape=(3, 3), finite=True)
         if abs(K[0, 1]) > 1e-9 or abs(K[1, 0]) > 1e-9 or not np.allclose(K[2], [0, 0, 1]):
-            raise InputError(
-                f"K must be [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] (no skew); got {K.tolist()}"
-            )
+            raise InputError(f"K must be [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] (no skew); got {K.tolist()}")
         return cls(fx=K[0, 0], fy=K[1, 1], cx=K[0, 2], cy=K[1, 2], width=width, height=height)
 
     @classmethod
@@ -105,7 +103,9 @@ def project_points(points_cam: ArrayLike, intrinsics: CameraIntrinsics) -> Float
     p = check_array(points_cam, "points_cam", shape=(None, 3))
     z = p[:, 2]
     with np.errstate(divide="ignore", invalid="ignore"):
-        uv = np.stack([intrinsics.fx * p[:, 0] / z + intrinsics.cx, intrinsics.fy * p[:, 1] / z + intrinsics.cy], axis=1)
+        uv = np.stack(
+            [intrinsics.fx * p[:, 0] / z + intrinsics.cx, intrinsics.fy * p[:, 1] / z + intrinsics.cy], axis=1
+        )
     uv[~(z > 0)] = np.nan
     return uv
 
@@ -125,10 +125,12 @@ def points_from_depth(depth: ArrayLike, intrinsics: CameraIntrinsics) -> Points3
     """
     d = np.asarray(depth)
     if d.shape != intrinsics.shape:
-        raise InputError(f"depth must have shape {intrinsics.shape} (H, W) to match the intrinsics; got {d.shape}")
+        raise InputError(
+            f"depth must have shape {intrinsics.shape} (H, W) to match the intrinsics; got {d.shape}"
+        )
     d = d.astype(np.float64)
     v, u = np.mgrid[0 : intrinsics.height, 0 : intrinsics.width]
-    pts = np.empty(d.shape + (3,), dtype=np.float64)
+    pts = np.empty((*d.shape, 3), dtype=np.float64)
     pts[..., 0] = (u - intrinsics.cx) / intrinsics.fx * d
     pts[..., 1] = (v - intrinsics.cy) / intrinsics.fy * d
     pts[..., 2] = d
@@ -146,7 +148,9 @@ def depth_from_points(points_cam: ArrayLike, intrinsics: CameraIntrinsics) -> De
     ok = np.all(np.isfinite(p), axis=1) & (p[:, 2] > 0)
     p = p[ok]
     uv = np.rint(project_points(p, intrinsics)).astype(np.int64)
-    inside = (uv[:, 0] >= 0) & (uv[:, 0] < intrinsics.width) & (uv[:, 1] >= 0) & (uv[:, 1] < intrinsics.height)
+    inside = (
+        (uv[:, 0] >= 0) & (uv[:, 0] < intrinsics.width) & (uv[:, 1] >= 0) & (uv[:, 1] < intrinsics.height)
+    )
     uv, z = uv[inside], p[inside, 2]
     depth = np.full(intrinsics.shape, np.inf)
     np.minimum.at(depth, (uv[:, 1], uv[:, 0]), z)

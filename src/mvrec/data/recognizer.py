@@ -5,8 +5,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Protocol, runtime_checkable
 
-from mvrec.data._estimate import SceneEstimate
-from mvrec.data._frame import Frame
+from mvrec.data.estimate import SceneEstimate
+from mvrec.data.frame import Frame
 
 __all__ = ["Recognizer"]
 

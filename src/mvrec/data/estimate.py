@@ -69,9 +69,8 @@ class ObjectEstimate:
         if any(v is not None for v in triple):
             if any(v is None for v in triple):
                 raise InputError("belief, disbelief and ignorance go together: give all three or none")
-            vals = [
-                check_finite(v, n) for v, n in zip(triple, ("belief", "disbelief", "ignorance"), strict=True)
-            ]  # type: ignore[arg-type]
+            names = ("belief", "disbelief", "ignorance")
+            vals = [check_finite(v, n) for v, n in zip(triple, names, strict=True) if v is not None]
             if min(vals) < -1e-9 or abs(sum(vals) - 1.0) > 1e-6:
                 raise InputError(
                     f"belief + disbelief + ignorance must be non-negative and sum to 1; got {vals}"

@@ -7,6 +7,12 @@ from mvrec.geometry.camera import (
     project_points,
 )
 from mvrec.geometry.mesh import PointCloud, TriangleMesh
+from mvrec.geometry.pointcloud import (
+    estimate_normals,
+    orient_normals_towards,
+    radius_search,
+    voxel_downsample,
+)
 from mvrec.geometry.se3 import (
     compose,
     invert,
@@ -27,10 +33,13 @@ __all__ = [
     "TriangleMesh",
     "compose",
     "depth_from_points",
+    "estimate_normals",
     "invert",
+    "orient_normals_towards",
     "points_from_depth",
     "project_points",
     "quaternion_from_transform",
+    "radius_search",
     "rotation_error",
     "rotvec_from_transform",
     "transform_from_quaternion",
@@ -38,5 +47,6 @@ __all__ = [
     "transform_from_rotvec",
     "transform_points",
     "translation_error",
+    "voxel_downsample",
     "yaw_transform",
 ]

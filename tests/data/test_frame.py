@@ -1,0 +1,70 @@
+import numpy as np
+import pytest
+
+from mvrec.data import (
+    CameraIntrinsics,
+    Frame,
+    FrameGroundTruth,
+    ObjectEstimate,
+    ObjectGroundTruth,
+    SceneEstimate,
+    SceneEvent,
+    Sequence,
+)
+from mvrec.errors import InputError
+
+K = CameraIntrinsics.default(8, 6)
+
+
+def _frame(t, obs="a", **kw):
+    return Frame(t=t, observer=obs, intrinsics=K, depth=np.ones((6, 8), np.float32), **kw)
+
+
+def test_sequence_steps_group_observers_by_time():
+    seq = Sequence(frames=(_frame(0, "a"), _frame(0, "b"), _frame(1, "a"), _frame(1, "b")))
+    steps = list(seq.steps())
+    assert [t for t, _ in steps] == [0.0, 1.0]
+    assert [f.observer for f in steps[1][1]] == ["a", "b"]
+    assert seq.observers == ("a", "b") and len(seq.observer_frames("b")) == 2
+    with pytest.raises(InputError, match="unknown observer 'c'"):
+        seq.observer_frames("c")
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        ({"depth": np.ones((5, 8), np.float32)}, r"depth must be 8×6"),
+        ({"depth": np.full((6, 8), np.nan, np.float32)}, "depth must be finite"),
+        ({"depth": np.ones((6, 8))}, "depth must have dtype float32"),
+        ({"rgb": np.zeros((6, 8), np.uint8)}, r"rgb must have shape \(H, W, 3\)"),
+        ({"T_world_cam": np.eye(3)}, r"T_world_cam must have shape \(4, 4\)"),
+        ({"rois": ((0, 0, 0, 4),)}, "w, h > 0"),
+    ],
+)
+def test_frame_validation(kw, match):
+    base = {"t": 0.0, "observer": "a", "intrinsics": K}
+    with pytest.raises(InputError, match=match):
+        Frame(**{**base, **kw})
+
+
+def test_ground_truth_and_events():
+    gt = ObjectGroundTruth(instance_id=1, model="mug", T_cam_obj=np.eye(4), visible_fraction=0.5)
+    fgt = FrameGroundTruth(objects=(gt,))
+    assert fgt.by_instance(1).model == "mug"
+    with pytest.raises(InputError, match="visible_fraction must lie in"):
+        ObjectGroundTruth(instance_id=1, model="mug", T_cam_obj=np.eye(4), visible_fraction=1.5)
+    with pytest.raises(InputError, match="needs T_world_obj"):
+        SceneEvent(t=1.0, kind="move", instance_id=1)
+    with pytest.raises(InputError, match="one entry per frame"):
+        Sequence(frames=(_frame(0),), ground_truth=())
+
+
+def test_estimates():
+    e = ObjectEstimate(track_id=1, model="mug", confidence=0.7, belief=0.5, disbelief=0.2, ignorance=0.3)
+    s = SceneEstimate(t=2.0, objects=(e, ObjectEstimate(track_id=2, model="unknown", confidence=0.1)))
+    assert s.best() is e
+    assert s.to_dict()["objects"][0]["ignorance"] == 0.3
+    with pytest.raises(InputError, match="sum to 1"):
+        ObjectEstimate(track_id=1, model="m", confidence=0.5, belief=0.5, disbelief=0.5, ignorance=0.5)
+    with pytest.raises(InputError, match="give all three"):
+        ObjectEstimate(track_id=1, model="m", confidence=0.5, belief=0.5)

@@ -48,11 +48,12 @@ def test_sample_points_lie_on_the_surface():
     # each sample lies on one of the 4 face planes
     d = np.abs(np.stack([pts[:, 2], pts[:, 1], pts[:, 0], pts.sum(axis=1) - 1]))
     assert np.all(d.min(axis=0) < 1e-9)
+    assert np.allclose(np.linalg.norm(nrm, axis=1), 1.0)
     assert np.array_equal(pts, m.sample_points(500, rng=3)[0])
 
 
 def test_bad_meshes():
-    with pytest.raises(InputError, match="triangles index vertices 0..3"):
+    with pytest.raises(InputError, match=r"triangles index vertices 0\.\.3"):
         TriangleMesh(vertices=np.zeros((4, 3)), triangles=[[0, 1, 4]])
     with pytest.raises(InputError, match="texture needs triangle_uvs"):
         TriangleMesh(vertices=np.zeros((3, 3)), triangles=[[0, 1, 2]], texture=np.zeros((2, 2, 3), np.uint8))

@@ -1,19 +1,111 @@
-"""Subcommand registration. Each handler builds a config and calls one library function."""
+"""Subcommands. Each handler checks its arguments, then calls one library function."""
 
 from __future__ import annotations
 
 import argparse
+import json
+import sys
+from collections.abc import Callable
+from pathlib import Path
 from typing import Any
+
+from mvrec.errors import InputError
+
+ProgressFn = Callable[[int, int], None]
+
+
+def _progress(label: str) -> ProgressFn:
+    """A progress callback that redraws one line on stderr: ``label: 3/10``."""
+
+    def report(done: int, total: int) -> None:
+        end = "\n" if done >= total else ""
+        print(f"\r{label}: {done}/{total}", end=end, file=sys.stderr, flush=True)
+
+    return report
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number ≥ 1, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number ≥ 1, got {v}")
+    return v
+
+
+def _write_json(path: str, payload: dict[str, Any]) -> None:
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(payload, indent=2) + "\n")
 
 
 def register(sub: Any) -> None:
     """Add every subcommand to the argparse sub-parser collection ``sub``."""
-    p = sub.add_parser(
-        "demo", help="simulate a short tabletop sequence and write a contact sheet to out/demo/"
-    )
+    from mvrec.sim.sequence import SCENARIOS
+
+    p = sub.add_parser("simulate", help="render a simulated RGB-D sequence with ground truth (BOP layout)")
+    p.add_argument("--scenario", required=True, choices=sorted(SCENARIOS), help="which world to simulate")
+    p.add_argument("--frames", type=_positive_int, default=10, help="time steps to render (default 10)")
+    p.add_argument("--seed", type=int, default=0, help="random seed; same seed, same output (default 0)")
+    p.add_argument("--out", required=True, help="output folder (created; must be empty or absent)")
+    p.set_defaults(handler=_simulate)
+
+    p = sub.add_parser("show", help="write a PNG contact sheet of a sequence folder (RGB, depth, masks)")
+    p.add_argument("dir", help="a folder written by `mvrec simulate` (BOP layout)")
+    p.add_argument("--out", help="PNG to write (default DIR/contact_sheet.png)")
+    p.add_argument("--max-frames", type=_positive_int, default=12, help="frames to show (default 12)")
+    p.set_defaults(handler=_show)
+
+    p = sub.add_parser("demo", help="the main job: simulate, recognise, compare; results in out/demo/")
     p.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.set_defaults(handler=_demo)
+
+    p = sub.add_parser("bench", help="measure speed and accuracy; writes JSON")
+    bench = p.add_subparsers(dest="bench", metavar="BENCH", required=True)
+    b = bench.add_parser("sim", help="render 640×480 RGB-D frames of a table with 10 objects")
+    b.add_argument("--quick", action="store_true", help="few frames, for tests")
+    b.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    b.add_argument("--json", required=True, help="where to write the figures")
+    b.set_defaults(handler=_bench_sim)
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from mvrec.sim.sequence import run_simulate
+
+    out = Path(args.out)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise InputError(
+            f"--out {out} exists and is not an empty folder; choose a new folder or delete it first"
+        )
+    path = run_simulate(
+        args.scenario, frames=args.frames, seed=args.seed, out=out, progress=_progress("simulate")
+    )
+    print(f"wrote {path}")
+    return 0
+
+
+def _show(args: argparse.Namespace) -> int:
+    from mvrec.eval.demo import show_folder
+
+    path = show_folder(args.dir, out=args.out, max_frames=args.max_frames)
+    print(f"wrote {path}")
+    return 0
 
 
 def _demo(args: argparse.Namespace) -> int:
-    raise NotImplementedError("demo is being built")
+    from mvrec.eval.demo import run_demo
+
+    report = run_demo(args.out, seed=args.seed, progress=_progress("demo"))
+    print(report)
+    return 0
+
+
+def _bench_sim(args: argparse.Namespace) -> int:
+    from mvrec.sim.bench import bench_render
+
+    figures = bench_render(quick=args.quick, rng=args.seed, progress=_progress("bench sim"))
+    _write_json(args.json, figures)
+    print(json.dumps(figures, indent=2))
+    return 0

@@ -1,3 +1,5 @@
-"""eval layer (DESIGN §2)."""
+"""Evaluation: metrics, experiment runners, reports and plots."""
 
-__all__: list[str] = []
+from mvrec.eval.contact_sheet import write_contact_sheet
+
+__all__ = ["write_contact_sheet"]

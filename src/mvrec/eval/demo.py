@@ -1,0 +1,55 @@
+"""The main job behind ``mvrec demo`` and ``mvrec show``.
+
+For now the demo simulates a short tabletop sequence and writes its contact sheet; each
+pipeline adds its own comparison against its single-view baseline here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from mvrec.eval.contact_sheet import write_contact_sheet
+
+__all__ = ["run_demo", "show_folder"]
+
+ProgressFn = Callable[[int, int], None]
+
+
+def show_folder(folder: str | Path, *, out: str | Path | None = None, max_frames: int = 12) -> Path:
+    """Read a sequence folder (BOP layout) and write its contact sheet PNG.
+
+    Parameters
+    ----------
+    folder : path
+        Written by ``mvrec simulate`` or :func:`mvrec.data.bop.write_bop_dataset`.
+    out : path, optional
+        PNG to write; default ``folder/contact_sheet.png``.
+    max_frames : int, default 12
+    """
+    from mvrec.data.bop import read_bop_dataset
+
+    sequence, _models = read_bop_dataset(folder)
+    target = Path(out) if out is not None else Path(folder) / "contact_sheet.png"
+    return write_contact_sheet(sequence, target, max_frames=max_frames, title=str(folder))
+
+
+def run_demo(out: str | Path = "out/demo", *, seed: int = 0, progress: ProgressFn | None = None) -> str:
+    """Simulate a short tabletop sequence, write it and its contact sheet to ``out``.
+
+    Returns
+    -------
+    str
+        A short human-readable report of what was written.
+    """
+    from mvrec.sim.sequence import run_simulate
+
+    out = Path(out)
+    sim_dir = out / "tabletop"
+    if sim_dir.exists():
+        import shutil
+
+        shutil.rmtree(sim_dir)
+    run_simulate("tabletop", frames=6, seed=seed, out=sim_dir, progress=progress)
+    sheet = show_folder(sim_dir, out=out / "contact_sheet.png")
+    return f"simulated tabletop sequence: {sim_dir}\ncontact sheet: {sheet}"

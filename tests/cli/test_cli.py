@@ -1,0 +1,70 @@
+"""The CLI: help, clean errors (exit 2, no traceback), and each subcommand on small inputs."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from mvrec.cli import main
+
+
+def _run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-c", "import sys; from mvrec.cli import main; sys.exit(main())", *args],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+
+
+def test_help_lists_the_commands(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    for cmd in ("simulate", "show", "demo", "bench"):
+        assert cmd in out
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["simulate", "--scenario", "moon", "--out", "x"], "invalid choice: 'moon'"),
+        (["simulate", "--scenario", "tabletop", "--frames", "0", "--out", "x"], "expected a whole number ≥ 1"),
+        (["show", "/nonexistent/folder"], "/nonexistent/folder"),
+        (["bench", "sim"], "--json"),
+    ],
+)
+def test_bad_input_exits_2_without_traceback(args, message):
+    r = _run(*args)
+    assert r.returncode == 2, r.stderr
+    assert message in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_simulate_refuses_a_non_empty_folder(tmp_path, capsys):
+    (tmp_path / "keep.txt").write_text("mine")
+    assert main(["simulate", "--scenario", "tabletop", "--frames", "1", "--out", str(tmp_path)]) == 2
+    assert "not an empty folder" in capsys.readouterr().err
+    assert (tmp_path / "keep.txt").read_text() == "mine"
+
+
+def test_simulate_then_show(tmp_path):
+    out = tmp_path / "sim"
+    assert main(["simulate", "--scenario", "tabletop", "--frames", "2", "--seed", "3", "--out", str(out)]) == 0
+    assert (out / "models" / "models_info.json").is_file()
+    sheet = tmp_path / "sheet.png"
+    assert main(["show", str(out), "--out", str(sheet)]) == 0
+    assert sheet.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_bench_sim_quick_writes_its_figures(tmp_path):
+    path = tmp_path / "sim.json"
+    assert main(["bench", "sim", "--quick", "--json", str(path)]) == 0
+    figures = json.loads(path.read_text())
+    assert figures["objects"] == 10
+    assert figures["frames"] >= 1
+    assert figures["ms_per_frame_median"] > 0

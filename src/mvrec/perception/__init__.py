@@ -1,3 +1,20 @@
-"""perception layer (DESIGN §2)."""
+"""Single-view front ends: appearance features, segmentation, descriptors, matching."""
 
-__all__: list[str] = []
+from mvrec.perception.configuration_space import configuration_space, subsample_points
+from mvrec.perception.kuiper import (
+    KuiperReferences,
+    ecdf_grid,
+    kuiper_probability,
+    kuiper_statistic,
+    kuiper_test,
+)
+
+__all__ = [
+    "KuiperReferences",
+    "configuration_space",
+    "ecdf_grid",
+    "kuiper_probability",
+    "kuiper_statistic",
+    "kuiper_test",
+    "subsample_points",
+]

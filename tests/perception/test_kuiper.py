@@ -37,7 +37,7 @@ def test_reduces_to_astropy_in_one_dimension(seed):
     D_ref, p_ref = kuiper_two(a, b)
     # one-dimensional data: the y coordinate is constant, so F(z) is the 1-D ECDF of x
     D, p = kuiper_test(np.c_[a, np.zeros_like(a)], np.c_[b, np.zeros_like(b)])
-    assert D == pytest.approx(D_ref, abs=1e-12)
+    assert pytest.approx(D_ref, abs=1e-12) == D
     # astropy uses Stephens' asymptotic series, we use eq. 8's λ (Numerical Recipes): both
     # approximate the same tail; they agree to a few hundredths at these sample sizes.
     assert p == pytest.approx(p_ref, abs=0.03)

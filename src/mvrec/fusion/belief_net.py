@@ -1,0 +1,286 @@
+"""Bayesian belief net over (model, aspect) states (cooperative recognition paper, §3, eq. 10–14).
+
+The state of the net at time t is the belief ``BEL_t[m, a]`` that the target is model m seen
+under aspect a (in a common aspect frame shared by all observers).  One update is::
+
+    π   = ATMᵀ (BEL_{t−1} + τ)                     causal support, eq. 10 with τ of eq. 14
+    λ   = Π_l h_l                                  diagnostic support of all observers, eq. 11
+    BEL = α λ π                                    eq. 12 (α normalises), π_B = BEL (eq. 13)
+
+``ATM[i, j] = P(state at t = j | state at t−1 = i)``; it is block diagonal (no transitions
+between models) and every row sums to 1.  Each observer's hypotheses are first mapped into the
+common frame: an observer whose aspect 0 is the reference observer's aspect ``s`` reports
+``h_l[m, a]`` for common aspect ``(a + s) mod n_A``.
+
+Aspect marking (the paper leaves the rule open, eq. 14 and the text after it): τ keeps states
+from dying on one bad frame, but a model that is really wrong should stay ruled out.  mvrec's
+rule: a model is *marked* ruled out after its total belief has stayed below
+``rule_out_below`` for ``rule_out_after`` consecutive updates; a marked model gets neither τ nor
+belief again until :func:`initial_belief` starts a new net.  The best model is never marked, so
+the net always has a hypothesis.  The same mechanism works at the aspect level with
+``n_aspects = 1`` (the identity net).
+
+Written by hand: the update is a small matrix recursion with a time-varying, observer-mapped
+likelihood; pgmpy/pybbn would add heavy dependencies for one line of algebra (anchors §4).
+
+References
+----------
+Cooperative object recognition with belief nets, ``papers/cooperative_recognition_belief_nets``,
+§3, eq. 10–14; DESIGN §4.1.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from mvrec._checks import check_array, check_positive, readonly
+from mvrec._typing import FloatArray
+from mvrec.errors import Failed, InputError
+
+__all__ = [
+    "BeliefState",
+    "aspect_transition_matrix",
+    "initial_belief",
+    "map_aspects",
+    "relative_aspect_shift",
+    "update_belief",
+]
+
+
+def aspect_transition_matrix(
+    n_models: int,
+    n_aspects: int,
+    *,
+    kind: str = "uniform",
+    window: int = 1,
+    sigma: float = 1.0,
+) -> FloatArray:
+    """The block-diagonal aspect transition matrix (ATM) of §3.
+
+    Parameters
+    ----------
+    n_models, n_aspects : int
+        n_R and n_A.
+    kind : {"uniform", "gaussian", "identity"}, default "uniform"
+        ``"uniform"``: equal probability over aspects i−window..i+window (cyclic) — the paper's
+        choice with window 1.  ``"gaussian"``: weights exp(−k²/(2σ²)) over the cyclic aspect
+        distance k.  ``"identity"``: no aspect change (the identity net, §3).
+    window : int, default 1
+        Half-width in aspects for ``"uniform"``.
+    sigma : float, default 1.0
+        Standard deviation in aspects for ``"gaussian"``.
+
+    Returns
+    -------
+    ndarray, shape (n_models·n_aspects, n_models·n_aspects)
+        ``ATM[i, j] = P(next = j | now = i)``, state index ``model·n_aspects + aspect``; rows
+        sum to 1.
+    """
+    if int(n_models) < 1 or int(n_aspects) < 1:
+        raise InputError(f"n_models and n_aspects must be ≥ 1; got {n_models}, {n_aspects}")
+    n = int(n_aspects)
+    k = np.arange(n)
+    dist = np.abs(k[:, None] - k[None, :])
+    dist = np.minimum(dist, n - dist)  # cyclic aspect distance
+    if kind == "uniform":
+        if int(window) < 0:
+            raise InputError(f"window must be ≥ 0 aspects; got {window}")
+        block = (dist <= int(window)).astype(np.float64)
+    elif kind == "gaussian":
+        s = check_positive(sigma, "sigma")
+        block = np.exp(-(dist.astype(np.float64) ** 2) / (2 * s * s))
+    elif kind == "identity":
+        block = np.eye(n)
+    else:
+        raise InputError(f"kind must be 'uniform', 'gaussian' or 'identity'; got {kind!r}")
+    block /= block.sum(axis=1, keepdims=True)
+    return np.kron(np.eye(int(n_models)), block)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class BeliefState:
+    """Belief over (model, aspect) after some updates.
+
+    Attributes
+    ----------
+    belief : ndarray, shape (n_models, n_aspects)
+        Sums to 1.
+    ruled_out : ndarray, shape (n_models,), bool
+        Models marked as ruled out (module docstring).
+    low_steps : ndarray, shape (n_models,), int
+        Consecutive updates each model's belief has been below the threshold.
+    steps : int
+        Updates so far.
+    """
+
+    belief: FloatArray
+    ruled_out: np.ndarray
+    low_steps: np.ndarray
+    steps: int = 0
+
+    def __post_init__(self) -> None:
+        b = check_array(self.belief, "belief", shape=(None, None), finite=True)
+        if np.any(b < 0) or not np.isclose(b.sum(), 1.0, atol=1e-9):
+            raise InputError(f"belief must be non-negative and sum to 1; sums to {b.sum():.6g}")
+        object.__setattr__(self, "belief", readonly(b))
+        r = check_array(self.ruled_out, "ruled_out", shape=(b.shape[0],), dtype=np.bool_)
+        object.__setattr__(self, "ruled_out", readonly(r))
+        low = check_array(self.low_steps, "low_steps", shape=(b.shape[0],), dtype=np.int64)
+        object.__setattr__(self, "low_steps", readonly(low))
+
+    @property
+    def n_models(self) -> int:
+        return int(self.belief.shape[0])
+
+    @property
+    def n_aspects(self) -> int:
+        return int(self.belief.shape[1])
+
+    def model_belief(self) -> FloatArray:
+        """(n_models,) marginal belief of each model."""
+        return np.asarray(self.belief.sum(axis=1), dtype=np.float64)
+
+    def best(self) -> tuple[int, int, float]:
+        """(model, aspect, belief) of the most believed state."""
+        i = int(np.argmax(self.belief))
+        m, a = divmod(i, self.n_aspects)
+        return m, a, float(self.belief[m, a])
+
+    def top_aspects(self, model: int, k: int = 3) -> np.ndarray:
+        """Indices of the k most believed aspects of one model, best first."""
+        return np.argsort(-self.belief[model], kind="stable")[:k]
+
+
+def initial_belief(n_models: int, n_aspects: int) -> BeliefState:
+    """A uniform belief with nothing ruled out."""
+    if int(n_models) < 1 or int(n_aspects) < 1:
+        raise InputError(f"n_models and n_aspects must be ≥ 1; got {n_models}, {n_aspects}")
+    n = int(n_models) * int(n_aspects)
+    return BeliefState(
+        belief=np.full((int(n_models), int(n_aspects)), 1.0 / n),
+        ruled_out=np.zeros(int(n_models), dtype=bool),
+        low_steps=np.zeros(int(n_models), dtype=np.int64),
+    )
+
+
+def map_aspects(hypotheses: ArrayLike, shift: int) -> FloatArray:
+    """Map an observer's (n_models, n_aspects) hypotheses into the common aspect frame.
+
+    The observer's aspect a is the common aspect ``(a + shift) mod n_aspects``.
+    """
+    h = check_array(hypotheses, "hypotheses", shape=(None, None), finite=True)
+    return np.roll(h, int(shift), axis=1)
+
+
+def update_belief(
+    state: BeliefState,
+    hypotheses: Sequence[ArrayLike],
+    atm: ArrayLike,
+    *,
+    tau: float = 0.002,
+    shifts: Sequence[int] | None = None,
+    rule_out_below: float = 1e-4,
+    rule_out_after: int = 3,
+) -> BeliefState | Failed:
+    """One belief-net update with every observer's hypotheses (eq. 11, 12, 14).
+
+    Parameters
+    ----------
+    state : BeliefState
+        BEL_{t−1}.
+    hypotheses : sequence of array-like, each (n_models, n_aspects)
+        ``h_l`` of each observer (non-negative; e.g. Kuiper p-values, eq. 7–9).  An empty
+        sequence means no observation: the belief only moves by the ATM.
+    atm : array-like, (n_models·n_aspects, n_models·n_aspects)
+        From :func:`aspect_transition_matrix`.
+    tau : float, default 0.002
+        Smoothing of the causal support, eq. 14 (paper: 0.002).
+    shifts : sequence of int, optional
+        Per observer, its aspect offset into the common frame (:func:`map_aspects`); default 0.
+    rule_out_below : float, default 1e-4
+        Model belief below which a model counts as failing this step (aspect marking).
+    rule_out_after : int, default 3
+        Consecutive failing steps after which the model is marked ruled out; 0 disables marking.
+
+    Returns
+    -------
+    BeliefState, or Failed
+        ``Failed`` when the evidence gives zero mass to every state still allowed (total
+        conflict with the prior): the caller decides whether to reset.
+    """
+    nm, na = state.n_models, state.n_aspects
+    A = check_array(atm, "atm", shape=(nm * na, nm * na), finite=True)
+    t = float(tau)
+    if not np.isfinite(t) or t < 0:
+        raise InputError(f"tau must be ≥ 0; got {tau}")
+    shifts = [0] * len(hypotheses) if shifts is None else list(shifts)
+    if len(shifts) != len(hypotheses):
+        raise InputError(f"shifts must have one entry per observer ({len(hypotheses)}); got {len(shifts)}")
+    lam = np.ones((nm, na))
+    for i, (h, s) in enumerate(zip(hypotheses, shifts, strict=True)):
+        hi = check_array(h, f"hypotheses[{i}]", finite=True)
+        if hi.shape != (nm, na):
+            raise InputError(
+                f"hypotheses[{i}] must have shape (n_models, n_aspects) = {(nm, na)} like the belief; "
+                f"got {hi.shape}"
+            )
+        if np.any(hi < 0):
+            raise InputError(f"hypotheses[{i}] must be non-negative")
+        lam = lam * map_aspects(hi, s)  # eq. 11
+    allowed = ~state.ruled_out
+    prior = state.belief + t * allowed[:, None]  # eq. 14: τ only for states not ruled out
+    pi = (A.T @ prior.reshape(-1)).reshape(nm, na)  # eq. 10/14: π_i = Σ_j P(i|j)(π_j + τ)
+    unnorm = lam * pi * allowed[:, None]
+    total = float(unnorm.sum())
+    if not total > 0 or not np.isfinite(total):
+        return Failed("every allowed (model, aspect) state got zero diagnostic or causal support")
+    bel = unnorm / total  # eq. 12
+    model_bel = bel.sum(axis=1)
+    low = np.where(model_bel < rule_out_below, state.low_steps + 1, 0)
+    ruled = state.ruled_out.copy()
+    if rule_out_after > 0:
+        newly = (low >= rule_out_after) & ~ruled
+        newly[int(np.argmax(model_bel))] = False  # never rule out the best model
+        ruled |= newly
+        if newly.any():
+            bel[ruled] = 0.0
+            bel /= bel.sum()
+    return BeliefState(belief=bel, ruled_out=ruled, low_steps=low, steps=state.steps + 1)
+
+
+def relative_aspect_shift(
+    top_a: ArrayLike, top_b: ArrayLike, n_aspects: int, *, weights: ArrayLike | None = None
+) -> float:
+    """Relative orientation of two observers from their top aspect hypotheses (localisation, §3).
+
+    Observer A believes aspects ``top_a`` and observer B ``top_b`` of the same (agreed) model;
+    each pairwise difference ``a − b`` is a candidate for B's shift into A's frame.  The result
+    is their circular mean, in aspects (fractional).
+
+    Parameters
+    ----------
+    top_a, top_b : array-like of int, shape (k,)
+        Best-first aspect indices (the paper uses the top 3).
+    n_aspects : int
+    weights : array-like, shape (k, k), optional
+        Weight of each pair (e.g. product of the two beliefs); default uniform.
+
+    Returns
+    -------
+    float
+        Shift s in [0, n_aspects): B's aspect b corresponds to A's aspect b + s.
+    """
+    a = np.asarray(top_a, dtype=np.float64).ravel()
+    b = np.asarray(top_b, dtype=np.float64).ravel()
+    if a.size == 0 or b.size == 0:
+        raise InputError("top_a and top_b must each hold at least one aspect")
+    n = int(n_aspects)
+    diff = a[:, None] - b[None, :]
+    w = np.ones_like(diff) if weights is None else check_array(weights, "weights", shape=diff.shape)
+    ang = 2 * np.pi * diff / n
+    mean = np.arctan2(np.sum(w * np.sin(ang)), np.sum(w * np.cos(ang)))
+    return float((mean * n / (2 * np.pi)) % n)

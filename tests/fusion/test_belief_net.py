@@ -1,0 +1,107 @@
+import numpy as np
+import pytest
+
+from mvrec.errors import Failed, InputError
+from mvrec.fusion.belief_net import (
+    aspect_transition_matrix,
+    initial_belief,
+    map_aspects,
+    relative_aspect_shift,
+    update_belief,
+)
+
+
+@pytest.mark.parametrize("kind", ["uniform", "gaussian", "identity"])
+def test_atm_rows_sum_to_one_and_no_cross_model_transitions(kind):
+    A = aspect_transition_matrix(3, 8, kind=kind, window=1, sigma=1.5)
+    assert A.shape == (24, 24)
+    assert np.allclose(A.sum(axis=1), 1.0)
+    for m in range(3):
+        for n in range(3):
+            if m != n:
+                assert np.all(A[m * 8 : (m + 1) * 8, n * 8 : (n + 1) * 8] == 0)
+
+
+def test_uniform_atm_is_the_papers_cyclic_window():
+    A = aspect_transition_matrix(1, 6)
+    assert np.allclose(A[0], [1 / 3, 1 / 3, 0, 0, 0, 1 / 3])  # aspects 5, 0, 1 from aspect 0
+
+
+def test_one_update_by_hand():
+    # 1 model, 3 aspects, window 1 -> every row uniform (1/3 each) since all aspects are neighbours
+    A = aspect_transition_matrix(1, 3)
+    s0 = initial_belief(1, 3)  # 1/3 each
+    h = np.array([[0.5, 0.25, 0.25]])
+    s1 = update_belief(s0, [h], A, tau=0.1, rule_out_after=0)
+    # π = Aᵀ(1/3 + 0.1) = 13/30 for each state; BEL ∝ h · π -> h / sum(h)
+    assert np.allclose(s1.belief, [[0.5, 0.25, 0.25]])
+    # two observers multiply (eq. 11), the second shifted by one aspect into the common frame
+    h2 = np.array([[0.2, 0.6, 0.2]])
+    s2 = update_belief(s0, [h, h2], A, tau=0.0, shifts=[0, 2], rule_out_after=0)
+    lam = h * map_aspects(h2, 2)  # h2 rolled by 2 -> [0.6, 0.2, 0.2]
+    assert np.allclose(map_aspects(h2, 2), [[0.6, 0.2, 0.2]])
+    assert np.allclose(s2.belief, lam / lam.sum())
+
+
+def test_tau_keeps_a_zeroed_aspect_alive():
+    A = aspect_transition_matrix(1, 5, kind="identity")
+    s = initial_belief(1, 5)
+    s = update_belief(s, [np.array([[1, 1, 0, 1, 1.0]])], A, tau=0.0, rule_out_after=0)
+    assert s.belief[0, 2] == 0
+    dead = update_belief(s, [np.ones((1, 5))], A, tau=0.0, rule_out_after=0)
+    alive = update_belief(s, [np.ones((1, 5))], A, tau=0.002, rule_out_after=0)
+    assert dead.belief[0, 2] == 0 and alive.belief[0, 2] > 0
+
+
+def test_beliefs_stay_normalised_over_random_updates(rng):
+    A = aspect_transition_matrix(5, 24)
+    s = initial_belief(5, 24)
+    for _ in range(30):
+        s = update_belief(s, [rng.random((5, 24)), rng.random((5, 24))], A, shifts=[0, 13])
+        assert np.isclose(s.belief.sum(), 1.0) and np.all(s.belief >= 0)
+
+
+def test_identity_net_settles_on_the_true_model(rng):
+    # model-level net: identity ATM, τ = 0, fed with noisy per-model evidence favouring model 2
+    A = aspect_transition_matrix(5, 1, kind="identity")
+    s = initial_belief(5, 1)
+    for _ in range(8):
+        ev = rng.uniform(0.2, 0.6, size=(5, 1))
+        ev[2] += 0.3
+        s = update_belief(s, [ev], A, tau=0.0)
+    assert s.best()[0] == 2 and s.model_belief()[2] > 0.9
+
+
+def test_ruled_out_models_stay_out_despite_tau():
+    A = aspect_transition_matrix(2, 3)
+    s = initial_belief(2, 3)
+    bad = np.array([[1.0, 1.0, 1.0], [1e-9, 1e-9, 1e-9]])
+    for _ in range(3):
+        s = update_belief(s, [bad], A, tau=0.002, rule_out_below=1e-4, rule_out_after=3)
+    assert s.ruled_out.tolist() == [False, True]
+    # even with evidence now favouring model 1, it stays at zero
+    s = update_belief(s, [np.array([[0.1] * 3, [1.0] * 3])], A, tau=0.002)
+    assert np.all(s.belief[1] == 0)
+
+
+def test_total_conflict_is_a_failed_value():
+    A = aspect_transition_matrix(2, 3)
+    out = update_belief(initial_belief(2, 3), [np.zeros((2, 3))], A)
+    assert isinstance(out, Failed) and not out
+
+
+def test_relative_aspect_shift():
+    # B sees everything 5 aspects "behind" A
+    assert relative_aspect_shift([7, 8, 6], [2, 3, 1], 24, weights=np.eye(3)) == pytest.approx(5.0)
+    # wraps around the circle
+    assert relative_aspect_shift([1], [22], 24) == pytest.approx(3.0)
+
+
+def test_bad_input():
+    A = aspect_transition_matrix(2, 3)
+    with pytest.raises(InputError, match=r"must have shape \(n_models, n_aspects\) = \(2, 3\)"):
+        update_belief(initial_belief(2, 3), [np.ones((2, 4))], A)
+    with pytest.raises(InputError, match="one entry per observer"):
+        update_belief(initial_belief(2, 3), [np.ones((2, 3))], A, shifts=[0, 1])
+    with pytest.raises(InputError, match="kind must be"):
+        aspect_transition_matrix(2, 3, kind="triangle")

@@ -1,6 +1,7 @@
 """Single-view front ends: appearance features, segmentation, descriptors, matching."""
 
 from mvrec.perception.configuration_space import configuration_space, subsample_points
+from mvrec.perception.edges import EdgeFeatures, edge_features, hull_mask
 from mvrec.perception.kuiper import (
     KuiperReferences,
     ecdf_grid,
@@ -10,6 +11,9 @@ from mvrec.perception.kuiper import (
 )
 
 __all__ = [
+    "EdgeFeatures",
+    "edge_features",
+    "hull_mask",
     "KuiperReferences",
     "configuration_space",
     "ecdf_grid",

@@ -1,0 +1,50 @@
+import numpy as np
+import pytest
+
+from mvrec.errors import InputError
+from mvrec.perception.edges import edge_features, hull_mask
+
+
+def _square_image():
+    img = np.zeros((60, 80), np.uint8)
+    img[20:40, 30:50] = 200
+    return img
+
+
+def test_edges_of_a_square_lie_on_its_border():
+    img = _square_image()
+    f = edge_features(img, np.ones_like(img, bool))
+    assert len(f) > 40
+    x, y = f.points[:, 0], f.points[:, 1]
+    near_border = (np.minimum(np.abs(x - 29.5), np.abs(x - 49.5)) <= 1.5) | (
+        np.minimum(np.abs(y - 19.5), np.abs(y - 39.5)) <= 1.5
+    )
+    assert near_border.all()
+    # the gradient points from dark to bright, i.e. into the square on its left edge
+    left = np.abs(x - 29.5) <= 1.5
+    assert np.all(np.abs(f.orientation[left & (y > 24) & (y < 36)]) < 0.3)
+
+
+def test_roi_restricts_the_features():
+    img = _square_image()
+    roi = np.zeros_like(img, bool)
+    roi[:, :40] = True
+    f = edge_features(img, roi)
+    assert len(f) > 0 and f.points[:, 0].max() < 40
+
+
+def test_hull_mask():
+    m = hull_mask([[10, 10], [30, 10], [20, 30]], (40, 40))
+    assert m[15, 20] and not m[35, 35]
+
+
+def test_bad_input():
+    img = _square_image()
+    with pytest.raises(InputError, match="roi is empty"):
+        edge_features(img, np.zeros_like(img, bool))
+    with pytest.raises(InputError, match="roi must have the image's shape"):
+        edge_features(img, np.ones((10, 10), bool))
+    with pytest.raises(InputError, match="uint8"):
+        edge_features(img.astype(float), np.ones_like(img, bool))
+    with pytest.raises(InputError, match="at least 3 points"):
+        hull_mask([[0, 0], [1, 1]], (5, 5))

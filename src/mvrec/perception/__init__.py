@@ -12,11 +12,11 @@ from mvrec.perception.kuiper import (
 
 __all__ = [
     "EdgeFeatures",
-    "edge_features",
-    "hull_mask",
     "KuiperReferences",
     "configuration_space",
     "ecdf_grid",
+    "edge_features",
+    "hull_mask",
     "kuiper_probability",
     "kuiper_statistic",
     "kuiper_test",

@@ -1,0 +1,675 @@
+"""PCD (Point Cloud Data, PCL) reader and writer, with the LZF codec of ``binary_compressed``.
+
+Supports PCD v0.5–v0.7 headers and the three encodings ``DATA ascii``, ``binary`` (records
+row by row) and ``binary_compressed`` (two little-endian uint32 sizes, then an LZF stream of the
+fields stored one after another, i.e. column-major by field).
+
+No maintained Python LZF binding is among mvrec's dependencies, so the LZF decompressor and a
+simple compressor are written here by hand (STYLE §15).  The decompressor is a loop over LZF
+runs with ``bytearray`` slicing; the runs are long, so a 640×480 ``x y z rgba`` cloud decodes in
+a small fraction of a second.  The compressor emits literal runs plus back-references for
+stretches that repeat the bytes four positions earlier (NaN points, constant fields), which is
+valid LZF that PCL and Open3D read; it does not search for general matches.
+
+Field mapping: ``x y z`` → ``points``; ``normal_x normal_y normal_z`` → ``normals``; ``rgb`` /
+``rgba`` (packed float or uint32 ``0xAARRGGBB``) → ``colors`` (uint8 RGB) and, for ``rgba``, the
+alpha channel in ``fields["alpha"]``; every other field goes into ``fields`` by name (padding
+fields named ``_`` are dropped).  Organised clouds (HEIGHT > 1) are returned as (H, W, 3).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import struct
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mvrec.errors import InputError
+from mvrec.geometry.mesh import PointCloud
+
+__all__ = ["lzf_compress", "lzf_decompress", "read_pcd", "write_pcd"]
+
+_TYPE_CODES = {"I": "i", "U": "u", "F": "f"}
+_VALID_SIZES = {"I": (1, 2, 4, 8), "U": (1, 2, 4, 8), "F": (4, 8)}
+_NORMAL_NAMES = ("normal_x", "normal_y", "normal_z")
+_REQUIRED = ("FIELDS", "SIZE", "TYPE", "DATA")
+
+
+# --------------------------------------------------------------------------------------- LZF
+# per control byte of a back-reference: its length (for c < 224) and the high part of its distance
+_REF_LENGTH = [(c >> 5) + 2 for c in range(256)]
+_REF_OFFSET = [((c & 0x1F) << 8) + 1 for c in range(256)]
+
+
+def lzf_decompress(data: bytes, size: int, *, source: str | None = None) -> bytes:
+    """Decompress an LZF stream (liblzf format, as PCL's ``binary_compressed`` uses).
+
+    Parameters
+    ----------
+    data : bytes
+        The compressed stream.
+    size : int
+        Expected size of the decompressed data in bytes.
+    source : str, optional
+        File the stream came from, for error messages.
+
+    Returns
+    -------
+    bytes
+        Exactly ``size`` bytes.
+
+    Raises
+    ------
+    InputError
+        If the stream is corrupt (a run beyond the end of the input, a back-reference before the
+        start of the output) or does not decompress to ``size`` bytes.
+
+    Examples
+    --------
+    >>> lzf_decompress(lzf_compress(b"abcabcabcabc"), 12)
+    b'abcabcabcabc'
+    """
+    d = bytes(data)
+    out = bytearray()
+    n = len(d)
+    i = 0
+    op = 0  # len(out)
+    base, hi = _REF_LENGTH, _REF_OFFSET
+    try:
+        while i < n:
+            c = d[i]
+            if c < 32:  # literal run of c + 1 bytes
+                j = i + c + 2
+                out += d[i + 1 : j]
+                op += c + 1
+                i = j
+                continue
+            # back-reference: length (c >> 5) + 2, or 9 + next byte; distance 13 bits + 1
+            if c < 224:
+                length = base[c]
+                start = op - hi[c] - d[i + 1]
+                i += 2
+            else:
+                length = 9 + d[i + 1]
+                start = op - hi[c] - d[i + 2]
+                i += 3
+            if start < 0:
+                raise InputError(
+                    f"corrupt LZF stream: a back-reference at output byte {op} points {op - start} bytes "
+                    "back, before the start of the data. The file is damaged; re-export it.",
+                    source=source,
+                )
+            dist = op - start
+            if dist >= length:
+                out += out[start : start + length]
+            else:  # overlapping copy: the last `dist` bytes repeat
+                out += (out[start:] * (length // dist + 1))[:length]
+            op += length
+    except IndexError:
+        i = n + 1
+    if i > n:
+        raise InputError(
+            f"corrupt LZF stream: its last run goes past the end of the {n}-byte stream. "
+            "The file is truncated or damaged; re-export it.",
+            source=source,
+        )
+    if len(out) != size:
+        raise InputError(
+            f"LZF stream decompressed to {len(out)} bytes; the header declares {size}. "
+            "The file is truncated or damaged; re-export it.",
+            source=source,
+        )
+    return bytes(out)
+
+
+def _literal_runs(seg: NDArray[np.uint8]) -> bytes:
+    """Encode bytes as LZF literal runs of at most 32 bytes each."""
+    n = len(seg)
+    nfull, rem = divmod(n, 32)
+    parts = []
+    if nfull:
+        blk = np.empty((nfull, 33), dtype=np.uint8)
+        blk[:, 0] = 31
+        blk[:, 1:] = seg[: nfull * 32].reshape(nfull, 32)
+        parts.append(blk.tobytes())
+    if rem:
+        parts.append(bytes([rem - 1]) + seg[nfull * 32 :].tobytes())
+    return b"".join(parts)
+
+
+def lzf_compress(data: bytes, *, distance: int = 4, min_run: int = 8) -> bytes:
+    """Compress bytes into a valid LZF stream.
+
+    Literal runs, plus back-references of ``distance`` bytes wherever at least ``min_run``
+    consecutive bytes equal the bytes ``distance`` positions earlier (runs of NaN points or
+    constant 4-byte fields in PCD's column-major layout).  Not a general LZF matcher, but fast
+    (vectorised) and never larger than ``len(data) · 33/32 + 1``.
+
+    Parameters
+    ----------
+    data : bytes
+        What to compress.
+    distance : int, default 4
+        Back-reference distance in bytes (1..8192).
+    min_run : int, default 8
+        Shortest repeat encoded as a back-reference (≥ 3).
+
+    Returns
+    -------
+    bytes
+        The LZF stream; :func:`lzf_decompress` restores ``data``.
+    """
+    if not 1 <= distance <= 8192:
+        raise InputError(f"distance must be in 1..8192 bytes; got {distance}")
+    if min_run < 3:
+        raise InputError(f"min_run must be at least 3 (LZF's shortest match); got {min_run}")
+    a = np.frombuffer(data, dtype=np.uint8)
+    n = len(a)
+    if n <= distance:
+        return _literal_runs(a)
+    eq = np.zeros(n, dtype=np.int8)
+    eq[distance:] = a[distance:] == a[:-distance]
+    d = np.diff(np.concatenate([[0], eq, [0]]))
+    starts = np.flatnonzero(d == 1)
+    ends = np.flatnonzero(d == -1)
+    keep = (ends - starts) >= min_run
+    starts, ends = starts[keep], ends[keep]
+    off = distance - 1
+    hi, lo = off >> 8, off & 0xFF
+    full = bytes([(7 << 5) | hi, 255, lo])  # a 264-byte reference
+    parts: list[bytes] = []
+    pos = 0
+    for s, e in zip(starts.tolist(), ends.tolist(), strict=True):
+        if s > pos:
+            parts.append(_literal_runs(a[pos:s]))
+        nfull, rem = divmod(e - s, 264)
+        if nfull:
+            parts.append(full * nfull)
+        if rem >= 3:
+            L = rem - 2
+            if L < 7:
+                parts.append(bytes([(L << 5) | hi, lo]))
+            else:
+                parts.append(bytes([(7 << 5) | hi, L - 7, lo]))
+        elif rem:
+            parts.append(_literal_runs(a[e - rem : e]))
+        pos = e
+    if pos < n:
+        parts.append(_literal_runs(a[pos:]))
+    return b"".join(parts)
+
+
+# ------------------------------------------------------------------------------------ header
+@dataclass(frozen=True, slots=True)
+class _Header:
+    fields: tuple[str, ...]
+    sizes: tuple[int, ...]
+    types: tuple[str, ...]
+    counts: tuple[int, ...]
+    width: int
+    height: int
+    viewpoint: tuple[float, ...]
+    points: int
+    data: str
+
+    def dtypes(self) -> list[np.dtype[Any]]:
+        return [np.dtype(f"<{_TYPE_CODES[t]}{s}") for t, s in zip(self.types, self.sizes, strict=True)]
+
+
+def _parse_header(raw: bytes, src: str) -> tuple[_Header, int]:
+    """Parse the header; return it and the byte offset where the data starts."""
+    pos = 0
+    entries: dict[str, list[str]] = {}
+    while True:
+        nl = raw.find(b"\n", pos)
+        if nl < 0:
+            missing = [k for k in _REQUIRED if k not in entries]
+            raise InputError(
+                f"PCD header ends before a DATA line (missing {', '.join(missing) or 'DATA'}). "
+                "Expected a PCD file with lines VERSION, FIELDS, SIZE, TYPE, COUNT, WIDTH, HEIGHT, "
+                "VIEWPOINT, POINTS, DATA. The file is truncated or not a PCD file.",
+                source=src,
+            )
+        try:
+            line = raw[pos:nl].decode("ascii").strip()
+        except UnicodeDecodeError:
+            raise InputError(
+                f"PCD header line at byte {pos} is not ASCII text; this is not a PCD file "
+                "or its header is damaged.",
+                source=src,
+            ) from None
+        pos = nl + 1
+        if not line or line.startswith("#"):
+            continue
+        key, *vals = line.split()
+        key = key.upper()
+        if key == "COLUMNS":  # PCD v0.5 name for FIELDS
+            key = "FIELDS"
+        entries[key] = vals
+        if key == "DATA":
+            break
+    missing = [k for k in _REQUIRED if k not in entries]
+    if missing:
+        raise InputError(
+            f"PCD header is missing the required key(s) {', '.join(missing)}. Every PCD header needs "
+            "FIELDS, SIZE, TYPE and DATA (and POINTS or WIDTH); fix the header.",
+            source=src,
+        )
+    fields = tuple(entries["FIELDS"])
+    nf = len(fields)
+
+    def ints(key: str, default: list[str] | None = None) -> tuple[int, ...]:
+        vals = entries.get(key, default)
+        if vals is None or len(vals) != nf:
+            raise InputError(
+                f"PCD header {key} must list {nf} values (one per field {' '.join(fields)}); "
+                f"got {entries.get(key)}",
+                source=src,
+            )
+        try:
+            return tuple(int(v) for v in vals)
+        except ValueError:
+            raise InputError(f"PCD header {key} must be integers; got {vals}", source=src) from None
+
+    sizes = ints("SIZE")
+    counts = ints("COUNT", ["1"] * nf)
+    types = tuple(t.upper() for t in entries["TYPE"])
+    if len(types) != nf:
+        raise InputError(
+            f"PCD header TYPE must list {nf} values (one per field); got {entries['TYPE']}", source=src
+        )
+    for name, t, s in zip(fields, types, sizes, strict=True):
+        if t not in _VALID_SIZES or s not in _VALID_SIZES[t]:
+            raise InputError(
+                f"PCD field {name!r} has TYPE {t} SIZE {s}; supported are I and U with SIZE 1, 2, 4, 8 "
+                "and F with SIZE 4 or 8. Convert the field to a supported type.",
+                source=src,
+            )
+    if any(c < 1 for c in counts):
+        raise InputError(f"PCD header COUNT values must be ≥ 1; got {counts}", source=src)
+
+    def one_int(key: str) -> int | None:
+        if key not in entries:
+            return None
+        vals = entries[key]
+        if len(vals) != 1 or not re.fullmatch(r"\d+", vals[0]):
+            raise InputError(f"PCD header {key} must be one non-negative integer; got {vals}", source=src)
+        return int(vals[0])
+
+    width, height, points = one_int("WIDTH"), one_int("HEIGHT"), one_int("POINTS")
+    if width is None and points is None:
+        raise InputError(
+            "PCD header is missing the required key POINTS (and WIDTH); add POINTS <n>.", source=src
+        )
+    if height is None:
+        height = 1
+    if points is None:
+        points = (width or 0) * height
+    if width is None:
+        width = points // max(height, 1)
+    if points != width * height:
+        raise InputError(
+            f"PCD header POINTS {points} does not equal WIDTH × HEIGHT = {width} × {height} = "
+            f"{width * height}. Fix the header so that the counts agree.",
+            source=src,
+        )
+    vp_vals = entries.get("VIEWPOINT", ["0", "0", "0", "1", "0", "0", "0"])
+    try:
+        viewpoint = tuple(float(v) for v in vp_vals)
+    except ValueError:
+        viewpoint = ()
+    if len(viewpoint) != 7:
+        raise InputError(
+            f"PCD header VIEWPOINT must be 7 numbers (tx ty tz qw qx qy qz); got {vp_vals}", source=src
+        )
+    data = entries["DATA"][0].lower() if entries["DATA"] else ""
+    if data not in ("ascii", "binary", "binary_compressed"):
+        raise InputError(
+            f"PCD DATA must be ascii, binary or binary_compressed; got {entries['DATA']}", source=src
+        )
+    header = _Header(fields, sizes, types, counts, width, height, viewpoint, points, data)
+    return header, pos
+
+
+# ------------------------------------------------------------------------------------- read
+def _read_columns(header: _Header, body: bytes, src: str) -> list[NDArray[Any]]:
+    """One (n, count) array per field, in the field's own dtype."""
+    n = header.points
+    dts = header.dtypes()
+    widths = [s * c for s, c in zip(header.sizes, header.counts, strict=True)]
+    rec = sum(widths)
+    if header.data == "binary":
+        need = n * rec
+        if len(body) < need:
+            raise InputError(
+                f"PCD binary data is {len(body)} bytes; {n} points × {rec} bytes = {need} were declared. "
+                "The file is truncated; re-export it.",
+                source=src,
+            )
+        st = np.dtype([(f"f{i}", dt, (c,)) for i, (dt, c) in enumerate(zip(dts, header.counts, strict=True))])
+        arr = np.frombuffer(body, dtype=st, count=n)
+        return [np.ascontiguousarray(arr[f"f{i}"]) for i in range(len(dts))]
+    if header.data == "binary_compressed":
+        if len(body) < 8:
+            raise InputError(
+                f"PCD binary_compressed data is {len(body)} bytes, shorter than its 8-byte size header. "
+                "The file is truncated; re-export it.",
+                source=src,
+            )
+        csize, usize = struct.unpack("<II", body[:8])
+        if len(body) - 8 < csize:
+            raise InputError(
+                f"PCD binary_compressed stream is {len(body) - 8} bytes; the header declares {csize}. "
+                "The file is truncated; re-export it.",
+                source=src,
+            )
+        if usize != n * rec:
+            raise InputError(
+                f"PCD binary_compressed declares {usize} uncompressed bytes; {n} points × {rec} bytes "
+                f"= {n * rec} were expected from the header. The file is damaged; re-export it.",
+                source=src,
+            )
+        raw = lzf_decompress(body[8 : 8 + csize], usize, source=src) if usize else b""
+        cols = []
+        off = 0
+        for dt, c, w in zip(dts, header.counts, widths, strict=True):
+            cols.append(np.frombuffer(raw, dtype=dt, count=n * c, offset=off).reshape(n, c))
+            off += n * w
+        return cols
+    # ascii
+    text = body.decode("ascii", errors="replace")
+    fast = _ascii_fast(header, text)
+    if fast is not None:
+        return fast
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    total = sum(header.counts)
+    if len(lines) < n:
+        raise InputError(
+            f"PCD ascii data has {len(lines)} point lines; the header declares {n}. "
+            "The file is truncated; re-export it.",
+            source=src,
+        )
+    tokens = [ln.split() for ln in lines[:n]]
+    bad = next((k for k, t in enumerate(tokens) if len(t) != total), None)
+    if bad is not None:
+        raise InputError(
+            f"PCD ascii point line {bad + 1} has {len(tokens[bad])} values; {total} (the sum of COUNT) "
+            "were expected. Fix or re-export the file.",
+            source=src,
+        )
+    tok = np.array(tokens, dtype=str).reshape(n, total)
+    cols = []
+    start = 0
+    for name, dt, c in zip(header.fields, dts, header.counts, strict=True):
+        t = tok[:, start : start + c]
+        start += c
+        try:
+            if name in ("rgb", "rgba") and dt.kind == "f":
+                cols.append(_ascii_packed_float(t).reshape(n, c))
+            elif dt.kind == "f":
+                cols.append(t.astype(dt))
+            else:
+                cols.append(t.astype(np.float64).astype(dt) if dt.itemsize < 8 else t.astype(dt))
+        except ValueError:
+            raise InputError(
+                f"PCD ascii field {name!r} has values that are not {dt.name} numbers "
+                f"(first: {t.ravel()[:3].tolist()}). Fix the data or the TYPE line.",
+                source=src,
+            ) from None
+    return cols
+
+
+def _ascii_fast(header: _Header, text: str) -> list[NDArray[Any]] | None:
+    """Parse ascii data in C with ``np.fromstring`` when float64 holds every value exactly.
+
+    Returns None (use the line-by-line parser, which also words the errors) when a field is a
+    64-bit integer or a packed float colour, the data has comments, or the count is off.
+    """
+    dts = header.dtypes()
+    if "#" in text or any(
+        (dt.kind in "iu" and dt.itemsize == 8) or (name in ("rgb", "rgba") and dt.kind == "f")
+        for name, dt in zip(header.fields, dts, strict=True)
+    ):
+        return None
+    n, total = header.points, sum(header.counts)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        try:
+            flat = np.fromstring(text, dtype=np.float64, sep=" ")
+        except (ValueError, DeprecationWarning):
+            return None
+    if flat.size != n * total:
+        return None
+    table = flat.reshape(n, total)
+    cols = []
+    start = 0
+    for dt, c in zip(dts, header.counts, strict=True):
+        part = table[:, start : start + c]
+        start += c
+        if dt.kind != "f":
+            info = np.iinfo(dt)
+            if not (
+                np.all(part == np.round(part))
+                and part.min(initial=0) >= info.min
+                and part.max(initial=0) <= info.max
+            ):
+                return None
+        cols.append(part.astype(dt))
+    return cols
+
+
+def _ascii_packed_float(t: NDArray[np.str_]) -> NDArray[np.float32]:
+    """Packed float rgb in ascii: PCL writes the uint32 bits as an integer, others the float."""
+    flat = t.ravel()
+    out = np.empty(flat.shape, dtype=np.float32)
+    is_int = np.char.isdigit(flat)
+    if is_int.any():
+        out[is_int] = flat[is_int].astype(np.uint64).astype(np.uint32).view(np.float32)
+    if (~is_int).any():
+        out[~is_int] = flat[~is_int].astype(np.float32)
+    return out
+
+
+def read_pcd(path: str | os.PathLike[str]) -> PointCloud:
+    """Read a PCD file (v0.5–v0.7; ascii, binary or binary_compressed).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The ``.pcd`` file.
+
+    Returns
+    -------
+    PointCloud
+        ``points`` (H, W, 3) for an organised cloud (HEIGHT > 1, NaN for missing points) or
+        (n, 3) otherwise, in the file's units (PCL: metres); ``colors`` uint8 RGB from an
+        ``rgb``/``rgba`` field; ``normals`` from ``normal_x/y/z``; ``fields`` with every other
+        field (shape (..., COUNT) when COUNT > 1) and ``alpha`` for ``rgba``; ``viewpoint``
+        (tx ty tz qw qx qy qz).
+
+    Raises
+    ------
+    InputError
+        If the file cannot be read, the header lacks a required key or declares an unknown
+        TYPE/SIZE or inconsistent counts, or the data is shorter than declared or corrupt.
+    """
+    src = str(path)
+    try:
+        raw = Path(path).read_bytes()
+    except OSError as exc:
+        raise InputError(f"cannot read the PCD file ({exc.strerror}); check the path.", source=src) from None
+    header, start = _parse_header(raw, src)
+    cols = _read_columns(header, raw[start:], src)
+    lead: tuple[int, ...] = (header.height, header.width) if header.height > 1 else (header.points,)
+    by_name: dict[str, NDArray[Any]] = {}
+    for name, col, c in zip(header.fields, cols, header.counts, strict=True):
+        if name == "_":
+            continue
+        by_name[name] = col.reshape(*lead, c) if c > 1 else col.reshape(lead)
+    for axis in "xyz":
+        if axis not in by_name:
+            raise InputError(
+                f"PCD file has no {axis!r} field (FIELDS {' '.join(header.fields)}); "
+                "a point cloud needs x, y and z.",
+                source=src,
+            )
+    points = np.stack([by_name.pop(a).astype(np.float64) for a in "xyz"], axis=-1)
+    normals = None
+    if all(k in by_name for k in _NORMAL_NAMES):
+        normals = np.stack([by_name.pop(k).astype(np.float64) for k in _NORMAL_NAMES], axis=-1)
+    colors = None
+    fields: dict[str, NDArray[Any]] = {}
+    for key in ("rgba", "rgb"):
+        if key in by_name and colors is None:
+            col = by_name.pop(key)
+            if col.ndim != len(lead) or col.dtype.itemsize != 4:
+                raise InputError(
+                    f"PCD field {key!r} must be one 4-byte value per point (packed 0xAARRGGBB); "
+                    f"got dtype {col.dtype} and COUNT {col.shape[len(lead) :] or 1}",
+                    source=src,
+                )
+            packed = np.ascontiguousarray(col).view(np.uint32)
+            colors = np.stack([(packed >> 16) & 0xFF, (packed >> 8) & 0xFF, packed & 0xFF], axis=-1).astype(
+                np.uint8
+            )
+            if key == "rgba":
+                fields["alpha"] = (packed >> 24).astype(np.uint8)
+    for k, v in by_name.items():
+        fields[k] = np.array(v)
+    return PointCloud(
+        points=points,
+        colors=colors,
+        normals=normals,
+        fields=fields,
+        viewpoint=np.array(header.viewpoint, dtype=np.float64),
+    )
+
+
+# ------------------------------------------------------------------------------------ write
+def _pcd_type(dt: np.dtype[Any], name: str) -> tuple[str, int]:
+    if dt.kind == "b":
+        return "U", 1
+    code = {"i": "I", "u": "U", "f": "F"}.get(dt.kind)
+    if code is not None and dt.itemsize in _VALID_SIZES[code]:
+        return code, dt.itemsize
+    raise InputError(
+        f"field {name!r} has dtype {dt}, which PCD cannot store; use an integer type or float32/float64"
+    )
+
+
+def _ascii_body(cols: list[NDArray[Any]]) -> bytes:
+    """One line per point; floats with enough digits to read back exactly (9 for float32)."""
+    fmts: list[str] = []
+    lists: list[list[Any]] = []
+    for c in cols:
+        for j in range(c.shape[1]):
+            if c.dtype.kind == "f":
+                fmts.append("%.9g" if c.dtype.itemsize == 4 else "%.17g")
+            else:
+                fmts.append("%d")
+            lists.append(c[:, j].tolist())
+    row = " ".join(fmts)
+    if not lists or not lists[0]:
+        return b""
+    return ("\n".join(map(row.__mod__, zip(*lists, strict=True))) + "\n").encode("ascii")
+
+
+def write_pcd(
+    path: str | os.PathLike[str],
+    cloud: PointCloud,
+    *,
+    data: Literal["binary_compressed", "binary", "ascii"] = "binary_compressed",
+    points_dtype: Literal["float32", "float64"] = "float32",
+) -> None:
+    """Write a point cloud as PCD v0.7.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Output ``.pcd`` file.
+    cloud : PointCloud
+        Organised clouds are written with HEIGHT > 1 (NaN points kept), unorganised with
+        HEIGHT 1.
+    data : {"binary_compressed", "binary", "ascii"}, default "binary_compressed"
+        Encoding.
+    points_dtype : {"float32", "float64"}, default "float32"
+        Type of x y z (and normals). float32 is what PCL's point types use; choose float64 for a
+        lossless round trip of double-precision coordinates.
+
+    Notes
+    -----
+    Colours are written as ``rgb`` (TYPE U, alpha byte 255) or, when ``fields["alpha"]`` exists,
+    as ``rgba`` with that alpha.  Other fields keep their dtype; a field of shape (..., k) is
+    written with COUNT k.
+
+    Raises
+    ------
+    InputError
+        For an unknown ``data`` encoding or a field dtype PCD cannot store.
+    """
+    if data not in ("binary_compressed", "binary", "ascii"):
+        raise InputError(f"data must be 'binary_compressed', 'binary' or 'ascii'; got {data!r}")
+    if points_dtype not in ("float32", "float64"):
+        raise InputError(f"points_dtype must be 'float32' or 'float64'; got {points_dtype!r}")
+    lead = cloud.shape
+    n = int(np.prod(lead))
+    pdt = np.dtype(points_dtype)
+    names: list[str] = []
+    cols: list[NDArray[Any]] = []  # each (n, count)
+    pts = cloud.points.reshape(n, 3).astype(pdt)
+    for i, a in enumerate("xyz"):
+        names.append(a)
+        cols.append(pts[:, i : i + 1])
+    if cloud.normals is not None:
+        nrm = cloud.normals.reshape(n, 3).astype(pdt)
+        for i, a in enumerate(_NORMAL_NAMES):
+            names.append(a)
+            cols.append(nrm[:, i : i + 1])
+    extra = dict(cloud.fields)
+    if cloud.colors is not None:
+        c = cloud.colors.reshape(n, 3).astype(np.uint32)
+        alpha = extra.pop("alpha", None)
+        a32 = np.full(n, 255, np.uint32) if alpha is None else np.asarray(alpha).reshape(n).astype(np.uint32)
+        packed = (a32 << 24) | (c[:, 0] << 16) | (c[:, 1] << 8) | c[:, 2]
+        names.append("rgb" if alpha is None else "rgba")
+        cols.append(packed.reshape(n, 1))
+    for k, v in extra.items():
+        if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", k):
+            raise InputError(f"field name {k!r} cannot be written to PCD; use letters, digits and _")
+        arr = np.asarray(v)
+        arr = arr.astype(np.uint8) if arr.dtype.kind == "b" else arr
+        names.append(k)
+        cols.append(arr.reshape(n, -1))
+    types, sizes = zip(*(_pcd_type(c.dtype, nm) for c, nm in zip(cols, names, strict=True)), strict=True)
+    counts = [c.shape[1] for c in cols]
+    height, width = (lead[0], lead[1]) if len(lead) == 2 else (1, n)
+    vp = " ".join(f"{v:.17g}" for v in cloud.viewpoint)
+    header = (
+        "# .PCD v0.7 - Point Cloud Data file format\n"
+        "VERSION 0.7\n"
+        f"FIELDS {' '.join(names)}\n"
+        f"SIZE {' '.join(map(str, sizes))}\n"
+        f"TYPE {' '.join(types)}\n"
+        f"COUNT {' '.join(map(str, counts))}\n"
+        f"WIDTH {width}\nHEIGHT {height}\nVIEWPOINT {vp}\nPOINTS {n}\nDATA {data}\n"
+    ).encode("ascii")
+    cols = [np.ascontiguousarray(c.astype(c.dtype.newbyteorder("<"))) for c in cols]
+    if data == "ascii":
+        body = _ascii_body(cols)
+    elif data == "binary":
+        st = np.dtype([(f"f{i}", c.dtype, (c.shape[1],)) for i, c in enumerate(cols)])
+        rec = np.empty(n, dtype=st)
+        for i, c in enumerate(cols):
+            rec[f"f{i}"] = c
+        body = rec.tobytes()
+    else:
+        raw = b"".join(c.tobytes() for c in cols)  # column-major: fields one after another
+        comp = lzf_compress(raw)
+        body = struct.pack("<II", len(comp), len(raw)) + comp
+    Path(path).write_bytes(header + body)

@@ -1,0 +1,405 @@
+"""Readers for the common RGB-D sample encodings: depth images, trajectories and intrinsics.
+
+Depth readers return float32 metres with 0 = no data (DESIGN §3):
+
+- :func:`read_depth_tum`: 16-bit PNG, ``d / 5000`` (TUM RGB-D benchmark).
+- :func:`read_depth_sun`: 16-bit PNG whose bits are rotated, ``((d >> 3) | (d << 13)) / 1000``
+  (SUN RGB-D, as Open3D decodes it).
+- :func:`read_depth_nyu`: binary PGM (P5, maxval 65535) of raw 11-bit Kinect disparity,
+  ``351.3 / (1092.5 − raw)`` metres, invalid where that is ≤ 0 (raw 2047 = no data).  The PGM
+  standard says big-endian, but Open3D's NYU sample stores its samples little-endian (read
+  big-endian, 97 % exceed 2047 and the median depth is 1.1 m; little-endian gives 3.3 m), so
+  the byte order is chosen by the 11-bit range.
+
+Millimetre PNGs (Redwood, BOP) are read by :func:`mvrec.data.images.read_depth_png`.  Pillow is
+not a dependency, so the small PPM/PGM parser :func:`read_pnm` is written here (it also reads
+NYU's P6 colour image as RGB); PNG and TIFF depth go through OpenCV.  Trajectories: :func:`read_redwood_log` / :func:`write_redwood_log`
+(the ``trajectory.log`` format).  Intrinsics: :func:`read_camera_json` (Open3D's
+``PinholeCameraIntrinsic`` JSON, column-major ``intrinsic_matrix``) and
+:func:`read_pcl_calib_xml` (PCL grabber calibration).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from mvrec._checks import check_array
+from mvrec._typing import DepthImage, Transform
+from mvrec.errors import InputError
+from mvrec.geometry.camera import CameraIntrinsics
+
+__all__ = [
+    "read_camera_json",
+    "read_depth_nyu",
+    "read_depth_sun",
+    "read_depth_tum",
+    "read_pcl_calib_xml",
+    "read_pnm",
+    "read_redwood_log",
+    "read_rgbd_match",
+    "write_redwood_log",
+]
+
+#: Raw NYU (Kinect v1) disparity → depth: ``depth = NYU_DEPTH_A / (NYU_DEPTH_B − raw)`` metres.
+NYU_DEPTH_A = 351.3
+NYU_DEPTH_B = 1092.5
+
+
+def _read_uint16(path: str | os.PathLike[str], what: str) -> NDArray[np.uint16]:
+    import cv2
+
+    src = str(path)
+    if not Path(path).is_file():
+        raise InputError(f"{what} file does not exist; check the path.", source=src)
+    img = cv2.imread(src, cv2.IMREAD_UNCHANGED)
+    if img is None:
+        raise InputError(f"OpenCV cannot read this {what} file; expected a 16-bit PNG or TIFF.", source=src)
+    if img.ndim != 2 or img.dtype != np.uint16:
+        raise InputError(
+            f"{what} must be a single-channel 16-bit image; got shape {img.shape} dtype {img.dtype}. "
+            "Pass the depth image, not the colour image.",
+            source=src,
+        )
+    return np.asarray(img, dtype=np.uint16)
+
+
+def _read_depth_scaled(path: str | os.PathLike[str], *, scale: float) -> DepthImage:
+    """Read a 16-bit depth PNG/TIFF as metres: ``d / scale`` (0 stays 0 = no data)."""
+    if not scale > 0:
+        raise InputError(f"scale must be > 0 (units per metre); got {scale}")
+    d = _read_uint16(path, "depth image")
+    return (d.astype(np.float32) / np.float32(scale)).astype(np.float32)
+
+
+def read_depth_tum(path: str | os.PathLike[str]) -> DepthImage:
+    """Read a TUM RGB-D depth PNG (uint16, 5000 units per metre) as float32 metres.
+
+    Examples
+    --------
+    ``read_depth_tum("TUM_depth.png")`` — a 480×640 array, median about 2.4 m for Open3D's
+    sample frame.
+    """
+    return _read_depth_scaled(path, scale=5000.0)
+
+
+def read_depth_sun(path: str | os.PathLike[str]) -> DepthImage:
+    """Read a SUN RGB-D depth PNG as float32 metres.
+
+    The file's uint16 values are bit-rotated: ``d = (d >> 3) | (d << 13)`` (16 bits), then
+    millimetres, as Open3D's ``create_from_sun_format`` decodes them.
+    """
+    d = _read_uint16(path, "SUN depth image").astype(np.uint32)
+    mm = ((d >> 3) | (d << 13)) & 0xFFFF
+    return (mm.astype(np.float32) / np.float32(1000.0)).astype(np.float32)
+
+
+def read_pnm(path: str | os.PathLike[str]) -> NDArray[Any]:
+    """Read a binary PGM (P5) or PPM (P6) image.
+
+    Returns
+    -------
+    ndarray
+        (H, W) for P5 or (H, W, 3) RGB for P6; uint8 when maxval < 256, else uint16 (the file's
+        big-endian samples converted to native order).
+
+    Raises
+    ------
+    InputError
+        If the file is not binary PGM/PPM, its header is malformed, or the data is truncated.
+    """
+    src = str(path)
+    try:
+        raw = Path(path).read_bytes()
+    except OSError as exc:
+        raise InputError(f"cannot read the PNM file ({exc.strerror}); check the path.", source=src) from None
+    magic = raw[:2]
+    if magic not in (b"P5", b"P6"):
+        raise InputError(
+            f"expected a binary PGM (P5) or PPM (P6) file; it starts with {raw[:2]!r}.", source=src
+        )
+    vals: list[int] = []
+    pos = 2
+    n = len(raw)
+    while len(vals) < 3:
+        while pos < n and raw[pos : pos + 1].isspace():
+            pos += 1
+        if pos < n and raw[pos : pos + 1] == b"#":
+            while pos < n and raw[pos : pos + 1] not in (b"\n", b"\r"):
+                pos += 1
+            continue
+        start = pos
+        while pos < n and raw[pos : pos + 1].isdigit():
+            pos += 1
+        if start == pos:
+            raise InputError(
+                "PNM header must give width, height and maxval as decimal numbers; it is malformed.",
+                source=src,
+            )
+        vals.append(int(raw[start:pos]))
+    pos += 1  # exactly one whitespace byte before the data
+    width, height, maxval = vals
+    if width <= 0 or height <= 0 or not 0 < maxval < 65536:
+        raise InputError(
+            f"PNM header has width {width}, height {height}, maxval {maxval}; expected positive sizes "
+            "and 1 ≤ maxval ≤ 65535.",
+            source=src,
+        )
+    channels = 3 if magic == b"P6" else 1
+    dt = np.dtype(">u2") if maxval > 255 else np.dtype("u1")
+    need = width * height * channels * dt.itemsize
+    if n - pos < need:
+        raise InputError(
+            f"PNM data is {n - pos} bytes; {width}×{height}×{channels} samples of {dt.itemsize} byte(s) "
+            f"= {need} were declared. The file is truncated.",
+            source=src,
+        )
+    img = np.frombuffer(raw, dtype=dt, count=width * height * channels, offset=pos)
+    img = img.astype(dt.newbyteorder("=")) if dt.itemsize > 1 else img.copy()
+    return img.reshape((height, width, 3) if channels == 3 else (height, width))
+
+
+def read_depth_nyu(path: str | os.PathLike[str]) -> DepthImage:
+    """Read an NYU Depth raw-disparity PGM as float32 metres.
+
+    ``depth = 351.3 / (1092.5 − raw)``; where that is ≤ 0 or not finite (raw 2047 = no data,
+    and any raw ≥ 1092.5) the depth is 0.  Raw disparity is 11-bit: when the big-endian
+    samples exceed 2047 but the byte-swapped ones do not (Open3D's NYU sample), the file is read
+    as little-endian.
+
+    Raises
+    ------
+    InputError
+        If the file is not a 16-bit single-channel PGM or its samples are not 11-bit disparities in
+        either byte order.
+    """
+    raw = read_pnm(path)
+    if raw.ndim != 2 or raw.dtype != np.uint16:
+        raise InputError(
+            f"NYU depth must be a 16-bit PGM (P5, maxval 65535); got shape {raw.shape} dtype {raw.dtype}.",
+            source=str(path),
+        )
+    if raw.size and raw.max() > 2047:
+        swapped = raw.byteswap()
+        if swapped.max() > 2047:
+            raise InputError(
+                f"NYU raw disparity is 11-bit (0..2047), but the samples reach {raw.max()} in big-endian "
+                f"and {swapped.max()} in little-endian order; this is not a raw NYU depth file.",
+                source=str(path),
+            )
+        raw = swapped  # the NYU samples are stored little-endian, against the PGM rule
+    with np.errstate(divide="ignore"):
+        depth = NYU_DEPTH_A / (NYU_DEPTH_B - raw.astype(np.float64))
+    depth[~np.isfinite(depth) | (depth <= 0)] = 0.0
+    return depth.astype(np.float32)
+
+
+def read_rgbd_match(path: str | os.PathLike[str]) -> list[tuple[Path, Path]]:
+    """Read an Open3D ``rgbd.match`` file: lines ``<depth> <color>`` → absolute path pairs.
+
+    Returns
+    -------
+    list of (depth path, colour path)
+        Paths resolved relative to the match file's folder.
+    """
+    src = str(path)
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(
+            f"cannot read the match file ({exc.strerror}); check the path.", source=src
+        ) from None
+    pairs = []
+    for k, ln in enumerate(text.splitlines(), start=1):
+        tok = ln.split()
+        if not tok or tok[0].startswith("#"):
+            continue
+        if len(tok) != 2:
+            raise InputError(f"line {k}: expected '<depth file> <colour file>'; got {ln!r}", source=src)
+        pairs.append((p.parent / tok[0], p.parent / tok[1]))
+    return pairs
+
+
+def read_redwood_log(path: str | os.PathLike[str]) -> list[Transform]:
+    """Read a Redwood / Open3D ``.log`` trajectory: blocks of a metadata line and a 4×4 matrix.
+
+    Each block is a line of three integers (frame ids) and four rows of the row-major
+    camera-to-world matrix.
+
+    Returns
+    -------
+    list of ndarray, shape (4, 4), float64
+        ``T_world_cam`` of each block, in file order.
+
+    Raises
+    ------
+    InputError
+        If the file's line count is not a multiple of 5 or a block is malformed.
+    """
+    src = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(
+            f"cannot read the trajectory file ({exc.strerror}); check the path.", source=src
+        ) from None
+    lines = [ln.split() for ln in text.splitlines() if ln.strip()]
+    if len(lines) % 5:
+        raise InputError(
+            f"a .log trajectory has blocks of 5 lines (metadata + 4 matrix rows); got {len(lines)} lines.",
+            source=src,
+        )
+    poses = []
+    for b in range(0, len(lines), 5):
+        meta, rows = lines[b], lines[b + 1 : b + 5]
+        if len(meta) != 3 or any(len(r) != 4 for r in rows):
+            raise InputError(
+                f"block {b // 5} (line {b + 1}) must be a line of 3 ids and 4 lines of 4 numbers; "
+                f"got {[len(meta), *map(len, rows)]} values per line.",
+                source=src,
+            )
+        try:
+            T = np.array(rows, dtype=np.float64)
+        except ValueError:
+            raise InputError(
+                f"block {b // 5} (line {b + 1}) has a non-numeric matrix entry.", source=src
+            ) from None
+        if not np.all(np.isfinite(T)) or not np.allclose(T[3], [0, 0, 0, 1], atol=1e-6):
+            raise InputError(
+                f"block {b // 5} must be a finite 4×4 transform with last row 0 0 0 1; got {T[3].tolist()}",
+                source=src,
+            )
+        poses.append(T)
+    return poses
+
+
+def write_redwood_log(
+    path: str | os.PathLike[str],
+    poses: Sequence[ArrayLike],
+    *,
+    metadata: Sequence[tuple[int, int, int]] | None = None,
+) -> None:
+    """Write ``T_world_cam`` poses as a Redwood ``.log`` trajectory.
+
+    Parameters
+    ----------
+    poses : sequence of (4, 4) arrays
+        Camera-to-world transforms.
+    metadata : sequence of (int, int, int), optional
+        The id line of each block; default ``(i, i, i + 1)``, as in Open3D's samples.
+    """
+    Ts = [check_array(T, f"poses[{i}]", shape=(4, 4), finite=True) for i, T in enumerate(poses)]
+    if metadata is None:
+        metadata = [(i, i, i + 1) for i in range(len(Ts))]
+    if len(metadata) != len(Ts):
+        raise InputError(f"metadata must have one entry per pose ({len(Ts)}); got {len(metadata)}")
+    out = []
+    for meta, T in zip(metadata, Ts, strict=True):
+        if len(meta) != 3:
+            raise InputError(f"each metadata entry must be 3 integers; got {meta!r}")
+        out.append("\t".join(str(int(m)) for m in meta))
+        out.extend(" ".join(f"{v:.17g}" for v in row) for row in T)
+    Path(path).write_text("\n".join(out) + "\n", encoding="utf-8")
+
+
+def read_camera_json(path: str | os.PathLike[str]) -> CameraIntrinsics:
+    """Read Open3D's pinhole camera JSON (``width``, ``height``, column-major ``intrinsic_matrix``).
+
+    Raises
+    ------
+    InputError
+        If a key is missing or the matrix is not 9 numbers of the form fx 0 0 0 fy 0 cx cy 1.
+    """
+    src = str(path)
+    try:
+        obj = json.loads(Path(path).read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise InputError(
+            f"cannot read the camera JSON ({exc.strerror}); check the path.", source=src
+        ) from None
+    except json.JSONDecodeError as exc:
+        raise InputError(f"not valid JSON ({exc}).", source=src) from None
+    missing = [
+        k for k in ("width", "height", "intrinsic_matrix") if not isinstance(obj, dict) or k not in obj
+    ]
+    if missing:
+        raise InputError(
+            f"camera JSON must have keys width, height, intrinsic_matrix; missing {', '.join(missing)}.",
+            source=src,
+        )
+    try:
+        m = np.asarray(obj["intrinsic_matrix"], dtype=np.float64)
+    except (TypeError, ValueError):
+        m = np.zeros(0)
+    if m.shape != (9,):
+        raise InputError(
+            f"intrinsic_matrix must be 9 numbers (3×3 column-major); got {obj['intrinsic_matrix']!r}",
+            source=src,
+        )
+    K = m.reshape(3, 3).T  # column-major storage
+    try:
+        return CameraIntrinsics.from_matrix(K, width=obj["width"], height=obj["height"])
+    except InputError as exc:
+        raise InputError(exc.detail, source=src) from None
+
+
+def read_pcl_calib_xml(path: str | os.PathLike[str], *, sensor: str = "depth") -> CameraIntrinsics:
+    """Read a PCL grabber calibration XML (``<rgb>`` and ``<depth>`` focal lengths, principal point).
+
+    Parameters
+    ----------
+    sensor : {"depth", "rgb"}, default "depth"
+        Which block to read.  The file gives no image size; 640×480 (the Kinect's) is assumed
+        for a principal point inside it, otherwise twice the principal point rounded up.
+
+    Raises
+    ------
+    InputError
+        If the file is not XML or the block lacks a value.
+    """
+    src = str(path)
+    if sensor not in ("depth", "rgb"):
+        raise InputError(f"sensor must be 'depth' or 'rgb'; got {sensor!r}")
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(
+            f"cannot read the calibration XML ({exc.strerror}); check the path.", source=src
+        ) from None
+    try:
+        # the file has two top-level elements, so wrap it to make one document
+        body = text.split("?>", 1)[1] if text.lstrip().startswith("<?xml") else text
+        root = ET.fromstring(f"<calib>{body}</calib>")
+    except ET.ParseError as exc:
+        raise InputError(f"not valid XML ({exc}).", source=src) from None
+    block = root.find(sensor)
+    if block is None:
+        raise InputError(f"calibration XML has no <{sensor}> element.", source=src)
+    vals = {}
+    for key in ("focal_length_x", "focal_length_y", "principal_point_x", "principal_point_y"):
+        el = block.find(key)
+        try:
+            vals[key] = float(el.text or "") if el is not None else None
+        except ValueError:
+            vals[key] = None
+        if vals[key] is None:
+            raise InputError(f"<{sensor}> has no numeric <{key}>.", source=src)
+    cx, cy = float(vals["principal_point_x"] or 0), float(vals["principal_point_y"] or 0)
+    width = 640 if cx < 640 else int(np.ceil(2 * cx))
+    height = 480 if cy < 480 else int(np.ceil(2 * cy))
+    return CameraIntrinsics(
+        fx=float(vals["focal_length_x"] or 0),
+        fy=float(vals["focal_length_y"] or 0),
+        cx=cx,
+        cy=cy,
+        width=width,
+        height=height,
+    )

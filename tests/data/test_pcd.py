@@ -1,0 +1,387 @@
+"""PCD reader/writer and the LZF codec: real files, Open3D cross-checks, round trips, bad input."""
+
+from __future__ import annotations
+
+import re
+import struct
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mvrec.data.pcd import lzf_compress, lzf_decompress, read_pcd, write_pcd
+from mvrec.errors import InputError
+from mvrec.geometry.mesh import PointCloud
+
+OSD = ["test0", "test16", "test24", "test31", "test43", "test50", "test55", "test58"]
+GRABBER = ["frame_20121214T142255.814212", "frame_20121214T142256.068683", "frame_20121214T142256.332395"]
+
+
+def _o3d_points(path: Path) -> np.ndarray:
+    import open3d as o3d
+
+    return np.asarray(o3d.io.read_point_cloud(str(path), remove_nan_points=True).points)
+
+
+# ------------------------------------------------------------------------------------ LZF
+def test_lzf_known_stream():
+    # literal "abc", then a back-reference of length 6 at distance 3 (overlapping copy)
+    stream = bytes([2]) + b"abc" + bytes([(4 << 5) | 0, 2])
+    assert lzf_decompress(stream, 9) == b"abcabcabc"
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.binary(max_size=3000))
+def test_lzf_round_trip_random(data):
+    assert lzf_decompress(lzf_compress(data), len(data)) == data
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(st.tuples(st.binary(min_size=1, max_size=8), st.integers(1, 400)), max_size=12),
+    st.integers(1, 9),
+)
+def test_lzf_round_trip_repetitive(chunks, distance):
+    data = b"".join(c * k for c, k in chunks)
+    comp = lzf_compress(data, distance=distance)
+    assert lzf_decompress(comp, len(data)) == data
+
+
+def test_lzf_compresses_runs():
+    data = np.full(100_000, np.nan, np.float32).tobytes()
+    assert len(lzf_compress(data)) < len(data) / 50
+
+
+def test_lzf_corrupt_reference():
+    with pytest.raises(InputError, match="before the start"):
+        lzf_decompress(bytes([0x20, 0x05]), 3, source="x.pcd")
+
+
+def test_lzf_truncated_literal():
+    with pytest.raises(InputError, match="past the end"):
+        lzf_decompress(bytes([10]) + b"abc", 11)
+
+
+# ------------------------------------------------------------------------------- real data
+@pytest.mark.data
+@pytest.mark.parametrize("name", OSD)
+def test_osd_scenes(data_dir, name):
+    path = data_dir / "osd_mosd_subset" / "test" / f"{name}.pcd"
+    c = read_pcd(path)
+    if name in ("test43", "test58"):
+        assert not c.is_organized and c.points.ndim == 2
+        assert len(c) == {"test43": 170986, "test58": 186764}[name]
+    else:
+        assert c.shape == (480, 640)
+    fm = c.finite_mask
+    z = c.points[..., 2][fm]
+    assert 0.3 < np.median(z) < 2.0
+    label = c.fields["label"]
+    assert label.dtype == np.uint32 and label.shape == c.shape
+    assert np.all(label[~fm] == 0) and np.all(label[fm] > 0)  # label 0 = NaN point
+    assert c.colors is not None and c.colors[fm].mean() > 50
+    if name == "test43":  # cross-check with Open3D (once: it is slow)
+        np.testing.assert_array_equal(_o3d_points(path), c.points[fm])
+
+
+@pytest.mark.data
+def test_osd_label_count(data_dir):
+    c = read_pcd(data_dir / "osd_mosd_subset" / "test" / "test55.pcd")
+    labels = np.unique(c.fields["label"])  # PROVENANCE's 23 include 0 (the NaN points)
+    assert len(labels) == 23 and labels[0] == 0
+    assert set(labels[(labels >= 1) & (labels < 10)].tolist()) == set(range(1, 8))
+
+
+@pytest.mark.data
+@pytest.mark.parametrize("frame", GRABBER)
+def test_grabber_pcd_matches_depth_tiff(data_dir, frame):
+    import cv2
+
+    root = data_dir / "pcl_kinect_frames" / "grabber_sequence"
+    c = read_pcd(root / "pcd" / f"{frame}.pcd")
+    assert c.shape == (480, 640)
+    np.testing.assert_array_equal(c.viewpoint, [0, 0, 0, 0, 1, 0, 0])
+    depth_mm = cv2.imread(str(root / "tiff" / f"{frame}_depth.tiff"), cv2.IMREAD_UNCHANGED)
+    z_mm = c.points[..., 2] * 1000.0
+    both = np.isfinite(z_mm) & (depth_mm > 0)
+    assert both.sum() > 250_000
+    assert np.median(np.abs(z_mm[both] - depth_mm[both])) < 0.01
+    assert np.all(np.isfinite(z_mm) == (depth_mm > 0))
+    assert np.all(c.fields["alpha"] == 255)
+    rgb = cv2.imread(str(root / "tiff" / f"{frame}_rgb.tiff"))[:, :, ::-1]
+    assert np.mean(np.abs(rgb.astype(int) - c.colors.astype(int))) < 2.0
+
+
+@pytest.mark.data
+@pytest.mark.parametrize("data", ["binary_compressed", "ascii"])
+def test_real_cloud_round_trip(data_dir, tmp_path, data):
+    c = read_pcd(data_dir / "pcl_kinect_frames" / "grabber_sequence" / "pcd" / f"{GRABBER[0]}.pcd")
+    write_pcd(tmp_path / "g.pcd", c, data=data)
+    _assert_same(c, read_pcd(tmp_path / "g.pcd"))
+
+
+@pytest.mark.data
+def test_pcl_kinect_frames(data_dir):
+    root = data_dir / "pcl_kinect_frames"
+    for k in range(1, 6):
+        c = read_pcd(root / "pairwise_room" / f"capture000{k}.pcd")
+        n = int(c.finite_mask.sum())
+        assert c.shape == (480, 640) and 244_000 <= n <= 250_000 and c.colors is None
+        z = c.points[..., 2][c.finite_mask]
+        assert z.min() > 1.3 and z.max() < 3.8
+    mug = read_pcd(root / "table_scene_mug" / "table_scene_mug_stereo_textured.pcd")
+    assert mug.shape == (480, 640) and int(mug.finite_mask.sum()) == 209_280
+    assert mug.colors[mug.finite_mask].std() > 10
+    assert np.all(mug.fields["alpha"][mug.finite_mask] == 255)  # PCL's alpha fix
+    person = read_pcd(root / "template_alignment" / "person.pcd")
+    assert person.shape == (480, 640)
+    np.testing.assert_array_equal(
+        _o3d_points(root / "template_alignment" / "person.pcd"), person.finite().points
+    )
+
+
+@pytest.mark.data
+@pytest.mark.parametrize("k", range(6))
+def test_ascii_templates_with_padding(data_dir, k):
+    path = data_dir / "pcl_kinect_frames" / "template_alignment" / f"object_template_{k}.pcd"
+    c = read_pcd(path)
+    assert c.points.ndim == 2 and 1159 <= len(c) <= 1552
+    assert "_" not in c.fields and c.colors is None
+    np.testing.assert_allclose(_o3d_points(path), c.points, atol=1e-6)
+
+
+@pytest.mark.data
+def test_milk_recognition(data_dir):
+    root = data_dir / "pcl_milk_recognition"
+    model = read_pcd(root / "milk_model.pcd")
+    assert model.points.shape == (12575, 3) and model.finite_mask.all()
+    assert model.points[:, 2].min() > -0.9 and model.points[:, 2].max() < -0.6
+    scene = read_pcd(root / "milk_cartoon_all_small_clorox.pcd")
+    assert scene.shape == (480, 640) and int(scene.finite_mask.sum()) == 241_407
+    fm = scene.finite_mask
+    assert np.all(scene.fields["alpha"][fm] == 255)
+    assert scene.colors[fm].mean() > 30 and scene.colors[fm].std() > 20
+    seg = read_pcd(root / "milk_scene_segment.pcd")
+    seg_c = read_pcd(root / "milk_scene_segment_color.pcd")
+    assert seg.points.shape == (13704, 3)
+    np.testing.assert_array_equal(seg.points, seg_c.points)
+    assert np.all(seg_c.fields["alpha"] == 255) and seg_c.colors.std() > 10
+    # the model's stored colour is uniform pure blue (Open3D reads the same)
+    np.testing.assert_array_equal(np.unique(model.colors.reshape(-1, 3), axis=0), [[0, 0, 255]])
+    np.testing.assert_array_equal(_o3d_points(root / "milk_model.pcd"), model.points)
+
+
+# ------------------------------------------------------------------------------ round trips
+def _cloud(rng, organised: bool, *, alpha: bool = True) -> PointCloud:
+    lead = (6, 7) if organised else (40,)
+    pts = rng.normal(size=(*lead, 3)).astype(np.float32).astype(np.float64)
+    pts[rng.random(lead) < 0.2] = np.nan
+    fields = {
+        "label": rng.integers(0, 50, lead).astype(np.uint32),
+        "intensity": rng.random(lead).astype(np.float32),
+        "hist": rng.integers(-5, 5, (*lead, 4)).astype(np.int16),
+        "big": rng.integers(0, 2**40, lead).astype(np.uint64),
+    }
+    if alpha:
+        fields["alpha"] = rng.integers(0, 256, lead).astype(np.uint8)
+    normals = rng.normal(size=(*lead, 3)).astype(np.float32).astype(np.float64)
+    return PointCloud(
+        points=pts,
+        colors=rng.integers(0, 256, (*lead, 3)).astype(np.uint8),
+        normals=normals,
+        fields=fields,
+        viewpoint=np.array([1.0, 2.0, 3.0, 0.0, 1.0, 0.0, 0.0]),
+    )
+
+
+def _assert_same(a: PointCloud, b: PointCloud) -> None:
+    np.testing.assert_array_equal(a.points, b.points)  # NaN compare equal here
+    np.testing.assert_array_equal(a.normals, b.normals)
+    np.testing.assert_array_equal(a.colors, b.colors)
+    np.testing.assert_array_equal(a.viewpoint, b.viewpoint)
+    assert set(a.fields) == set(b.fields)
+    for k in a.fields:
+        assert a.fields[k].dtype == b.fields[k].dtype, k
+        np.testing.assert_array_equal(a.fields[k], b.fields[k])
+
+
+@pytest.mark.parametrize("data", ["binary_compressed", "binary", "ascii"])
+@pytest.mark.parametrize("organised", [True, False])
+def test_round_trip(tmp_path, rng, data, organised):
+    c = _cloud(rng, organised)
+    path = tmp_path / "c.pcd"
+    write_pcd(path, c, data=data)
+    back = read_pcd(path)
+    assert back.is_organized == organised
+    _assert_same(c, back)
+
+
+def test_round_trip_float64_points(tmp_path, rng):
+    c = PointCloud(points=rng.normal(size=(30, 3)))
+    write_pcd(tmp_path / "c.pcd", c, points_dtype="float64")
+    np.testing.assert_array_equal(read_pcd(tmp_path / "c.pcd").points, c.points)
+
+
+def test_round_trip_rgb_without_alpha(tmp_path, rng):
+    c = _cloud(rng, False, alpha=False)
+    write_pcd(tmp_path / "c.pcd", c)
+    assert b"rgb" in (tmp_path / "c.pcd").read_bytes()[:300]
+    back = read_pcd(tmp_path / "c.pcd")
+    np.testing.assert_array_equal(back.colors, c.colors)
+    assert "alpha" not in back.fields
+
+
+@pytest.mark.parametrize("data", ["binary_compressed", "binary", "ascii"])
+def test_open3d_reads_what_we_write(tmp_path, rng, data):
+    import open3d as o3d
+
+    lead = (20, 30)
+    pts = rng.normal(size=(*lead, 3)).astype(np.float32).astype(np.float64)
+    pts[:6] = np.nan  # long NaN runs: the compressor emits overlapping back-references
+    colors = rng.integers(0, 256, (*lead, 3)).astype(np.uint8)
+    colors[10:] = (200, 100, 50)
+    c = PointCloud(points=pts, colors=colors)
+    path = tmp_path / "c.pcd"
+    write_pcd(path, c, data=data)
+    if data == "binary_compressed":
+        assert path.stat().st_size < 0.8 * (20 * 30 * 16)
+    o = o3d.io.read_point_cloud(str(path), remove_nan_points=True)
+    f = c.finite()
+    np.testing.assert_allclose(np.asarray(o.points), f.points, atol=1e-6)
+    np.testing.assert_allclose(np.asarray(o.colors) * 255, f.colors, atol=0.51)
+
+
+def test_reads_open3d_output(tmp_path, rng):
+    import open3d as o3d
+
+    pts = rng.normal(size=(50, 3))
+    o = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+    o.colors = o3d.utility.Vector3dVector(rng.integers(0, 256, (50, 3)) / 255.0)
+    for compressed in (False, True):
+        path = tmp_path / f"o3d_{compressed}.pcd"
+        o3d.io.write_point_cloud(str(path), o, write_ascii=False, compressed=compressed)
+        c = read_pcd(path)
+        np.testing.assert_allclose(c.points, pts, atol=1e-6)
+        np.testing.assert_allclose(c.colors, np.asarray(o.colors) * 255, atol=0.51)
+
+
+def test_pcd_v05_header(tmp_path):
+    path = tmp_path / "old.pcd"
+    path.write_text(
+        "VERSION .5\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 2\nDATA ascii\n1 2 3\n4 5 nan\n"
+    )
+    c = read_pcd(path)
+    assert c.points.shape == (2, 3) and np.isnan(c.points[1, 2])
+    np.testing.assert_array_equal(c.viewpoint, [0, 0, 0, 1, 0, 0, 0])
+
+
+def test_ascii_packed_float_rgb(tmp_path):
+    # PCL writes float rgb in ascii as the uint32 bits; other writers as the float value
+    bits = np.array([0xFF102030], np.uint32)
+    as_float = repr(float(bits.view(np.float32)[0]))
+    path = tmp_path / "rgb.pcd"
+    path.write_text(
+        "VERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\nWIDTH 2\nHEIGHT 1\n"
+        f"POINTS 2\nDATA ascii\n0 0 1 {int(bits[0])}\n0 0 2 {as_float}\n"
+    )
+    c = read_pcd(path)
+    np.testing.assert_array_equal(c.colors, [[0x10, 0x20, 0x30], [0x10, 0x20, 0x30]])
+
+
+# ------------------------------------------------------------------------------- bad input
+_HEAD = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH {w}\nHEIGHT 1\nPOINTS {n}\nDATA {d}\n"
+
+
+def _raises(path: Path, pattern: str) -> None:
+    with pytest.raises(InputError, match=re.escape(str(path)) + ".*" + pattern):
+        read_pcd(path)
+
+
+def test_bad_missing_key(tmp_path):
+    p = tmp_path / "nokey.pcd"
+    p.write_text("VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nCOUNT 1 1 1\nWIDTH 1\nPOINTS 1\nDATA ascii\n1 2 3\n")
+    _raises(p, "missing the required key.*TYPE")
+
+
+def test_bad_no_points_or_width(tmp_path):
+    p = tmp_path / "nopoints.pcd"
+    p.write_text("VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nDATA ascii\n1 2 3\n")
+    _raises(p, "POINTS")
+
+
+def test_bad_unknown_type(tmp_path):
+    p = tmp_path / "type.pcd"
+    p.write_text(_HEAD.format(w=1, n=1, d="ascii").replace("TYPE F F F", "TYPE F F Q") + "1 2 3\n")
+    _raises(p, "TYPE Q")
+
+
+def test_bad_unknown_size(tmp_path):
+    p = tmp_path / "size.pcd"
+    p.write_text(_HEAD.format(w=1, n=1, d="ascii").replace("SIZE 4 4 4", "SIZE 4 4 3") + "1 2 3\n")
+    _raises(p, "SIZE 3")
+
+
+def test_bad_points_not_width_height(tmp_path):
+    p = tmp_path / "count.pcd"
+    p.write_text(_HEAD.format(w=2, n=3, d="ascii") + "1 2 3\n4 5 6\n7 8 9\n")
+    _raises(p, "POINTS 3 does not equal WIDTH")
+
+
+def test_bad_truncated_header(tmp_path):
+    p = tmp_path / "head.pcd"
+    p.write_text("VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\n")
+    _raises(p, "ends before a DATA line")
+
+
+def test_bad_short_binary(tmp_path):
+    p = tmp_path / "short.pcd"
+    p.write_bytes(_HEAD.format(w=4, n=4, d="binary").encode() + np.zeros(10, np.float32).tobytes())
+    _raises(p, "truncated")
+
+
+def test_bad_short_ascii(tmp_path):
+    p = tmp_path / "shortascii.pcd"
+    p.write_text(_HEAD.format(w=3, n=3, d="ascii") + "1 2 3\n")
+    _raises(p, "3 point lines|1 point lines")
+
+
+def test_bad_truncated_compressed(tmp_path, rng):
+    good = tmp_path / "good.pcd"
+    write_pcd(good, PointCloud(points=rng.normal(size=(100, 3))))
+    raw = good.read_bytes()
+    p = tmp_path / "cut.pcd"
+    p.write_bytes(raw[:-50])
+    _raises(p, "truncated")
+
+
+def test_bad_corrupt_lzf(tmp_path):
+    head = _HEAD.format(w=2, n=2, d="binary_compressed").encode()
+    stream = bytes([0x20, 0x30]) + b"\x00" * 30  # a back-reference before the start of the data
+    p = tmp_path / "corrupt.pcd"
+    p.write_bytes(head + struct.pack("<II", len(stream), 24) + stream)
+    _raises(p, "corrupt LZF")
+
+
+def test_bad_declared_size(tmp_path):
+    head = _HEAD.format(w=2, n=2, d="binary_compressed").encode()
+    stream = lzf_compress(b"\x00" * 20)
+    p = tmp_path / "usize.pcd"
+    p.write_bytes(head + struct.pack("<II", len(stream), 20) + stream)
+    _raises(p, "declares 20 uncompressed bytes")
+
+
+def test_bad_no_xyz(tmp_path):
+    p = tmp_path / "noxyz.pcd"
+    p.write_text(_HEAD.format(w=1, n=1, d="ascii").replace("FIELDS x y z", "FIELDS a b c") + "1 2 3\n")
+    _raises(p, "no 'x' field")
+
+
+def test_bad_missing_file(tmp_path):
+    _raises(tmp_path / "nothere.pcd", "cannot read")
+
+
+def test_write_bad_encoding(tmp_path, rng):
+    with pytest.raises(InputError, match="data must be"):
+        write_pcd(tmp_path / "x.pcd", PointCloud(points=rng.normal(size=(3, 3))), data="zip")  # type: ignore[arg-type]

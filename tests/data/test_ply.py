@@ -1,0 +1,242 @@
+"""PLY reader/writer: bunny scans (organised range grids), reconstruction meshes, round trips."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+from mvrec.data.meshes import read_mesh, write_mesh
+from mvrec.data.ply import read_ply, read_ply_cloud, read_ply_mesh, write_ply
+from mvrec.errors import InputError
+from mvrec.geometry.mesh import PointCloud, TriangleMesh
+
+SCANS = {
+    "bun000": 40256,
+    "bun045": 40097,
+    "bun090": 30379,
+    "bun180": 40251,
+    "bun270": 31701,
+    "bun315": 35336,
+    "chin": 37738,
+    "ear_back": 32193,
+    "top2": 38298,
+    "top3": 36023,
+}
+MESHES = {
+    "bun_zipper": (35947, 69451),
+    "bun_zipper_res2": (8171, None),
+    "bun_zipper_res3": (1889, None),
+    "bun_zipper_res4": (453, None),
+}
+
+
+@pytest.mark.data
+@pytest.mark.parametrize("name", sorted(SCANS))
+def test_bunny_scans_organised(data_dir, name):
+    c = read_ply(data_dir / "stanford_bunny_scans" / "data" / f"{name}.ply")
+    assert isinstance(c, PointCloud)
+    assert c.shape == (400, 512)
+    assert int(c.finite_mask.sum()) == SCANS[name]
+    if name == "bun000":
+        # grid neighbours are ~0.5–0.8 mm apart in both directions: row-major, num_cols wide
+        p = c.points
+        h = np.nanmedian(np.linalg.norm(p[:, 1:] - p[:, :-1], axis=-1))
+        v = np.nanmedian(np.linalg.norm(p[1:] - p[:-1], axis=-1))
+        assert 0.0003 < h < 0.001 and 0.0003 < v < 0.001
+        import open3d as o3d
+
+        o = np.asarray(
+            o3d.io.read_point_cloud(str(data_dir / "stanford_bunny_scans" / "data" / "bun000.ply")).points
+        )
+        np.testing.assert_allclose(np.sort(o, axis=0), np.sort(c.finite().points, axis=0), atol=1e-6)
+
+
+@pytest.mark.data
+@pytest.mark.parametrize("name", sorted(MESHES))
+def test_bunny_meshes(data_dir, name):
+    path = data_dir / "stanford_bunny_scans" / "reconstruction" / f"{name}.ply"
+    m = read_ply(path)
+    assert isinstance(m, TriangleMesh)
+    nv, nt = MESHES[name]
+    assert m.n_vertices == nv
+    if nt is not None:
+        assert m.n_triangles == nt
+    assert np.all((m.extent > 0.11) & (m.extent < 0.16))  # metres
+    cloud = read_ply_cloud(path)
+    assert set(cloud.fields) == {"confidence", "intensity"}
+    if name == "bun_zipper_res4":
+        import open3d as o3d
+
+        o = o3d.io.read_triangle_mesh(str(path))
+        np.testing.assert_allclose(np.asarray(o.vertices), m.vertices, atol=1e-6)
+        np.testing.assert_array_equal(np.asarray(o.triangles), m.triangles)
+
+
+def _mesh(rng, *, textured: bool) -> TriangleMesh:
+    v = rng.normal(size=(12, 3))
+    f = rng.integers(0, 12, (20, 3))
+    if textured:
+        return TriangleMesh(
+            vertices=v,
+            triangles=f,
+            triangle_uvs=rng.integers(0, 64, (20, 3, 2)) / 64.0,
+            texture=rng.integers(0, 256, (8, 16, 3)).astype(np.uint8),
+        )
+    return TriangleMesh(vertices=v, triangles=f, vertex_colors=rng.integers(0, 256, (12, 3)) / 255.0)
+
+
+@pytest.mark.parametrize("binary", [True, False])
+@pytest.mark.parametrize("textured", [True, False])
+def test_mesh_round_trip(tmp_path, rng, binary, textured):
+    m = _mesh(rng, textured=textured)
+    write_ply(tmp_path / "m.ply", m, binary=binary)
+    back = read_ply_mesh(tmp_path / "m.ply")
+    np.testing.assert_array_equal(back.vertices, m.vertices)
+    np.testing.assert_array_equal(back.triangles, m.triangles)
+    if textured:
+        np.testing.assert_allclose(back.triangle_uvs, m.triangle_uvs, atol=1e-7)
+        np.testing.assert_array_equal(back.texture, m.texture)
+    else:
+        np.testing.assert_allclose(back.vertex_colors, m.vertex_colors, atol=1e-12)
+
+
+@pytest.mark.parametrize("binary", [True, False])
+@pytest.mark.parametrize("organised", [True, False])
+def test_cloud_round_trip(tmp_path, rng, binary, organised):
+    lead = (5, 9) if organised else (30,)
+    pts = rng.normal(size=(*lead, 3))
+    pts[rng.random(lead) < 0.3] = np.nan
+    c = PointCloud(
+        points=pts,
+        colors=rng.integers(0, 256, (*lead, 3)).astype(np.uint8),
+        normals=rng.normal(size=(*lead, 3)),
+        fields={
+            "confidence": rng.random(lead).astype(np.float32),
+            "tag": rng.integers(0, 9, lead).astype(np.int32),
+        },
+    )
+    write_ply(tmp_path / "c.ply", c, binary=binary)
+    back = read_ply(tmp_path / "c.ply")
+    assert isinstance(back, PointCloud) and back.shape == c.shape
+    np.testing.assert_array_equal(back.points, c.points)
+    fm = c.finite_mask
+    np.testing.assert_array_equal(back.normals[fm], c.normals[fm])
+    np.testing.assert_array_equal(back.colors[fm], c.colors[fm])
+    for k in c.fields:
+        np.testing.assert_array_equal(back.fields[k][fm], c.fields[k][fm])
+
+
+def test_open3d_reads_our_mesh(tmp_path, rng):
+    import open3d as o3d
+
+    m = _mesh(rng, textured=False)
+    write_ply(tmp_path / "m.ply", m)
+    o = o3d.io.read_triangle_mesh(str(tmp_path / "m.ply"))
+    np.testing.assert_allclose(np.asarray(o.vertices), m.vertices)
+    np.testing.assert_array_equal(np.asarray(o.triangles), m.triangles)
+
+
+def test_big_endian_quads_and_vertex_uv(tmp_path):
+    v = np.array([[0, 0, 0, 0, 0], [1, 0, 0, 1, 0], [1, 1, 0, 1, 1], [0, 1, 0, 0, 1]], ">f4")
+    head = (
+        b"ply\nformat binary_big_endian 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+        b"property float z\nproperty float s\nproperty float t\nelement face 2\n"
+        b"property list uchar int vertex_index\nend_header\n"
+    )
+    faces = (
+        bytes([4])
+        + np.array([0, 1, 2, 3], ">i4").tobytes()
+        + bytes([3])
+        + np.array([0, 1, 2], ">i4").tobytes()
+    )
+    p = tmp_path / "be.ply"
+    p.write_bytes(head + v.tobytes() + faces)
+    m = read_ply_mesh(p)
+    np.testing.assert_array_equal(m.triangles, [[0, 1, 2], [0, 2, 3], [0, 1, 2]])
+    np.testing.assert_array_equal(m.triangle_uvs[1], [[0, 0], [1, 1], [0, 1]])
+
+
+def test_ascii_mixed_polygons(tmp_path):
+    p = tmp_path / "mix.ply"
+    p.write_text(
+        "ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\nproperty float y\nproperty float z\n"
+        "element face 2\nproperty list uchar int vertex_indices\nend_header\n"
+        "0 0 0\n1 0 0\n1 1 0\n0 1 0\n2 2 0\n4 0 1 2 3\n3 1 4 2\n"
+    )
+    m = read_mesh(p)
+    np.testing.assert_array_equal(m.triangles, [[0, 1, 2], [0, 2, 3], [1, 4, 2]])
+
+
+def test_write_mesh_dispatch(tmp_path, rng):
+    m = _mesh(rng, textured=False)
+    for suffix in (".ply", ".obj"):
+        write_mesh(tmp_path / f"m{suffix}", m)
+        np.testing.assert_array_equal(read_mesh(tmp_path / f"m{suffix}").triangles, m.triangles)
+    with pytest.raises(InputError, match=r"m\.stl.*unknown mesh file type"):
+        read_mesh(tmp_path / "m.stl")
+    with pytest.raises(InputError, match=r"m\.off.*unknown mesh file type"):
+        write_mesh(tmp_path / "m.off", m)
+
+
+def test_bad_not_ply(tmp_path):
+    p = tmp_path / "bad.ply"
+    p.write_text("solid cube\n")
+    with pytest.raises(InputError, match=re.escape(str(p)) + ".*not a PLY file"):
+        read_ply(p)
+
+
+def test_bad_truncated_binary(tmp_path, rng):
+    write_ply(tmp_path / "ok.ply", _mesh(rng, textured=False))
+    p = tmp_path / "cut.ply"
+    p.write_bytes((tmp_path / "ok.ply").read_bytes()[:-30])
+    with pytest.raises(InputError, match=re.escape(str(p)) + ".*truncated"):
+        read_ply(p)
+
+
+def test_bad_truncated_ascii(tmp_path):
+    p = tmp_path / "cut.ply"
+    p.write_text(
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n"
+    )
+    with pytest.raises(InputError, match=re.escape(str(p)) + ".*truncated"):
+        read_ply(p)
+
+
+def test_bad_face_index(tmp_path):
+    p = tmp_path / "idx.ply"
+    p.write_text(
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+        "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n"
+    )
+    with pytest.raises(InputError, match=re.escape(str(p)) + ".*3 vertices"):
+        read_ply_mesh(p)
+
+
+def test_bad_cloud_as_mesh(tmp_path):
+    p = tmp_path / "pts.ply"
+    p.write_text(
+        "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n"
+    )
+    with pytest.raises(InputError, match=re.escape(str(p)) + ".*no faces"):
+        read_ply_mesh(p)
+
+
+def test_int64_field_and_missing_texture(tmp_path, rng):
+    c = PointCloud(points=rng.normal(size=(5, 3)), fields={"label": np.arange(5, dtype=np.int64)})
+    write_ply(tmp_path / "c.ply", c)
+    back = read_ply_cloud(tmp_path / "c.ply")
+    np.testing.assert_array_equal(back.fields["label"], np.arange(5))
+    big = PointCloud(points=rng.normal(size=(1, 3)), fields={"id": np.array([2**40], np.int64)})
+    with pytest.raises(InputError, match="32-bit"):
+        write_ply(tmp_path / "big.ply", big)
+    p = tmp_path / "tex.ply"
+    p.write_text(
+        "ply\nformat ascii 1.0\ncomment TextureFile gone.png\nelement vertex 3\nproperty float x\n"
+        "property float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+        "property list uchar float texcoord\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2 6 0 0 1 0 0 1\n"
+    )
+    with pytest.warns(UserWarning, match=r"gone\.png"):
+        m = read_ply_mesh(p)
+    assert m.texture is None and m.triangle_uvs.shape == (1, 3, 2)

@@ -1,0 +1,153 @@
+"""RGB-D sample encodings: TUM / SUN / NYU depth, Redwood logs, Open3D camera JSON, PCL calib XML."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+from mvrec.data.rgbd_formats import (
+    _read_depth_scaled,
+    read_camera_json,
+    read_depth_nyu,
+    read_depth_sun,
+    read_depth_tum,
+    read_pcl_calib_xml,
+    read_pnm,
+    read_redwood_log,
+    read_rgbd_match,
+    write_redwood_log,
+)
+from mvrec.errors import InputError
+
+
+@pytest.mark.data
+@pytest.mark.parametrize(
+    ("reader", "name", "median"),
+    [
+        (read_depth_tum, "TUM_depth.png", 2.4),
+        (read_depth_sun, "SUN_depth.png", 2.7),
+        (read_depth_nyu, "NYU_depth.pgm", 3.3),
+    ],
+)
+def test_real_single_frames(data_dir, reader, name, median):
+    d = reader(data_dir / "open3d_rgbd_samples" / "real_single_frames" / name)
+    assert d.shape == (480, 640) and d.dtype == np.float32
+    valid = d > 0
+    assert valid.mean() > 0.5 and np.all(d >= 0)
+    assert abs(float(np.median(d[valid])) - median) < 0.3
+    assert d[valid].max() < 12.0
+
+
+@pytest.mark.data
+def test_colour_frames(data_dir):
+    root = data_dir / "open3d_rgbd_samples" / "real_single_frames"
+    img = read_pnm(root / "NYU_color.ppm")
+    assert img.shape == (480, 640, 3) and img.dtype == np.uint8 and img.std() > 20
+    # same scene statistics as the JPEG/PNG frames: a real indoor image, not noise or black
+    assert 30 < img.mean() < 220
+
+
+@pytest.mark.data
+def test_redwood_sequence(data_dir):
+    root = data_dir / "open3d_rgbd_samples" / "synthetic_redwood_livingroom1_5frames"
+    traj = read_redwood_log(root / "trajectory.log")
+    odo = read_redwood_log(root / "odometry.log")
+    assert len(traj) == len(odo) == 5
+    np.testing.assert_allclose(odo[0][:3, 3], [2, 2, -0.3])
+    for T in traj:
+        np.testing.assert_allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-4)
+    for k in range(1, 5):  # relative motions agree within a few mm
+        rel_t = np.linalg.inv(traj[k - 1]) @ traj[k]
+        rel_o = np.linalg.inv(odo[k - 1]) @ odo[k]
+        assert np.linalg.norm(rel_t[:3, 3] - rel_o[:3, 3]) < 0.01
+    K = read_camera_json(root / "camera_primesense.json")
+    assert (K.fx, K.fy, K.cx, K.cy, K.width, K.height) == (525, 525, 319.5, 239.5, 640, 480)
+    pairs = read_rgbd_match(root / "rgbd.match")
+    assert len(pairs) == 5 and all(d.is_file() and c.is_file() for d, c in pairs)
+    depth = _read_depth_scaled(pairs[0][0], scale=1000.0)
+    assert depth.shape == (480, 640) and 0.5 < np.median(depth[depth > 0]) < 6
+
+
+@pytest.mark.data
+def test_pcl_calib_xml(data_dir):
+    for xml in sorted((data_dir / "pcl_kinect_frames" / "grabber_sequence" / "calib").glob("*.xml")):
+        for sensor in ("depth", "rgb"):
+            K = read_pcl_calib_xml(xml, sensor=sensor)
+            assert (K.fx, K.fy, K.cx, K.cy, K.width, K.height) == (525, 525, 320, 240, 640, 480)
+
+
+def test_redwood_round_trip(tmp_path, rng):
+    from scipy.spatial.transform import Rotation
+
+    poses = []
+    for _ in range(4):
+        T = np.eye(4)
+        T[:3, :3] = Rotation.random(random_state=rng.integers(1 << 31)).as_matrix()
+        T[:3, 3] = rng.normal(size=3)
+        poses.append(T)
+    write_redwood_log(tmp_path / "t.log", poses)
+    back = read_redwood_log(tmp_path / "t.log")
+    np.testing.assert_array_equal(np.array(back), np.array(poses))
+    assert (tmp_path / "t.log").read_text().splitlines()[5] == "1\t1\t2"
+
+
+def test_pgm_big_endian_and_comments(tmp_path):
+    vals = np.array([[1, 300], [65535, 0]], ">u2")
+    p = tmp_path / "a.pgm"
+    p.write_bytes(b"P5\n# comment\n2 2\n65535\n" + vals.tobytes())
+    np.testing.assert_array_equal(read_pnm(p), vals.astype(np.uint16))
+    q = tmp_path / "d.pgm"
+    q.write_bytes(b"P5 2 1 65535\n" + np.array([2047, 700], ">u2").tobytes())
+    d = read_depth_nyu(q)
+    np.testing.assert_allclose(d, [[0.0, 351.3 / (1092.5 - 700)]], rtol=1e-6)
+
+
+def test_bad_inputs(tmp_path):
+    p = tmp_path / "short.pgm"
+    p.write_bytes(b"P5 4 4 255\n" + b"\0" * 5)
+    with pytest.raises(InputError, match=re.escape(str(p)) + ".*truncated"):
+        read_pnm(p)
+    p = tmp_path / "bad.log"
+    p.write_text("0 0 1\n1 0 0 0\n")
+    with pytest.raises(InputError, match=re.escape(str(p)) + ".*blocks of 5 lines"):
+        read_redwood_log(p)
+    p = tmp_path / "cam.json"
+    p.write_text('{"width": 640, "height": 480}')
+    with pytest.raises(InputError, match=re.escape(str(p)) + ".*missing intrinsic_matrix"):
+        read_camera_json(p)
+    p = tmp_path / "calib.xml"
+    p.write_text("<rgb><focal_length_x>525</focal_length_x></rgb>")
+    with pytest.raises(InputError, match=re.escape(str(p)) + ".*no <depth>"):
+        read_pcl_calib_xml(p)
+    with pytest.raises(InputError, match=re.escape(str(p)) + ".*no numeric <focal_length_y>"):
+        read_pcl_calib_xml(p, sensor="rgb")
+    p = tmp_path / "colour.png"
+    import cv2
+
+    cv2.imwrite(str(p), np.zeros((3, 3, 3), np.uint8))
+    with pytest.raises(InputError, match=re.escape(str(p)) + ".*single-channel 16-bit"):
+        read_depth_tum(p)
+    with pytest.raises(InputError, match=re.escape(str(tmp_path / "none.png")) + ".*does not exist"):
+        read_depth_sun(tmp_path / "none.png")
+
+
+@pytest.mark.data
+@pytest.mark.parametrize("name", ["TUM", "SUN"])
+def test_depth_matches_open3d(data_dir, name):
+    import open3d as o3d
+
+    root = data_dir / "open3d_rgbd_samples" / "real_single_frames"
+    colour = o3d.io.read_image(str(root / f"{name}_color.{'jpg' if name == 'SUN' else 'png'}"))
+    raw = o3d.io.read_image(str(root / f"{name}_depth.png"))
+    make = {
+        "TUM": o3d.geometry.RGBDImage.create_from_tum_format,
+        "SUN": o3d.geometry.RGBDImage.create_from_sun_format,
+    }[name]
+    theirs = np.asarray(make(colour, raw, convert_rgb_to_intensity=False).depth)
+    ours = (read_depth_tum if name == "TUM" else read_depth_sun)(root / f"{name}_depth.png")
+    valid = theirs > 0  # Open3D also truncates far depth to 0
+    assert valid.mean() > 0.7
+    np.testing.assert_array_equal(ours[valid], theirs[valid])
+    assert np.all(ours[~valid & (ours > 0)] >= theirs.max() - 0.01)

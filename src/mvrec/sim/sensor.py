@@ -1,0 +1,314 @@
+"""Kinect-like RGB-D sensor model: depth noise, disparity quantisation, dropout, image noise.
+
+:func:`apply_sensor` turns an ideal rendered frame into what a structured-light sensor of the
+first Kinect / PrimeSense generation returns:
+
+1. **Range**: depth outside ``[min_range, max_range]`` is lost (0).
+2. **Depth discontinuities**: where the ideal disparity changes by more than
+   ``edge_disparity_threshold_px`` inside a 3 × 3 window, a band of ``edge_band_px`` pixels is
+   lost with probability ``edge_dropout_prob`` per pixel (pixels next to missing data count
+   as edges, so holes grow by the band).  Thresholding in disparity (not
+   depth) keeps a tilted floor intact at every distance, and the width of the projector's
+   shadow at a depth step is about the disparity step in pixels, which makes 1–2 px bands
+   the typical case.
+3. **Axial noise**: Gaussian, σ(z) = ``noise_a + noise_b · (z − noise_z0)²`` (Nguyen, Izadi and
+   Lovell 2012; DESIGN §5).  That σ was measured on a real Kinect and so includes the
+   quantisation below; when both are on and ``compensate_quantisation`` is set, the Gaussian
+   part is reduced to ``sqrt(max(σ² − q²/12, 0))`` (q the local depth step) so the total
+   spread still follows the formula.
+4. **Disparity quantisation**: d = b·f / z is rounded to ``disparity_step_px`` (1/8 px for the
+   Kinect) and converted back, which gives the sensor's characteristic depth layers, a step
+   of z²·step / (b·f): 3.2 mm at 1 m, 28 mm at 3 m with the defaults.
+5. **Image noise**: optional Gaussian blur of σ ``rgb_blur_sigma_px`` and additive Gaussian
+   noise of σ ``rgb_noise_sigma`` intensity levels per channel.
+
+Gaussian samples are drawn through an inverse-CDF table of 2¹⁶ quantiles from random 16-bit
+integers (8-bit for the image noise), which is several times faster than
+``Generator.standard_normal`` and exact up to the tails (cut at ±4.3σ, or ±2.9σ for images).
+
+Written by hand: no maintained library models Kinect depth noise.
+
+References
+----------
+C. V. Nguyen, S. Izadi, D. Lovell, "Modeling Kinect Sensor Noise for Improved 3D
+Reconstruction and Tracking", 3DIMPVT 2012 (σ_z = 1.2 mm + 1.9 mm·(z − 0.4 m)²).
+K. Konolige, P. Mihelich, "Technical description of Kinect calibration", ROS wiki
+``kinect_calibration/technical`` (baseline ≈ 7.5 cm, 1/8-pixel disparity).
+K. Khoshelham, S. O. Elberink, "Accuracy and resolution of Kinect depth data for indoor
+mapping applications", Sensors 12(2), 2012 (resolution falls with z², range 0.5–5 m).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from mvrec._checks import check_image
+from mvrec._typing import DepthImage, Image
+from mvrec.errors import ConfigError, InputError
+from mvrec.geometry import CameraIntrinsics
+
+__all__ = ["SensorModel", "apply_sensor", "depth_noise_sigma"]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SensorModel:
+    """Configuration of the simulated RGB-D sensor; the default is Kinect-like.
+
+    Every effect can be switched off; :meth:`ideal` switches off all of them.
+    """
+
+    depth_noise: bool = True
+    """Add Gaussian axial noise σ(z).  Default on."""
+    noise_a: float = 0.0012
+    """Constant term of σ(z), metres.  Default 1.2 mm (Nguyen et al. 2012, eq. 6; DESIGN §5)."""
+    noise_b: float = 0.0019
+    """Quadratic coefficient of σ(z), metres per m².  Default 1.9 mm/m² (Nguyen et al. 2012)."""
+    noise_z0: float = 0.4
+    """Distance of the quadratic's minimum, metres.  Default 0.4 m (Nguyen et al. 2012)."""
+
+    quantise: bool = True
+    """Quantise in disparity space.  Default on."""
+    baseline: float = 0.075
+    """Projector–camera baseline b, metres.  Default 0.075 m (Konolige & Mihelich, ROS wiki)."""
+    disparity_step_px: float = 0.125
+    """Disparity resolution, pixels.  Default 1/8 px (Konolige & Mihelich: 1/8-pixel matching)."""
+    focal_length_px: float = 525.0
+    """Focal length used for d = b·f/z when :func:`apply_sensor` gets no intrinsics, pixels.
+    Default 525 px (PrimeSense / Kinect registered depth, as in the PCL frames' calibration)."""
+    compensate_quantisation: bool = True
+    """Reduce the Gaussian part so noise plus quantisation follow σ(z) (the formula was measured
+    on a real, quantising sensor).  Default on."""
+
+    range_dropout: bool = True
+    """Lose depth outside [min_range, max_range].  Default on."""
+    min_range: float = 0.4
+    """Nearest measurable depth, metres.  Default 0.4 m (DESIGN §5; Kinect near limit)."""
+    max_range: float = 4.0
+    """Farthest returned depth, metres.  Default 4.0 m (Microsoft's Kinect v1 range; real
+    sensors return noisier data up to about 5–8 m, Khoshelham & Elberink 2012)."""
+
+    edge_dropout: bool = True
+    """Lose depth at discontinuities.  Default on."""
+    edge_disparity_threshold_px: float = 1.0
+    """Disparity range in a 3 × 3 window above which a pixel is at an edge, pixels.
+    Default 1 px (≈ a 2.6 cm step at 1 m, 11 cm at 2 m; mvrec's choice)."""
+    edge_band_px: int = 1
+    """Half-width of the band dilated around edge pixels, pixels (0 = edge pixels only).
+    Default 1, so the lost band is 1–2 px either side (DESIGN §5)."""
+    edge_dropout_prob: float = 0.7
+    """Probability that a band pixel is lost.  Default 0.7 (partly random, mvrec's choice)."""
+
+    rgb_noise: bool = True
+    """Add Gaussian intensity noise and blur.  Default on."""
+    rgb_noise_sigma: float = 2.0
+    """Standard deviation of the additive noise, intensity levels (0..255).  Default 2.0
+    (mvrec's choice, a well-lit webcam-class sensor)."""
+    rgb_blur_sigma_px: float = 0.5
+    """Gaussian blur σ, pixels; 0 = no blur.  Default 0.5 px (Kinect RGB is slightly soft)."""
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(f.default, bool):
+                if not isinstance(v, bool | np.bool_):
+                    raise ConfigError(f"SensorModel.{f.name} must be a bool; got {v!r}")
+                continue
+            if not isinstance(v, int | float | np.integer | np.floating) or not np.isfinite(v):
+                raise ConfigError(f"SensorModel.{f.name} must be a finite number; got {v!r}")
+        positive = ("baseline", "disparity_step_px", "focal_length_px", "max_range")
+        for name in positive:
+            if getattr(self, name) <= 0:
+                raise ConfigError(f"SensorModel.{name} must be > 0; got {getattr(self, name)}")
+        nonneg = (
+            "noise_a",
+            "noise_b",
+            "min_range",
+            "edge_disparity_threshold_px",
+            "rgb_noise_sigma",
+            "rgb_blur_sigma_px",
+        )
+        for name in nonneg:
+            if getattr(self, name) < 0:
+                raise ConfigError(f"SensorModel.{name} must be >= 0; got {getattr(self, name)}")
+        if self.min_range >= self.max_range:
+            raise ConfigError(
+                f"SensorModel.min_range ({self.min_range} m) must be below max_range ({self.max_range} m)"
+            )
+        if int(self.edge_band_px) != self.edge_band_px or self.edge_band_px < 0:
+            raise ConfigError(f"SensorModel.edge_band_px must be an int >= 0; got {self.edge_band_px}")
+        if not 0.0 <= self.edge_dropout_prob <= 1.0:
+            raise ConfigError(
+                f"SensorModel.edge_dropout_prob must lie in [0, 1]; got {self.edge_dropout_prob}"
+            )
+
+    @classmethod
+    def ideal(cls) -> SensorModel:
+        """Every effect off: :func:`apply_sensor` returns the input unchanged."""
+        return cls(
+            depth_noise=False, quantise=False, range_dropout=False, edge_dropout=False, rgb_noise=False
+        )
+
+    @classmethod
+    def kinect(cls) -> SensorModel:
+        """The default, Kinect v1-like model (named preset)."""
+        return cls()
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict of the fields (for JSON/TOML)."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> SensorModel:
+        """Inverse of :meth:`to_dict`; unknown keys are an error."""
+        known = {f.name for f in fields(cls)}
+        bad = sorted(set(d) - known)
+        if bad:
+            raise ConfigError(f"unknown SensorModel fields {bad}; known fields: {sorted(known)}")
+        return cls(**d)
+
+
+def depth_noise_sigma(z: ArrayLike, model: SensorModel | None = None) -> NDArray[np.float64]:
+    """Axial noise σ(z) = a + b·(z − z0)² in metres (Nguyen et al. 2012), for depth ``z`` in metres.
+
+    Examples
+    --------
+    >>> float(depth_noise_sigma(1.0).round(6))
+    0.001884
+    """
+    m = model or SensorModel()
+    z = np.asarray(z, dtype=np.float64)
+    return np.asarray(m.noise_a + m.noise_b * (z - m.noise_z0) ** 2)
+
+
+@lru_cache(maxsize=2)
+def _normal_quantiles(bits: int) -> NDArray[np.float32]:
+    """Standard normal quantiles at (k + ½)/2^bits, rescaled to unit variance."""
+    from scipy.special import ndtri
+
+    n = 2**bits
+    q = ndtri((np.arange(n) + 0.5) / n)
+    q /= q.std()
+    out = q.astype(np.float32)
+    out.setflags(write=False)
+    return out
+
+
+def _standard_normal16(rng: np.random.Generator, n: int) -> NDArray[np.float32]:
+    idx = np.frombuffer(rng.bytes(2 * n), dtype=np.uint16)
+    return _normal_quantiles(16)[idx]
+
+
+def apply_sensor(
+    rgb: ArrayLike | None,
+    depth: ArrayLike,
+    model: SensorModel,
+    *,
+    rng: np.random.Generator | int | None,
+    intrinsics: CameraIntrinsics | None = None,
+) -> tuple[Image | None, DepthImage]:
+    """Apply the sensor model to an ideal frame.
+
+    Parameters
+    ----------
+    rgb : (H, W, 3) uint8 or None
+        Ideal colour image; None for depth only.
+    depth : (H, W) float32
+        Ideal depth along the optical axis in metres, 0 = no surface.
+    model : SensorModel
+        What to apply (see the module docstring for the order).
+    rng : Generator, int or None
+        Randomness; the same seed gives the same output.
+    intrinsics : CameraIntrinsics, optional
+        Camera of the frame; its ``fx`` is the focal length in the disparity d = b·f/z.
+        Without it ``model.focal_length_px`` is used.
+
+    Returns
+    -------
+    rgb : (H, W, 3) uint8 or None
+        New array (the input is not modified).
+    depth : (H, W) float32
+        Metres, 0 = no data.
+
+    Raises
+    ------
+    InputError
+        On wrong shapes or dtypes, negative or non-finite depth, a model that is not a
+        :class:`SensorModel`, or intrinsics whose size does not match the images.
+    """
+    import cv2
+
+    if not isinstance(model, SensorModel):
+        raise InputError(f"model must be a SensorModel; got {type(model).__name__}")
+    d = check_image(depth, "depth", channels=None, dtype=np.float32)
+    if not np.all(np.isfinite(d)) or d.min(initial=0.0) < 0:
+        raise InputError("depth must be finite and ≥ 0 metres (0 = no data); got NaN, inf or negative values")
+    if rgb is not None:
+        img = check_image(rgb, "rgb", channels=3, dtype=np.uint8, size=d.shape)
+    if intrinsics is not None:
+        if not isinstance(intrinsics, CameraIntrinsics):
+            raise InputError(f"intrinsics must be a CameraIntrinsics; got {type(intrinsics).__name__}")
+        if intrinsics.shape != d.shape:
+            raise InputError(f"intrinsics are for {intrinsics.shape} (H, W) images; depth is {d.shape}")
+        f = intrinsics.fx
+    else:
+        f = model.focal_length_px
+    gen = np.random.default_rng(rng)
+    bf = np.float32(model.baseline * f)
+
+    valid = d > 0
+    lost = np.zeros(d.shape, dtype=bool)
+    if model.range_dropout:
+        lost |= valid & ((d < model.min_range) | (d > model.max_range))
+    if model.edge_dropout:
+        disp = np.zeros(d.shape, dtype=np.float32)
+        np.divide(bf, d, out=disp, where=valid)
+        kernel = np.ones((3, 3), np.uint8)
+        spread = cv2.dilate(disp, kernel) - cv2.erode(disp, kernel)
+        edge = (spread > model.edge_disparity_threshold_px).astype(np.uint8)
+        if model.edge_band_px > 0:
+            k = 2 * int(model.edge_band_px) + 1
+            edge = np.asarray(cv2.dilate(edge, np.ones((k, k), np.uint8)), dtype=np.uint8)
+        band = (edge > 0) & valid
+        idx = np.flatnonzero(band)
+        drop = np.frombuffer(gen.bytes(2 * len(idx)), dtype=np.uint16) < model.edge_dropout_prob * 65536
+        lost.flat[idx[drop]] = True
+
+    out = d.copy()
+    flat = out.reshape(-1)  # a view
+    keep = np.flatnonzero(valid & ~lost)
+    if len(keep) and (model.depth_noise or model.quantise):
+        z = flat[keep]
+        if model.depth_noise:
+            sigma = model.noise_a + model.noise_b * np.square(z - np.float32(model.noise_z0))
+            if model.quantise and model.compensate_quantisation:
+                q = np.square(z) * np.float32(
+                    model.disparity_step_px / bf
+                )  # local depth step, eq. in docstring
+                sigma = np.sqrt(np.maximum(np.square(sigma) - np.square(q) / 12.0, 0.0))
+            z = z + sigma.astype(np.float32) * _standard_normal16(gen, len(keep))
+        if model.quantise:
+            inv_step = np.float32(1.0 / model.disparity_step_px)
+            levels = np.rint(bf * inv_step / np.maximum(z, np.float32(1e-6)))  # disparity in steps
+            z = bf * inv_step / np.maximum(levels, np.float32(1.0))
+        flat[keep] = np.maximum(z, 0.0)
+    out[lost] = 0.0
+
+    rgb_out: Image | None = None
+    if rgb is not None:
+        if model.rgb_noise and (model.rgb_noise_sigma > 0 or model.rgb_blur_sigma_px > 0):
+            work = img
+            if model.rgb_blur_sigma_px > 0:
+                work = cv2.GaussianBlur(img, (0, 0), model.rgb_blur_sigma_px)
+            if model.rgb_noise_sigma > 0:
+                lut = np.rint(_normal_quantiles(8) * model.rgb_noise_sigma).astype(np.int16)
+                noise = np.take(lut, np.frombuffer(gen.bytes(work.size), dtype=np.uint8)).reshape(work.shape)
+                work = cv2.add(work, noise, dtype=cv2.CV_8U)  # saturating
+            rgb_out = np.ascontiguousarray(work)
+        else:
+            rgb_out = img.copy()
+    return rgb_out, out

@@ -1,0 +1,257 @@
+"""Scene composer: placements without interpenetration, support relations, events."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from mvrec.data import ObjectModel, SceneEvent
+from mvrec.errors import InputError
+from mvrec.geometry import TriangleMesh, yaw_transform
+from mvrec.sim.scene import (
+    Placement,
+    SupportRelation,
+    World,
+    add_object,
+    compose_floor,
+    compose_tabletop,
+    footprint,
+    footprint_distance,
+    make_floor,
+    move_object,
+    remove_object,
+    with_event,
+)
+
+
+def _box_mesh(sx: float, sy: float, sz: float, z0: float = 0.0) -> TriangleMesh:
+    x, y = sx / 2, sy / 2
+    v = np.array(
+        [
+            [-x, -y, z0],
+            [x, -y, z0],
+            [x, y, z0],
+            [-x, y, z0],
+            [-x, -y, z0 + sz],
+            [x, -y, z0 + sz],
+            [x, y, z0 + sz],
+            [-x, y, z0 + sz],
+        ]
+    )
+    f = [
+        [0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4],
+        [1, 2, 6], [1, 6, 5], [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7],
+    ]  # fmt: skip
+    return TriangleMesh(vertices=v, triangles=np.array(f))
+
+
+def _cylinder_mesh(r: float, h: float, n: int = 24) -> TriangleMesh:
+    a = np.linspace(0, 2 * math.pi, n, endpoint=False)
+    ring = np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
+    v = np.concatenate([np.c_[ring, np.zeros(n)], np.c_[ring, np.full(n, h)], [[0, 0, 0], [0, 0, h]]])
+    f = []
+    for i in range(n):
+        j = (i + 1) % n
+        f += [[i, j, n + j], [i, n + j, n + i], [2 * n, j, i], [2 * n + 1, n + i, n + j]]
+    return TriangleMesh(vertices=v, triangles=np.array(f))
+
+
+def _table() -> ObjectModel:
+    top = _box_mesh(1.2, 0.8, 0.04, 0.71)
+    legs = [
+        _box_mesh(0.05, 0.05, 0.71).transformed(yaw_transform(0, (sx * 0.55, sy * 0.35, 0)))
+        for sx, sy in itertools.product((-1, 1), (-1, 1))
+    ]
+    return ObjectModel(name="table", mesh=TriangleMesh.concatenate([top, *legs]), kind="table")
+
+
+MODELS = [
+    ObjectModel(name="box_a", mesh=_box_mesh(0.15, 0.10, 0.12)),
+    ObjectModel(name="box_b", mesh=_box_mesh(0.20, 0.06, 0.25)),
+    ObjectModel(name="can", mesh=_cylinder_mesh(0.035, 0.12)),
+    ObjectModel(name="jar", mesh=_cylinder_mesh(0.06, 0.15)),
+    ObjectModel(name="crate", mesh=_box_mesh(0.25, 0.18, 0.15)),
+]
+DISTRACTOR = ObjectModel(name="stranger", mesh=_cylinder_mesh(0.05, 0.2))
+
+
+def _hulls(world: World, t: float = 0.0) -> dict[int, np.ndarray]:
+    out = {}
+    for p in world.placements_at(t):
+        if not p.background and p.model != "table":
+            out[p.instance_id] = footprint(world.model(p.model).mesh, p.T_world_obj)
+    return out
+
+
+def _check_no_interpenetration(world: World, t: float = 0.0) -> None:
+    hulls = _hulls(world, t)
+    for (i, a), (j, b) in itertools.combinations(hulls.items(), 2):
+        assert footprint_distance(a, b) >= world.margin - 1e-9, (i, j)
+
+
+def _check_resting(world: World, t: float = 0.0) -> None:
+    for p in world.placements_at(t):
+        if p.background or p.support is None:
+            continue
+        s = world.surface(p.support)
+        v = world.model(p.model).mesh.vertices @ p.T_world_obj[:3, :3].T + p.T_world_obj[:3, 3]
+        assert v[:, 2].min() == pytest.approx(s.height, abs=1e-9)
+        # Upright: only yaw.
+        assert np.allclose(p.T_world_obj[:3, 2], [0, 0, 1])
+
+
+@pytest.fixture(scope="module")
+def tabletop() -> World:
+    return compose_tabletop(MODELS, n_objects=5, distractors=[DISTRACTOR], rng=3, table=_table())
+
+
+def test_footprint_distance_known_values() -> None:
+    sq = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    assert footprint_distance(sq, sq + np.array([2.5, 0])) == pytest.approx(1.5)
+    assert footprint_distance(sq, sq + np.array([2, 2])) == pytest.approx(math.sqrt(2))
+    assert footprint_distance(sq, sq + np.array([0.5, 0.5])) == 0.0
+    hull = footprint(_cylinder_mesh(0.1, 0.2))
+    assert np.all(np.linalg.norm(hull, axis=1) == pytest.approx(0.1))
+
+
+def test_tabletop_objects_are_apart_and_rest_on_the_table(tabletop: World) -> None:
+    world = tabletop
+    objs = [p for p in world.placements if p.model != "table" and not p.background]
+    assert len(objs) == 6
+    assert sorted(p.model for p in objs if p.in_database) == sorted(m.name for m in MODELS)
+    assert [p.model for p in objs if not p.in_database] == ["stranger"]
+    assert set(world.database) == {m.name for m in MODELS}
+    _check_no_interpenetration(world)
+    _check_resting(world)
+    table = world.surface(1)
+    assert table.height == pytest.approx(0.75)
+    for p in objs:
+        assert p.support == 1
+        hull = footprint(world.model(p.model).mesh, p.T_world_obj)
+        assert np.all(np.abs(hull[:, 0]) <= 0.6 - world.margin + 1e-9)
+        assert np.all(np.abs(hull[:, 1]) <= 0.4 - world.margin + 1e-9)
+    floor = [p for p in world.placements if p.background]
+    assert len(floor) == 1 and floor[0].model == "floor" and not floor[0].in_database
+
+
+def test_support_relations(tabletop: World) -> None:
+    rel = set(tabletop.relations)
+    objs = [p.instance_id for p in tabletop.placements if p.support == 1]
+    for i in objs:
+        assert SupportRelation(i, "above", 1) in rel and SupportRelation(1, "below", i) in rel
+    hulls = _hulls(tabletop)
+    for i, j in itertools.permutations(objs, 2):
+        close = footprint_distance(hulls[i], hulls[j]) < tabletop.beside_distance
+        assert (SupportRelation(i, "beside", j) in rel) == close
+    # Nothing relates to the floor (background), and the table is not "above" it.
+    floor_id = next(p.instance_id for p in tabletop.placements if p.background)
+    assert not any(floor_id in (r.a, r.b) for r in rel)
+    assert tabletop.relations_at(0.0) == tabletop.relations
+
+
+def test_same_seed_same_world() -> None:
+    a = compose_tabletop(MODELS, n_objects=4, rng=11, table=_table(), floor=False)
+    b = compose_tabletop(MODELS, n_objects=4, rng=11, table=_table(), floor=False)
+    assert [p.model for p in a.placements] == [p.model for p in b.placements]
+    assert all(
+        np.array_equal(p.T_world_obj, q.T_world_obj) for p, q in zip(a.placements, b.placements, strict=True)
+    )
+
+
+def test_too_many_objects_raise_and_say_how_many_fit() -> None:
+    big = [ObjectModel(name=f"crate{i}", mesh=_box_mesh(0.4, 0.3, 0.2)) for i in range(12)]
+    with pytest.raises(InputError, match=r"n_objects: only \d+ of 12 objects fit"):
+        compose_tabletop(big, n_objects=12, rng=0, table=_table(), floor=False, max_tries=50, max_layouts=2)
+    with pytest.raises(InputError, match="n_objects must be an integer"):
+        compose_tabletop(MODELS, n_objects=-1, rng=0, table=_table())
+    with pytest.raises(InputError, match="both database models and distractors"):
+        compose_tabletop(MODELS, n_objects=2, distractors=[MODELS[0]], rng=0, table=_table())
+
+
+def test_models_repeat_when_more_objects_than_models() -> None:
+    w = compose_tabletop(MODELS[:2], n_objects=5, rng=1, table=_table(), floor=False)
+    names = [p.model for p in w.placements if p.model != "table"]
+    assert len(names) == 5 and set(names) == {"box_a", "box_b"}
+    _check_no_interpenetration(w)
+
+
+def test_floor_scene_and_keep_clear() -> None:
+    floor = make_floor(6.0, rng=0)
+    w = compose_floor(
+        [*MODELS, ObjectModel(name="table", mesh=_table().mesh)],
+        n_objects=6,
+        rng=5,
+        floor=floor,
+        region=(-1.5, -1.5, 1.5, 1.5),
+        keep_clear=[(0.0, 0.0, 0.6)],
+    )
+    _check_no_interpenetration(w)
+    _check_resting(w)
+    floor_id = next(p.instance_id for p in w.placements if p.background)
+    for p in w.placements:
+        if p.background:
+            continue
+        hull = footprint(w.model(p.model).mesh, p.T_world_obj)
+        assert p.support == floor_id
+        assert np.all(np.abs(hull) <= 1.5) and np.linalg.norm(hull, axis=1).min() >= 0.6
+    # Objects on the floor are not "above" it.
+    assert not any(r.relation in ("above", "below") for r in w.relations)
+    # A moved object lands inside the region again.
+    moved = move_object(w, 1, 2.0, rng=0)
+    p = next(p for p in moved.placements_at(2.0) if p.instance_id == 1)
+    assert np.all(np.abs(footprint(moved.model(p.model).mesh, p.T_world_obj)) <= 1.5)
+    _check_no_interpenetration(moved, 2.0)
+
+
+def test_events_apply_from_their_time(tabletop: World) -> None:
+    moved = move_object(tabletop, 2, 1.0, rng=0)
+    before, after = moved.placements_at(0.99), moved.placements_at(1.0)
+    p0 = next(p for p in before if p.instance_id == 2)
+    p1 = next(p for p in after if p.instance_id == 2)
+    assert np.array_equal(p0.T_world_obj, tabletop.placements[1].T_world_obj)
+    assert not np.allclose(p0.T_world_obj, p1.T_world_obj)
+    assert p1.support == 1 and p1.in_database
+    _check_no_interpenetration(moved, 1.0)
+    _check_resting(moved, 1.0)
+    assert len(moved.events) == 1 and moved.events[0].model == p0.model
+
+    gone = remove_object(moved, 3, 2.0)
+    assert 3 in {p.instance_id for p in gone.placements_at(1.5)}
+    assert 3 not in {p.instance_id for p in gone.placements_at(2.0)}
+
+    new = ObjectModel(name="newcomer", mesh=_box_mesh(0.08, 0.08, 0.08))
+    added = add_object(gone, new, 3.0, support=1, rng=0, in_database=False)
+    late = {p.instance_id: p for p in added.placements_at(3.0)}
+    iid = max(late)
+    assert late[iid].model == "newcomer" and not late[iid].in_database and late[iid].support == 1
+    assert iid not in {p.instance_id for p in added.placements_at(2.9)}
+    _check_no_interpenetration(added, 3.0)
+    assert "newcomer" not in added.database
+
+
+def test_bad_events_raise(tabletop: World) -> None:
+    with pytest.raises(InputError, match="no instance 99"):
+        with_event(
+            tabletop, SceneEvent(t=1.0, kind="move", instance_id=99, model="can", T_world_obj=np.eye(4))
+        )
+    with pytest.raises(InputError, match="already in the world"):
+        with_event(tabletop, SceneEvent(t=1.0, kind="add", instance_id=2, model="can", T_world_obj=np.eye(4)))
+    gone = remove_object(tabletop, 2, 1.0)
+    with pytest.raises(InputError, match="no movable instance 2"):
+        move_object(gone, 2, 1.5, rng=0)
+
+
+def test_world_validates() -> None:
+    m = ObjectModel(name="box_a", mesh=_box_mesh(0.1, 0.1, 0.1))
+    p = Placement(instance_id=1, model="box_a", T_world_obj=np.eye(4), in_database=True)
+    with pytest.raises(InputError, match="in_database"):
+        World(models=(m,), placements=(p,), database=())
+    with pytest.raises(InputError, match="not in the world's models"):
+        World(models=(), placements=(p,))
+    with pytest.raises(InputError, match="instance_id must be an integer"):
+        Placement(instance_id=0, model="box_a", T_world_obj=np.eye(4))
+    with pytest.raises(InputError, match="relation must be"):
+        SupportRelation(1, "inside", 2)

@@ -1,13 +1,99 @@
 """Data model (frames, models, sequences, estimates) and the readers and writers of file formats."""
 
-from mvrec.data.estimate import UNKNOWN, ObjectEstimate, SceneEstimate
-from mvrec.data.frame import Frame, FrameGroundTruth, ObjectGroundTruth, SceneEvent, Sequence
-from mvrec.data.model import ContinuousSymmetry, ModelDatabase, ObjectModel
-from mvrec.data.recognizer import Recognizer
+from mvrec.data.bop import (
+    DEFAULT_DEPTH_SCALE_MM,
+    BopResult,
+    bop_obj_ids,
+    read_bop19_csv,
+    read_bop_dataset,
+    read_bop_models,
+    read_bop_scene,
+    write_bop19_csv,
+    write_bop_dataset,
+    write_bop_models,
+    write_bop_scene,
+)
+from mvrec.data.estimate import (
+    UNKNOWN,
+    ObjectEstimate,
+    SceneEstimate,
+)
+from mvrec.data.frame import (
+    Frame,
+    FrameGroundTruth,
+    ObjectGroundTruth,
+    SceneEvent,
+    Sequence,
+)
+from mvrec.data.images import (
+    read_depth_png,
+    read_mask_png,
+    read_rgb,
+    write_depth_png,
+    write_mask_png,
+    write_rgb,
+)
+from mvrec.data.meshes import (
+    MESH_SUFFIXES,
+    read_mesh,
+    write_mesh,
+)
+from mvrec.data.model import (
+    ContinuousSymmetry,
+    ModelDatabase,
+    ObjectModel,
+)
+from mvrec.data.obj import (
+    read_obj,
+    write_obj,
+)
+from mvrec.data.pcd import (
+    lzf_compress,
+    lzf_decompress,
+    read_pcd,
+    write_pcd,
+)
+from mvrec.data.ply import (
+    read_ply,
+    read_ply_cloud,
+    read_ply_mesh,
+    write_ply,
+)
+from mvrec.data.recognizer import (
+    Recognizer,
+)
+from mvrec.data.rgbd_formats import (
+    read_camera_json,
+    read_depth_nyu,
+    read_depth_sun,
+    read_depth_tum,
+    read_pcl_calib_xml,
+    read_pnm,
+    read_redwood_log,
+    read_rgbd_match,
+    write_redwood_log,
+)
+from mvrec.data.v4r import (
+    AnnoEntry,
+    V4RView,
+    read_anno,
+    read_times,
+    read_v4r_model_cloud,
+    read_v4r_models,
+    read_v4r_sequence,
+    read_v4r_views,
+    write_anno,
+    write_times,
+    write_v4r_model,
+)
 from mvrec.geometry import CameraIntrinsics, PointCloud, TriangleMesh
 
 __all__ = [
+    "DEFAULT_DEPTH_SCALE_MM",
+    "MESH_SUFFIXES",
     "UNKNOWN",
+    "AnnoEntry",
+    "BopResult",
     "CameraIntrinsics",
     "ContinuousSymmetry",
     "Frame",
@@ -22,4 +108,50 @@ __all__ = [
     "SceneEvent",
     "Sequence",
     "TriangleMesh",
+    "V4RView",
+    "bop_obj_ids",
+    "lzf_compress",
+    "lzf_decompress",
+    "read_anno",
+    "read_bop19_csv",
+    "read_bop_dataset",
+    "read_bop_models",
+    "read_bop_scene",
+    "read_camera_json",
+    "read_depth_nyu",
+    "read_depth_png",
+    "read_depth_sun",
+    "read_depth_tum",
+    "read_mask_png",
+    "read_mesh",
+    "read_obj",
+    "read_pcd",
+    "read_pcl_calib_xml",
+    "read_ply",
+    "read_ply_cloud",
+    "read_ply_mesh",
+    "read_pnm",
+    "read_redwood_log",
+    "read_rgb",
+    "read_rgbd_match",
+    "read_times",
+    "read_v4r_model_cloud",
+    "read_v4r_models",
+    "read_v4r_sequence",
+    "read_v4r_views",
+    "write_anno",
+    "write_bop19_csv",
+    "write_bop_dataset",
+    "write_bop_models",
+    "write_bop_scene",
+    "write_depth_png",
+    "write_mask_png",
+    "write_mesh",
+    "write_obj",
+    "write_pcd",
+    "write_ply",
+    "write_redwood_log",
+    "write_rgb",
+    "write_times",
+    "write_v4r_model",
 ]

@@ -88,7 +88,7 @@ def write_contact_sheet(
                 for o in gt.objects:
                     ys, xs = np.nonzero(gt.instance_mask == o.instance_id)
                     if len(xs):
-                        label = o.model if o.in_database else f"{o.model} (distractor)"
+                        label = o.model if o.in_database else f"{o.model}*"
                         ax_m.text(
                             float(np.median(xs)),
                             float(np.median(ys)),
@@ -99,7 +99,7 @@ def write_contact_sheet(
                             color="white",
                             bbox={"facecolor": "black", "alpha": 0.5, "pad": 1, "linewidth": 0},
                         )
-            ax_m.set_title("instances (ground truth)", fontsize=9)
+            ax_m.set_title("instances (ground truth; * = not in the database)", fontsize=9)
         for ax in axes[row]:
             ax.set_xticks([])
             ax.set_yticks([])

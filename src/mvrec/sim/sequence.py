@@ -340,7 +340,7 @@ TABLETOP_SIZES: Mapping[str, tuple[float, float]] = MappingProxyType(
         "robot": (0.2, 0.3),
         "bottle": (0.15, 0.3),
         "bowl": (0.12, 0.22),
-        "table": (1.2, 1.6),
+        "table": (1.0, 1.3),
     }
 )
 #: Size ranges (metres) used on the floor.
@@ -370,7 +370,7 @@ def scenario_tabletop(
     """A table with 6–7 database objects and 1–2 distractors, watched from an arc around it.
 
     One observer ("robot1") drives 240° around the table at :data:`ROBOT_SPEED`, the camera
-    looking at the centre of the table top from 0.5 m above it; odometry drifts by
+    looking at the centre of the table top from 0.45 m above it, 0.3 m beyond its corners; odometry drifts by
     0.01 m/√m and 0.005 rad/√m.  Halfway through (at frame ``frames // 2``, when
     ``frames ≥ 2``) one database object moves to a free spot on the table.
 
@@ -407,12 +407,12 @@ def scenario_tabletop(
     top = world.surface(1)
     half_diag = float(np.linalg.norm(top.polygon - top.polygon.mean(axis=0), axis=1).max())
     centre = np.array([*top.polygon.mean(axis=0), top.height])
-    radius = half_diag + 0.5
+    radius = half_diag + 0.3
     span = 4 * math.pi / 3
     a0 = float(r_layout.uniform(0, 2 * math.pi))
     dt = radius * span / max(frames - 1, 1) / ROBOT_SPEED
     trajectory = arc(
-        centre, radius, top.height + 0.5, start_angle=a0, end_angle=a0 + span, n_frames=frames, dt=dt
+        centre, radius, top.height + 0.45, start_angle=a0, end_angle=a0 + span, n_frames=frames, dt=dt
     )
     if frames >= 2:
         movable = [p.instance_id for p in world.placements if p.in_database and p.support == 1]

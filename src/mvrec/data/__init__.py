@@ -73,6 +73,7 @@ from mvrec.data.rgbd_formats import (
     read_rgbd_match,
     write_redwood_log,
 )
+from mvrec.data.scan_conf import ScanConf, read_scan_conf
 from mvrec.data.v4r import (
     AnnoEntry,
     V4RView,
@@ -104,6 +105,7 @@ __all__ = [
     "ObjectModel",
     "PointCloud",
     "Recognizer",
+    "ScanConf",
     "SceneEstimate",
     "SceneEvent",
     "Sequence",
@@ -134,6 +136,7 @@ __all__ = [
     "read_redwood_log",
     "read_rgb",
     "read_rgbd_match",
+    "read_scan_conf",
     "read_times",
     "read_v4r_model_cloud",
     "read_v4r_models",

@@ -14,6 +14,9 @@ demo: $(STAMP)
 
 test: $(STAMP) lint
 	$(BIN)/python -m pytest
+	@# Validation must not rely on `assert` (STYLE §5): the fast unit tests again under -OO.
+	PYTHONOPTIMIZE=2 $(BIN)/python -m pytest -q -p no:cacheprovider -W ignore::pytest.PytestConfigWarning \
+		-m "not slow" tests/geometry tests/data tests/fusion tests/perception
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests

@@ -30,6 +30,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from mvrec.data._ascii import ascii_rows
 from mvrec.errors import InputError
 from mvrec.geometry.mesh import PointCloud
 
@@ -563,23 +564,6 @@ def _pcd_type(dt: np.dtype[Any], name: str) -> tuple[str, int]:
     )
 
 
-def _ascii_body(cols: list[NDArray[Any]]) -> bytes:
-    """One line per point; floats with enough digits to read back exactly (9 for float32)."""
-    fmts: list[str] = []
-    lists: list[list[Any]] = []
-    for c in cols:
-        for j in range(c.shape[1]):
-            if c.dtype.kind == "f":
-                fmts.append("%.9g" if c.dtype.itemsize == 4 else "%.17g")
-            else:
-                fmts.append("%d")
-            lists.append(c[:, j].tolist())
-    row = " ".join(fmts)
-    if not lists or not lists[0]:
-        return b""
-    return ("\n".join(map(row.__mod__, zip(*lists, strict=True))) + "\n").encode("ascii")
-
-
 def write_pcd(
     path: str | os.PathLike[str],
     cloud: PointCloud,
@@ -661,7 +645,7 @@ def write_pcd(
     ).encode("ascii")
     cols = [np.ascontiguousarray(c.astype(c.dtype.newbyteorder("<"))) for c in cols]
     if data == "ascii":
-        body = _ascii_body(cols)
+        body = ascii_rows(cols)
     elif data == "binary":
         st = np.dtype([(f"f{i}", c.dtype, (c.shape[1],)) for i, c in enumerate(cols)])
         rec = np.empty(n, dtype=st)

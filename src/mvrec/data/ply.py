@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mvrec.data._ascii import ascii_rows
 from mvrec.errors import InputError
 from mvrec.geometry.mesh import PointCloud, TriangleMesh
 
@@ -870,30 +871,13 @@ def write_ply(
                 out += b"\x00" if g < 0 else b"\x01" + int(g).to_bytes(4, "little", signed=True)
             parts.append(bytes(out))
     else:
-        parts.append(_rows_text([a[:, None] for _, a in vcols]))
+        parts.append(ascii_rows([a[:, None] for _, a in vcols]))
         if face_lists:
             columns: list[NDArray[Any]] = []
             for _, _, _, arr in face_lists:
                 a2 = np.asarray(arr)
                 columns += [np.full((len(a2), 1), a2.shape[1], np.int64), a2]
-            parts.append(_rows_text(columns))
+            parts.append(ascii_rows(columns))
         if grid is not None:
             parts.append(("\n".join("0" if g < 0 else f"1 {g}" for g in grid.tolist()) + "\n").encode())
     path.write_bytes(b"".join(parts))
-
-
-def _rows_text(columns: list[NDArray[Any]]) -> bytes:
-    """ASCII lines from (n, k) column blocks; floats with enough digits to read back exactly."""
-    fmts: list[str] = []
-    lists: list[list[Any]] = []
-    for c in columns:
-        for j in range(c.shape[1]):
-            if c.dtype.kind == "f":
-                fmts.append("%.9g" if c.dtype.itemsize == 4 else "%.17g")
-            else:
-                fmts.append("%d")
-            lists.append(c[:, j].tolist())
-    if not lists or not lists[0]:
-        return b""
-    row = " ".join(fmts)
-    return ("\n".join(map(row.__mod__, zip(*lists, strict=True))) + "\n").encode("ascii")

@@ -15,11 +15,22 @@ ProgressFn = Callable[[int, int], None]
 
 
 def _progress(label: str) -> ProgressFn:
-    """A progress callback that redraws one line on stderr: ``label: 3/10``."""
+    """A progress callback on stderr: ``label: 3/10``.
+
+    On a terminal it redraws one line; in a log (CI, a pipe) it writes a line at each tenth.
+    """
+    tty = sys.stderr.isatty()
+    last = [-1]
 
     def report(done: int, total: int) -> None:
-        end = "\n" if done >= total else ""
-        print(f"\r{label}: {done}/{total}", end=end, file=sys.stderr, flush=True)
+        if tty:
+            end = "\n" if done >= total else ""
+            print(f"\r{label}: {done}/{total}", end=end, file=sys.stderr, flush=True)
+            return
+        tenth = (10 * done) // max(total, 1)
+        if tenth != last[0] or done >= total:
+            last[0] = tenth
+            print(f"{label}: {done}/{total}", file=sys.stderr, flush=True)
 
     return report
 

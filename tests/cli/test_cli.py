@@ -33,7 +33,10 @@ def test_help_lists_the_commands(capsys):
     ("args", "message"),
     [
         (["simulate", "--scenario", "moon", "--out", "x"], "invalid choice: 'moon'"),
-        (["simulate", "--scenario", "tabletop", "--frames", "0", "--out", "x"], "expected a whole number ≥ 1"),
+        (
+            ["simulate", "--scenario", "tabletop", "--frames", "0", "--out", "x"],
+            "expected a whole number ≥ 1",
+        ),
         (["show", "/nonexistent/folder"], "/nonexistent/folder"),
         (["bench", "sim"], "--json"),
     ],
@@ -54,7 +57,9 @@ def test_simulate_refuses_a_non_empty_folder(tmp_path, capsys):
 
 def test_simulate_then_show(tmp_path):
     out = tmp_path / "sim"
-    assert main(["simulate", "--scenario", "tabletop", "--frames", "2", "--seed", "3", "--out", str(out)]) == 0
+    assert (
+        main(["simulate", "--scenario", "tabletop", "--frames", "2", "--seed", "3", "--out", str(out)]) == 0
+    )
     assert (out / "models" / "models_info.json").is_file()
     sheet = tmp_path / "sheet.png"
     assert main(["show", str(out), "--out", str(sheet)]) == 0
@@ -68,3 +73,23 @@ def test_bench_sim_quick_writes_its_figures(tmp_path):
     assert figures["objects"] == 10
     assert figures["frames"] >= 1
     assert figures["ms_per_frame_median"] > 0
+
+
+def test_same_seed_same_files(tmp_path):
+    outs = []
+    for name in ("a", "b"):
+        out = tmp_path / name
+        assert (
+            main(["simulate", "--scenario", "floor", "--frames", "2", "--seed", "7", "--out", str(out)]) == 0
+        )
+        outs.append(out)
+    files_a = sorted(p.relative_to(outs[0]) for p in outs[0].rglob("*") if p.is_file())
+    files_b = sorted(p.relative_to(outs[1]) for p in outs[1].rglob("*") if p.is_file())
+    assert files_a == files_b and len(files_a) > 10
+    for rel in files_a:
+        assert (outs[0] / rel).read_bytes() == (outs[1] / rel).read_bytes(), rel
+    other = tmp_path / "c"
+    assert main(["simulate", "--scenario", "floor", "--frames", "2", "--seed", "8", "--out", str(other)]) == 0
+    assert (other / "test" / "000001" / "scene_gt.json").read_bytes() != (
+        outs[0] / "test" / "000001" / "scene_gt.json"
+    ).read_bytes()

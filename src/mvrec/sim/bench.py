@@ -1,8 +1,10 @@
 """Render benchmark: 640×480 RGB-D frames of a table with 10 objects from a moving camera.
 
 :func:`bench_render` measures what a simulated sequence costs per frame on one core
-(Embree ray casting with ``nthreads=1``): ray casting, labels, shading and texturing,
-visibility (objects "rendered alone") and the sensor model.  The scene is made of textured
+(``nthreads=1``), a full frame as :func:`mvrec.sim.simulate` makes it: first hits
+(rasterisation and Embree rays at triangle edges, see :mod:`mvrec.sim.render`), labels,
+shading and texturing, visibility of the ground-truth instances (objects "rendered alone")
+and the default Kinect-like sensor model.  The scene is made of textured
 primitives of a few thousand triangles each (a table of top and four legs, boxes, cylinders
 and spheres, a floor), so that the figure does not depend on the object library.
 """
@@ -182,7 +184,7 @@ def bench_render(
     progress: Callable[[int, int], None] | None = None,
     nthreads: int = 1,
     scene: str = "library",
-    visibility: str = "all",
+    visibility: str = "ground_truth",
 ) -> dict[str, Any]:
     """Time rendering + sensor model of a table with 10 objects seen from a moving camera.
 
@@ -197,9 +199,10 @@ def bench_render(
     nthreads : int, default 1
         Ray-casting threads (1 = the single-core figure); OpenCV is limited to the same
         number of threads during the run and restored afterwards.
-    visibility : {"all", "objects"}, default "all"
-        Visible fractions for every instance, or for the 10 objects only (not the floor and
-        table, the most expensive to "render alone").
+    visibility : {"ground_truth", "all", "objects"}, default "ground_truth"
+        Visible fractions for the instances that get ground truth in
+        :func:`mvrec.sim.simulate` (the table and the 10 objects, not the background floor),
+        for every instance including the floor, or for the 10 objects only.
     scene : {"library", "primitives"}, default "library"
         A table and 10 objects from :mod:`mvrec.sim.objects` (low-poly, 12–2000 triangles
         each), or textured primitives of a few thousand triangles each; both on a floor.
@@ -217,8 +220,8 @@ def bench_render(
 
     if scene not in ("library", "primitives"):
         raise InputError(f"scene must be 'library' or 'primitives'; got {scene!r}")
-    if visibility not in ("all", "objects"):
-        raise InputError(f"visibility must be 'all' or 'objects'; got {visibility!r}")
+    if visibility not in ("ground_truth", "all", "objects"):
+        raise InputError(f"visibility must be 'ground_truth', 'all' or 'objects'; got {visibility!r}")
     gen = np.random.default_rng(rng)
     meshes = _library_scene(gen) if scene == "library" else _primitive_scene(gen)
     cv_threads = cv2.getNumThreads()
@@ -249,9 +252,8 @@ def _run(
 ) -> dict[str, Any]:
     instances = [RenderInstance(i + 1, m, T) for i, (m, T) in enumerate(scene_meshes)]
     # instance 1 is the floor, 2 the table, 3.. the objects
-    vis_ids = (
-        [i.instance_id for i in instances] if visibility == "all" else [i.instance_id for i in instances[2:]]
-    )
+    first = {"all": 0, "ground_truth": 1, "objects": 2}[visibility]
+    vis_ids = [i.instance_id for i in instances[first:]]
     renderer = Renderer(instances, nthreads=nthreads)
     rebuild = []
     for _ in range(3):

@@ -1,9 +1,22 @@
-"""CPU ray-cast renderer: RGB, depth, instance and part masks, and BOP-style visibility.
+"""CPU renderer: RGB, depth, instance and part masks, and BOP-style visibility.
 
-Built on Open3D's :class:`open3d.t.geometry.RaycastingScene` (Embree).  One ray is cast
-through the centre of every pixel; the first hit gives depth, the hit triangle and the
+The answer is what Open3D's :class:`open3d.t.geometry.RaycastingScene` (Embree) gives for one
+ray through the centre of every pixel: the first hit gives depth, the hit triangle and the
 barycentric coordinates of the hit inside it, from which the colour (texture or vertex
-colours, Lambertian shading) and the labels are looked up with vectorised numpy.
+colours, Lambertian shading) and the labels are looked up with vectorised numpy.  Two methods
+find the first hits (``Renderer(method=...)``):
+
+* ``"hybrid"`` (default): every triangle is rasterised in numpy (:mod:`mvrec.sim._raster`:
+  the same ray–triangle test, solved per image row in double precision), and Embree rays are
+  cast only through the pixel centres that lie within 0.01 px of some triangle edge, where the
+  two tests could disagree (~0.5 % of the pixels).  Back faces of closed meshes are skipped
+  while the camera is outside the mesh's bounding box (they are never a first hit then).
+* ``"raycast"``: one Embree ray per pixel; the reference.
+
+They agree up to floating-point detail: on the benchmark scene masks and visibility counts are
+identical, depth differs by ≤ 1.1·10⁻⁵ m (Embree's single precision at grazing incidence; the
+rasteriser matches a float64 intersection there) and colours by at most one level except at a
+handful of texel edges (``tests/sim/test_render_hybrid.py``).
 
 Pixel convention (the same as :func:`mvrec.geometry.points_from_depth`): pixel centres sit at
 integer (u, v) = (column, row); the ray through pixel (u, v) has the camera-frame direction
@@ -14,24 +27,28 @@ Visibility follows BOP's ``scene_gt_info`` (Hodaň et al., BOP toolkit ``calc_gt
 ``px_count_all`` is the number of pixels of the object rendered alone, ``px_count_visib`` the
 number where it is the first surface, ``visible_fraction = px_count_visib / px_count_all``
 (0 when the object covers no pixel).  "Rendered alone" is computed without a second full
-render: a pixel whose first hit is the object itself is in its mask, a pixel whose ray
-misses everything is not, and only the remaining rays inside the object's projected bounding
-box (those that hit another object first) are tested against a scene holding that object
-alone, in its own frame (so moving the object never rebuilds it).
+render.  Hybrid: the object's silhouette is the union of its rasterised fragments and its
+visible pixels; only its edge-band pixels that hit something else first are tested against a
+scene holding the object alone.  Ray cast: a pixel whose first hit is the object itself is in
+its mask, a pixel whose ray misses everything is not, and the remaining rays inside the
+object's projected bounding box are tested against the object alone (in its own frame, so
+moving the object never rebuilds that scene).  Pass ``visibility=`` only the ids that need it
+(:func:`mvrec.sim.simulate` leaves out the background floor).
 
-Cost (measured with :func:`mvrec.sim.bench.bench_render`, 640×480, one core of a 2-core
-Xeon VM shared with other jobs): Embree's ``cast_rays`` alone takes 40–60 ms per frame (about
-18 ms even for a single quad, Open3D's per-ray overhead), shading and texturing ~30 ms,
-labels ~5 ms, visibility ~10 ms for ten small objects and ~40 ms more for a floor and a table
-(pass ``visibility=`` the ids that need it).  "Rendered alone" was chosen over
-``list_intersections`` on all rays, which took 2.5× a ``cast_rays`` here.  Rebuilding the
-scene for moved objects (:meth:`Renderer.with_poses`) costs 8–18 ms for 8–24 k triangles.
-Textures are sampled by one ``cv2.remap`` on an atlas of all textures; rotations use
-``cv2.transform`` (numpy's BLAS matmul on (n, 3) arrays was ten times slower and kept BLAS
-threads spinning).
+Cost (:func:`mvrec.sim.bench.bench_render`, 640×480, 10 objects on a table on a floor, one
+core of a 2-core Xeon VM): Embree's ``cast_rays`` costs 100–350 ns per ray here (74 ns even
+when every ray misses: Open3D's per-ray overhead), 40–60 ms per frame for all pixels; the
+hybrid method's rasterisation (~430 k fragments, ~57 k row spans) takes 20–25 ms and its
+~1.5 k edge rays ~1.5 ms.  A whole frame with visibility and the sensor model takes about
+61 ms of CPU time with "hybrid" and 121–129 ms with "raycast" (measured side by side).  Per-triangle
+flat shading is one table lookup per pixel.  Rebuilding the scene for moved objects
+(:meth:`Renderer.with_poses`) costs 8–18 ms for 8–24 k triangles.  Textures are sampled by one
+``cv2.remap`` on an atlas of all textures; rotations use ``cv2.transform`` (numpy's BLAS
+matmul on (n, 3) arrays was ten times slower and kept BLAS threads spinning).
 
-Written by hand because Open3D's ray caster returns hits only; shading, texturing and the
-ground-truth bookkeeping are mvrec's.
+Written by hand because Open3D's ray caster returns hits only and no maintained library
+rasterises into numpy with exactness bands; shading, texturing and the ground-truth
+bookkeeping are mvrec's.
 """
 
 from __future__ import annotations
@@ -222,6 +239,7 @@ class _MeshData:
     def __init__(self, instance_id: int, mesh: TriangleMesh) -> None:
         self.mesh = mesh
         self._alone: Any = None
+        self._orientation: int | None = None
         self.vertices = np.ascontiguousarray(mesh.vertices, dtype=np.float32)
         self.triangles = np.ascontiguousarray(mesh.triangles, dtype=np.uint32)
         n_tri = mesh.n_triangles
@@ -250,6 +268,19 @@ class _MeshData:
         norm = np.linalg.norm(vn, axis=1, keepdims=True)
         self.vertex_normals = (vn / np.where(norm > 0, norm, 1.0)).astype(np.float32)
 
+    @property
+    def orientation(self) -> int:
+        """+1 (−1) if the mesh is closed with outward (inward) faces, else 0 (computed once).
+
+        Closed means every edge, after welding coincident vertices, is used exactly once in
+        each direction; the orientation is the sign of the enclosed volume, which must agree
+        over all connected components.  Back faces of such a mesh are never the first hit
+        of a ray from outside its bounding box, so the rasteriser may skip them.
+        """
+        if self._orientation is None:
+            self._orientation = _closed_orientation(self.vertices, self.triangles)
+        return self._orientation
+
     def alone_scene(self, nthreads: int) -> Any:
         """A ray-casting scene with this mesh alone, in the object frame (built on first use)."""
         import open3d as o3d
@@ -259,6 +290,36 @@ class _MeshData:
             scene.add_triangles(_tensor(self.vertices), _tensor(self.triangles))
             self._alone = scene
         return self._alone
+
+
+def _closed_orientation(vertices: NDArray[np.float32], triangles: NDArray[np.uint32]) -> int:
+    """+1 closed and outward, −1 closed and inward, 0 open, non-manifold or mixed."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    if len(triangles) == 0:
+        return 0
+    v = np.asarray(vertices, dtype=np.float64)
+    _, weld = np.unique(v, axis=0, return_inverse=True)
+    t = weld.reshape(-1)[triangles.astype(np.intp)]
+    if np.any((t[:, 0] == t[:, 1]) | (t[:, 1] == t[:, 2]) | (t[:, 0] == t[:, 2])):
+        return 0
+    nv = int(weld.max()) + 1
+    e = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
+    code = e[:, 0].astype(np.int64) * nv + e[:, 1]
+    uniq, counts = np.unique(code, return_counts=True)
+    if np.any(counts != 1) or not np.all(np.isin(e[:, 1].astype(np.int64) * nv + e[:, 0], uniq)):
+        return 0
+    graph = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(nv, nv))
+    n_comp, label = connected_components(graph, directed=False)
+    a, b, c = v[triangles[:, 0]], v[triangles[:, 1]], v[triangles[:, 2]]
+    vol = np.einsum("ij,ij->i", a, np.cross(b, c))
+    comp = np.bincount(label[t[:, 0]], weights=vol, minlength=n_comp)
+    if np.all(comp > 0):
+        return 1
+    if np.all(comp < 0):
+        return -1
+    return 0
 
 
 # ---------------------------------------------------------------------------- renderer
@@ -305,6 +366,15 @@ class Renderer:
     nthreads : int, default 0
         Threads for Embree ray casting; 0 lets Open3D choose (all cores).  Use 1 for
         single-core figures.
+    method : {"hybrid", "raycast"}, default "hybrid"
+        How first hits are found.  "raycast" casts one Embree ray per pixel.  "hybrid"
+        rasterises all triangles in numpy (:mod:`mvrec.sim._raster`) and casts Embree rays
+        only through pixel centres within 0.01 px of a triangle edge, where the two tests
+        could disagree; back faces of closed meshes are skipped while the camera is outside
+        the mesh's bounding box.  Both give the same images up to floating-point detail
+        (depth within ~10 µm, texture lookups within a rounding step, ties between
+        coincident surfaces resolved either way); "hybrid" halves the frame time of the
+        benchmark table scene (:func:`mvrec.sim.bench.bench_render`).
 
     Raises
     ------
@@ -323,6 +393,7 @@ class Renderer:
         texture_filter: str = "bilinear",
         smooth_shading: bool = False,
         nthreads: int = 0,
+        method: str = "hybrid",
         _mesh_data: Mapping[int, _MeshData] | None = None,
     ) -> None:
         items = list(instances)
@@ -343,6 +414,9 @@ class Renderer:
             raise InputError(f"texture_filter must be 'nearest' or 'bilinear'; got {texture_filter!r}")
         if isinstance(nthreads, bool) or not isinstance(nthreads, int | np.integer) or nthreads < 0:
             raise InputError(f"nthreads must be an int ≥ 0 (0 = automatic); got {nthreads!r}")
+        if method not in ("hybrid", "raycast"):
+            raise InputError(f"method must be 'hybrid' or 'raycast'; got {method!r}")
+        self.method = method
         self.instances: tuple[RenderInstance, ...] = tuple(items)
         self.ambient = a
         self.light_dir_world = (light / np.linalg.norm(light)).astype(np.float32)
@@ -359,6 +433,7 @@ class Renderer:
             self._data.append(d)
         self._rays_cache: dict[CameraIntrinsics, NDArray[np.float32]] = {}
         self._bg_cache: dict[CameraIntrinsics, NDArray[np.uint8]] = {}
+        self._dirs_xy_cache: dict[CameraIntrinsics, tuple[NDArray[np.float32], NDArray[np.float32]]] = {}
         self._rays_buf: dict[CameraIntrinsics, NDArray[np.float32]] = {}  # reused: not thread-safe
         t0 = time.perf_counter()
         self._build()
@@ -374,9 +449,11 @@ class Renderer:
         self._scene = o3d.t.geometry.RaycastingScene(nthreads=self.nthreads)
         tri_offset = np.zeros(n + 1, dtype=np.int64)
         normals_world = []
+        v_worlds: list[NDArray[np.float32]] = []
         for k, (inst, d) in enumerate(zip(self.instances, self._data, strict=True)):
             T = inst.T_world_obj.astype(np.float32)
             v_world = _transform(d.vertices, T[:3])
+            v_worlds.append(v_world)
             gid = self._scene.add_triangles(_tensor(v_world), _tensor(d.triangles))
             if gid != k:
                 raise RuntimeError(f"Open3D returned geometry id {gid} for instance {k}; expected {k}")
@@ -386,6 +463,7 @@ class Renderer:
         # Commit the BVH now so that build cost is not charged to the first frame.
         self._scene.cast_rays(_tensor(np.zeros((1, 6), dtype=np.float32)), nthreads=self.nthreads)
         self._tri_instance = np.repeat(np.arange(n, dtype=np.int32), np.diff(tri_offset))
+        self._build_raster_tables(v_worlds, tri_offset)
         cat = np.concatenate
         # Per-triangle tables, each with one sentinel row at the end for pixels that miss.
         zero = np.int32(0)
@@ -425,6 +503,38 @@ class Renderer:
             xy.insert(-1, c)
         self._corner_atlas_xy = _affine_corners(cat(xy))
 
+    def _build_raster_tables(
+        self, v_worlds: list[NDArray[np.float32]], tri_offset: NDArray[np.int64]
+    ) -> None:
+        """World-frame tables of the hybrid method: vertices, triangles, normals, bounds."""
+        n = len(self.instances)
+        vert_offset = np.zeros(n + 1, dtype=np.int64)
+        vert_offset[1:] = np.cumsum([len(v) for v in v_worlds])
+        self._vert_offset = vert_offset
+        cat = np.concatenate
+        self._v_world = cat([*v_worlds, np.zeros((0, 3), np.float32)]).astype(np.float64)
+        self._tris = cat(
+            [d.triangles.astype(np.intp) + vert_offset[k] for k, d in enumerate(self._data)]
+            + [np.zeros((0, 3), np.intp)]
+        )
+        tv = self._v_world[self._tris]  # (T, 3, 3)
+        nrm = np.cross(tv[:, 1] - tv[:, 0], tv[:, 2] - tv[:, 0])
+        length = np.linalg.norm(nrm, axis=1)
+        nrm /= np.where(length > 0, length, 1.0)[:, None]
+        self._n_world = [np.ascontiguousarray(nrm[:, i]) for i in range(3)]
+        self._n_dot_p0 = np.einsum("ij,ij->i", nrm, tv[:, 0])
+        self._n_dot_l = nrm @ self.light_dir_world.astype(np.float64)
+        orient = np.array([d.orientation for d in self._data] + [0], dtype=np.int8)
+        self._tri_orient = orient[self._tri_instance]
+        big = np.finfo(np.float64).max
+        self._bounds = np.array(
+            [
+                [v.min(axis=0), v.max(axis=0)] if len(v) else [[big] * 3, [-big] * 3]
+                for v in (self._v_world[vert_offset[k] : vert_offset[k + 1]] for k in range(n))
+            ]
+        ).reshape(n, 2, 3)
+        self._tri_instance_px = np.append(self._tri_instance.astype(np.intp), n)  # sentinel → n
+
     def with_poses(self, poses: Mapping[int, ArrayLike]) -> Renderer:
         """A renderer with some objects moved; per-mesh data is shared, the scene rebuilt.
 
@@ -456,6 +566,7 @@ class Renderer:
             texture_filter=self.texture_filter,
             smooth_shading=self.smooth_shading,
             nthreads=self.nthreads,
+            method=self.method,
             _mesh_data={i.instance_id: d for i, d in zip(self.instances, self._data, strict=True)},
         )
 
@@ -470,6 +581,18 @@ class Renderer:
             d[:, 2] = 1.0
             self._rays_cache[intrinsics] = d
         return d
+
+    def _camera_dirs_xy(
+        self, intrinsics: CameraIntrinsics
+    ) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+        xy = self._dirs_xy_cache.get(intrinsics)
+        if xy is None:
+            d = self._camera_dirs(intrinsics)
+            xy = self._dirs_xy_cache[intrinsics] = (
+                np.ascontiguousarray(d[:, 0]),
+                np.ascontiguousarray(d[:, 1]),
+            )
+        return xy
 
     def _background_image(self, intrinsics: CameraIntrinsics) -> NDArray[np.uint8]:
         bg = self._bg_cache.get(intrinsics)
@@ -532,6 +655,165 @@ class Renderer:
                     f"this renderer has {sorted(known)}"
                 )
         T = check_transform(T_world_cam, "T_world_cam")
+        if self.method == "hybrid":
+            return self._render_hybrid(intrinsics, T, full_ids)
+        return self._render_raycast(intrinsics, T, full_ids)
+
+    @staticmethod
+    def _result(
+        intrinsics: CameraIntrinsics,
+        rgb: NDArray[np.uint8],
+        depth: NDArray[np.float32],
+        instance_mask: NDArray[np.int32],
+        part_mask: NDArray[np.int32],
+        vis: dict[int, InstanceVisibility],
+        timings: dict[str, float],
+    ) -> RenderResult:
+        h, w = intrinsics.shape
+
+        def ro(a: np.ndarray) -> np.ndarray:
+            a.setflags(write=False)
+            return a
+
+        return RenderResult(
+            rgb=ro(rgb.reshape(h, w, 3)),
+            depth=ro(depth.reshape(h, w)),
+            instance_mask=ro(instance_mask.reshape(h, w)),
+            part_mask=ro(part_mask.reshape(h, w)),
+            visibility=vis,
+            timings=timings,
+        )
+
+    def _cast(self, origin: NDArray[np.float64], dirs: NDArray[np.float32]) -> dict[str, Any]:
+        rays = np.empty((len(dirs), 6), dtype=np.float32)
+        rays[:, :3] = origin
+        rays[:, 3:] = dirs
+        out: dict[str, Any] = self._scene.cast_rays(_tensor(rays), nthreads=self.nthreads)
+        return out
+
+    def _render_hybrid(self, intrinsics: CameraIntrinsics, T: Transform, full_ids: set[int]) -> RenderResult:
+        """Rasterise, cast rays only at triangle edges, then shade (see ``method``)."""
+        import cv2
+
+        from mvrec.sim import _raster
+
+        timings: dict[str, float] = {}
+        t0 = time.perf_counter()
+        n = len(self.instances)
+        n_tri = len(self._tris)
+        centre = T[:3, 3]
+        M = np.concatenate([T[:3, :3].T, -(T[:3, :3].T @ centre)[:, None]], axis=1)
+        v_cam = np.asarray(cv2.transform(self._v_world.reshape(-1, 1, 3), M), dtype=np.float64).reshape(-1, 3)
+        nx, ny, nz = self._n_world
+        side = nx * centre[0] + ny * centre[1] + nz * centre[2] - self._n_dot_p0  # > 0: front side
+        outside = np.any((centre < self._bounds[:, 0] - 1e-9) | (centre > self._bounds[:, 1] + 1e-9), axis=1)
+        skip = (self._tri_orient * side < 0) & np.append(outside, False)[self._tri_instance]
+        t1 = time.perf_counter()
+        timings["rays"] = t1 - t0
+        frags = _raster.rasterize(v_cam, self._tris, intrinsics, skip=skip)
+        # Little-endian halves of the z-buffer keys: triangle (low) and depth bits (high).
+        halves = frags.zbuf.view(np.uint32).reshape(-1, 2)
+        low = halves[:, 0] if np.little_endian else halves[:, 1]
+        high = halves[:, 1] if np.little_endian else halves[:, 0]
+        none = low == 0xFFFFFFFF
+        tri_full = np.minimum(low, np.uint32(n_tri)).astype(np.intp)
+        depth = np.where(none, np.float32(0.0), high.view(np.float32))
+        t2 = time.perf_counter()
+        timings["raster"] = t2 - t1
+
+        # Pixels near an edge: Embree decides.
+        band = np.unique(frags.band_pixels)
+        dirs_cam = self._camera_dirs(intrinsics)
+        R32 = T[:3, :3].astype(np.float32)
+        band_w12 = None
+        if len(band):
+            hit = self._cast(centre, _transform(dirs_cam[band], R32))
+            geom = hit["geometry_ids"].numpy()
+            valid = geom != _INVALID
+            k_b = np.minimum(geom, np.uint32(n)).astype(np.intp)
+            tri_full[band] = np.where(valid, self._tri_offset[k_b] + hit["primitive_ids"].numpy(), n_tri)
+            depth[band] = np.where(valid, hit["t_hit"].numpy(), np.float32(0.0))
+            band_w12 = hit["primitive_uvs"].numpy()
+        t3 = time.perf_counter()
+        timings["cast"] = t3 - t2
+
+        hit_px = np.flatnonzero(tri_full != n_tri)
+        tri = tri_full[hit_px]
+        xs, ys = self._camera_dirs_xy(intrinsics)
+        x, y = xs[hit_px], ys[hit_px]
+        # Per triangle, texture-atlas coordinates are a projective function of the ray:
+        # atlas_x = (x0·D + dx1·P + dx2·Q)·d / (D·d), the same for y (see _raster).
+        bary = frags.bary
+        axy = self._corner_atlas_xy[:, :n_tri]  # rows x0, y0, dx1, dy1, dx2, dy2
+        table = np.empty((9, n_tri), dtype=np.float32)
+        for i in range(2):
+            table[3 * i : 3 * i + 3] = axy[i] * bary[2] + axy[2 + i] * bary[0] + axy[4 + i] * bary[1]
+        table[6:] = bary[2]
+        coef = np.take(table, tri, axis=1)
+
+        def affine(c: NDArray[np.float32]) -> NDArray[np.float32]:
+            out = c[0] * x
+            out += c[1] * y
+            out += c[2]
+            return out
+
+        den = affine(coef[6:])
+        xy = np.stack([affine(coef[0:3]), affine(coef[3:6])])
+        # 0/0 only where Embree hit a triangle edge-on in a band pixel, replaced below.
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xy /= den
+        textured = self._tri_textured[tri]
+        need_w = self.smooth_shading or not bool(textured.all())
+        if need_w:
+            c_pq = np.take(bary[:2].reshape(6, -1), tri, axis=1)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                w1 = affine(c_pq[0:3]) / den
+                w2 = affine(c_pq[3:6]) / den
+        else:
+            w1 = w2 = np.zeros(0, dtype=np.float32)
+        if band_w12 is not None and len(hit_px):
+            pos = np.minimum(np.searchsorted(hit_px, band), len(hit_px) - 1)
+            on = hit_px[pos] == band  # band pixels that hit something
+            pb, wb = pos[on], (band_w12[on, 0], band_w12[on, 1])
+            xy[:, pb] = self._interpolate(np.take(self._corner_atlas_xy, tri[pb], axis=1), wb)
+            if need_w:
+                w1[pb], w2[pb] = wb
+        k_full = self._tri_instance_px[tri_full]
+        instance_mask = self._ids[k_full]
+        part_mask = self._part_labels[tri_full]
+        t4 = time.perf_counter()
+        timings["labels"] = t4 - t3
+
+        w12 = (w1, w2)
+        if self.smooth_shading and self._corner_normals is not None:
+            normals = np.ascontiguousarray(
+                self._interpolate(np.take(self._corner_normals, tri, axis=1), w12).T
+            )
+            normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
+            ndotl = _transform(normals, self.light_dir_world[None, :])[:, 0]
+            ndotv = _row_dots(normals, _transform(dirs_cam[hit_px], R32))
+            lit = np.clip(np.where(ndotv > 0, -ndotl, ndotl), 0.0, 1.0)
+            intensity = (self.ambient + (1.0 - self.ambient) * lit).astype(np.float32)
+        else:
+            # Flat, two-sided: the side of each triangle that faces the camera is lit.
+            lit_tri = np.clip(np.where(side < 0, -self._n_dot_l, self._n_dot_l), 0.0, 1.0)
+            intensity = (self.ambient + (1.0 - self.ambient) * lit_tri).astype(np.float32)[tri]
+        rgb = self._background_image(intrinsics).copy()
+        if len(hit_px):
+            albedo = self._albedo(tri, w12, xy=xy, textured=textured)
+            # round(albedo · intensity); albedo ≤ 255 and intensity ≤ 1, so no overflow.
+            shaded = cv2.multiply(albedo.reshape(-1, 1), np.repeat(intensity, 3)[:, None], dtype=cv2.CV_8U)
+            # Scatter whole pixels as 3-byte items: 2.5× faster than (n, 3) row assignment.
+            rgb.view("V3").reshape(-1)[hit_px] = shaded.reshape(-1, 3).view("V3").reshape(-1)
+        t5 = time.perf_counter()
+        timings["shade"] = t5 - t4
+
+        vis = self._visibility_hybrid(intrinsics, T, k_full, frags, v_cam, dirs_cam, full_ids=full_ids)
+        timings["visibility"] = time.perf_counter() - t5
+        return self._result(intrinsics, rgb, depth, instance_mask, part_mask, vis, timings)
+
+    def _render_raycast(self, intrinsics: CameraIntrinsics, T: Transform, full_ids: set[int]) -> RenderResult:
+        """One Embree ray per pixel (``method="raycast"``)."""
         timings: dict[str, float] = {}
         t0 = time.perf_counter()
         h, w = intrinsics.shape
@@ -590,19 +872,7 @@ class Renderer:
 
         vis = self._visibility(intrinsics, T, k_px, dirs_world, full_ids=full_ids)
         timings["visibility"] = time.perf_counter() - t4
-
-        def ro(a: np.ndarray) -> np.ndarray:
-            a.setflags(write=False)
-            return a
-
-        return RenderResult(
-            rgb=ro(rgb.reshape(h, w, 3)),
-            depth=ro(depth.reshape(h, w)),
-            instance_mask=ro(instance_mask.reshape(h, w)),
-            part_mask=ro(part_mask.reshape(h, w)),
-            visibility=vis,
-            timings=timings,
-        )
+        return self._result(intrinsics, rgb, depth, instance_mask, part_mask, vis, timings)
 
     @staticmethod
     def _interpolate(
@@ -620,16 +890,23 @@ class Renderer:
         return out
 
     def _albedo(
-        self, tri: NDArray[np.intp], w12: tuple[NDArray[np.float32], NDArray[np.float32]]
+        self,
+        tri: NDArray[np.intp],
+        w12: tuple[NDArray[np.float32], NDArray[np.float32]],
+        *,
+        xy: NDArray[np.float32] | None = None,
+        textured: NDArray[np.bool_] | None = None,
     ) -> NDArray[np.float32]:
         """Surface colour (0..255, float32) of each pixel: texture or interpolated vertex colours.
 
         ``tri`` holds global triangle indices, the sentinel for misses (whose colour is
-        irrelevant: the background replaces it).
+        irrelevant: the background replaces it).  ``xy`` (2, n), if given, holds the atlas
+        coordinates of the textured pixels (``w12`` is then used for the others only).
         """
         import cv2
 
-        textured = self._tri_textured[tri]
+        if textured is None:
+            textured = self._tri_textured[tri]
         n_tex = int(np.count_nonzero(textured))
         if n_tex == 0 or not self._any_texture:
             return np.ascontiguousarray(self._interpolate(np.take(self._corner_colors, tri, axis=1), w12).T)
@@ -641,8 +918,11 @@ class Renderer:
             rest = np.flatnonzero(~textured)
             w_rest = (w12[0][rest], w12[1][rest])
             albedo[rest] = self._interpolate(np.take(self._corner_colors, tri[rest], axis=1), w_rest).T
-        w_sel = w12 if isinstance(sel, slice) else (w12[0][sel], w12[1][sel])
-        xy = self._interpolate(np.take(self._corner_atlas_xy, tri[sel], axis=1), w_sel)
+        if xy is None:
+            w_sel = w12 if isinstance(sel, slice) else (w12[0][sel], w12[1][sel])
+            xy = self._interpolate(np.take(self._corner_atlas_xy, tri[sel], axis=1), w_sel)
+        elif not isinstance(sel, slice):
+            xy = xy[:, sel]
         m = xy.shape[1]
         cols = 1024
         rows = -(-m // cols)
@@ -727,6 +1007,74 @@ class Renderer:
             out[iid] = InstanceVisibility(iid, n_all, int(counts[k]), frac, bbox_obj, bbox_visib[k])
         return out
 
+    def _visibility_hybrid(
+        self,
+        intrinsics: CameraIntrinsics,
+        T_world_cam: Transform,
+        k_full: NDArray[np.intp],
+        frags: Any,
+        v_cam: NDArray[np.float64],
+        dirs_cam: NDArray[np.float32],
+        *,
+        full_ids: set[int],
+    ) -> dict[int, InstanceVisibility]:
+        """BOP visibility from the rasterised fragments.
+
+        An object's silhouette rendered alone is the union of its fragments (hit for
+        certain), its visible pixels, and those pixels of its edge bands whose ray, tested
+        against the object alone, hits it.
+        """
+        h, w = intrinsics.shape
+        n = len(self.instances)
+        k_img = k_full.reshape(h, w)
+        counts, bbox_visib = _label_stats(k_img, n)
+        out: dict[int, InstanceVisibility] = {}
+        T_cam_world = np.linalg.inv(T_world_cam)
+        for k, (inst, d) in enumerate(zip(self.instances, self._data, strict=True)):
+            iid = inst.instance_id
+            if iid not in full_ids:
+                out[iid] = InstanceVisibility(iid, None, int(counts[k]), None, None, bbox_visib[k])
+                continue
+            T_cam_obj = T_cam_world @ inst.T_world_obj
+            z = v_cam[self._vert_offset[k] : self._vert_offset[k + 1], 2]
+            if not np.any(z > 0):
+                out[iid] = InstanceVisibility(iid, 0, 0, 0.0, _bbox_empty(), _bbox_empty())
+                continue
+            in_front = bool(np.all(z > 1e-6))
+            silhouette_bbox = _bbox_empty()
+            if in_front:
+                vc = _transform(d.vertices, T_cam_obj[:3])  # as in the ray-cast method
+                u = intrinsics.fx * vc[:, 0] / vc[:, 2] + intrinsics.cx
+                v = intrinsics.fy * vc[:, 1] / vc[:, 2] + intrinsics.cy
+                u0, u1 = int(np.ceil(u.min())), int(np.floor(u.max()))
+                v0, v1 = int(np.ceil(v.min())), int(np.floor(v.max()))
+                if u1 >= u0 and v1 >= v0:
+                    silhouette_bbox = (u0, v0, u1 - u0 + 1, v1 - v0 + 1)
+            t0, t1 = self._tri_offset[k], self._tri_offset[k + 1] if k + 1 < n else len(self._tris)
+            cov = np.zeros(h * w, dtype=bool)
+            cov[frags.pixels[frags.offsets[t0] : frags.offsets[t1]]] = True
+            x, y, bw, bh = bbox_visib[k]
+            if bw > 0:
+                cov.reshape(h, w)[y : y + bh, x : x + bw] |= k_img[y : y + bh, x : x + bw] == k
+            band = frags.band_pixels[frags.band_offsets[t0] : frags.band_offsets[t1]]
+            if len(band):
+                band = np.unique(band)
+                band = band[~cov[band]]
+                band = band[k_full[band] != n]  # rays that hit nothing cannot hit this object
+                if len(band):
+                    R_obj_cam = T_cam_obj[:3, :3].T
+                    t_obj_cam = -R_obj_cam @ T_cam_obj[:3, 3]  # camera centre, object frame
+                    sub = np.empty((len(band), 6), dtype=np.float32)
+                    sub[:, :3] = t_obj_cam
+                    sub[:, 3:] = _transform(dirs_cam[band], R_obj_cam)
+                    occ = d.alone_scene(self.nthreads).test_occlusions(_tensor(sub), nthreads=self.nthreads)
+                    cov[band[occ.numpy().astype(bool)]] = True
+            n_all = int(np.count_nonzero(cov))
+            bbox_obj = silhouette_bbox if in_front else _bbox_of_mask(cov.reshape(h, w))
+            frac = float(counts[k]) / n_all if n_all > 0 else 0.0
+            out[iid] = InstanceVisibility(iid, n_all, int(counts[k]), frac, bbox_obj, bbox_visib[k])
+        return out
+
 
 _ATLAS_PAD = 1
 
@@ -795,19 +1143,43 @@ def _bbox_of_pixels(px: NDArray[np.int64], width: int) -> tuple[int, int, int, i
     return (x0, y0, int(cols.max()) - x0 + 1, int(rows.max()) - y0 + 1)
 
 
+def _bbox_of_mask(mask: NDArray[np.bool_]) -> tuple[int, int, int, int]:
+    rows = np.flatnonzero(mask.any(axis=1))
+    if len(rows) == 0:
+        return _bbox_empty()
+    cols = np.flatnonzero(mask.any(axis=0))
+    return (int(cols[0]), int(rows[0]), int(cols[-1] - cols[0] + 1), int(rows[-1] - rows[0] + 1))
+
+
 def _bboxes_of_labels(labels: NDArray[np.intp], n: int) -> list[tuple[int, int, int, int]]:
     """Bounding boxes (x, y, w, h) of the pixels of each label 0..n-1 in an (H, W) label image."""
+    return _label_stats(labels, n)[1]
+
+
+def _label_stats(
+    labels: NDArray[np.intp], n: int
+) -> tuple[NDArray[np.int64], list[tuple[int, int, int, int]]]:
+    """Pixel counts and bounding boxes (x, y, w, h) of labels 0..n-1 (label n is ignored).
+
+    Two ``bincount`` calls over (label, row) and (label, column) codes: twice as fast as
+    boolean scatters.
+    """
     h, w = labels.shape
-    row_occ = np.zeros((n + 1, h), dtype=bool)
-    col_occ = np.zeros((n + 1, w), dtype=bool)
-    row_occ[labels, np.arange(h)[:, None]] = True
-    col_occ[labels, np.arange(w)[None, :]] = True
+    flat = labels.reshape(-1)
+    rows = np.bincount(
+        (flat.reshape(h, w) * h + np.arange(h)[:, None]).reshape(-1), minlength=(n + 1) * h
+    ).reshape(n + 1, h)
+    cols = np.bincount(
+        (flat.reshape(h, w) * w + np.arange(w)[None, :]).reshape(-1), minlength=(n + 1) * w
+    ).reshape(n + 1, w)
+    counts = rows[:n].sum(axis=1)
+    row_occ, col_occ = rows > 0, cols > 0
     out = [_bbox_empty()] * n
     for k in np.flatnonzero(row_occ[:n].any(axis=1)):
         r = np.flatnonzero(row_occ[k])
         c = np.flatnonzero(col_occ[k])
         out[k] = (int(c[0]), int(r[0]), int(c[-1] - c[0] + 1), int(r[-1] - r[0] + 1))
-    return out
+    return counts, out
 
 
 def render_instances(

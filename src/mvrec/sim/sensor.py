@@ -278,12 +278,13 @@ def apply_sensor(
         drop = np.frombuffer(gen.bytes(2 * len(idx)), dtype=np.uint16) < model.edge_dropout_prob * 65536
         lost.flat[idx[drop]] = True
 
-    out = d.copy()
-    flat = out.reshape(-1)  # a view
     keep = np.flatnonzero(valid & ~lost)
-    if len(keep) and (model.depth_noise or model.quantise):
-        z = flat[keep]
-        if model.depth_noise:
+    if model.depth_noise or model.quantise:
+        # Only kept pixels get a value; lost and empty ones stay 0 (no copy, no masked clear).
+        out = np.zeros_like(d)
+        flat = out.reshape(-1)  # a view
+        z = d.reshape(-1)[keep]
+        if model.depth_noise and len(keep):
             sigma = model.noise_a + model.noise_b * np.square(z - np.float32(model.noise_z0))
             if model.quantise and model.compensate_quantisation:
                 q = np.square(z) * np.float32(
@@ -296,7 +297,9 @@ def apply_sensor(
             levels = np.rint(bf * inv_step / np.maximum(z, np.float32(1e-6)))  # disparity in steps
             z = bf * inv_step / np.maximum(levels, np.float32(1.0))
         flat[keep] = np.maximum(z, 0.0)
-    out[lost] = 0.0
+    else:
+        out = d.copy()
+        out[lost] = 0.0
 
     rgb_out: Image | None = None
     if rgb is not None:
@@ -305,8 +308,14 @@ def apply_sensor(
             if model.rgb_blur_sigma_px > 0:
                 work = cv2.GaussianBlur(img, (0, 0), model.rgb_blur_sigma_px)
             if model.rgb_noise_sigma > 0:
-                lut = np.rint(_normal_quantiles(8) * model.rgb_noise_sigma).astype(np.int16)
-                noise = np.take(lut, np.frombuffer(gen.bytes(work.size), dtype=np.uint8)).reshape(work.shape)
+                levels = np.rint(_normal_quantiles(8) * model.rgb_noise_sigma)
+                # int8 noise through cv2.LUT (3× faster than np.take into int16); larger σ
+                # than fits in int8 takes the int16 route.
+                raw = np.frombuffer(gen.bytes(work.size), dtype=np.uint8).reshape(work.shape)
+                if np.abs(levels).max() <= 127:
+                    noise = cv2.LUT(raw, levels.astype(np.int8))
+                else:
+                    noise = np.take(levels.astype(np.int16), raw)
                 work = cv2.add(work, noise, dtype=cv2.CV_8U)  # saturating
             rgb_out = np.ascontiguousarray(work)
         else:

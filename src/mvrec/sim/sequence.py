@@ -204,7 +204,9 @@ def simulate(
             renderer = _renderer_for(world, placements, renderer, current)
             current, current_key = placements, key
         T_world_cam = o.trajectory.T_world_cam[i]
-        result = renderer.render(o.intrinsics, T_world_cam)
+        # Visibility (objects rendered alone) only where it is ground truth: not the floor.
+        gt_ids = [p.instance_id for p in placements if not p.background]
+        result = renderer.render(o.intrinsics, T_world_cam, visibility=gt_ids)
         rgb, depth = apply_sensor(result.rgb, result.depth, model, rng=gen, intrinsics=o.intrinsics)
         frames.append(
             Frame(

@@ -1,0 +1,496 @@
+"""Segmentation of an RGB-D cloud into object clusters above a support plane (odometry HMM paper, §II-B).
+
+The paper follows Caron et al.: the floor plane is estimated *once* (the camera's height and
+tilt on the robot are fixed, so the plane is constant in the camera frame) and reused for every
+frame; planes orthogonal to it are removed as walls; what remains above the floor and within
+3 m of the camera is split into Euclidean clusters with size limits.
+
+* :func:`estimate_support_plane` — Open3D's RANSAC ``segment_plane`` on a voxel-down-sampled
+  cloud, keeping the largest plane whose normal is within ``max_tilt`` of an "up" hint (so a
+  wall seen head-on is not taken for the floor), then a least-squares refit on its inliers.
+* :func:`segment_clusters` — removes the plane's points, everything beyond ``max_range`` and
+  everything higher than ``max_height`` above the plane; clusters the rest by connected
+  components of an occupancy grid; removes walls — planes orthogonal to the support whose
+  inliers span more than ``wall_min_extent`` — from the components large enough to hold one
+  (RANSAC on those only, so a frame without big structures pays nothing) and re-clusters what
+  is left of them; applies the size limits; estimates normals (Open3D) oriented towards the
+  camera.
+
+Clustering: measured on the eight real mOSD scenes (the voxels above the table, 700–5,700 at
+1 cm, 2026-12-12, 2 shared cores): connected components of the voxel grid (scipy.ndimage.label
+on the bounding grid) took 1.1–14 ms per scene; Open3D ``cluster_dbscan`` (eps = 1.75 voxels,
+min_points = 1, the same single-linkage Euclidean clusters) took 1.8–27 ms, slower on 7 of 8.
+The grid is used.  With 6-neighbourhood (face-sharing voxels, tolerance 1 voxel) touching
+objects are merged less often than with 26 (corner-sharing, √3 voxels): mean per-object IoU on
+mOSD 0.61 versus 0.48 at 1 cm, 0.65 for both at 5 mm (``tests/perception/test_segmentation.py``).
+Objects that touch (stacked boxes) stay one cluster: that is Euclidean clustering.  The
+default stays 26: with 6, a surface oblique to the grid and sampled little more densely than
+the voxels falls apart into many clusters (a 4 mm-sampled wall gave 23 pieces at 1 cm).
+
+The same functions serve a table top (the mOSD scenes: the support plane is the table) and a
+floor: only the up hint and the limits change (:class:`SegmentationConfig`).
+
+References
+----------
+An Odometry-Based Approach for Indoor Object Viewpoint Recognition,
+``papers/odometry_viewpoint_recognition_hmm``, §II-B and Fig. 3 (3 m threshold); DESIGN §4.3.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from mvrec._checks import check_array, check_positive, check_transform, readonly
+from mvrec._typing import FloatArray, IntArray, Points3D
+from mvrec.errors import Failed, InputError
+from mvrec.geometry import CameraIntrinsics, estimate_normals, transform_points, voxel_downsample
+
+__all__ = [
+    "Cluster",
+    "SegmentationConfig",
+    "SupportPlane",
+    "estimate_support_plane",
+    "points_from_depth_pixels",
+    "segment_clusters",
+]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SegmentationConfig:
+    """Parameters of :func:`segment_clusters` (and of :func:`estimate_support_plane`).
+
+    Attributes
+    ----------
+    voxel_size : float, default 0.01
+        Edge of the voxels the cloud is down-sampled to and clustered on (metres).  The paper
+        does not give one; 1 cm keeps a 0.3 m object at ~1,000 points.
+    plane_distance : float, default 0.015
+        Points closer than this to the support plane belong to it (metres); also the RANSAC
+        inlier threshold.  About three times the Kinect depth noise at 1.5 m (DESIGN §5).
+    max_range : float, default 3.0
+        Points farther than this from the camera are ignored (metres; paper Fig. 3: "the
+        ignored white ones exceed the three metres threshold").
+    max_height : float, default 2.0
+        Points higher than this above the plane are ignored (metres); nothing in the database
+        is taller.
+    min_points, max_points : int, default 50, 20000
+        Size limits of a cluster, in voxels (down-sampled points).
+    min_extent, max_extent : float, default 0.03, 2.0
+        Limits of a cluster's largest bounding-box side (metres).
+    wall_min_extent : float, default 1.5
+        A plane orthogonal to the support (normal within ``wall_angle`` of horizontal) whose
+        inliers span more than this (metres) is a wall and is removed (§II-B).  Larger than any
+        database object, so the flat back of a monitor is not taken for a wall.
+    wall_angle : float, default 0.17
+        Tolerance on orthogonality to the support plane (radians, 10°).
+    max_walls : int, default 4
+        At most this many wall planes are removed per frame.
+    ransac_iterations : int, default 500
+        Open3D ``segment_plane`` iterations.
+    max_tilt : float, default 1.05
+        The support plane's normal must be within this angle of the up hint (radians, 60°).
+    connectivity : {26, 6}, default 26
+        Voxels are neighbours when they share a corner (26: Euclidean clustering with a
+        tolerance of √3 voxels) or a face (6: 1 voxel).
+    footprint : bool, default False
+        Cluster the voxels' *footprints* on the support plane (connected components of the
+        bird's-eye occupancy grid) instead of the voxels themselves, so that the parts of one
+        object stacked above each other (a table top and its thin legs, a person's head and
+        body when the neck is lost to noise) stay one cluster.  For objects standing on a
+        floor, which do not stack; not in the paper, which clusters in 3-D.
+    footprint_merge : float, default 0
+        With ``footprint``, footprints closer than this are one cluster (metres): the grid is
+        dilated by a disc of this radius before labelling.  0.15 keeps a person's two legs
+        (all a robot's low camera sees of a standing person at 1.5 m) together.
+    """
+
+    voxel_size: float = 0.01
+    plane_distance: float = 0.015
+    max_range: float = 3.0
+    max_height: float = 2.0
+    min_points: int = 50
+    max_points: int = 20000
+    min_extent: float = 0.03
+    max_extent: float = 2.0
+    wall_min_extent: float = 1.5
+    wall_angle: float = 0.17
+    max_walls: int = 4
+    ransac_iterations: int = 500
+    max_tilt: float = 1.05
+    connectivity: int = 26
+    footprint: bool = False
+    footprint_merge: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in (
+            "voxel_size",
+            "plane_distance",
+            "max_range",
+            "max_height",
+            "min_extent",
+            "max_extent",
+            "wall_min_extent",
+            "wall_angle",
+            "max_tilt",
+        ):
+            object.__setattr__(self, name, check_positive(getattr(self, name), name))
+        for name in ("min_points", "max_points", "ransac_iterations"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or int(v) != v or v < 1:
+                raise InputError(f"{name} must be an integer ≥ 1; got {v!r}")
+        if self.max_points < self.min_points:
+            raise InputError(f"max_points ({self.max_points}) must be ≥ min_points ({self.min_points})")
+        if self.connectivity not in (6, 26):
+            raise InputError(f"connectivity must be 6 or 26 (voxel neighbours); got {self.connectivity!r}")
+        if int(self.max_walls) != self.max_walls or self.max_walls < 0:
+            raise InputError(f"max_walls must be an integer ≥ 0; got {self.max_walls!r}")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SupportPlane:
+    """A plane ``normal · p + offset = 0`` in the camera frame, ``normal`` pointing up (unit).
+
+    The signed height of a point above the plane is ``normal · p + offset`` (metres).
+    """
+
+    normal: tuple[float, float, float]
+    offset: float
+    n_inliers: int = 0
+
+    def heights(self, points_cam: ArrayLike) -> FloatArray:
+        """Signed heights (metres) of (n, 3) camera-frame points above the plane."""
+        p = np.asarray(points_cam, dtype=np.float64)
+        return np.asarray(p @ np.asarray(self.normal) + self.offset, dtype=np.float64)
+
+    @property
+    def camera_height(self) -> float:
+        """Height of the camera centre above the plane (metres)."""
+        return float(self.offset)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class Cluster:
+    """One object candidate.
+
+    Attributes
+    ----------
+    points_cam : ndarray, shape (n, 3)
+        Down-sampled points (voxel centroids) in the camera frame (metres).
+    normals_cam : ndarray, shape (n, 3)
+        Unit normals, oriented towards the camera.
+    centroid_cam : ndarray, shape (3,)
+        Mean of ``points_cam``.
+    centroid_world : ndarray, shape (3,) or None
+        The centroid in the world (or odometry) frame, when a camera pose was given.
+    source_indices : ndarray, shape (m,), int64
+        Indices into the flattened input cloud of every full-resolution point in the cluster.
+    """
+
+    points_cam: Points3D
+    normals_cam: FloatArray
+    centroid_cam: FloatArray
+    centroid_world: FloatArray | None
+    source_indices: IntArray
+
+    @property
+    def extent(self) -> FloatArray:
+        """(3,) bounding-box sides in the camera frame (metres)."""
+        return np.asarray(self.points_cam.max(axis=0) - self.points_cam.min(axis=0), dtype=np.float64)
+
+
+def points_from_depth_pixels(depth: ArrayLike, intrinsics: CameraIntrinsics, *, stride: int = 1) -> Points3D:
+    """(n, 3) camera-frame points of the valid pixels (depth > 0) of every ``stride``-th row and column.
+
+    Faster than :func:`mvrec.geometry.points_from_depth` followed by dropping NaNs (no
+    organised array), which matters in a 20 ms budget.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> K = CameraIntrinsics(fx=2, fy=2, cx=0.5, cy=0.5, width=2, height=2)
+    >>> points_from_depth_pixels(np.array([[1.0, 0.0], [2.0, 2.0]], dtype=np.float32), K).tolist()
+    [[-0.25, -0.25, 1.0], [-0.5, 0.5, 2.0], [0.5, 0.5, 2.0]]
+    """
+    d = np.asarray(depth)
+    if d.shape != intrinsics.shape:
+        raise InputError(f"depth must have shape {intrinsics.shape} to match the intrinsics; got {d.shape}")
+    if isinstance(stride, bool) or int(stride) != stride or stride < 1:
+        raise InputError(f"stride must be an integer ≥ 1; got {stride!r}")
+    s = int(stride)
+    sub = d[::s, ::s]
+    v, u = np.nonzero((sub > 0) & np.isfinite(sub))
+    z = sub[v, u].astype(np.float64)
+    x = (u * s - intrinsics.cx) / intrinsics.fx * z
+    y = (v * s - intrinsics.cy) / intrinsics.fy * z
+    return np.stack([x, y, z], axis=1)
+
+
+def _flat_points(points_cam: ArrayLike) -> tuple[Points3D, np.ndarray]:
+    p = np.asarray(points_cam, dtype=np.float64)
+    if p.ndim == 3 and p.shape[2] == 3:
+        p = p.reshape(-1, 3)
+    p = check_array(p, "points_cam", shape=(None, 3))
+    ok = np.all(np.isfinite(p), axis=1)
+    return p, ok
+
+
+def _o3d_seed(rng: np.random.Generator) -> None:
+    import open3d as o3d
+
+    # Open3D's RANSAC draws from its own global generator; seed it from ours so that the same
+    # rng gives the same plane (isl-org/Open3D#7475: still not bit-exact on every build).
+    o3d.utility.random.seed(int(rng.integers(0, 2**31 - 1)))
+
+
+def _segment_plane(points: Points3D, distance: float, iterations: int) -> tuple[FloatArray, np.ndarray]:
+    import open3d as o3d
+
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    model, inliers = pc.segment_plane(
+        distance_threshold=float(distance), ransac_n=3, num_iterations=int(iterations)
+    )
+    return np.asarray(model, dtype=np.float64), np.asarray(inliers, dtype=np.int64)
+
+
+def _refit(points: Points3D, up: FloatArray) -> tuple[FloatArray, float]:
+    """Least-squares plane through ``points``: (unit normal on the side of ``up``, offset)."""
+    c = points.mean(axis=0)
+    _, _, vt = np.linalg.svd(points - c, full_matrices=False)
+    n = vt[2]
+    if n @ up < 0:
+        n = -n
+    return n, float(-n @ c)
+
+
+def estimate_support_plane(
+    points_cam: ArrayLike,
+    *,
+    up_hint: ArrayLike = (0.0, -1.0, 0.0),
+    config: SegmentationConfig | None = None,
+    rng: np.random.Generator | int | None = None,
+    max_planes: int = 4,
+) -> SupportPlane | Failed:
+    """The floor (or table) plane of a cloud: the largest RANSAC plane facing ``up_hint``.
+
+    Parameters
+    ----------
+    points_cam : array-like, shape (n, 3) or (H, W, 3)
+        Camera-frame points (metres); NaN points are ignored.
+    up_hint : array-like, shape (3,), default (0, −1, 0)
+        Approximate world "up" in the camera frame.  The OpenCV camera's −y for a level camera;
+        a tilted camera's plane is still found within ``config.max_tilt`` (60°).
+    config : SegmentationConfig, optional
+        ``voxel_size``, ``plane_distance``, ``ransac_iterations``, ``max_range``, ``max_tilt``.
+    rng : Generator or int, optional
+        Seeds Open3D's RANSAC (STYLE §8).
+    max_planes : int, default 4
+        Planes tried, largest first, before giving up.
+
+    Returns
+    -------
+    SupportPlane, or Failed
+        ``Failed`` (falsy) when no plane of at least ``min_points`` voxels faces up.
+    """
+    cfg = SegmentationConfig() if config is None else config
+    gen = np.random.default_rng(rng)
+    up = check_array(up_hint, "up_hint", shape=(3,), finite=True)
+    if np.linalg.norm(up) < 1e-9:
+        raise InputError("up_hint must be a non-zero vector")
+    up = up / np.linalg.norm(up)
+    p, ok = _flat_points(points_cam)
+    p = p[ok]
+    p = p[np.linalg.norm(p, axis=1) <= cfg.max_range]
+    if len(p) < 3:
+        return Failed(f"no plane: only {len(p)} valid points within {cfg.max_range} m")
+    q, _, _ = voxel_downsample(p, cfg.voxel_size)
+    _o3d_seed(gen)
+    for _ in range(int(max_planes)):
+        if len(q) < max(3, cfg.min_points):
+            break
+        model, inl = _segment_plane(q, cfg.plane_distance, cfg.ransac_iterations)
+        n = model[:3] / np.linalg.norm(model[:3])
+        if len(inl) >= cfg.min_points and abs(float(n @ up)) >= np.cos(cfg.max_tilt):
+            normal, offset = _refit(q[inl], up)
+            # The camera is above the plane: keep the normal pointing towards the camera side.
+            if offset < 0:
+                normal, offset = -normal, -offset
+            return SupportPlane(normal=tuple(float(x) for x in normal), offset=offset, n_inliers=len(inl))  # type: ignore[arg-type]
+        q = np.delete(q, inl, axis=0)
+    return Failed("no plane facing up_hint found (is the floor or table in view?)")
+
+
+def _remove_walls(
+    q: Points3D, plane: SupportPlane, cfg: SegmentationConfig, gen: np.random.Generator
+) -> np.ndarray:
+    """Mask of the voxels that are not on a wall (a large plane orthogonal to the support)."""
+    keep = np.ones(len(q), dtype=bool)
+    up = np.asarray(plane.normal)
+    if cfg.max_walls == 0:
+        return keep
+    _o3d_seed(gen)
+    for _ in range(int(cfg.max_walls)):
+        idx = np.flatnonzero(keep)
+        if len(idx) < 3 * cfg.min_points:
+            break
+        model, inl = _segment_plane(q[idx], cfg.plane_distance, cfg.ransac_iterations)
+        n = model[:3] / np.linalg.norm(model[:3])
+        if abs(float(n @ up)) > np.sin(cfg.wall_angle) or len(inl) < cfg.min_points:
+            break  # the largest remaining plane is not vertical: no more walls
+        w = q[idx[inl]]
+        # Extent within the wall plane: along the horizontal direction in it and along up.
+        h = np.cross(up, n)
+        span = max(float(np.ptp(w @ h)), float(np.ptp(w @ up)))
+        if span < cfg.wall_min_extent:
+            break
+        keep[idx[inl]] = False
+    return keep
+
+
+def _on_plane(q: Points3D, plane: SupportPlane) -> Points3D:
+    """Coordinates of ``q`` in the support plane (third coordinate 0): the bird's-eye view."""
+    n = np.asarray(plane.normal)
+    e1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(n, e1)
+    out = np.zeros_like(q)
+    out[:, 0], out[:, 1] = q @ e1, q @ e2
+    return out
+
+
+def _grid_components(
+    q: Points3D, voxel: float, connectivity: int = 26, *, dilate: float = 0.0
+) -> tuple[IntArray, int]:
+    """Connected components of the occupied voxels of ``q`` (6- or 26-neighbourhood): labels 0..k−1.
+
+    ``dilate`` > 0 (metres) first grows the occupied set by a ball of that radius, so cells
+    closer than it join; the labels are still read at the occupied cells.
+    """
+    from scipy import ndimage
+
+    r = int(np.ceil(dilate / voxel)) if dilate > 0 else 0
+    key = np.floor(q / voxel).astype(np.int64)
+    key -= key.min(axis=0)
+    flat = key.max(axis=0) == 0  # e.g. the third axis of footprints
+    pad = np.where(flat, 0, r)
+    key += pad
+    dims = key.max(axis=0) + 1 + pad
+    grid = np.zeros(tuple(int(d) for d in dims), dtype=bool)
+    grid[key[:, 0], key[:, 1], key[:, 2]] = True
+    if r > 0:
+        ax = np.arange(-r, r + 1)
+        ball = (ax[:, None, None] ** 2 + ax[None, :, None] ** 2 + ax[None, None, :] ** 2) <= (
+            dilate / voxel
+        ) ** 2
+        ball = ball[tuple(slice(r, r + 1) if f else slice(None) for f in flat)]
+        grid = ndimage.binary_dilation(grid, structure=ball)
+    structure = ndimage.generate_binary_structure(3, 1 if connectivity == 6 else 3)
+    lab, k = ndimage.label(grid, structure=structure)
+    return np.asarray(lab[key[:, 0], key[:, 1], key[:, 2]] - 1, dtype=np.int64), int(k)
+
+
+def segment_clusters(
+    points_cam: ArrayLike,
+    plane: SupportPlane,
+    *,
+    config: SegmentationConfig | None = None,
+    T_world_cam: ArrayLike | None = None,
+    rng: np.random.Generator | int | None = None,
+) -> tuple[Cluster, ...]:
+    """Euclidean clusters above ``plane`` within ``max_range``, walls removed (§II-B).
+
+    Parameters
+    ----------
+    points_cam : array-like, shape (n, 3) or (H, W, 3)
+        Camera-frame points (metres), e.g. :func:`mvrec.geometry.points_from_depth`; NaN points
+        are ignored.  ``Cluster.source_indices`` index the flattened array.
+    plane : SupportPlane
+        From :func:`estimate_support_plane`, estimated once and reused (§II-B).
+    config : SegmentationConfig, optional
+    T_world_cam : (4, 4) array, optional
+        Camera pose (true or odometry); gives ``Cluster.centroid_world``.
+    rng : Generator or int, optional
+        Seeds the RANSAC of the wall removal.
+
+    Returns
+    -------
+    tuple of Cluster
+        Sorted by distance of the centroid from the camera, nearest first.  Empty when nothing
+        stands on the plane.
+    """
+    cfg = SegmentationConfig() if config is None else config
+    if not isinstance(plane, SupportPlane):
+        raise InputError(
+            f"plane must be a SupportPlane (from estimate_support_plane); got {type(plane).__name__}"
+        )
+    T = None if T_world_cam is None else check_transform(T_world_cam, "T_world_cam")
+    gen = np.random.default_rng(rng)
+    p, ok = _flat_points(points_cam)
+    h = np.full(len(p), -np.inf)
+    h[ok] = plane.heights(p[ok])
+    r2 = np.full(len(p), np.inf)
+    r2[ok] = np.einsum("ij,ij->i", p[ok], p[ok])
+    sel = np.flatnonzero((h > cfg.plane_distance) & (h < cfg.max_height) & (r2 <= cfg.max_range**2))
+    if len(sel) == 0:
+        return ()
+    q, _, vox_of = voxel_downsample(p[sel], cfg.voxel_size)
+    if cfg.footprint:
+        label_of_voxel, k = _grid_components(
+            _on_plane(q, plane), cfg.voxel_size, cfg.connectivity, dilate=cfg.footprint_merge
+        )
+    else:
+        label_of_voxel, k = _grid_components(q, cfg.voxel_size, cfg.connectivity)
+    if cfg.max_walls > 0:
+        # A wall spans ≥ wall_min_extent, so it lies in a component at least that large: only
+        # those are searched for walls (RANSAC), and what is left of them is re-clustered.
+        lo = np.full((k, 3), np.inf)
+        hi = np.full((k, 3), -np.inf)
+        np.minimum.at(lo, label_of_voxel, q)
+        np.maximum.at(hi, label_of_voxel, q)
+        for g in np.flatnonzero(np.max(hi - lo, axis=1) >= cfg.wall_min_extent):
+            members = np.flatnonzero(label_of_voxel == g)
+            keep = _remove_walls(q[members], plane, cfg, gen)
+            if keep.all():
+                continue
+            label_of_voxel[members[~keep]] = -1
+            rest = members[keep]
+            if len(rest):
+                sub, ks = _grid_components(q[rest], cfg.voxel_size, cfg.connectivity)
+                label_of_voxel[rest] = np.where(sub == 0, g, k + sub - 1)
+                k += ks - 1
+    counts = np.bincount(label_of_voxel[label_of_voxel >= 0], minlength=k)
+    good = np.flatnonzero((counts >= cfg.min_points) & (counts <= cfg.max_points))
+    if len(good) == 0:
+        return ()
+    # Normals on the voxels of the kept clusters, in one call.
+    in_good = np.isin(label_of_voxel, good)
+    cand = np.flatnonzero(in_good)
+    normals = np.zeros((len(q), 3))
+    normals[cand] = estimate_normals(q[cand], k=20, radius=3.0 * cfg.voxel_size, viewpoint=(0.0, 0.0, 0.0))
+    point_label = label_of_voxel[vox_of]
+    order = np.argsort(point_label, kind="stable")
+    sorted_lab = point_label[order]
+    out: list[Cluster] = []
+    for g in good:
+        members = np.flatnonzero(label_of_voxel == g)
+        pts = q[members]
+        ext = float(np.max(pts.max(axis=0) - pts.min(axis=0)))
+        if not cfg.min_extent <= ext <= cfg.max_extent:
+            continue
+        lo, hi = np.searchsorted(sorted_lab, [g, g + 1])
+        src = np.sort(sel[order[lo:hi]])
+        c = pts.mean(axis=0)
+        cw = None if T is None else readonly(transform_points(T, c[None])[0])
+        out.append(
+            Cluster(
+                points_cam=readonly(pts),
+                normals_cam=readonly(normals[members]),
+                centroid_cam=readonly(c),
+                centroid_world=cw,
+                source_indices=readonly(src.astype(np.int64)),
+            )
+        )
+    out.sort(key=lambda cl: float(np.linalg.norm(cl.centroid_cam)))
+    return tuple(out)

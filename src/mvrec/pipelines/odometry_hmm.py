@@ -1,0 +1,444 @@
+"""Odometry-based viewpoint recognition with an HMM and multi-object Kalman tracking (a Recognizer).
+
+The system of ``papers/odometry_viewpoint_recognition_hmm`` (Fig. 1), end to end:
+
+1. **Segmentation** (§II-B): the floor plane is estimated once, from the first frame, and
+   reused (the camera's height and tilt on the robot are fixed); walls are removed; clusters
+   above the floor within 3 m (:mod:`mvrec.perception.segmentation`).
+2. **Description** (§II-C.1): the VFH of each cluster (:mod:`mvrec.perception.vfh`).
+3. **Classification** (§II-D): χ² distances to every view of the aspect database
+   (:mod:`mvrec.pipelines.vfh_aspects`), turned into emission probabilities by eq. 2 over the k
+   nearest (:mod:`mvrec.perception.knn`).
+4. **Tracking** (§II-E): the cluster centroids in the odometry frame update one Kalman filter
+   per object (:mod:`mvrec.tracking`); each track owns its HMM.
+5. **Multi-view recognition** (§II-F): for each track, the robot's motion around the object
+   since the track's last observation gives δ (eq. 1) and the transitions; the online Viterbi
+   step (eq. 3) and eq. 4 give the current object and view (:mod:`mvrec.fusion.hmm`).
+
+The "world" frame of the estimates is the **odometry frame** (``Frame.T_odom_cam``; the true
+pose ``T_world_cam`` is used only when a frame has no odometry): it is what the robot knows.
+It coincides with the world at the first pose of a simulated run.
+
+Open set (§II-A, "when no matching is found … a new object can be added"): with
+``open_set=True``, a new track whose first cluster is farther than ``open_set_distance`` (χ²)
+from every database view becomes a new object ``new_<nn>`` with that one view, added to the
+database; the HMMs of the existing tracks are extended with it.
+
+:class:`SingleViewVfhRecognizer` is the single-view baseline of §III-B: the same front end and
+tracker, but each estimate is the nearest database view of the current cluster alone.
+
+References
+----------
+Odometry HMM paper §II–III, eq. 1–4; DESIGN §4.3.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field, replace
+
+import numpy as np
+
+from mvrec._checks import check_positive
+from mvrec._typing import FloatArray, Transform
+from mvrec.data import UNKNOWN, Frame, ObjectEstimate, SceneEstimate
+from mvrec.errors import ConfigError, Failed, InputError
+from mvrec.fusion.hmm import (
+    BlockTransitions,
+    HmmState,
+    hmm_extend,
+    hmm_start,
+    hmm_step,
+    odometry_delta,
+    refine_aspects,
+    state_posterior,
+    transition_blocks,
+    transition_matrix,
+    viterbi_current,
+)
+from mvrec.geometry import invert
+from mvrec.perception.knn import chi2_distances, emission_probabilities
+from mvrec.perception.segmentation import (
+    Cluster,
+    SegmentationConfig,
+    SupportPlane,
+    estimate_support_plane,
+    points_from_depth_pixels,
+    segment_clusters,
+)
+from mvrec.perception.vfh import vfh
+from mvrec.pipelines.vfh_aspects import AspectDatabase
+from mvrec.tracking import TrackerConfig, TrackerState, tracker_start, tracker_step
+
+__all__ = [
+    "OdometryHmmConfig",
+    "OdometryHmmRecognizer",
+    "SingleViewVfhRecognizer",
+]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class OdometryHmmConfig:
+    """Every parameter of the odometry HMM pipeline (units, defaults, sources).
+
+    Attributes
+    ----------
+    segmentation : SegmentationConfig
+        §II-B; default 2 cm voxels (``voxel_size=0.02``), 3 m range, clusters of footprints
+        (``footprint=True``: objects on a floor do not stack, and a table's thin legs stay
+        with its top) merged within 15 cm (``footprint_merge=0.15``: a person's two legs are
+        one object; without it both people of the database were never recognised, their legs
+        matching bins and bottles).  The aspect database must be learnt with the same
+        segmentation.
+    pixel_stride : int, default 2
+        Every ``pixel_stride``-th row and column of the depth image is used (2: 320 × 240 of a
+        640 × 480 frame, 4× fewer points, same clusters at 2 cm voxels).  Not in the paper;
+        needed for the ≤ 20 ms budget.
+    up_hint : (3,) tuple, default (0, −1, 0)
+        World "up" in the camera frame, for the one-time floor estimate (a level OpenCV camera).
+    k : int, default 6
+        Neighbours sharing the emission mass by eq. 2 (PCL's VFH tutorial: 6; §II-D).
+    emission_floor : float, default 1e-2
+        Emission probability of views outside the k nearest, before renormalisation.  Not in
+        the paper; 1e-2 gave 5 points more orientation than 1e-3 after a full circle
+        (20 objects, one run each, 320 × 240), k = 12 was 20 points worse than k = 6.
+    hmm_subdivision : int, default 3
+        HMM states per gap between database views (:func:`mvrec.fusion.hmm.refine_aspects`):
+        3 gives a 15° grid for the 8-view database.  1 is the paper's states (the views).
+    kappa : float, default 30
+        Von Mises concentration of the transitions (1/rad², σ ≈ 10.5°, about the 15° grid's
+        step; eq. 1).  With ``hmm_subdivision=1`` use :data:`mvrec.fusion.hmm.DEFAULT_KAPPA`
+        (6.5, σ ≈ 22.5°).
+    object_switch : float, default 0
+        Transition probability between objects (the paper: 0).
+    decode : {"joint", "per_object"}, default "joint"
+        One joint HMM's best state, or one HMM per object and the most likely one (§II-F.1).
+    tracker : TrackerConfig
+        §II-E; default gate 0.6 m, new track beyond 0.6 m, deleted after 10 misses in view.
+    open_set : bool, default False
+        Add a cluster that matches nothing as a new object (§II-A).
+    open_set_distance : float, default 120
+        χ² distance to the nearest database view above which a new track's first cluster is a
+        new object.  Measured on the simulated 20-object database: known objects seen between
+        views are within 20–90, other objects mostly above 120.
+    max_range : float, default 3.0
+        Tracks farther than this from the camera are not expected in view (metres; §II-B).
+    """
+
+    segmentation: SegmentationConfig = field(
+        default_factory=lambda: SegmentationConfig(voxel_size=0.02, footprint=True, footprint_merge=0.15)
+    )
+    pixel_stride: int = 2
+    up_hint: tuple[float, float, float] = (0.0, -1.0, 0.0)
+    k: int = 6
+    emission_floor: float = 1e-2
+    hmm_subdivision: int = 3
+    kappa: float = 30.0
+    object_switch: float = 0.0
+    decode: str = "joint"
+    tracker: TrackerConfig = field(default_factory=TrackerConfig)
+    open_set: bool = False
+    open_set_distance: float = 120.0
+    max_range: float = 3.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.segmentation, SegmentationConfig):
+            raise ConfigError("segmentation must be a SegmentationConfig")
+        if not isinstance(self.tracker, TrackerConfig):
+            raise ConfigError("tracker must be a TrackerConfig")
+        for name in ("pixel_stride", "k", "hmm_subdivision"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or int(v) != v or v < 1:
+                raise ConfigError(f"{name} must be an integer ≥ 1; got {v!r}")
+        if self.decode not in ("joint", "per_object"):
+            raise ConfigError(f"decode must be 'joint' or 'per_object'; got {self.decode!r}")
+        check_positive(self.emission_floor, "emission_floor", strict=False)
+        check_positive(self.kappa, "kappa", strict=False)
+        check_positive(self.open_set_distance, "open_set_distance")
+        check_positive(self.max_range, "max_range")
+        if not 0.0 <= self.object_switch < 1.0:
+            raise ConfigError(f"object_switch must lie in [0, 1); got {self.object_switch}")
+
+    def to_json(self) -> str:
+        """The configuration as JSON (nested configs as objects)."""
+        return json.dumps(asdict(self), sort_keys=True)
+
+    @classmethod
+    def from_json(cls, text: str) -> OdometryHmmConfig:
+        """Inverse of :meth:`to_json`."""
+        d = json.loads(text)
+        d["segmentation"] = SegmentationConfig(**d["segmentation"])
+        d["tracker"] = TrackerConfig(**d["tracker"])
+        d["up_hint"] = tuple(d["up_hint"])
+        return cls(**d)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class _Observation:
+    cluster: Cluster
+    descriptor: FloatArray
+    distances: FloatArray
+    emission: FloatArray
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class _TrackMemory:
+    """What a track owns: its HMM and where the camera was at its last observation."""
+
+    hmm: HmmState | None
+    last_camera: FloatArray
+    last_emission: FloatArray
+
+
+def _pose_of(frame: Frame) -> Transform:
+    T = frame.T_odom_cam if frame.T_odom_cam is not None else frame.T_world_cam
+    if T is None:
+        raise InputError(
+            f"frame {frame.index} of {frame.observer!r} has neither T_odom_cam nor T_world_cam; "
+            "the odometry HMM needs the robot's pose"
+        )
+    return np.asarray(T)
+
+
+class OdometryHmmRecognizer:
+    """The odometry HMM recogniser (§II): ``reset()``, ``step(frames) -> SceneEstimate``.
+
+    Parameters
+    ----------
+    database : AspectDatabase
+        Views of the known objects (:func:`mvrec.pipelines.vfh_aspects.learn_aspects`).
+    config : OdometryHmmConfig, optional
+    plane : SupportPlane, optional
+        The floor in the camera frame, if calibrated; default estimated from the first frame.
+    rng : Generator or int, default 0
+        Seeds the RANSAC of the floor and wall estimates.
+    """
+
+    use_hmm = True
+
+    def __init__(
+        self,
+        database: AspectDatabase,
+        *,
+        config: OdometryHmmConfig | None = None,
+        plane: SupportPlane | None = None,
+        rng: np.random.Generator | int | None = 0,
+    ) -> None:
+        if not isinstance(database, AspectDatabase):
+            raise InputError(f"database must be an AspectDatabase; got {type(database).__name__}")
+        self.config = OdometryHmmConfig() if config is None else config
+        self._initial_database = database
+        self._initial_plane = plane
+        self._seed = int(np.random.default_rng(rng).integers(0, 2**31 - 1))
+        self.timings: list[float] = []
+        """Seconds of perception + fusion (no rendering) per step, appended by :meth:`step`."""
+        self.reset()
+
+    # ------------------------------------------------------------------ protocol
+    def _set_database(self, database: AspectDatabase) -> None:
+        self.database = database
+        self._state_object, self._state_angle, self._interp = refine_aspects(
+            database.object_of, database.angle_of, self.config.hmm_subdivision
+        )
+
+    def reset(self) -> None:
+        """Forget tracks, HMMs, the floor plane and any object learnt on the fly."""
+        self._set_database(self._initial_database)
+        self.plane: SupportPlane | None = self._initial_plane
+        self.tracker: TrackerState = tracker_start()
+        self._rng = np.random.default_rng(self._seed)
+        self._n_new = 0
+
+    def step(self, frames: Sequence[Frame]) -> SceneEstimate:
+        """Integrate the frames of one time step (each observer's) and return the estimate."""
+        import time
+
+        frames = list(frames)
+        if not frames:
+            raise InputError("step needs at least one frame")
+        t0 = time.perf_counter()
+        notes: list[str] = []
+        estimates: dict[int, ObjectEstimate] = {}
+        for frame in frames:
+            if not isinstance(frame, Frame):
+                raise InputError(f"frames must be Frames; got {type(frame).__name__}")
+            if frame.depth is None:
+                raise InputError(f"frame {frame.index} of {frame.observer!r} has no depth image")
+            for est in self._integrate(frame, notes):
+                estimates[est.track_id] = est
+        self.timings.append(time.perf_counter() - t0)
+        return SceneEstimate(
+            t=frames[0].t, objects=tuple(estimates[k] for k in sorted(estimates)), notes=tuple(notes)
+        )
+
+    # ------------------------------------------------------------------ internals
+    def _observe(self, frame: Frame, notes: list[str]) -> tuple[list[_Observation], Transform]:
+        cfg = self.config
+        T = _pose_of(frame)
+        pts = points_from_depth_pixels(np.asarray(frame.depth), frame.intrinsics, stride=cfg.pixel_stride)
+        if self.plane is None:
+            # §II-B: the floor is estimated once, then reused (fixed camera height and tilt).
+            found = estimate_support_plane(pts, up_hint=cfg.up_hint, config=cfg.segmentation, rng=self._rng)
+            if isinstance(found, Failed):
+                notes.append(f"{frame.observer}: no floor plane yet ({found.reason})")
+                return [], T
+            self.plane = found
+        clusters = segment_clusters(pts, self.plane, config=cfg.segmentation, T_world_cam=T, rng=self._rng)
+        obs = []
+        refs = self.database.descriptors
+        for c in clusters:
+            h = vfh(c.points_cam, c.normals_cam)
+            d = chi2_distances(h, refs)
+            e = emission_probabilities(d, k=cfg.k, floor=cfg.emission_floor)  # eq. 2
+            obs.append(_Observation(cluster=c, descriptor=h, distances=d, emission=e))
+        return obs, T
+
+    def _in_view(self, frame: Frame, T_odom_cam: Transform) -> np.ndarray:
+        tracks = self.tracker.tracks
+        if not tracks:
+            return np.zeros(0, dtype=bool)
+        P = np.array([tr.position for tr in tracks])
+        T_cam = invert(T_odom_cam)
+        pc = P @ T_cam[:3, :3].T + T_cam[:3, 3]
+        K = frame.intrinsics
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = K.fx * pc[:, 0] / pc[:, 2] + K.cx
+            v = K.fy * pc[:, 1] / pc[:, 2] + K.cy
+        return (
+            (pc[:, 2] > 0.3)
+            & (np.linalg.norm(pc, axis=1) <= self.config.max_range)
+            & (u >= 0)
+            & (u < K.width)
+            & (v >= 0)
+            & (v < K.height)
+        )
+
+    def _add_new_object(self, ob: _Observation) -> None:
+        self._n_new += 1
+        name = f"new_{self._n_new:02d}"
+        # The view's azimuth in the new object's own frame is taken as 0.
+        old_n = len(self._state_object)
+        self._set_database(self.database.with_object(name, ob.descriptor[None], [0.0]))
+        k = len(self.database.names) - 1
+        floor = math.log(max(self.config.emission_floor, 1e-12))
+        tracks = []
+        for tr in self.tracker.tracks:
+            mem = tr.payload
+            if isinstance(mem, _TrackMemory) and mem.hmm is not None and mem.hmm.n_states == old_n:
+                mem = replace(mem, hmm=hmm_extend(mem.hmm, [k], [0.0], log_floor=floor))
+                tr = replace(tr, payload=mem)
+            tracks.append(tr)
+        self.tracker = replace(self.tracker, tracks=tuple(tracks))
+
+    def _integrate(self, frame: Frame, notes: list[str]) -> list[ObjectEstimate]:
+        cfg = self.config
+        obs, T = self._observe(frame, notes)
+        camera = T[:3, 3].copy()
+        centroids = np.array([o.cluster.centroid_world for o in obs]).reshape(len(obs), 3)
+        in_view = self._in_view(frame, T)
+        self.tracker, track_of = tracker_step(
+            self.tracker, centroids, frame.t, config=cfg.tracker, in_view=in_view
+        )
+        by_id = {tr.track_id: tr for tr in self.tracker.tracks}
+        out: list[ObjectEstimate] = []
+        for ob, tid in zip(obs, track_of, strict=True):
+            if tid < 0:
+                continue
+            tr = by_id[int(tid)]
+            mem = tr.payload if isinstance(tr.payload, _TrackMemory) else None
+            if mem is None and cfg.open_set and float(ob.distances.min()) > cfg.open_set_distance:
+                self._add_new_object(ob)
+                d = chi2_distances(ob.descriptor, self.database.descriptors)
+                ob = replace(
+                    ob, distances=d, emission=emission_probabilities(d, k=cfg.k, floor=cfg.emission_floor)
+                )
+                by_id = {t.track_id: t for t in self.tracker.tracks}
+                tr = by_id[int(tid)]
+            n = len(self.database)
+            emission = ob.emission
+            if len(emission) != n:  # the database grew since this observation
+                d = chi2_distances(ob.descriptor, self.database.descriptors)
+                emission = emission_probabilities(d, k=cfg.k, floor=cfg.emission_floor)
+            log_e = np.log(self._interp @ emission)
+            if not self.use_hmm:
+                hmm = None
+            elif mem is None or mem.hmm is None:
+                hmm = hmm_start(self._state_object, self._state_angle, log_e)  # eq. 3
+            else:
+                delta = odometry_delta(tr.position, mem.last_camera, camera)  # eq. 1
+                A: np.ndarray | BlockTransitions
+                if cfg.object_switch > 0:
+                    A = transition_matrix(
+                        self._state_object,
+                        self._state_angle,
+                        delta,
+                        kappa=cfg.kappa,
+                        object_switch=cfg.object_switch,
+                    )
+                else:
+                    A = transition_blocks(self._state_object, self._state_angle, delta, kappa=cfg.kappa)
+                hmm = hmm_step(mem.hmm, log_e, A)  # eq. 3
+            new_mem = _TrackMemory(hmm=hmm, last_camera=camera, last_emission=emission)
+            self.tracker = replace(
+                self.tracker,
+                tracks=tuple(
+                    replace(t, payload=new_mem) if t.track_id == tr.track_id else t
+                    for t in self.tracker.tracks
+                ),
+            )
+            out.append(self._estimate(tr.track_id, tr.position, camera, new_mem, frame.observer))
+        return out
+
+    def _estimate(
+        self, track_id: int, position: FloatArray, camera: FloatArray, mem: _TrackMemory, observer: str
+    ) -> ObjectEstimate:
+        db = self.database
+        if mem.hmm is not None:
+            s = viterbi_current(mem.hmm, decode=self.config.decode)  # eq. 4
+            post = state_posterior(mem.hmm)
+            o = int(self._state_object[s])
+            aspect = float(self._state_angle[s])
+            per_object = np.bincount(self._state_object, weights=post, minlength=len(db.names))
+        else:
+            s = int(np.argmax(mem.last_emission))
+            o = int(db.object_of[s])
+            aspect = float(db.angle_of[s])
+            per_object = np.bincount(db.object_of, weights=mem.last_emission, minlength=len(db.names))
+        confidence = float(np.clip(per_object[o], 0.0, 1.0))
+        views = np.flatnonzero(db.object_of == o)
+        gaps = np.abs(np.remainder(db.angle_of[views] - aspect + math.pi, 2 * math.pi) - math.pi)
+        view_index = int(db.view_of[views[int(np.argmin(gaps))]])
+        # The object's yaw: the camera's azimuth seen from the object, minus the view's azimuth.
+        d = camera[:2] - position[:2]
+        yaw = math.atan2(d[1], d[0]) - aspect
+        T = np.eye(4)
+        c, si = math.cos(yaw), math.sin(yaw)
+        T[:2, :2] = ((c, -si), (si, c))
+        T[:3, 3] = position
+        top = np.argsort(per_object)[::-1][:5]
+        return ObjectEstimate(
+            track_id=int(track_id),
+            model=db.names[o] if db.names else UNKNOWN,
+            confidence=confidence,
+            aspect_index=view_index,
+            aspect_angle=aspect,
+            T_world_obj=T,
+            distribution={db.names[int(i)]: float(per_object[int(i)]) for i in top},
+            observers=(observer,),
+        )
+
+    def track_positions(self) -> dict[int, FloatArray]:
+        """Current track positions (odometry frame, metres) by track id."""
+        return {tr.track_id: np.array(tr.position) for tr in self.tracker.tracks}
+
+
+class SingleViewVfhRecognizer(OdometryHmmRecognizer):
+    """The single-view baseline (§III-B): the nearest database view of the current cluster only.
+
+    Same segmentation, VFH, kNN and tracker (for track ids) as :class:`OdometryHmmRecognizer`;
+    no HMM.  The estimate is the view with the highest eq. 2 probability, i.e. the nearest one.
+    """
+
+    use_hmm = False

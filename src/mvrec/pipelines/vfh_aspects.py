@@ -1,0 +1,312 @@
+"""The sparse aspect database of the odometry HMM paper: VFH of 8 views per object at 1.5 m (§III-A).
+
+"The aspect graphs of each object were composed by VFH features from eight equally distant
+viewpoints acquired from positioning the robot around the to-be-learnt object 1.5 meters away."
+:func:`learn_aspects` does that in the simulator: each model stands alone at the origin (no
+floor is rendered; the floor plane is known from the camera pose), the camera is mounted as
+on the robot (:data:`mvrec.sim.odometry_runs.CAMERA_HEIGHT`, ``CAMERA_TILT``) and placed at
+azimuths ``2πi/n_views`` around the object, looking at it; each rendered depth image goes
+through the sensor model and the *same* segmentation as the test frames
+(:func:`mvrec.perception.segmentation.segment_clusters`), and the largest cluster's VFH is the
+view's descriptor.  :func:`aspects_from_clouds` takes a user's own segmented clouds instead.
+
+Descriptors are cached with :meth:`mvrec.data.ModelDatabase.descriptors` under the key of the
+model's content hash and every parameter, so a changed model or setting is never served stale.
+
+View angle convention (shared with :mod:`mvrec.fusion.hmm`): view i of an object was seen from
+azimuth ``θ_i`` (radians) *in the object's frame*: the direction from the object to the camera
+is ``(cos θ_i, sin θ_i)`` in the object's x-y plane.
+
+References
+----------
+Odometry HMM paper §II-C.2 (aspect graph) and §III-A (the database); DESIGN §4.3.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from mvrec._checks import check_array, readonly
+from mvrec._typing import FloatArray, IntArray, Transform
+from mvrec.data import ModelDatabase, ObjectModel
+from mvrec.errors import InputError
+from mvrec.geometry import CameraIntrinsics
+from mvrec.perception.segmentation import (
+    SegmentationConfig,
+    SupportPlane,
+    points_from_depth_pixels,
+    segment_clusters,
+)
+from mvrec.perception.vfh import VFH_BINS, vfh
+
+__all__ = [
+    "AspectDatabase",
+    "aspects_from_clouds",
+    "learn_aspects",
+    "support_plane_from_pose",
+]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class AspectDatabase:
+    """VFH descriptors of the views of every object: the HMM's state space.
+
+    Attributes
+    ----------
+    names : tuple of str
+        Object (model) names; object index o is ``names[o]``.
+    descriptors : ndarray, shape (n_views_total, 308)
+    object_of : ndarray, shape (n_views_total,), int64
+        Object index of each view.
+    angle_of : ndarray, shape (n_views_total,)
+        Azimuth θ of each view in its object's frame (radians).
+    view_of : ndarray, shape (n_views_total,), int64
+        Index of the view within its object.
+    """
+
+    names: tuple[str, ...]
+    descriptors: FloatArray
+    object_of: IntArray
+    angle_of: FloatArray
+    view_of: IntArray
+
+    def __post_init__(self) -> None:
+        d = check_array(self.descriptors, "descriptors", shape=(None, VFH_BINS), finite=True)
+        if len(d) == 0:
+            raise InputError("the aspect database has no views; learn at least one view per object")
+        o = check_array(self.object_of, "object_of", shape=(len(d),), dtype=np.int64)
+        a = check_array(self.angle_of, "angle_of", shape=(len(d),), finite=True)
+        v = check_array(self.view_of, "view_of", shape=(len(d),), dtype=np.int64)
+        names = tuple(self.names)
+        if o.min() < 0 or o.max() >= len(names):
+            raise InputError(f"object_of must index names (0..{len(names) - 1}); got {o.min()}..{o.max()}")
+        missing = sorted(set(range(len(names))) - set(o.tolist()))
+        if missing:
+            raise InputError(f"objects without views: {[names[i] for i in missing]}")
+        for name, arr in (("descriptors", d), ("object_of", o), ("angle_of", a), ("view_of", v)):
+            object.__setattr__(self, name, readonly(arr))
+        object.__setattr__(self, "names", names)
+
+    def __len__(self) -> int:
+        return len(self.object_of)
+
+    def with_object(self, name: str, descriptors: ArrayLike, angles: ArrayLike) -> AspectDatabase:
+        """A database with one more object (open set: a cluster that matched nothing)."""
+        if name in self.names:
+            raise InputError(f"the database already has an object named {name!r}")
+        d = check_array(descriptors, "descriptors", shape=(None, VFH_BINS), finite=True)
+        a = check_array(angles, "angles", shape=(len(d),), finite=True)
+        k = len(self.names)
+        return AspectDatabase(
+            names=(*self.names, name),
+            descriptors=np.concatenate([self.descriptors, d]),
+            object_of=np.concatenate([self.object_of, np.full(len(d), k)]),
+            angle_of=np.concatenate([self.angle_of, a]),
+            view_of=np.concatenate([self.view_of, np.arange(len(d))]),
+        )
+
+
+def support_plane_from_pose(T_world_cam: ArrayLike, floor_height: float = 0.0) -> SupportPlane:
+    """The plane ``z_world = floor_height`` in the camera frame of a camera at ``T_world_cam``."""
+    T = check_array(T_world_cam, "T_world_cam", shape=(4, 4), finite=True)
+    normal = T[2, :3]  # world z of a camera-frame point is R[2]·p + t_z
+    return SupportPlane(
+        normal=(float(normal[0]), float(normal[1]), float(normal[2])), offset=float(T[2, 3] - floor_height)
+    )
+
+
+def _view_poses(n_views: int, distance: float, height: float, tilt: float) -> list[Transform]:
+    from mvrec.sim.trajectory import circle
+
+    traj = circle(
+        (0.0, 0.0, 0.0),
+        distance,
+        height,
+        n_frames=n_views,
+        start_angle=0.0,
+        angular_step=2 * math.pi / n_views,
+        look="center",
+        tilt=tilt,
+    )
+    return [np.asarray(T) for T in traj.T_world_cam]
+
+
+def _largest_cluster_vfh(
+    depth: np.ndarray,
+    intrinsics: CameraIntrinsics,
+    T_world_cam: Transform,
+    seg: SegmentationConfig,
+    rng: np.random.Generator,
+    stride: int = 1,
+) -> FloatArray | None:
+    pts = points_from_depth_pixels(depth, intrinsics, stride=stride)
+    clusters = segment_clusters(pts, support_plane_from_pose(T_world_cam), config=seg, rng=rng)
+    if not clusters:
+        return None
+    best = max(clusters, key=lambda c: len(c.points_cam))
+    return vfh(best.points_cam, best.normals_cam)
+
+
+def learn_aspects(
+    models: Sequence[ObjectModel],
+    *,
+    n_views: int = 8,
+    distance: float = 1.5,
+    camera_height: float | None = None,
+    camera_tilt: float | None = None,
+    intrinsics: CameraIntrinsics | None = None,
+    segmentation: SegmentationConfig | None = None,
+    pixel_stride: int = 1,
+    sensor_noise: bool = True,
+    database: ModelDatabase | None = None,
+    rng: np.random.Generator | int | None = 0,
+) -> AspectDatabase:
+    """Render and describe ``n_views`` views of each model (§III-A), cached per model.
+
+    Parameters
+    ----------
+    models : sequence of ObjectModel
+        With meshes.
+    n_views : int, default 8
+        Views per object, equally spaced in azimuth (the paper: 8).
+    distance : float, default 1.5
+        Camera distance from the object's vertical axis (metres; the paper: 1.5 m).
+    camera_height, camera_tilt : float, optional
+        Camera mount (metres, radians down); default the simulated robot's
+        (:data:`mvrec.sim.odometry_runs.CAMERA_HEIGHT`, ``CAMERA_TILT``).  Use the mount of the
+        robot that will do the recognising.
+    intrinsics : CameraIntrinsics, optional
+        Default 640 × 480, f = 525 px.
+    segmentation : SegmentationConfig, optional
+        Must be the recogniser's, so database and test clusters are cut alike.
+    pixel_stride : int, default 1
+        Use every ``pixel_stride``-th row and column of the depth image (the recogniser's
+        :attr:`~mvrec.pipelines.odometry_hmm.OdometryHmmConfig.pixel_stride`).
+    sensor_noise : bool, default True
+        Apply the Kinect-like sensor model to the rendered depth (the paper learnt from the
+        real sensor).
+    database : ModelDatabase, optional
+        Cache: descriptors are stored under each model's content hash and these parameters.
+        Default: a memory-only database of ``models``.
+    rng : Generator or int, default 0
+        Sensor noise and RANSAC seeds.  Each model draws from a generator derived from this
+        seed and its name, so the cache key is meaningful.
+
+    Returns
+    -------
+    AspectDatabase
+
+    Raises
+    ------
+    InputError
+        If ``models`` is empty, a model has no mesh, or a view shows nothing to describe.
+    """
+    from mvrec.sim.odometry_runs import CAMERA_HEIGHT, CAMERA_TILT
+    from mvrec.sim.render import Renderer, RenderInstance
+    from mvrec.sim.sensor import SensorModel, apply_sensor
+
+    ms = list(models)
+    if not ms:
+        raise InputError("models is empty: the aspect database needs at least one model", source="models")
+    if isinstance(n_views, bool) or int(n_views) != n_views or n_views < 1:
+        raise InputError(f"n_views must be an integer ≥ 1; got {n_views!r}")
+    h = CAMERA_HEIGHT if camera_height is None else float(camera_height)
+    tilt = CAMERA_TILT if camera_tilt is None else float(camera_tilt)
+    K = CameraIntrinsics.default() if intrinsics is None else intrinsics
+    seg = SegmentationConfig() if segmentation is None else segmentation
+    db = ModelDatabase(models=tuple(ms)) if database is None else database
+    seed = int(np.random.default_rng(rng).integers(0, 2**31 - 1))
+    params = {
+        "n_views": int(n_views),
+        "distance": float(distance),
+        "height": h,
+        "tilt": tilt,
+        "intrinsics": [K.fx, K.fy, K.cx, K.cy, K.width, K.height],
+        "segmentation": repr(seg),
+        "sensor_noise": bool(sensor_noise),
+        "pixel_stride": int(pixel_stride),
+        "seed": seed,
+        "version": 1,
+    }
+    poses = _view_poses(int(n_views), float(distance), h, tilt)
+    angles = 2 * math.pi * np.arange(int(n_views)) / int(n_views)
+
+    def compute(model: ObjectModel) -> dict[str, np.ndarray]:
+        if model.mesh is None:
+            raise InputError(f"model {model.name!r} has no mesh; aspects are rendered from it")
+        name_seed = int.from_bytes(model.name.encode()[:8].ljust(8, b"\0"), "little")
+        gen = np.random.default_rng(np.random.SeedSequence([seed, name_seed]))
+        renderer = Renderer([RenderInstance(1, model.mesh, np.eye(4))], nthreads=1)
+        out = np.zeros((int(n_views), VFH_BINS))
+        for i, T in enumerate(poses):
+            res = renderer.render(K, T, visibility=False)
+            depth = res.depth
+            if sensor_noise:
+                _, depth = apply_sensor(None, depth, SensorModel(), rng=gen, intrinsics=K)
+            h_i = _largest_cluster_vfh(np.asarray(depth), K, T, seg, gen, int(pixel_stride))
+            if h_i is None:
+                raise InputError(
+                    f"view {i} of model {model.name!r} shows no cluster above the floor from "
+                    f"{distance} m; is the object out of the camera's view?"
+                )
+            out[i] = h_i
+        return {"descriptors": out, "angles": angles}
+
+    descs, objs, angs, views = [], [], [], []
+    for o, m in enumerate(ms):
+        arrays = db.descriptors(m.name, "vfh_aspects", params, compute)
+        d = arrays["descriptors"]
+        descs.append(d)
+        objs.append(np.full(len(d), o))
+        angs.append(arrays["angles"])
+        views.append(np.arange(len(d)))
+    return AspectDatabase(
+        names=tuple(m.name for m in ms),
+        descriptors=np.concatenate(descs),
+        object_of=np.concatenate(objs),
+        angle_of=np.concatenate(angs),
+        view_of=np.concatenate(views),
+    )
+
+
+def aspects_from_clouds(
+    views: Sequence[tuple[str, float, ArrayLike, ArrayLike]],
+    *,
+    viewpoint: ArrayLike = (0.0, 0.0, 0.0),
+) -> AspectDatabase:
+    """An aspect database from a user's own segmented views.
+
+    Parameters
+    ----------
+    views : sequence of (name, angle, points, normals)
+        One entry per view: object name, azimuth θ of the camera in the object's frame
+        (radians), the object's cluster (n, 3) in the camera frame and its normals.
+    viewpoint : array-like (3,), default origin
+        Sensor position in the clouds' frame.
+    """
+    items = list(views)
+    if not items:
+        raise InputError("views is empty: give at least one (name, angle, points, normals)", source="views")
+    names: list[str] = []
+    descs, objs, angs, vidx = [], [], [], []
+    count: dict[str, int] = {}
+    for name, angle, pts, nrm in items:
+        if name not in names:
+            names.append(name)
+        descs.append(vfh(pts, nrm, viewpoint=viewpoint))
+        objs.append(names.index(name))
+        angs.append(float(angle))
+        vidx.append(count.get(name, 0))
+        count[name] = count.get(name, 0) + 1
+    return AspectDatabase(
+        names=tuple(names),
+        descriptors=np.stack(descs),
+        object_of=np.array(objs),
+        angle_of=np.array(angs),
+        view_of=np.array(vidx),
+    )

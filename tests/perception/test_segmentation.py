@@ -1,0 +1,148 @@
+"""Segmentation above a support plane: synthetic scenes and the real mOSD table tops."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mvrec.data import read_pcd
+from mvrec.errors import Failed, InputError
+from mvrec.geometry import transform_points
+from mvrec.perception.segmentation import (
+    SegmentationConfig,
+    SupportPlane,
+    estimate_support_plane,
+    segment_clusters,
+)
+
+OSD_SCENES = (0, 16, 24, 31, 43, 50, 55, 58)
+#: mOSD table tops: 5 mm voxels, the table tilted ~35–45° towards a camera looking down.
+OSD_CONFIG = SegmentationConfig(voxel_size=0.005, plane_distance=0.01, min_points=200, max_points=200_000)
+#: Measured with OSD_CONFIG (2026-12-12): mean per-object IoU 0.635 over the 54 objects, 0.655 as
+#: the mean of the scene means (test0 0.977, test16 0.330, test24 0.849, test31 0.654, test43 0.517,
+#: test50 0.562, test55 0.744, test58 0.608).  Asserted with a margin of about 0.05.
+OSD_MIN_MEAN_IOU = 0.58
+OSD_MIN_MEAN_SCENE_IOU = 0.60
+
+
+def _box_points(rng, centre, size, n=30000):
+    """Points on the surface of an axis-aligned box (world frame, z up)."""
+    pts = rng.uniform(-0.5, 0.5, (n, 3)) * size
+    axis = rng.integers(0, 3, n)
+    side = rng.choice([-0.5, 0.5], n)
+    pts[np.arange(n), axis] = side * np.asarray(size)[axis]
+    return pts + centre
+
+
+def _scene(rng, *, wall=True):
+    """World z-up scene: a floor, two boxes 0.5 m apart, optionally a 2 × 1.6 m wall; camera 1 m high."""
+    floor = np.column_stack([rng.uniform(-1, 3, 40000), rng.uniform(-2, 2, 40000), np.zeros(40000)])
+    a = _box_points(rng, (1.5, -0.4, 0.15), (0.3, 0.3, 0.3))
+    b = _box_points(rng, (1.5, 0.4, 0.2), (0.2, 0.3, 0.4))
+    parts = [floor, a, b]
+    if wall:
+        yy, zz = np.meshgrid(np.arange(-1.0, 1.0, 0.004), np.arange(0.0, 1.6, 0.004))
+        parts.append(np.column_stack([np.full(yy.size, 2.5), yy.ravel(), zz.ravel()]))
+    world = np.concatenate(parts)
+    labels = np.concatenate([np.zeros(len(floor)), np.ones(len(a)), np.full(len(b), 2)])
+    if wall:
+        labels = np.concatenate([labels, np.full(len(parts[-1]), 3)])
+    # Camera at (0, 0, 1) looking along +x, tilted 20° down (OpenCV axes).
+    t = np.radians(20.0)
+    R_world_cam = np.array([[0.0, -np.sin(t), np.cos(t)], [-1.0, 0.0, 0.0], [0.0, -np.cos(t), -np.sin(t)]])
+    T_world_cam = np.eye(4)
+    T_world_cam[:3, :3], T_world_cam[:3, 3] = R_world_cam, (0.0, 0.0, 1.0)
+    points_cam = transform_points(np.linalg.inv(T_world_cam), world)
+    return points_cam, labels, T_world_cam
+
+
+def test_plane_then_two_clusters_wall_removed(rng):
+    pts, labels, T = _scene(rng)
+    plane = estimate_support_plane(pts, rng=0)
+    assert isinstance(plane, SupportPlane)
+    assert plane.camera_height == pytest.approx(1.0, abs=0.01)
+    up_cam = np.linalg.inv(T)[:3, :3] @ [0, 0, 1]
+    assert np.dot(plane.normal, up_cam) == pytest.approx(1.0, abs=1e-3)
+    clusters = segment_clusters(pts, plane, T_world_cam=T, rng=0)
+    assert len(clusters) == 2
+    for cl, want in zip(sorted(clusters, key=lambda c: c.centroid_world[1]), (1, 2), strict=True):
+        assert np.mean(labels[cl.source_indices] == want) > 0.99
+        assert np.all(np.abs(np.linalg.norm(cl.normals_cam, axis=1) - 1) < 1e-6)
+        # Normals face the camera (origin of the camera frame).
+        assert np.all(np.einsum("ij,ij->i", cl.normals_cam, -cl.points_cam) >= -1e-9)
+    assert clusters[0].centroid_world[0] == pytest.approx(1.5, abs=0.1)
+
+
+def test_wall_kept_as_cluster_when_wall_removal_is_off(rng):
+    pts, _, T = _scene(rng)
+    plane = estimate_support_plane(pts, rng=0)
+    cfg = SegmentationConfig(max_walls=0, max_extent=5.0, max_points=10**6)
+    assert len(segment_clusters(pts, plane, config=cfg, T_world_cam=T, rng=0)) == 3
+
+
+def test_range_limit_drops_far_objects(rng):
+    pts, _, _ = _scene(rng, wall=False)
+    plane = estimate_support_plane(pts, rng=0)
+    assert segment_clusters(pts, plane, config=SegmentationConfig(max_range=1.0), rng=0) == ()
+
+
+def test_no_plane_is_a_failure_not_an_error(rng):
+    pts = rng.uniform(-1, 1, size=(30, 3)) + np.array([0.0, 0.0, 2.0])  # fewer voxels than min_points
+    assert isinstance(estimate_support_plane(pts, rng=0), Failed)
+
+
+def test_bad_input():
+    with pytest.raises(InputError, match="plane must be a SupportPlane"):
+        segment_clusters(np.zeros((10, 3)), object(), rng=0)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match=r"points_cam must have shape \(n, 3\)"):
+        estimate_support_plane(np.zeros((10, 2)))
+    with pytest.raises(InputError, match="connectivity must be 6 or 26"):
+        SegmentationConfig(connectivity=8)
+
+
+def _osd_ious(path):
+    pc = read_pcd(path)
+    p = pc.points.reshape(-1, 3)
+    lab = pc.fields["label"].reshape(-1).astype(np.int64)
+    gt = np.where(lab < 10, 0, lab // 10)  # PROVENANCE.md: 1–9 table, objects label // 10
+    # The camera looks down at the table: "up" is roughly −y−z in the camera frame.
+    plane = estimate_support_plane(p, up_hint=(0.0, -1.0, -1.0), config=OSD_CONFIG, rng=0)
+    assert isinstance(plane, SupportPlane)
+    clusters = segment_clusters(p, plane, config=OSD_CONFIG, rng=0)
+    pred = np.full(len(p), -1)
+    for i, c in enumerate(clusters):
+        pred[c.source_indices] = i
+    ious = []
+    for g in np.unique(gt[gt > 0]):
+        G = gt == g
+        best = 0.0
+        for i in np.unique(pred[G]):
+            if i >= 0:
+                P = pred == i
+                best = max(best, float((G & P).sum() / (G | P).sum()))
+        ious.append(best)
+    return ious
+
+
+@pytest.mark.data
+def test_osd_mean_object_iou(data_dir):
+    per_scene = {n: _osd_ious(data_dir / "osd_mosd_subset" / "test" / f"test{n}.pcd") for n in OSD_SCENES}
+    all_ious = [v for ious in per_scene.values() for v in ious]
+    # Separate boxes (test0) are found almost exactly; stacked boxes (test16) merge: Euclidean.
+    assert np.mean(per_scene[0]) > 0.95
+    assert len(all_ious) == 2 + 3 + 2 + 3 + 7 + 7 + 14 + 16
+    assert np.mean(all_ious) >= OSD_MIN_MEAN_IOU, per_scene
+    assert np.mean([np.mean(v) for v in per_scene.values()]) >= OSD_MIN_MEAN_SCENE_IOU, per_scene
+
+
+def test_footprint_clusters_merge_legs(rng):
+    """Two 'legs' 10 cm apart: two Euclidean clusters, one with footprint_merge = 0.15 m."""
+    pts, _, T = _scene(rng, wall=False)
+    legs = np.concatenate([_box_points(rng, (1.2, y, 0.25), (0.08, 0.08, 0.5), 20000) for y in (-0.09, 0.09)])
+    pts = np.concatenate([pts, transform_points(np.linalg.inv(T), legs)])
+    plane = estimate_support_plane(pts, rng=0)
+    base = dict(max_range=1.4)  # only the legs (1.2 m away), not the two boxes
+    assert len(segment_clusters(pts, plane, config=SegmentationConfig(**base), rng=0)) == 2
+    cfg = SegmentationConfig(footprint=True, footprint_merge=0.15, **base)
+    (one,) = segment_clusters(pts, plane, config=cfg, rng=0)
+    assert one.extent.max() > 0.2

@@ -1,0 +1,71 @@
+"""Multi-object tracker: new tracks, gating, one-to-one assignment, crossing and close objects."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mvrec.errors import InputError
+from mvrec.tracking import TrackerConfig, tracker_start, tracker_step, with_payload
+
+
+@pytest.mark.parametrize(("gap", "distance"), [(0.9, 0.6), (0.4, 0.25)])
+def test_two_static_objects_keep_their_ids(rng, gap, distance):
+    """Default thresholds for objects 0.9 m apart; close objects (0.4 m) need tighter ones."""
+    cfg = TrackerConfig(gate_distance=distance, new_track_distance=distance)
+    truth = np.array([[1.0, 0.0, 0.3], [1.0, gap, 0.3]])
+    st = tracker_start()
+    ids = []
+    for k in range(20):
+        z = truth + rng.normal(scale=0.03, size=truth.shape)
+        st, tid = tracker_step(st, z[rng.permutation(2)] if k % 2 else z, 0.1 * k, config=cfg)
+        ids.append(sorted(tid.tolist()))
+    assert len(st.tracks) == 2 and all(i == [1, 2] for i in ids)
+    for tr in st.tracks:
+        assert np.min(np.linalg.norm(truth - tr.position, axis=1)) < 0.03
+
+
+def test_crossing_objects_do_not_swap():
+    """Two objects moving towards each other pass 0.3 m apart; assignment keeps identities."""
+    cfg = TrackerConfig(process_noise=0.3, gate_distance=0.25, new_track_distance=0.25)
+    st = tracker_start()
+    for k in range(21):
+        a = np.array([-1.0 + 0.1 * k, -0.15, 0.0])
+        b = np.array([1.0 - 0.1 * k, 0.15, 0.0])
+        st, tid = tracker_step(st, np.stack([a, b]), 0.1 * k, config=cfg)
+        assert tid.tolist() == [1, 2]
+    assert len(st.tracks) == 2
+
+
+def test_close_measurement_that_loses_the_assignment_is_dropped():
+    st, tid = tracker_step(tracker_start(), [[0.0, 0.0, 0.0]], 0.0)
+    # A second cluster 0.1 m away (a split segment): no new track.
+    st, tid = tracker_step(st, [[0.02, 0.0, 0.0], [0.12, 0.0, 0.0]], 0.1)
+    assert tid.tolist() == [1, -1] and len(st.tracks) == 1
+    # 1 m away: a new object.
+    st, tid = tracker_step(st, [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]], 0.2)
+    assert tid.tolist() == [1, 2]
+
+
+def test_deletion_after_misses_only_when_in_view():
+    cfg = TrackerConfig(max_misses=3)
+    st, _ = tracker_step(tracker_start(), [[0.0, 0.0, 0.0]], 0.0, config=cfg)
+    for k in range(1, 10):
+        st, _ = tracker_step(st, np.zeros((0, 3)), 0.1 * k, config=cfg, in_view=[False])
+    assert len(st.tracks) == 1
+    for k in range(10, 13):
+        st, _ = tracker_step(st, np.zeros((0, 3)), 0.1 * k, config=cfg)
+    assert st.tracks == () and st.deleted == (1,)
+
+
+def test_payload_and_bad_input():
+    st, _ = tracker_step(tracker_start(), [[0.0, 0.0, 0.0]], 0.0)
+    st = with_payload(st, 1, "hmm")
+    st, _ = tracker_step(st, [[0.01, 0.0, 0.0]], 0.1)
+    assert st.tracks[0].payload == "hmm"
+    with pytest.raises(InputError, match="must not go backwards"):
+        tracker_step(st, [[0.0, 0.0, 0.0]], 0.0)
+    with pytest.raises(InputError, match=r"shape \(m, 3\)"):
+        tracker_step(st, [[0.0, 0.0]], 1.0)
+    with pytest.raises(InputError, match="max_misses"):
+        TrackerConfig(max_misses=0)

@@ -8,7 +8,7 @@ import pytest
 from mvrec.errors import InputError
 from mvrec.geometry import CameraIntrinsics, TriangleMesh
 from mvrec.sim import _raster
-from mvrec.sim.render import Renderer, RenderInstance, RenderResult, _closed_orientation
+from mvrec.sim.render import Renderer, RenderInstance, RenderResult, _closed_orientation, _label_stats
 
 K = CameraIntrinsics.default()
 K_SMALL = CameraIntrinsics(fx=100.0, fy=100.0, cx=39.5, cy=29.5, width=80, height=60)
@@ -67,6 +67,33 @@ def test_hybrid_equals_raycast_on_the_bench_table_scene(library_scene, angle):
     assert hyb.timings["cast"] >= 0 and "raster" in hyb.timings
     # Most pixels are decided without a ray: the timing split says so too.
     assert (hyb.instance_mask > 0).mean() > 0.3
+
+
+def test_hybrid_equals_raycast_when_the_floor_fills_the_frame(library_scene):
+    # ≥ 75 % of the pixels hit: per-pixel work runs over the whole frame, not the hits
+    T = _look_at((0.9, 0.3, 1.6), (0.0, 0.0, 0.75))
+    ids = [i.instance_id for i in library_scene[1:]]
+    ray = Renderer(library_scene, nthreads=1, method="raycast").render(K, T, visibility=ids)
+    hyb = Renderer(library_scene, nthreads=1).render(K, T, visibility=ids)
+    assert (hyb.depth > 0).mean() > 0.75
+    assert_equivalent(ray, hyb)
+
+
+def test_label_stats_equal_a_per_label_scan(rng):
+    labels = rng.integers(0, 5, (37, 53))
+    labels[:, 20:30] = 2  # long runs as well as single pixels
+    labels[5:9] = 4  # label 4 = n: ignored
+    counts, boxes = _label_stats(labels, 4)
+    ids = np.array([7, 3, 11, 5], dtype=np.int32)  # the same image as instance ids, 0 = none
+    id_img = np.append(ids, 0)[labels].astype(np.int32)
+    counts_id, boxes_id = _label_stats(id_img, 4, ids)
+    for k in range(4):
+        rows, cols = np.nonzero(labels == k)
+        assert counts[k] == counts_id[k] == len(rows)
+        expected = (cols.min(), rows.min(), cols.max() - cols.min() + 1, rows.max() - rows.min() + 1)
+        assert boxes[k] == boxes_id[k] == expected
+    empty, none = _label_stats(np.full((4, 6), 4), 4)
+    assert list(empty) == [0] * 4 and none == [(-1, -1, -1, -1)] * 4
 
 
 def _box(size=(0.2, 0.2, 0.2), center=(0.0, 0.0, 0.0)) -> TriangleMesh:
@@ -139,6 +166,18 @@ def test_rasterize_square_depth_and_band():
     # skip removes a triangle entirely
     fr1 = _raster.rasterize(v, tris, K, skip=np.array([True, False]))
     assert fr1.offsets[1] == 0 and len(fr1.pixels) < len(fr.pixels)
+
+
+def test_merge_of_sorted_pairs_equals_np_insert(rng):
+    for _ in range(200):
+        front = np.sort(rng.integers(0, 50, rng.integers(0, 40)))
+        free = np.setdiff1d(np.arange(50), front)
+        straddle = np.sort(rng.choice(free, size=int(rng.integers(0, min(20, len(free)) + 1)), replace=False))
+        straddle = np.repeat(straddle, rng.integers(1, 4, len(straddle)))  # several rows each
+        got = _raster._merge_sorted((front, front * 10), (straddle, straddle * 10))
+        at = np.searchsorted(front, straddle, side="right")
+        for g, a, b in zip(got, (front, front * 10), (straddle, straddle * 10), strict=True):
+            np.testing.assert_array_equal(g, np.insert(a, at, b))
 
 
 def test_method_is_validated_and_kept_by_with_poses():

@@ -96,11 +96,42 @@ def _spans_to_pixels(start: _I64, lengths: _I64) -> NDArray[np.intp]:
     return out
 
 
-def _offsets(pair_tri: NDArray[np.intp], lengths: _I64, n_tri: int) -> _I64:
-    per_tri = np.bincount(pair_tri, weights=lengths, minlength=n_tri).astype(np.int64)
-    out = np.zeros(n_tri + 1, dtype=np.int64)
-    np.cumsum(per_tri, out=out[1:])
-    return out
+def _offsets(first_pair: NDArray[np.intp], lengths: _I64) -> _I64:
+    """Per triangle the start of its items, from the pairs' lengths (pairs sorted by triangle).
+
+    ``first_pair`` (T + 1,) holds the index of each triangle's first pair (``searchsorted``).
+    """
+    ends = np.zeros(len(lengths) + 1, dtype=np.int64)
+    np.cumsum(lengths, out=ends[1:])
+    return ends[first_pair]
+
+
+def _merge_sorted(
+    front: tuple[NDArray[np.int64], ...], straddle: tuple[NDArray[np.int64], ...]
+) -> tuple[NDArray[np.int64], ...]:
+    """Merge two sets of equally long pair arrays, each sorted by its first array (triangle).
+
+    The second set comes in a few blocks of consecutive triangles, each inserted at one
+    place: joining slices is a plain copy, where ``np.insert`` scatters through a mask.
+    """
+    if len(straddle[0]) == 0:
+        return front
+    at = np.searchsorted(front[0], straddle[0], side="right")
+    cuts = np.flatnonzero(np.diff(at)) + 1
+    if len(cuts) > 64:
+        return tuple(np.insert(a, at, b) for a, b in zip(front, straddle, strict=True))
+    b0 = np.concatenate([[0], cuts])
+    b1 = np.concatenate([cuts, [len(at)]])
+    out = []
+    for a, b in zip(front, straddle, strict=True):
+        pieces, prev = [], 0
+        for s0, s1 in zip(b0.tolist(), b1.tolist(), strict=True):
+            pos = int(at[s0])
+            pieces += [a[prev:pos], b[s0:s1]]
+            prev = pos
+        pieces.append(a[prev:])
+        out.append(np.concatenate(pieces))
+    return tuple(out)
 
 
 def _slot_table(
@@ -137,32 +168,45 @@ def _slot_table(
         table[base : base + slots] = 0.0
         table[base + slots : base + 2 * slots] = fill
         table[base + 2 * slots : base + 3 * slots] = 0.0
-        rank = np.cumsum(mask, axis=0) - 1
-        jj, tt = np.nonzero(mask & (rank < slots))
-        ss = rank[jj, tt]
-        table[base + ss, tt] = p[jj, tt]
-        table[base + slots + ss, tt] = q[jj, tt]
-        table[base + 2 * slots + ss, tt] = r[jj, tt]
+        count = np.zeros(n, dtype=np.int8)  # bounds of this kind among the planes so far
+        for j in range(A.shape[0]):  # 3 or 4 planes: row-wise masked copies beat 2-D scatters
+            for s in range(min(slots, j + 1)):  # plane j is at most the (j + 1)-th bound
+                put = mask[j] & (count == s)
+                np.copyto(table[base + s], p[j], where=put)
+                np.copyto(table[base + slots + s], q[j], where=put)
+                np.copyto(table[base + 2 * slots + s], r[j], where=put)
+            count += mask[j]
     # Row conditions of (near-)horizontal half-planes: inner = for every column in the
-    # image, outer = for some column.
-    span = A * span_u
-    rows = []
-    for m, extreme in ((delta, np.minimum), (-delta, np.maximum)):
-        thr = m * norm - C - extreme(span, 0.0)  # need B·v ≥ thr
-        with np.errstate(divide="ignore", invalid="ignore"):
-            v_b = thr / B
-        const_ok = thr <= 0
-        lo = np.where(horiz & (B > 0), v_b, np.where(horiz & (B == 0) & ~const_ok, np.inf, -np.inf))
-        hi = np.where(horiz & (B < 0), v_b, np.where(horiz & (B == 0) & ~const_ok, -np.inf, np.inf))
-        rows.append((lo.max(axis=0), hi.min(axis=0)))
-    (table[-2], table[-1]), outer = rows
-    return table, np.stack(outer), bad
+    # image, outer = for some column.  Only triangles with such a plane have any (the
+    # others get all rows), so only those are computed.
+    table[-2], table[-1] = -np.inf, np.inf
+    outer = np.empty((2, n))
+    outer[0], outer[1] = -np.inf, np.inf
+    has_h = np.flatnonzero(horiz.any(axis=0))
+    if len(has_h):
+        Ah, Bh, Ch, nh = (a[:, has_h] for a in (A, B, C, norm))
+        hh = horiz[:, has_h]
+        span = Ah * span_u
+        rows = []
+        for m, extreme in ((delta, np.minimum), (-delta, np.maximum)):
+            thr = m * nh - Ch - extreme(span, 0.0)  # need B·v ≥ thr
+            with np.errstate(divide="ignore", invalid="ignore"):
+                v_b = thr / Bh
+            const_ok = thr <= 0
+            lo = np.where(hh & (Bh > 0), v_b, np.where(hh & (Bh == 0) & ~const_ok, np.inf, -np.inf))
+            hi = np.where(hh & (Bh < 0), v_b, np.where(hh & (Bh == 0) & ~const_ok, -np.inf, np.inf))
+            rows.append((lo.max(axis=0), hi.min(axis=0)))
+        (table[-2, has_h], table[-1, has_h]), (outer[0, has_h], outer[1, has_h]) = rows
+    return table, outer, bad
 
 
-def _pair_spans(table: _F64, row: _F64, slots: int, width: int) -> tuple[_I64, _I64, _I64, _I64]:
+def _pair_spans(
+    table: _F64, row: _F64, slots: int, width: int, *, has_rows: bool = True
+) -> tuple[_I64, _I64, _I64, _I64]:
     """Inner and outer column intervals (inclusive, clipped to the image) of (triangle, row) pairs.
 
-    ``table`` is the per-pair expansion of :func:`_slot_table`'s table.
+    ``table`` is the per-pair expansion of :func:`_slot_table`'s table; with ``has_rows``
+    False its last two rows (the certain rows) are taken to be (−∞, ∞) and not read.
     """
     up = 3 * slots  # first row of the upper-bound block
 
@@ -182,7 +226,6 @@ def _pair_spans(table: _F64, row: _F64, slots: int, width: int) -> tuple[_I64, _
         np.maximum(lo_out, x_lo - r_lo, out=lo_out)
         np.minimum(hi_in, x_hi - r_hi, out=hi_in)
         np.minimum(hi_out, x_hi + r_hi, out=hi_out)
-    inner_rows = (row >= table[-2]) & (row <= table[-1])
     out = []
     for lo, hi in ((lo_in, hi_in), (lo_out, hi_out)):
         np.clip(lo, 0, width, out=lo)
@@ -190,7 +233,8 @@ def _pair_spans(table: _F64, row: _F64, slots: int, width: int) -> tuple[_I64, _
         out.append(np.ceil(lo, out=lo).astype(np.int64))
         out.append(np.floor(hi, out=hi).astype(np.int64))
     ci0, ci1, co0, co1 = out
-    ci1[~inner_rows] = -1
+    if has_rows:  # some triangle has a (near-)horizontal edge
+        ci1[(row < table[-2]) | (row > table[-1])] = -1
     return ci0, ci1, co0, co1
 
 
@@ -299,10 +343,11 @@ def rasterize(
     for ids, table, r0, n_rows, slots in groups:
         first = np.cumsum(n_rows) - n_rows
         row = np.arange(int(n_rows.sum()), dtype=np.int64) - np.repeat(first - r0, n_rows)
-        pair_table = np.repeat(table, n_rows, axis=1)
-        parts.append(
-            (np.repeat(ids, n_rows), row, *_pair_spans(pair_table, row.astype(np.float64), slots, w))
-        )
+        # Certain-row limits exist only for triangles with a (near-)horizontal edge.
+        has_rows = bool(np.any(table[-2] > -np.inf) or np.any(table[-1] < np.inf))
+        pair_table = np.repeat(table if has_rows else table[:-2], n_rows, axis=1)
+        spans = _pair_spans(pair_table, row.astype(np.float64), slots, w, has_rows=has_rows)
+        parts.append((np.repeat(ids, n_rows), row, *spans))
     if not parts:
         zeros = np.zeros(n_tri + 1, dtype=np.int64)
         empty = np.zeros(0, dtype=np.intp)
@@ -311,10 +356,7 @@ def rasterize(
         pair_tri, row, ci0, ci1, co0, co1 = parts[0]
     else:  # merge the (few) pairs of straddling triangles into the sorted front pairs
         front_p, straddle_p = parts
-        at = np.searchsorted(front_p[0], straddle_p[0], side="right")
-        pair_tri, row, ci0, ci1, co0, co1 = (
-            np.insert(a, at, b) for a, b in zip(front_p, straddle_p, strict=True)
-        )
+        pair_tri, row, ci0, ci1, co0, co1 = _merge_sorted(front_p, straddle_p)
 
     # The inner interval lies inside the outer one; keep it so after rounding.
     np.maximum(ci0, co0, out=ci0)
@@ -322,16 +364,22 @@ def rasterize(
     n_in = np.maximum(ci1 - ci0 + 1, 0)
     base = row * w
     pixels = _spans_to_pixels(base + ci0, n_in)
-    offsets = _offsets(pair_tri, n_in, n_tri)
+    first_pair = np.searchsorted(pair_tri, np.arange(n_tri + 1))
+    offsets = _offsets(first_pair, n_in)
 
-    # Band = outer interval minus inner interval: a left and a right piece.
+    # Band = outer interval minus inner interval: a left and a right piece.  Few pairs have
+    # one (the band is 0.01 px wide), so only those are expanded.
     has_in = n_in > 0
     n_left = np.maximum(np.where(has_in, ci0 - 1, co1) - co0 + 1, 0)
     n_right = np.where(has_in, np.maximum(co1 - ci1, 0), 0)
-    lengths = np.stack([n_left, n_right], axis=1).reshape(-1)
-    starts = np.stack([base + co0, base + ci1 + 1], axis=1).reshape(-1)
+    n_band = n_left + n_right
+    with_band = np.flatnonzero(n_band)
+    nl, nr = n_left[with_band], n_right[with_band]
+    lengths = np.stack([nl, nr], axis=1).reshape(-1)
+    b_base = base[with_band]
+    starts = np.stack([b_base + co0[with_band], b_base + ci1[with_band] + 1], axis=1).reshape(-1)
     band = _spans_to_pixels(starts, lengths)
-    band_offsets = _offsets(pair_tri, n_left + n_right, n_tri)
+    band_offsets = _offsets(first_pair, n_band)
 
     if len(pixels):
         # 1/t = σD/|K| is affine in the flat pixel index along each row.
@@ -345,11 +393,9 @@ def rasterize(
         inv_t = np.repeat(slope, n_in)
         inv_t *= pixels
         inv_t += np.repeat(icpt, n_in)
-        key = np.empty(len(pixels), dtype=np.uint64)
+        key = np.repeat(pair_tri.astype(np.uint64), n_in)  # triangle in the low word
         halves = key.view(np.uint32).reshape(-1, 2)  # (low, high) words of each key
-        lo, hi = (0, 1) if np.little_endian else (1, 0)
-        depth = halves[:, hi].view(np.float32)
+        depth = halves[:, 1 if np.little_endian else 0].view(np.float32)
         np.reciprocal(inv_t, out=depth, casting="same_kind")  # float32 depth bits, high word
-        halves[:, lo] = np.repeat(pair_tri.astype(np.uint32), n_in)
         np.minimum.at(zbuf, pixels, key)
     return Fragments(zbuf, pixels, offsets, band, band_offsets, bary)

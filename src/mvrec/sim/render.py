@@ -38,10 +38,15 @@ moving the object never rebuilds that scene).  Pass ``visibility=`` only the ids
 Cost (:func:`mvrec.sim.bench.bench_render`, 640×480, 10 objects on a table on a floor, one
 core of a 2-core Xeon VM): Embree's ``cast_rays`` costs 100–350 ns per ray here (74 ns even
 when every ray misses: Open3D's per-ray overhead), 40–60 ms per frame for all pixels; the
-hybrid method's rasterisation (~430 k fragments, ~57 k row spans) takes 20–25 ms and its
-~1.5 k edge rays ~1.5 ms.  A whole frame with visibility and the sensor model takes about
-61 ms of CPU time with "hybrid" and 121–129 ms with "raycast" (measured side by side).  Per-triangle
-flat shading is one table lookup per pixel.  Rebuilding the scene for moved objects
+hybrid method's rasterisation (~430 k fragments, ~57 k row spans) takes 16–25 ms and its
+~1.5 k edge rays ~1.5 ms.  A whole frame with visibility and the sensor model takes 31–53 ms
+of CPU time with "hybrid" (median of 30–60 frames; the spread is the load of the shared VM),
+a quarter less than before the changes below when both are timed frame by frame alternately
+(median ratio 0.75), and 121–129 ms with "raycast".  The per-pixel colour work runs over the hit pixels, or over the whole frame
+when at least 75 % of it is hit (no gathers, no scatter); visible counts and boxes come from
+the runs of equal labels along rows, and each object's silhouette "rendered alone" is
+counted inside its projected bounding box only.  Per-triangle flat shading is one 12-byte
+gather per pixel.  Rebuilding the scene for moved objects
 (:meth:`Renderer.with_poses`) costs 8–18 ms for 8–24 k triangles.  Textures are sampled by one
 ``cv2.remap`` on an atlas of all textures; rotations use ``cv2.transform`` (numpy's BLAS
 matmul on (n, 3) arrays was ten times slower and kept BLAS threads spinning).
@@ -435,6 +440,7 @@ class Renderer:
         self._bg_cache: dict[CameraIntrinsics, NDArray[np.uint8]] = {}
         self._dirs_xy_cache: dict[CameraIntrinsics, tuple[NDArray[np.float32], NDArray[np.float32]]] = {}
         self._rays_buf: dict[CameraIntrinsics, NDArray[np.float32]] = {}  # reused: not thread-safe
+        self._cov_buf: dict[int, NDArray[np.bool_]] = {}  # all False between uses; not thread-safe
         t0 = time.perf_counter()
         self._build()
         self.build_seconds = time.perf_counter() - t0
@@ -486,6 +492,7 @@ class Renderer:
         # centre at j, i), which are linear in the UVs and so interpolate the same way.
         has_tex = np.array([d.texture is not None for d in self._data], dtype=bool)
         self._tri_textured = np.append(has_tex[self._tri_instance], True)  # sentinel: any
+        self._all_textured = bool(has_tex.all())
         origin = np.zeros((n, 2), dtype=np.float32)
         size = np.ones((n, 2), dtype=np.float32)
         tiles = [(k, d.texture) for k, d in enumerate(self._data) if d.texture is not None]
@@ -533,7 +540,7 @@ class Renderer:
                 for v in (self._v_world[vert_offset[k] : vert_offset[k + 1]] for k in range(n))
             ]
         ).reshape(n, 2, 3)
-        self._tri_instance_px = np.append(self._tri_instance.astype(np.intp), n)  # sentinel → n
+        self._tri_ids = np.append(self._ids[:n][self._tri_instance], np.int32(0))  # sentinel → 0
 
     def with_poses(self, poses: Mapping[int, ArrayLike]) -> Renderer:
         """A renderer with some objects moved; per-mesh data is shared, the scene rebuilt.
@@ -715,9 +722,10 @@ class Renderer:
         halves = frags.zbuf.view(np.uint32).reshape(-1, 2)
         low = halves[:, 0] if np.little_endian else halves[:, 1]
         high = halves[:, 1] if np.little_endian else halves[:, 0]
-        none = low == 0xFFFFFFFF
-        tri_full = np.minimum(low, np.uint32(n_tri)).astype(np.intp)
-        depth = np.where(none, np.float32(0.0), high.view(np.float32))
+        tri_full = low.astype(np.intp)
+        np.minimum(tri_full, n_tri, out=tri_full)  # no fragment (0xFFFFFFFF) → sentinel n_tri
+        depth = np.ascontiguousarray(high.view(np.float32))
+        cv2.patchNaNs(depth, 0.0)  # the high word of NO_FRAGMENT is a NaN; depths never are
         t2 = time.perf_counter()
         timings["raster"] = t2 - t1
 
@@ -737,19 +745,32 @@ class Renderer:
         t3 = time.perf_counter()
         timings["cast"] = t3 - t2
 
-        hit_px = np.flatnonzero(tri_full != n_tri)
-        tri = tri_full[hit_px]
+        # Per-pixel work runs over the whole frame when most pixels hit something (no
+        # gathers of the ray directions, no scatter of the colours), else over the hits.
+        is_hit = tri_full != n_tri
+        n_px = len(tri_full)
+        n_hit = int(np.count_nonzero(is_hit))
         xs, ys = self._camera_dirs_xy(intrinsics)
-        x, y = xs[hit_px], ys[hit_px]
+        hit_px: NDArray[np.intp] | None
+        if n_hit and n_hit >= 0.75 * n_px:
+            hit_px, tri, x, y = None, tri_full, xs, ys
+        else:
+            hit_px = np.flatnonzero(is_hit)
+            tri, x, y = tri_full[hit_px], xs[hit_px], ys[hit_px]
         # Per triangle, texture-atlas coordinates are a projective function of the ray:
-        # atlas_x = (x0·D + dx1·P + dx2·Q)·d / (D·d), the same for y (see _raster).
+        # atlas_x = (x0·D + dx1·P + dx2·Q)·d / (D·d), the same for y (see _raster).  The
+        # sentinel column n_tri (no hit) gives (0, 0).
         bary = frags.bary
         axy = self._corner_atlas_xy[:, :n_tri]  # rows x0, y0, dx1, dy1, dx2, dy2
-        table = np.empty((9, n_tri), dtype=np.float32)
+        table = np.zeros((9, n_tri + 1), dtype=np.float32)
         for i in range(2):
-            table[3 * i : 3 * i + 3] = axy[i] * bary[2] + axy[2 + i] * bary[0] + axy[4 + i] * bary[1]
-        table[6:] = bary[2]
-        coef = np.take(table, tri, axis=1)
+            table[3 * i : 3 * i + 3, :n_tri] = axy[i] * bary[2] + axy[2 + i] * bary[0] + axy[4 + i] * bary[1]
+        table[6:, :n_tri] = bary[2]
+        table[8, n_tri] = 1.0
+        if len(tri):  # whole 36-byte columns, then a transpose: faster than nine row gathers
+            coef = np.asarray(cv2.transpose(np.take(np.ascontiguousarray(table.T), tri, axis=0)), np.float32)
+        else:
+            coef = np.zeros((9, 0), dtype=np.float32)
 
         def affine(c: NDArray[np.float32]) -> NDArray[np.float32]:
             out = c[0] * x
@@ -758,28 +779,42 @@ class Renderer:
             return out
 
         den = affine(coef[6:])
-        xy = np.stack([affine(coef[0:3]), affine(coef[3:6])])
+        xy = np.empty((2, len(tri)), dtype=np.float32)
+        for i in range(2):
+            np.multiply(coef[3 * i], x, out=xy[i])
+            xy[i] += coef[3 * i + 1] * y
+            xy[i] += coef[3 * i + 2]
         # 0/0 only where Embree hit a triangle edge-on in a band pixel, replaced below.
         with np.errstate(divide="ignore", invalid="ignore"):
             xy /= den
-        textured = self._tri_textured[tri]
-        need_w = self.smooth_shading or not bool(textured.all())
+        textured: NDArray[np.bool_] | None = None
+        all_textured = self._all_textured
+        if not all_textured:
+            textured = self._tri_textured[tri]
+            all_textured = bool(textured.all())
+        need_w = self.smooth_shading or not all_textured
         if need_w:
-            c_pq = np.take(bary[:2].reshape(6, -1), tri, axis=1)
+            bary_pq = np.zeros((6, n_tri + 1), dtype=np.float32)
+            bary_pq[:, :n_tri] = bary[:2].reshape(6, -1)
+            c_pq = np.take(bary_pq, tri, axis=1)
             with np.errstate(divide="ignore", invalid="ignore"):
                 w1 = affine(c_pq[0:3]) / den
                 w2 = affine(c_pq[3:6]) / den
         else:
             w1 = w2 = np.zeros(0, dtype=np.float32)
-        if band_w12 is not None and len(hit_px):
-            pos = np.minimum(np.searchsorted(hit_px, band), len(hit_px) - 1)
-            on = hit_px[pos] == band  # band pixels that hit something
-            pb, wb = pos[on], (band_w12[on, 0], band_w12[on, 1])
+        if band_w12 is not None and len(tri):
+            if hit_px is None:
+                on = tri_full[band] != n_tri  # band pixels that hit something
+                pb = band[on]
+            else:
+                pos = np.minimum(np.searchsorted(hit_px, band), len(hit_px) - 1)
+                on = hit_px[pos] == band
+                pb = pos[on]
+            wb = (band_w12[on, 0], band_w12[on, 1])
             xy[:, pb] = self._interpolate(np.take(self._corner_atlas_xy, tri[pb], axis=1), wb)
             if need_w:
                 w1[pb], w2[pb] = wb
-        k_full = self._tri_instance_px[tri_full]
-        instance_mask = self._ids[k_full]
+        instance_mask = self._tri_ids[tri_full]
         part_mask = self._part_labels[tri_full]
         t4 = time.perf_counter()
         timings["labels"] = t4 - t3
@@ -791,24 +826,41 @@ class Renderer:
             )
             normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
             ndotl = _transform(normals, self.light_dir_world[None, :])[:, 0]
-            ndotv = _row_dots(normals, _transform(dirs_cam[hit_px], R32))
+            ndotv = _row_dots(normals, _transform(dirs_cam if hit_px is None else dirs_cam[hit_px], R32))
             lit = np.clip(np.where(ndotv > 0, -ndotl, ndotl), 0.0, 1.0)
-            intensity = (self.ambient + (1.0 - self.ambient) * lit).astype(np.float32)
+            intensity3 = np.repeat((self.ambient + (1.0 - self.ambient) * lit).astype(np.float32), 3)
         else:
-            # Flat, two-sided: the side of each triangle that faces the camera is lit.
+            # Flat, two-sided: the side of each triangle that faces the camera is lit.  One
+            # (r, g, b) intensity triple per triangle, gathered as a 12-byte item.
             lit_tri = np.clip(np.where(side < 0, -self._n_dot_l, self._n_dot_l), 0.0, 1.0)
-            intensity = (self.ambient + (1.0 - self.ambient) * lit_tri).astype(np.float32)[tri]
-        rgb = self._background_image(intrinsics).copy()
-        if len(hit_px):
-            albedo = self._albedo(tri, w12, xy=xy, textured=textured)
+            lit3 = np.empty((n_tri + 1, 3), dtype=np.float32)
+            lit3[:n_tri] = (self.ambient + (1.0 - self.ambient) * lit_tri).astype(np.float32)[:, None]
+            lit3[n_tri] = 0.0
+            intensity3 = np.take(lit3.view("V12").reshape(-1), tri).view(np.float32)
+        bg = self._background_image(intrinsics)
+        shaded = np.zeros((0, 3), dtype=np.uint8)
+        if len(tri):
             # round(albedo · intensity); albedo ≤ 255 and intensity ≤ 1, so no overflow.
-            shaded = cv2.multiply(albedo.reshape(-1, 1), np.repeat(intensity, 3)[:, None], dtype=cv2.CV_8U)
-            # Scatter whole pixels as 3-byte items: 2.5× faster than (n, 3) row assignment.
-            rgb.view("V3").reshape(-1)[hit_px] = shaded.reshape(-1, 3).view("V3").reshape(-1)
+            if all_textured:  # uint8 texels times float32 intensities, as float32
+                albedo: NDArray[Any] = self._sample_atlas(xy)
+            else:
+                albedo = self._albedo(tri, w12, xy=xy, textured=textured)
+            product = cv2.multiply(albedo.reshape(-1, 1, 3), intensity3.reshape(-1, 1, 3), dtype=cv2.CV_8U)
+            shaded = np.asarray(product, dtype=np.uint8).reshape(-1, 3)
+        # Whole pixels are moved as 3-byte items: 2.5× faster than (n, 3) row assignment.
+        if hit_px is None:
+            rgb = shaded
+            if n_hit < n_px:
+                miss = np.flatnonzero(~is_hit)
+                rgb.view("V3").reshape(-1)[miss] = bg.view("V3").reshape(-1)[miss]
+        else:
+            rgb = bg.copy()
+            if len(hit_px):
+                rgb.view("V3").reshape(-1)[hit_px] = shaded.view("V3").reshape(-1)
         t5 = time.perf_counter()
         timings["shade"] = t5 - t4
 
-        vis = self._visibility_hybrid(intrinsics, T, k_full, frags, v_cam, dirs_cam, full_ids=full_ids)
+        vis = self._visibility_hybrid(intrinsics, T, instance_mask, frags, v_cam, dirs_cam, full_ids=full_ids)
         timings["visibility"] = time.perf_counter() - t5
         return self._result(intrinsics, rgb, depth, instance_mask, part_mask, vis, timings)
 
@@ -903,7 +955,6 @@ class Renderer:
         irrelevant: the background replaces it).  ``xy`` (2, n), if given, holds the atlas
         coordinates of the textured pixels (``w12`` is then used for the others only).
         """
-        import cv2
 
         if textured is None:
             textured = self._tri_textured[tri]
@@ -923,24 +974,34 @@ class Renderer:
             xy = self._interpolate(np.take(self._corner_atlas_xy, tri[sel], axis=1), w_sel)
         elif not isinstance(sel, slice):
             xy = xy[:, sel]
-        m = xy.shape[1]
-        cols = 1024
-        rows = -(-m // cols)
-        if m == rows * cols:
-            maps = xy
-        else:
-            maps = np.zeros((2, rows * cols), dtype=np.float32)
-            maps[:, :m] = xy
-        interp = cv2.INTER_NEAREST if self.texture_filter == "nearest" else cv2.INTER_LINEAR
-        sampled = cv2.remap(
-            self._atlas,
-            maps[0].reshape(rows, cols),
-            maps[1].reshape(rows, cols),
-            interp,
-            borderMode=cv2.BORDER_REPLICATE,
-        )
-        albedo[sel] = sampled.reshape(-1, 3)[:m]
+        albedo[sel] = self._sample_atlas(xy)
         return albedo
+
+    def _sample_atlas(self, xy: NDArray[np.float32]) -> NDArray[np.uint8]:
+        """(n, 3) uint8 texels of the atlas at (2, n) atlas pixel coordinates.
+
+        ``cv2.remap`` wants maps narrower than 32767 px: the first ``n − n mod 1024``
+        coordinates go as 1024-wide rows (views, no copy), the rest as one short row.
+        """
+        import cv2
+
+        xy = np.ascontiguousarray(xy, dtype=np.float32)
+        m = xy.shape[1]
+        out = np.empty((m, 3), dtype=np.uint8)
+        interp = cv2.INTER_NEAREST if self.texture_filter == "nearest" else cv2.INTER_LINEAR
+        cols = 1024
+        split = m - m % cols
+        for a, b, shape in ((0, split, (split // cols, cols)), (split, m, (1, m - split))):
+            if b > a:
+                cv2.remap(
+                    self._atlas,
+                    xy[0, a:b].reshape(shape),
+                    xy[1, a:b].reshape(shape),
+                    interp,
+                    dst=out[a:b].reshape(*shape, 3),
+                    borderMode=cv2.BORDER_REPLICATE,
+                )
+        return out
 
     def _visibility(
         self,
@@ -1011,7 +1072,7 @@ class Renderer:
         self,
         intrinsics: CameraIntrinsics,
         T_world_cam: Transform,
-        k_full: NDArray[np.intp],
+        instance_mask: NDArray[np.int32],
         frags: Any,
         v_cam: NDArray[np.float64],
         dirs_cam: NDArray[np.float32],
@@ -1026,10 +1087,14 @@ class Renderer:
         """
         h, w = intrinsics.shape
         n = len(self.instances)
-        k_img = k_full.reshape(h, w)
-        counts, bbox_visib = _label_stats(k_img, n)
+        id_img = instance_mask.reshape(h, w)
+        counts, bbox_visib = _label_stats(id_img, n, self._ids[:n])
         out: dict[int, InstanceVisibility] = {}
         T_cam_world = np.linalg.inv(T_world_cam)
+        cov = self._cov_buf.get(h * w)
+        if cov is None:
+            cov = self._cov_buf[h * w] = np.zeros(h * w, dtype=bool)
+        cov2d = cov.reshape(h, w)
         for k, (inst, d) in enumerate(zip(self.instances, self._data, strict=True)):
             iid = inst.instance_id
             if iid not in full_ids:
@@ -1051,26 +1116,44 @@ class Renderer:
                 if u1 >= u0 and v1 >= v0:
                     silhouette_bbox = (u0, v0, u1 - u0 + 1, v1 - v0 + 1)
             t0, t1 = self._tri_offset[k], self._tri_offset[k + 1] if k + 1 < n else len(self._tris)
-            cov = np.zeros(h * w, dtype=bool)
+            band = frags.band_pixels[frags.band_offsets[t0] : frags.band_offsets[t1]]
+            # cov: the silhouette in a reused all-False image; everything set lies in the
+            # window (r0..r1, c0..c1), which is counted and cleared afterwards.
+            if in_front:  # all hits lie in the projected bounding box (+1 px of rounding)
+                u0, v0, bw0, bh0 = silhouette_bbox
+                c0, c1 = max(u0 - 1, 0), min(u0 + bw0, w - 1)
+                r0, r1 = max(v0 - 1, 0), min(v0 + bh0, h - 1)
+            else:
+                c0, c1, r0, r1 = 0, w - 1, 0, h - 1
             cov[frags.pixels[frags.offsets[t0] : frags.offsets[t1]]] = True
             x, y, bw, bh = bbox_visib[k]
             if bw > 0:
-                cov.reshape(h, w)[y : y + bh, x : x + bw] |= k_img[y : y + bh, x : x + bw] == k
-            band = frags.band_pixels[frags.band_offsets[t0] : frags.band_offsets[t1]]
+                cov2d[y : y + bh, x : x + bw] |= id_img[y : y + bh, x : x + bw] == iid
+                c0, c1, r0, r1 = min(c0, x), max(c1, x + bw - 1), min(r0, y), max(r1, y + bh - 1)
             if len(band):
-                band = np.unique(band)
                 band = band[~cov[band]]
-                band = band[k_full[band] != n]  # rays that hit nothing cannot hit this object
+                band = band[instance_mask[band] != 0]  # rays that hit nothing cannot hit this object
                 if len(band):
+                    band = np.unique(band)
                     R_obj_cam = T_cam_obj[:3, :3].T
                     t_obj_cam = -R_obj_cam @ T_cam_obj[:3, 3]  # camera centre, object frame
                     sub = np.empty((len(band), 6), dtype=np.float32)
                     sub[:, :3] = t_obj_cam
                     sub[:, 3:] = _transform(dirs_cam[band], R_obj_cam)
                     occ = d.alone_scene(self.nthreads).test_occlusions(_tensor(sub), nthreads=self.nthreads)
-                    cov[band[occ.numpy().astype(bool)]] = True
-            n_all = int(np.count_nonzero(cov))
-            bbox_obj = silhouette_bbox if in_front else _bbox_of_mask(cov.reshape(h, w))
+                    hit_band = band[occ.numpy().astype(bool)]
+                    if len(hit_band):
+                        cov[hit_band] = True
+                        hb_r, hb_c = np.divmod(hit_band, w)
+                        c0, c1 = min(c0, int(hb_c.min())), max(c1, int(hb_c.max()))
+                        r0, r1 = min(r0, int(hb_r.min())), max(r1, int(hb_r.max()))
+            bbox_obj = silhouette_bbox if in_front else _bbox_of_mask(cov2d)
+            if c1 >= c0 and r1 >= r0:
+                win = cov2d[r0 : r1 + 1, c0 : c1 + 1]
+                n_all = int(np.count_nonzero(win))
+                win[...] = False
+            else:  # nothing was set
+                n_all = 0
             frac = float(counts[k]) / n_all if n_all > 0 else 0.0
             out[iid] = InstanceVisibility(iid, n_all, int(counts[k]), frac, bbox_obj, bbox_visib[k])
         return out
@@ -1157,28 +1240,46 @@ def _bboxes_of_labels(labels: NDArray[np.intp], n: int) -> list[tuple[int, int, 
 
 
 def _label_stats(
-    labels: NDArray[np.intp], n: int
+    labels: NDArray[np.integer[Any]], n: int, ids: NDArray[np.int32] | None = None
 ) -> tuple[NDArray[np.int64], list[tuple[int, int, int, int]]]:
     """Pixel counts and bounding boxes (x, y, w, h) of labels 0..n-1 (label n is ignored).
 
-    Two ``bincount`` calls over (label, row) and (label, column) codes: twice as fast as
-    boolean scatters.
+    With ``ids`` ((n,) unique, > 0) the image holds ``ids[k]`` for label k and 0 elsewhere.
+
+    From the runs of equal labels along the rows (a run starts at column 0 and wherever the
+    label changes): one comparison over the image, then work per run only (a few thousand
+    in a 640×480 frame, against two ``bincount`` passes over (label, row) and (label,
+    column) codes before).
     """
     h, w = labels.shape
-    flat = labels.reshape(-1)
-    rows = np.bincount(
-        (flat.reshape(h, w) * h + np.arange(h)[:, None]).reshape(-1), minlength=(n + 1) * h
-    ).reshape(n + 1, h)
-    cols = np.bincount(
-        (flat.reshape(h, w) * w + np.arange(w)[None, :]).reshape(-1), minlength=(n + 1) * w
-    ).reshape(n + 1, w)
-    counts = rows[:n].sum(axis=1)
-    row_occ, col_occ = rows > 0, cols > 0
+    flat = np.ascontiguousarray(labels).reshape(-1)
+    starts = np.empty(h * w, dtype=bool)
+    np.not_equal(flat[1:], flat[:-1], out=starts[1:])  # contiguous: faster than row-wise
+    starts.reshape(h, w)[:, 0] = True
+    first = np.flatnonzero(starts)
+    lab = flat[first].astype(np.intp)
+    length = np.diff(first, append=h * w)  # runs never cross a row end: each row starts one
+    if ids is not None:
+        order = np.argsort(ids)
+        pos = np.minimum(np.searchsorted(ids[order], lab), n - 1) if n else np.zeros_like(lab)
+        lab = np.where(ids[order][pos] == lab, order[pos], n) if n else lab + n
+    keep = lab < n
+    first, lab, length = first[keep], lab[keep], length[keep]
+    counts = np.zeros(n, dtype=np.int64)
+    np.add.at(counts, lab, length)
+    row = first // w
+    col0 = first - row * w
+    col1 = col0 + length - 1
+    lo = np.full((2, n), np.iinfo(np.int64).max)
+    hi = np.full((2, n), -1, dtype=np.int64)
+    np.minimum.at(lo[0], lab, col0)
+    np.minimum.at(lo[1], lab, row)
+    np.maximum.at(hi[0], lab, col1)
+    np.maximum.at(hi[1], lab, row)
     out = [_bbox_empty()] * n
-    for k in np.flatnonzero(row_occ[:n].any(axis=1)):
-        r = np.flatnonzero(row_occ[k])
-        c = np.flatnonzero(col_occ[k])
-        out[k] = (int(c[0]), int(r[0]), int(c[-1] - c[0] + 1), int(r[-1] - r[0] + 1))
+    for k in np.flatnonzero(counts):
+        x0, y0 = int(lo[0, k]), int(lo[1, k])
+        out[k] = (x0, y0, int(hi[0, k]) - x0 + 1, int(hi[1, k]) - y0 + 1)
     return counts, out
 
 

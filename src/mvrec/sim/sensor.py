@@ -198,9 +198,21 @@ def _normal_quantiles(bits: int) -> NDArray[np.float32]:
     return out
 
 
+def _random_bytes(rng: np.random.Generator, n: int) -> NDArray[np.uint8]:
+    """The bytes of ``rng.bytes(n)`` as an array, without its two copies.
+
+    ``Generator.bytes`` draws ``integers(0, 2**32, ceil(n / 4), dtype=uint32)`` and returns
+    their little-endian bytes; this draws the same integers and views them.
+    """
+    words = rng.integers(0, 2**32, size=-(-n // 4), dtype=np.uint32)
+    if not np.little_endian:
+        words = words.byteswap()
+    return words.view(np.uint8)[:n]
+
+
 def _standard_normal16(rng: np.random.Generator, n: int) -> NDArray[np.float32]:
-    idx = np.frombuffer(rng.bytes(2 * n), dtype=np.uint16)
-    return _normal_quantiles(16)[idx]
+    idx = _random_bytes(rng, 2 * n).view(np.uint16)
+    return np.take(_normal_quantiles(16), idx.astype(np.intp))
 
 
 def apply_sensor(
@@ -245,7 +257,8 @@ def apply_sensor(
     if not isinstance(model, SensorModel):
         raise InputError(f"model must be a SensorModel; got {type(model).__name__}")
     d = check_image(depth, "depth", channels=None, dtype=np.float32)
-    if not np.all(np.isfinite(d)) or d.min(initial=0.0) < 0:
+    lo, hi = (float(d.min()), float(d.max())) if d.size else (0.0, 0.0)
+    if not (lo >= 0 and hi < np.inf):  # also false for NaN, which min and max propagate
         raise InputError("depth must be finite and ≥ 0 metres (0 = no data); got NaN, inf or negative values")
     if rgb is not None:
         img = check_image(rgb, "rgb", channels=3, dtype=np.uint8, size=d.shape)
@@ -261,42 +274,59 @@ def apply_sensor(
     bf = np.float32(model.baseline * f)
 
     valid = d > 0
-    lost = np.zeros(d.shape, dtype=bool)
     if model.range_dropout:
-        lost |= valid & ((d < model.min_range) | (d > model.max_range))
+        lost = (d < model.min_range) | (d > model.max_range)
+        lost &= valid
+    else:
+        lost = np.zeros(d.shape, dtype=bool)
     if model.edge_dropout:
         disp = np.zeros(d.shape, dtype=np.float32)
         np.divide(bf, d, out=disp, where=valid)
-        kernel = np.ones((3, 3), np.uint8)
-        spread = cv2.dilate(disp, kernel) - cv2.erode(disp, kernel)
-        edge = (spread > model.edge_disparity_threshold_px).astype(np.uint8)
+        # dilate − erode over 3 × 3: the disparity range of each window
+        spread = cv2.morphologyEx(disp, cv2.MORPH_GRADIENT, np.ones((3, 3), np.uint8))
+        edge = (spread > model.edge_disparity_threshold_px).view(np.uint8)
         if model.edge_band_px > 0:
             k = 2 * int(model.edge_band_px) + 1
             edge = np.asarray(cv2.dilate(edge, np.ones((k, k), np.uint8)), dtype=np.uint8)
-        band = (edge > 0) & valid
+        band = edge.view(bool)
+        band &= valid
         idx = np.flatnonzero(band)
-        drop = np.frombuffer(gen.bytes(2 * len(idx)), dtype=np.uint16) < model.edge_dropout_prob * 65536
-        lost.flat[idx[drop]] = True
+        if len(idx):
+            drop = _random_bytes(gen, 2 * len(idx)).view(np.uint16) < model.edge_dropout_prob * 65536
+            lost.flat[idx[drop]] = True
 
-    keep = np.flatnonzero(valid & ~lost)
+    keep = np.flatnonzero(valid > lost)  # valid and not lost
     if model.depth_noise or model.quantise:
         # Only kept pixels get a value; lost and empty ones stay 0 (no copy, no masked clear).
         out = np.zeros_like(d)
         flat = out.reshape(-1)  # a view
         z = d.reshape(-1)[keep]
         if model.depth_noise and len(keep):
-            sigma = model.noise_a + model.noise_b * np.square(z - np.float32(model.noise_z0))
+            # float32 throughout and in place (z is a copy): σ = a + b·(z − z0)²
+            sigma = z - np.float32(model.noise_z0)
+            np.square(sigma, out=sigma)
+            sigma *= model.noise_b
+            sigma += model.noise_a
             if model.quantise and model.compensate_quantisation:
-                q = np.square(z) * np.float32(
-                    model.disparity_step_px / bf
-                )  # local depth step, eq. in docstring
-                sigma = np.sqrt(np.maximum(np.square(sigma) - np.square(q) / 12.0, 0.0))
-            z = z + sigma.astype(np.float32) * _standard_normal16(gen, len(keep))
+                q = np.square(z)
+                q *= np.float32(model.disparity_step_px / bf)  # local depth step, eq. in docstring
+                np.square(q, out=q)
+                q /= 12.0
+                np.square(sigma, out=sigma)
+                sigma -= q
+                np.maximum(sigma, 0.0, out=sigma)
+                np.sqrt(sigma, out=sigma)
+            sigma *= _standard_normal16(gen, len(keep))
+            z += sigma
         if model.quantise:
-            inv_step = np.float32(1.0 / model.disparity_step_px)
-            levels = np.rint(bf * inv_step / np.maximum(z, np.float32(1e-6)))  # disparity in steps
-            z = bf * inv_step / np.maximum(levels, np.float32(1.0))
-        flat[keep] = np.maximum(z, 0.0)
+            bf_steps = bf * np.float32(1.0 / model.disparity_step_px)
+            levels = np.maximum(z, np.float32(1e-6))
+            np.divide(bf_steps, levels, out=levels)
+            np.rint(levels, out=levels)  # disparity in steps
+            np.maximum(levels, np.float32(1.0), out=levels)
+            z = np.divide(bf_steps, levels, out=levels)
+        np.maximum(z, 0.0, out=z)
+        flat[keep] = z
     else:
         out = d.copy()
         out[lost] = 0.0
@@ -311,7 +341,7 @@ def apply_sensor(
                 levels = np.rint(_normal_quantiles(8) * model.rgb_noise_sigma)
                 # int8 noise through cv2.LUT (3× faster than np.take into int16); larger σ
                 # than fits in int8 takes the int16 route.
-                raw = np.frombuffer(gen.bytes(work.size), dtype=np.uint8).reshape(work.shape)
+                raw = _random_bytes(gen, work.size).reshape(work.shape)
                 if np.abs(levels).max() <= 127:
                     noise = cv2.LUT(raw, levels.astype(np.int8))
                 else:

@@ -231,17 +231,43 @@ def update_belief(
         if np.any(hi < 0):
             raise InputError(f"hypotheses[{i}] must be non-negative")
         lam = lam * map_aspects(hi, s)  # eq. 11
-    allowed = ~state.ruled_out
-    prior = state.belief + t * allowed[:, None]  # eq. 14: τ only for states not ruled out
-    pi = (A.T @ prior.reshape(-1)).reshape(nm, na)  # eq. 10/14: π_i = Σ_j P(i|j)(π_j + τ)
+    out = _update_belief_impl(
+        state.belief, state.ruled_out, state.low_steps, lam, A, t, float(rule_out_below), int(rule_out_after)
+    )
+    if out is None:
+        return Failed("every allowed (model, aspect) state got zero diagnostic or causal support")
+    bel, ruled, low = out
+    return BeliefState(belief=bel, ruled_out=ruled, low_steps=low, steps=state.steps + 1)
+
+
+def _update_belief_impl(
+    belief: FloatArray,
+    ruled_out: np.ndarray,
+    low_steps: np.ndarray,
+    lam: FloatArray,
+    atm: FloatArray,
+    tau: float,
+    rule_out_below: float,
+    rule_out_after: int,
+) -> tuple[FloatArray, np.ndarray, np.ndarray] | None:
+    """Unchecked core of :func:`update_belief` for hot loops (STYLE C4): no validation.
+
+    ``lam`` is the diagnostic support already multiplied over observers (eq. 11) and mapped
+    into the common frame; the arrays must have the shapes :func:`update_belief` checks.
+    Returns ``(belief, ruled_out, low_steps)``, or None on zero total mass.
+    """
+    nm, na = belief.shape
+    allowed = ~ruled_out
+    prior = belief + tau * allowed[:, None]  # eq. 14: τ only for states not ruled out
+    pi = (atm.T @ prior.reshape(-1)).reshape(nm, na)  # eq. 10/14: π_i = Σ_j P(i|j)(π_j + τ)
     unnorm = lam * pi * allowed[:, None]
     total = float(unnorm.sum())
     if not total > 0 or not np.isfinite(total):
-        return Failed("every allowed (model, aspect) state got zero diagnostic or causal support")
+        return None
     bel = unnorm / total  # eq. 12
     model_bel = bel.sum(axis=1)
-    low = np.where(model_bel < rule_out_below, state.low_steps + 1, 0)
-    ruled = state.ruled_out.copy()
+    low = np.where(model_bel < rule_out_below, low_steps + 1, 0)
+    ruled = ruled_out.copy()
     if rule_out_after > 0:
         newly = (low >= rule_out_after) & ~ruled
         newly[int(np.argmax(model_bel))] = False  # never rule out the best model
@@ -249,7 +275,7 @@ def update_belief(
         if newly.any():
             bel[ruled] = 0.0
             bel /= bel.sum()
-    return BeliefState(belief=bel, ruled_out=ruled, low_steps=low, steps=state.steps + 1)
+    return bel, ruled, low
 
 
 def relative_aspect_shift(

@@ -38,6 +38,7 @@ from mvrec.geometry import TriangleMesh, yaw_transform
 
 __all__ = [
     "RELATIONS",
+    "Lighting",
     "Placement",
     "SupportRelation",
     "SupportSurface",
@@ -71,6 +72,37 @@ _HEIGHT_TOL = 1e-6
 
 
 # ------------------------------------------------------------------------------------- values
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Lighting:
+    """How a world is lit: one directional light plus an ambient share (:class:`~mvrec.sim.render.Renderer`).
+
+    Shading intensity = ``ambient + (1 − ambient) · max(0, n · l)`` with ``l`` the unit vector
+    ``light_dir_world``.  The defaults are the renderer's, so a world without its own lighting
+    renders as before.
+
+    Attributes
+    ----------
+    ambient : float
+        Ambient share, in [0, 1].  Default 0.35.
+    light_dir_world : (float, float, float)
+        Direction from a surface towards the light, world frame (z up); normalised by the
+        renderer.  Default (0.3, 0.2, 1.0): from above and a little to one side.
+    """
+
+    ambient: float = 0.35
+    light_dir_world: tuple[float, float, float] = (0.3, 0.2, 1.0)
+
+    def __post_init__(self) -> None:
+        a = check_finite(self.ambient, "Lighting.ambient")
+        if not 0.0 <= a <= 1.0:
+            raise InputError(f"Lighting.ambient must lie in [0, 1]; got {self.ambient}")
+        d = check_array(self.light_dir_world, "Lighting.light_dir_world", shape=(3,), finite=True)
+        if float(np.linalg.norm(d)) < 1e-12:
+            raise InputError("Lighting.light_dir_world must be a non-zero vector")
+        object.__setattr__(self, "ambient", float(a))
+        object.__setattr__(self, "light_dir_world", tuple(float(v) for v in d))
+
+
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class Placement:
     """Where one object instance stands.

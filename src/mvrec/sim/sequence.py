@@ -33,8 +33,10 @@ from mvrec.data import (
 )
 from mvrec.errors import InputError
 from mvrec.geometry import CameraIntrinsics, invert
+from mvrec.sim.cooperative import scenario_cooperative
+from mvrec.sim.odometry_runs import scenario_floor_circle, scenario_floor_multi
 from mvrec.sim.render import Renderer, RenderInstance, RenderResult
-from mvrec.sim.scene import Placement, World, compose_floor, compose_tabletop, move_object
+from mvrec.sim.scene import Lighting, Placement, World, compose_floor, compose_tabletop, move_object
 from mvrec.sim.sensor import SensorModel, apply_sensor
 from mvrec.sim.trajectory import Observer, Trajectory, arc, concatenate, fixed_post, odometry, straight
 
@@ -62,6 +64,7 @@ def _renderer_for(
     placements: SequenceABC[Placement],
     previous: Renderer | None,
     previous_placements: SequenceABC[Placement] | None,
+    lighting: Lighting | None = None,
 ) -> Renderer:
     """A renderer for ``placements``: ``previous`` with new poses if only poses changed."""
     if (
@@ -81,7 +84,9 @@ def _renderer_for(
         mesh = world.model(p.model).mesh
         assert mesh is not None  # World guarantees every model has a mesh
         instances.append(RenderInstance(p.instance_id, mesh, p.T_world_obj))
-    return Renderer(instances)
+    if lighting is None:
+        return Renderer(instances)
+    return Renderer(instances, ambient=lighting.ambient, light_dir_world=lighting.light_dir_world)
 
 
 def _ground_truth(
@@ -134,6 +139,7 @@ def simulate(
     rng: RNGLike,
     progress: Progress | None = None,
     name: str = "",
+    lighting: Lighting | None = None,
 ) -> Sequence:
     """Render every observer's frames of ``world`` with ground truth.
 
@@ -153,6 +159,8 @@ def simulate(
         Called after every frame with the number of frames done and the total.
     name : str, default ""
         Sequence name.
+    lighting : Lighting, optional
+        The world's light (:class:`mvrec.sim.scene.Lighting`); default the renderer's.
 
     Returns
     -------
@@ -201,7 +209,7 @@ def simulate(
         placements = world.placements_at(t)
         key = _placement_key(placements)
         if renderer is None or key != current_key:
-            renderer = _renderer_for(world, placements, renderer, current)
+            renderer = _renderer_for(world, placements, renderer, current, lighting)
             current, current_key = placements, key
         T_world_cam = o.trajectory.T_world_cam[i]
         # Visibility (objects rendered alone) only where it is ground truth: not the floor.
@@ -277,6 +285,8 @@ class Scenario:
         Sensor model of all observers.
     seed : int
         The seed it was built from; :meth:`simulate` derives the sensor noise from it.
+    lighting : Lighting, optional
+        The scenario's light; default None (the renderer's default light).
     """
 
     name: str
@@ -284,6 +294,7 @@ class Scenario:
     observers: tuple[Observer, ...]
     sensor: SensorModel
     seed: int
+    lighting: Lighting | None = None
 
     @property
     def n_frames(self) -> int:
@@ -300,6 +311,7 @@ class Scenario:
             rng=rng,
             progress=progress,
             name=f"{self.name}-seed{self.seed}",
+            lighting=self.lighting,
         )
 
 
@@ -536,7 +548,13 @@ ScenarioBuilder = Callable[..., Scenario]
 
 #: Scenario name → builder ``(*, frames, seed, width=640, height=480, sensor=None) -> Scenario``.
 SCENARIOS: Mapping[str, ScenarioBuilder] = MappingProxyType(
-    {"tabletop": scenario_tabletop, "floor": scenario_floor}
+    {
+        "tabletop": scenario_tabletop,
+        "floor": scenario_floor,
+        "cooperative": scenario_cooperative,
+        "floor_circle": scenario_floor_circle,
+        "floor_multi": scenario_floor_multi,
+    }
 )
 
 

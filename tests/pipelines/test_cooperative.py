@@ -1,0 +1,214 @@
+"""The cooperative recogniser: database round trip, the four modes, errors, hand-checked maths."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from mvrec.data import Frame, ModelDatabase, Recognizer
+from mvrec.errors import InputError
+from mvrec.fusion import aspect_transition_matrix, initial_belief, update_belief
+from mvrec.geometry import CameraIntrinsics
+from mvrec.pipelines import (
+    AppearanceFeatures,
+    CooperativeConfig,
+    CooperativeRecognizer,
+    ViewGeometry,
+    build_database,
+    read_views,
+    render_views,
+    shift_aspects,
+    triangulate_rays,
+    write_views,
+)
+from mvrec.sim.cooperative import cooperative_models, scenario_cooperative, simulate_cooperative, true_aspects
+
+FEATS = AppearanceFeatures(n_points=300, n_reference_points=1000)
+GEOM = ViewGeometry(width=192, height=144, focal_px=200.0)
+
+
+def test_one_belief_update_with_tau_by_hand():
+    # 1 model, 4 aspects, uniform window 1: ATM rows [1/3 on a−1, a, a+1]
+    A = aspect_transition_matrix(1, 4)
+    s0 = dataclasses.replace(initial_belief(1, 4), belief=np.array([[0.7, 0.1, 0.1, 0.1]]))
+    h = np.array([[0.5, 0.2, 0.1, 0.2]])
+    s1 = update_belief(s0, [h], A, tau=0.1, rule_out_after=0)
+    prior = np.array([0.8, 0.2, 0.2, 0.2])  # BEL + τ (eq. 14)
+    pi = np.array(
+        [
+            (prior[3] + prior[0] + prior[1]) / 3,
+            (prior[0] + prior[1] + prior[2]) / 3,
+            (prior[1] + prior[2] + prior[3]) / 3,
+            (prior[2] + prior[3] + prior[0]) / 3,
+        ]
+    )  # eq. 10: π_i = Σ_j P(i | j)(BEL_j + τ) = [0.4, 0.4, 0.2, 0.4]
+    bel = h[0] * pi / (h[0] * pi).sum()  # eq. 12
+    assert np.allclose(s1.belief[0], bel)
+    assert np.allclose(s1.belief[0], [0.2 / 0.38, 0.08 / 0.38, 0.02 / 0.38, 0.08 / 0.38])
+
+
+def test_shift_aspects_and_triangulation():
+    h = np.array([[1.0, 2.0, 3.0, 4.0]])
+    assert np.allclose(shift_aspects(h, 1), [[4.0, 1.0, 2.0, 3.0]])
+    assert np.allclose(shift_aspects(h, 1.25), 0.75 * np.roll(h, 1, axis=1) + 0.25 * np.roll(h, 2, axis=1))
+    p = triangulate_rays([[0, 0, 1], [4, 0, 1]], [[1, 1, 0], [-1, 1, 0]])
+    assert np.allclose(p, [2, 2, 1])
+    assert triangulate_rays([[0, 0, 0], [1, 0, 0]], [[0, 1, 0], [0, 1, 0]]) is None
+
+
+@pytest.fixture(scope="module")
+def models():
+    return cooperative_models(rng=0)
+
+
+@pytest.fixture(scope="module")
+def views(models):
+    return render_views(models[:2], n_aspects=4, geometry=GEOM)
+
+
+def test_database_round_trip(tmp_path, views, models):
+    write_views(tmp_path, views)
+    assert (tmp_path / "robot_00" / "90.png").exists() and (tmp_path / "robot_00" / "90_mask.png").exists()
+    back = read_views(tmp_path)
+    assert back.models == views.models and back.angles_deg == (0.0, 90.0, 180.0, 270.0)
+    for a, b in zip(views.rgb[1], back.rgb[1], strict=True):
+        assert np.array_equal(a, b)
+    for a, b in zip(views.roi[0], back.roi[0], strict=True):
+        assert np.array_equal(a, b)
+    db1 = build_database(views=views, features=FEATS)
+    db2 = build_database(views=back, features=FEATS)
+    assert np.array_equal(db1.references.ecdfs, db2.references.ecdfs)
+    assert db1.references.counts.shape == (2, 4)
+
+
+def test_database_cache_does_not_rerender(tmp_path, models, monkeypatch):
+    cache = ModelDatabase(models=models[:2], cache_dir=str(tmp_path))
+    db = build_database(models[:2], features=FEATS, n_aspects=4, geometry=GEOM, cache=cache)
+    import mvrec.pipelines.appearance_database as ad
+
+    def boom(*a, **k):
+        raise AssertionError("rendered again")
+
+    monkeypatch.setattr(ad, "render_views", boom)
+    fresh = ModelDatabase(models=models[:2], cache_dir=str(tmp_path))  # a new run, same folder
+    again = build_database(models[:2], features=FEATS, n_aspects=4, geometry=GEOM, cache=fresh)
+    assert np.array_equal(db.references.ecdfs, again.references.ecdfs)
+
+
+@pytest.fixture(scope="module")
+def tiny():
+    sc = scenario_cooperative(frames=6, seed=1, width=192, height=144)
+    seq = simulate_cooperative(sc)
+    ms = tuple(sc.world.model(n) for n in sc.world.database)
+    cfg = CooperativeConfig(n_points=300, n_reference_points=1000)
+    geom = ViewGeometry(width=192, height=144, focal_px=sc.observers[0].intrinsics.fx)
+    db = build_database(ms, features=cfg.features, geometry=geom)
+    return sc, seq, db, cfg
+
+
+@pytest.mark.parametrize("mode", ["single", "continuous", "cooperative", "localisation"])
+def test_modes_run_on_a_tiny_scenario(tiny, mode):
+    _, seq, db, cfg = tiny
+    rec = CooperativeRecognizer(db, ["E1", "E2"], dataclasses.replace(cfg, mode=mode))
+    assert isinstance(rec, Recognizer)
+    outs = [rec.step(fs) for _, fs in seq.steps()]
+    assert len(outs) == 6
+    for est in outs:
+        for o in est.objects:
+            assert o.model in db.models and 0 <= o.aspect_index < 24
+    if mode == "cooperative":
+        assert all(len(e.objects) == 1 for e in outs)
+        truth = true_aspects(seq)
+        true_shift = (truth["E1"]["angle"][2] - truth["E2"]["angle"][2]) / math.radians(15)
+        est_shift = rec.history[2].shifts["E2"]
+        assert abs(math.remainder(est_shift - true_shift, 24)) < 1.5  # from triangulation, not GT
+        assert np.isclose(rec.joint_belief.belief.sum(), 1.0)
+    if mode == "localisation":
+        assert rec.history[-1].identity is not None and np.isclose(rec.history[-1].identity.sum(), 1.0)
+        assert 0 <= rec.history[-1].relative_orientation_deg["E2"] < 360
+    # same seed, same result
+    rec.reset()
+    again = [rec.step(fs) for _, fs in seq.steps()]
+    assert [[o.model for o in e.objects] for e in again] == [[o.model for o in e.objects] for e in outs]
+
+
+def test_identity_net_settles_on_the_true_model(tiny):
+    # a short sequence of clean views of one model (another floor texture than the database's),
+    # seen by E1 from aspects 0, 1, 2, ... and by E2 from the opposite side
+    sc, _, db, cfg = tiny
+    target = 3
+    model = sc.world.model(db.models[target])
+    geom = ViewGeometry(width=192, height=144, focal_px=sc.observers[0].intrinsics.fx)
+    views = render_views([model], n_aspects=24, geometry=geom, rng=99)
+    K = CameraIntrinsics(fx=geom.focal_px, fy=geom.focal_px, cx=95.5, cy=71.5, width=192, height=144)
+    rec = CooperativeRecognizer(db, ["E1", "E2"], dataclasses.replace(cfg, mode="localisation"))
+    for t in range(5):
+        frames = [
+            Frame(
+                t=float(t),
+                observer=o,
+                intrinsics=K,
+                rgb=views.rgb[0][a],
+                mask=views.roi[0][a].astype(np.int32),
+            )
+            for o, a in (("E1", t), ("E2", (t + 12) % 24))
+        ]
+        rec.step(frames)
+    z = rec.identity_belief.belief[:, 0]
+    assert int(np.argmax(z)) == target and z.max() > 0.9
+
+
+def _frame(observer="E1", mask=None, rgb=None):
+    K = CameraIntrinsics(fx=100, fy=100, cx=31.5, cy=23.5, width=64, height=48)
+    if rgb is None:
+        rgb = np.zeros((48, 64, 3), np.uint8)
+    return Frame(t=0.0, observer=observer, intrinsics=K, rgb=rgb, mask=mask, T_world_cam=np.eye(4))
+
+
+def test_bad_input(tiny):
+    _, _, db, cfg = tiny
+    rec = CooperativeRecognizer(db, ["E1", "E2"], dataclasses.replace(cfg, mode="single"))
+    with pytest.raises(InputError, match="unknown observer 'E3'"):
+        rec.step([_frame("E3", mask=np.ones((48, 64)))])
+    with pytest.raises(InputError, match="has no mask"):
+        rec.step([_frame("E1")])
+    with pytest.raises(InputError, match="two frames of observer"):
+        m = np.zeros((48, 64))
+        rec.step([_frame("E1", mask=m), _frame("E1", mask=m)])
+    # empty ROI and ROI without edges: skipped with a note at run time ...
+    m = np.zeros((48, 64))
+    m[10:20, 10:20] = 1
+    est = rec.step([_frame("E1", mask=np.zeros((48, 64))), _frame("E2", mask=m)])
+    assert est.objects == () and any("roi is empty" in n for n in est.notes)
+    assert any("0 edge point" in n for n in est.notes)
+    # ... but errors for the front end on its own
+    from mvrec.pipelines import roi_hypotheses
+
+    with pytest.raises(InputError, match="roi is empty"):
+        roi_hypotheses(np.zeros((48, 64, 3), np.uint8), np.zeros((48, 64), bool), db, rng=0)
+    with pytest.raises(InputError, match="at least 2"):
+        roi_hypotheses(np.zeros((48, 64, 3), np.uint8), m > 0, db, rng=0)
+    # mismatched model / aspect counts
+    with pytest.raises(InputError, match="needs 36"):
+        CooperativeRecognizer(db, ["E1"], dataclasses.replace(cfg, aspect_step_deg=10.0))
+    from mvrec.perception import KuiperReferences
+
+    with pytest.raises(InputError, match="same, non-zero number of aspects"):
+        KuiperReferences.from_points([[np.full((3, 2), 0.5)] * 24, [np.full((3, 2), 0.5)] * 23])
+    with pytest.raises(InputError, match="front end"):
+        CooperativeRecognizer(db, ["E1"], dataclasses.replace(cfg, canny_low=10.0))
+    with pytest.raises(InputError, match="non-empty and unique"):
+        CooperativeRecognizer(db, ["E1", "E1"], cfg)
+    with pytest.raises(InputError, match=r"no database for observers \['E2'\]"):
+        CooperativeRecognizer({"E1": db}, ["E1", "E2"], cfg)
+    other = dataclasses.replace(db, models=tuple(reversed(db.models)))
+    with pytest.raises(InputError, match="same models × aspects"):
+        CooperativeRecognizer({"E1": db, "E2": other}, ["E1", "E2"], cfg)
+    assert CooperativeRecognizer({"E1": db, "E2": db}, ["E1", "E2"], cfg).database is db
+    with pytest.raises(InputError, match="mode must be one of"):
+        CooperativeConfig(mode="psychic")
+    with pytest.raises(InputError, match="ambient"):
+        ViewGeometry(ambient=1.2)
+    with pytest.raises(InputError, match="non-zero 3-vector"):
+        ViewGeometry(light_dir_world=(0.0, 0.0, 0.0))

@@ -73,13 +73,30 @@ def register(sub: Any) -> None:
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.set_defaults(handler=_demo)
 
-    p = sub.add_parser("bench", help="measure speed and accuracy; writes JSON")
+    p = sub.add_parser("bench", help="measure speed and accuracy; writes JSON (plots beside it)")
     bench = p.add_subparsers(dest="bench", metavar="BENCH", required=True)
-    b = bench.add_parser("sim", help="render 640×480 RGB-D frames of a table with 10 objects")
-    b.add_argument("--quick", action="store_true", help="few frames, for tests")
+    _add_bench(bench, "sim", "render 640×480 RGB-D frames of a table with 10 objects", _bench_sim)
+    _add_bench(
+        bench,
+        "cooperative",
+        "cooperative recognition with belief nets: 2 observers, 5 robots × 24 aspects (paper §4)",
+        _bench_cooperative,
+    )
+    _add_bench(
+        bench,
+        "odometry",
+        "odometry HMM viewpoint recognition: 20 objects × 8 views, single view vs HMM (paper §III)",
+        _bench_odometry,
+    )
+
+
+def _add_bench(bench: Any, name: str, help_text: str, handler: Callable[[argparse.Namespace], int]) -> None:
+    """One ``mvrec bench NAME [--quick] [--seed S] --json FILE`` subcommand."""
+    b = bench.add_parser(name, help=help_text)
+    b.add_argument("--quick", action="store_true", help="a small, fast run (what the tests use)")
     b.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    b.add_argument("--json", required=True, help="where to write the figures")
-    b.set_defaults(handler=_bench_sim)
+    b.add_argument("--json", required=True, help="where to write the figures; plots go beside it")
+    b.set_defaults(handler=handler)
 
 
 def _simulate(args: argparse.Namespace) -> int:
@@ -119,4 +136,27 @@ def _bench_sim(args: argparse.Namespace) -> int:
     figures = bench_render(quick=args.quick, rng=args.seed, progress=_progress("bench sim"))
     _write_json(args.json, figures)
     print(json.dumps(figures, indent=2))
+    return 0
+
+
+def _bench_cooperative(args: argparse.Namespace) -> int:
+    from mvrec.eval.cooperative import bench_cooperative
+
+    figures = bench_cooperative(
+        quick=args.quick, seed=args.seed, json_path=args.json, progress=_progress("bench cooperative")
+    )
+    print(json.dumps(figures, indent=2))
+    print(f"wrote {args.json} and {Path(args.json).with_suffix('.png')}")
+    return 0
+
+
+def _bench_odometry(args: argparse.Namespace) -> int:
+    from mvrec.eval.odometry import bench_odometry
+
+    figures = bench_odometry(
+        quick=args.quick, rng=args.seed, out_dir=Path(args.json).parent, progress=_progress("bench odometry")
+    )
+    _write_json(args.json, figures)
+    print(json.dumps({k: figures[k] for k in ("full_circle", "multi", "ms_per_frame_median")}, indent=2))
+    print(f"wrote {args.json} and {', '.join(figures['plots'])}")
     return 0

@@ -52,4 +52,7 @@ def run_demo(out: str | Path = "out/demo", *, seed: int = 0, progress: ProgressF
         shutil.rmtree(sim_dir)
     run_simulate("tabletop", frames=6, seed=seed, out=sim_dir, progress=progress)
     sheet = show_folder(sim_dir, out=out / "contact_sheet.png")
-    return f"simulated tabletop sequence: {sim_dir}\ncontact sheet: {sheet}"
+    from mvrec.eval.cooperative import run_cooperative_demo
+
+    cooperative = run_cooperative_demo(out, seed=seed, progress=progress)
+    return f"simulated tabletop sequence: {sim_dir}\ncontact sheet: {sheet}\n{cooperative}"

@@ -146,3 +146,17 @@ def test_footprint_clusters_merge_legs(rng):
     cfg = SegmentationConfig(footprint=True, footprint_merge=0.15, **base)
     (one,) = segment_clusters(pts, plane, config=cfg, rng=0)
     assert one.extent.max() > 0.2
+
+
+def test_footprint_merge_is_the_largest_joined_gap(rng):
+    """Footprints join when their gap is below ``footprint_merge``, not below twice it."""
+    pts, _, T = _scene(rng, wall=False)
+    plane = estimate_support_plane(pts, rng=0)
+    cfg = SegmentationConfig(footprint=True, footprint_merge=0.15, max_range=1.4)
+    for gap, n in ((0.10, 1), (0.22, 2)):
+        y = (gap + 0.08) / 2
+        legs = np.concatenate(
+            [_box_points(rng, (1.2, s * y, 0.25), (0.08, 0.08, 0.5), 20000) for s in (-1, 1)]
+        )
+        scene = np.concatenate([pts, transform_points(np.linalg.inv(T), legs)])
+        assert len(segment_clusters(scene, plane, config=cfg, rng=0)) == n, gap

@@ -119,6 +119,10 @@ def refine_aspects(
     the decoded view lags.  Splitting each gap into ``subdivision`` steps lets the state follow
     the motion; the emission of an in-between state is the linear interpolation (in angle) of
     the eq. 2 probabilities of the two views around it.  Objects with one view keep one state.
+    The grid step should be well below the motion per frame: the Viterbi path moves by whole
+    steps, so a 12° motion on a 15° grid is rounded to 15° at every frame and the decoded view
+    drifts (3° per frame); on a 5° grid (``subdivision=9``) the rounding costs the path almost
+    nothing and the emissions keep it on the true view.
 
     Parameters
     ----------
@@ -383,12 +387,23 @@ def hmm_step(state: HmmState, log_emission: ArrayLike, transitions: ArrayLike | 
         best = np.empty(n)
         pred = np.empty(n)
         fw = np.exp(state.log_forward - fmax)
+        # Objects that share one block (same view azimuths) are stepped together: one
+        # (objects, m, m) array instead of a Python loop over objects.
+        groups: dict[int, list[IntArray]] = {}
+        shared: dict[int, FloatArray] = {}
         for idx, B in transitions.blocks:
-            cand = state.log_viterbi[idx][:, None] + _log(B)  # [x, k] within the object
-            b = np.argmax(cand, axis=0)
-            back[idx] = idx[b]
-            best[idx] = cand[b, np.arange(len(idx))]
-            pred[idx] = fw[idx] @ B
+            groups.setdefault(id(B), []).append(idx)
+            shared[id(B)] = B
+        for key, members in groups.items():
+            B = shared[key]
+            if any(len(m) != len(B) for m in members):
+                raise InputError("a transition block's size differs from its state indices")
+            I = np.stack(members)  # (g, m) state indices, one row per object
+            cand = state.log_viterbi[I][:, :, None] + _log(B)[None]  # [object, x, k]
+            b = np.argmax(cand, axis=1)
+            back[I] = np.take_along_axis(I, b, axis=1)
+            best[I] = np.take_along_axis(cand, b[:, None, :], axis=1)[:, 0, :]
+            pred[I] = fw[I] @ B
         v = e + best  # eq. 3
     else:
         A = check_array(transitions, "transitions", shape=(n, n), finite=True)

@@ -103,8 +103,11 @@ class SegmentationConfig:
         floor, which do not stack; not in the paper, which clusters in 3-D.
     footprint_merge : float, default 0
         With ``footprint``, footprints closer than this are one cluster (metres): the grid is
-        dilated by a disc of this radius before labelling.  0.15 keeps a person's two legs
-        (all a robot's low camera sees of a standing person at 1.5 m) together.
+        dilated by a disc of *half* this radius before labelling, so two footprints join when
+        their gap is below ``footprint_merge`` (a disc of the full radius joined gaps of up to
+        twice it: with 0.15, three robots and a bin 0.32–0.5 m apart in floor_multi became
+        one cluster and one track).  0.15 keeps a person's two legs (all a robot's low camera
+        sees of a standing person at 1.5 m) together.
     """
 
     voxel_size: float = 0.01
@@ -385,7 +388,18 @@ def _grid_components(
             dilate / voxel
         ) ** 2
         ball = ball[tuple(slice(r, r + 1) if f else slice(None) for f in flat)]
-        grid = ndimage.binary_dilation(grid, structure=ball)
+        if int(flat.sum()) == 1:
+            # A footprint (one flat axis): OpenCV's 2-D dilation, the same cells as SciPy's
+            # binary_dilation (the grid is padded by r) in ~1/40 of the time (2 → 0.05 ms).
+            import cv2
+
+            axis = int(np.flatnonzero(flat)[0])
+            flat_grid = cv2.dilate(
+                np.squeeze(grid, axis).astype(np.uint8), np.squeeze(ball, axis).astype(np.uint8)
+            )
+            grid = np.expand_dims(flat_grid > 0, axis)
+        else:
+            grid = ndimage.binary_dilation(grid, structure=ball)
     structure = ndimage.generate_binary_structure(3, 1 if connectivity == 6 else 3)
     lab, k = ndimage.label(grid, structure=structure)
     return np.asarray(lab[key[:, 0], key[:, 1], key[:, 2]] - 1, dtype=np.int64), int(k)
@@ -438,7 +452,7 @@ def segment_clusters(
     q, _, vox_of = voxel_downsample(p[sel], cfg.voxel_size)
     if cfg.footprint:
         label_of_voxel, k = _grid_components(
-            _on_plane(q, plane), cfg.voxel_size, cfg.connectivity, dilate=cfg.footprint_merge
+            _on_plane(q, plane), cfg.voxel_size, cfg.connectivity, dilate=cfg.footprint_merge / 2
         )
     else:
         label_of_voxel, k = _grid_components(q, cfg.voxel_size, cfg.connectivity)

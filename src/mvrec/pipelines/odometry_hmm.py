@@ -88,10 +88,10 @@ class OdometryHmmConfig:
     segmentation : SegmentationConfig
         §II-B; default 2 cm voxels (``voxel_size=0.02``), 3 m range, clusters of footprints
         (``footprint=True``: objects on a floor do not stack, and a table's thin legs stay
-        with its top) merged within 15 cm (``footprint_merge=0.15``: a person's two legs are
-        one object; without it both people of the database were never recognised, their legs
-        matching bins and bottles).  The aspect database must be learnt with the same
-        segmentation.
+        with its top) merged when less than 15 cm apart (``footprint_merge=0.15``: a person's
+        two legs are one object; without it both people of the database were never
+        recognised, their legs matching bins and bottles).  The aspect database must be learnt
+        with the same segmentation.
     pixel_stride : int, default 2
         Every ``pixel_stride``-th row and column of the depth image is used (2: 320 × 240 of a
         640 × 480 frame, 4× fewer points, same clusters at 2 cm voxels).  Not in the paper;
@@ -100,17 +100,31 @@ class OdometryHmmConfig:
         World "up" in the camera frame, for the one-time floor estimate (a level OpenCV camera).
     k : int, default 6
         Neighbours sharing the emission mass by eq. 2 (PCL's VFH tutorial: 6; §II-D).
-    emission_floor : float, default 1e-2
+    emission_floor : float, default 3e-2
         Emission probability of views outside the k nearest, before renormalisation.  Not in
-        the paper; 1e-2 gave 5 points more orientation than 1e-3 after a full circle
-        (20 objects, one run each, 320 × 240), k = 12 was 20 points worse than k = 6.
-    hmm_subdivision : int, default 3
+        the paper.  1e-2 gave 5 points more orientation than 1e-3 after a full circle
+        (20 objects, one run each, 320 × 240), k = 12 was 20 points worse than k = 6.  With
+        the 5° grid (bench runs of seeds 0 and 1, 640 × 480, replayed): 3e-2 vs 1e-2, full
+        circle orientation 100 vs 95 % (seed 0) and 85 vs 85 % (seed 1), orientation over all
+        observations +0.6 to +0.8 points; a high floor keeps one bad frame from pushing the
+        chain off the right view.
+    hmm_subdivision : int, default 9
         HMM states per gap between database views (:func:`mvrec.fusion.hmm.refine_aspects`):
-        3 gives a 15° grid for the 8-view database.  1 is the paper's states (the views).
-    kappa : float, default 30
-        Von Mises concentration of the transitions (1/rad², σ ≈ 10.5°, about the 15° grid's
-        step; eq. 1).  With ``hmm_subdivision=1`` use :data:`mvrec.fusion.hmm.DEFAULT_KAPPA`
-        (6.5, σ ≈ 22.5°).
+        9 gives a 5° grid for the 8-view database.  1 is the paper's states (the views).  The
+        grid must be fine against the robot's motion per frame (≈ 12° in floor_circle): on a
+        15° grid (3) the Viterbi path rounds every 12° move up to one 15° step, because the
+        alternative (staying, 12° off) costs κ(1 − cos 12°) ≈ 0.66 nats against 0.04, so the
+        decoded view drifts 3° per frame — 90° after a full circle on objects whose views look
+        alike (robot_01, fan_01 of seed 0).  Full-circle orientation, seeds 0 / 1: 75 / 70 %
+        with 3, 85 % / – with 6, 95 / 85 % with 9 (κ = 100); 12 was no better and 3× slower.
+    kappa : float, default 100
+        Von Mises concentration of the transitions (1/rad², σ = 1/√κ ≈ 5.7°, about the 5°
+        grid's step; eq. 1).  The odometry δ itself is far more precise: its error against the
+        true motion around the object was 0.74° (s.d.; 95th percentile 1.5°) over the 1,800
+        steps of the seed-0 bench, so the kernel's width is set by the grid and by views that
+        fall between database views, not by the drift.  κ = 60, 100, 200 gave the same
+        full-circle figures (95 / 85 %, seeds 0 / 1, 9 subdivisions); 30 drifted (90 %).
+        With ``hmm_subdivision=1`` use :data:`mvrec.fusion.hmm.DEFAULT_KAPPA` (6.5, σ ≈ 22.5°).
     object_switch : float, default 0
         Transition probability between objects (the paper: 0).
     decode : {"joint", "per_object"}, default "joint"
@@ -133,9 +147,9 @@ class OdometryHmmConfig:
     pixel_stride: int = 2
     up_hint: tuple[float, float, float] = (0.0, -1.0, 0.0)
     k: int = 6
-    emission_floor: float = 1e-2
-    hmm_subdivision: int = 3
-    kappa: float = 30.0
+    emission_floor: float = 3e-2
+    hmm_subdivision: int = 9
+    kappa: float = 100.0
     object_switch: float = 0.0
     decode: str = "joint"
     tracker: TrackerConfig = field(default_factory=TrackerConfig)

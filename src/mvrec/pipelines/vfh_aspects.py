@@ -231,7 +231,7 @@ def learn_aspects(
         "sensor_noise": bool(sensor_noise),
         "pixel_stride": int(pixel_stride),
         "seed": seed,
-        "version": 1,
+        "version": 2,  # 2: footprint_merge joins gaps below it (was twice it)
     }
     poses = _view_poses(int(n_views), float(distance), h, tilt)
     angles = 2 * math.pi * np.arange(int(n_views)) / int(n_views)

@@ -20,6 +20,7 @@ from mvrec.eval.odometry import (
     OdometryRun,
     aspect_error,
     bench_odometry,
+    run_odometry_demo,
     true_aspect,
 )
 
@@ -35,6 +36,7 @@ __all__ = [
     "run_cooperative_demo",
     "run_cooperative_experiment",
     "run_demo",
+    "run_odometry_demo",
     "show_folder",
     "true_aspect",
     "write_contact_sheet",

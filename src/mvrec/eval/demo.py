@@ -1,7 +1,8 @@
 """The main job behind ``mvrec demo`` and ``mvrec show``.
 
-For now the demo simulates a short tabletop sequence and writes its contact sheet; each
-pipeline adds its own comparison against its single-view baseline here.
+The demo simulates a short tabletop sequence and writes its contact sheet, then runs each
+finished pipeline on a small scenario against its single-view baseline, prints the comparison
+and saves the plots in the same folder.
 """
 
 from __future__ import annotations
@@ -55,4 +56,7 @@ def run_demo(out: str | Path = "out/demo", *, seed: int = 0, progress: ProgressF
     from mvrec.eval.cooperative import run_cooperative_demo
 
     cooperative = run_cooperative_demo(out, seed=seed, progress=progress)
-    return f"simulated tabletop sequence: {sim_dir}\ncontact sheet: {sheet}\n{cooperative}"
+    from mvrec.eval.odometry import run_odometry_demo
+
+    odometry = run_odometry_demo(out, seed=seed, progress=progress)
+    return f"simulated tabletop sequence: {sim_dir}\ncontact sheet: {sheet}\n{cooperative}\n{odometry}"

@@ -49,7 +49,14 @@ from mvrec.sim.odometry_runs import (
     scenario_floor_multi,
 )
 
-__all__ = ["ORIENTATION_TOLERANCE", "OdometryRun", "aspect_error", "bench_odometry", "true_aspect"]
+__all__ = [
+    "ORIENTATION_TOLERANCE",
+    "OdometryRun",
+    "aspect_error",
+    "bench_odometry",
+    "run_odometry_demo",
+    "true_aspect",
+]
 
 Progress = Callable[[int, int], None]
 
@@ -400,3 +407,30 @@ def _fields(cfg: OdometryHmmConfig) -> dict[str, Any]:
     from dataclasses import fields
 
     return {f.name: getattr(cfg, f.name) for f in fields(cfg)}
+
+
+def run_odometry_demo(
+    out_dir: str | os.PathLike[str], *, seed: int = 0, progress: Progress | None = None
+) -> str:
+    """The odometry-HMM part of ``mvrec demo``: the quick experiment, HMM against single view.
+
+    Runs :func:`bench_odometry` with ``quick=True`` (3 objects, a 6-frame run and a full circle
+    each at 320 × 240, and a 12-frame ``floor_multi`` run), saves its two plots in ``out_dir``
+    and returns a printable comparison.
+    """
+    out = Path(out_dir)
+    figures = bench_odometry(
+        quick=True, rng=seed, out_dir=out, cache_dir=str(out / "cache"), progress=progress
+    )
+    fc, multi = figures["full_circle"], figures["multi"]
+    runs = figures["runs"]
+    lines = [
+        f"odometry HMM viewpoint recognition ({runs['objects']} objects × 8 views, "
+        f"{runs['full_circle']} full circles): recognised after a full circle",
+        f"  single view   object {fc['single_object']:6.1%}   orientation {fc['single_orientation']:6.1%}",
+        f"  HMM           object {fc['hmm_object']:6.1%}   orientation {fc['hmm_orientation']:6.1%}",
+        f"  floor_multi: {multi['objects']} objects, {multi['tracks']} tracks, "
+        f"{multi['id_switches']} identity switches; {figures['ms_per_frame_median']:.1f} ms per frame",
+        "  plots: " + ", ".join(str(p) for p in figures["plots"]),
+    ]
+    return "\n".join(lines)

@@ -221,8 +221,9 @@ def run_cooperative_experiment(
     # the references are recorded under the scene's light (paper §4: in the same lab)
     light = Lighting() if sc.lighting is None else sc.lighting
     for obs in sc.observers:
-        # each observer records its database on a turntable in the middle of the room, seen from
-        # where it stands (its known pose), so the references are lit as it sees the target
+        # by default all observers share one database (the paper's setup): with the same
+        # geometry the second build is a hit in the ModelDatabase cache.  With
+        # per_observer_database each records its own turntable views from where it stands.
         eye = obs.trajectory.positions[0]
         bearing = math.atan2(float(eye[1]), float(eye[0])) if per_observer_database else 0.0
         vg = ViewGeometry(

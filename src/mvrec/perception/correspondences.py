@@ -19,6 +19,7 @@ from collections.abc import Sequence as SequenceABC
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from mvrec._checks import check_array, readonly
 from mvrec._typing import FloatArray
@@ -28,7 +29,7 @@ from mvrec.geometry import transform_points
 __all__ = ["Correspondences", "FeatureSet"]
 
 
-def _normals(arr: object, name: str, n: int) -> FloatArray:
+def _normals(arr: ArrayLike, name: str, n: int) -> FloatArray:
     out = check_array(arr, name, shape=(n, 3), dtype=np.float64, finite=True)
     return np.asarray(out, dtype=np.float64)
 

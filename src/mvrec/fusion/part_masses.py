@@ -1,0 +1,661 @@
+"""Dempster–Shafer masses of object parts, present (eq. 12–16) and absent (eq. 17–19), and their accumulation across views.
+
+Every part of a hypothetical object is one evidence source on the binary frame {h, ¬h}, h =
+"this part of this object is here" (ignorance paper §4.1–4.2).
+
+Present parts (§4.1), found on a scene segment::
+
+    q       = clip(2 corr(H_S, H_M) / (1 + corr_min), 0, 1)              eq. 12
+    s_j     = q_j (Σ_i q_i − q_j) / Σ_i q_i                              eq. 13
+    u_area  = clip(1 − |A_M − A_S| / A_M, 0, 1)                          eq. 14
+    u_dist  = clip(1 − d / d_max, 0, 1)                                  eq. 15
+    m(h_u)  = 1 − u_area u_dist,  m(h) = q (1 − m(h_u)) / (q + s),
+    m(h_n)  = s (1 − m(h_u)) / (q + s)                                   eq. 16
+
+The sum in eq. 13 runs over the q of every part hypothesis of the segment (including j); the
+null hypothesis (unknown object) has no histogram and no q.  Since ``s_j ≤ q_j`` always,
+``m(h) ≥ m(h_n)`` as the paper requires.  With ``q + s = 0`` (a correlation at or below 0) the
+part carries no evidence: ``m(h_u) = 1``.  Areas: A_S and A_M must be in the same unit; mvrec
+uses m² of surface (a segment's pixel count times each pixel's footprint at its depth, against
+the mean area of the part's training segments), so that the area term does not double the
+distance term (the paper does not say which unit it uses).
+
+Absent parts (§4.2), not found on the scene: the model part's points, aligned in the camera
+frame with the object hypothesis' pose and projected into the depth map K, count as *visible*
+where the measured surface lies behind them, i.e. where the space they would occupy is seen to
+be empty::
+
+    N_VMP   = Σ_i T(k[y_i, x_i] − d_i − ε)                               eq. 17
+    v       = N_VMP / N_TMP                                              eq. 18
+    m(h)    = 0,  m(h_u) = clip(2 (1 − v), 0, 1),  m(h_n) = 1 − m(h_u)   eq. 19
+
+Points outside the image, behind the camera, or on pixels without depth (k = 0) are not visible;
+they stay in N_TMP, so a part cut by the image border or occluded carries ignorance, not
+disbelief.  A part at most half visible has ``m(h_u) = 1``; a fully visible (empty) space gives
+``m(h_n) = 1``.
+
+Variants (§5, the paper's four systems; :data:`VARIANTS`):
+
+``"full"``
+    Both kinds of ignorance: eq. 16 and eq. 19 as above.
+``"present"``
+    Present-part ignorance only (limited precision), unaware of occlusions and field of view:
+    an absent part gets the fixed mass ``m(h_n) = unaware_absent_disbelief`` (default 0.5),
+    ``m(h_u) = 1 − m(h_n)``, whatever its visibility.
+``"absent"``
+    Absent-part ignorance only (occlusions, field of view), unaware of limited precision: a
+    present part gets ``m(h_u) = unaware_present_ignorance`` (default 0, i.e. only q, s and the
+    part weights decide, as the paper says of its first system).
+``"none"``
+    Neither.
+
+The paper's systems without absent-part awareness cannot have given absent parts the
+categorical ``m(h_n) = 1`` that v = 1 would give — every object with one unseen part would be
+rejected, the opposite of the many false positives they report — so an unaware system treats
+an absent part as evidence against of fixed, unit-less strength that eq. 20's negative weight
+then scales (mvrec's reading; tune ``unaware_absent_disbelief``).  §5 also says that systems
+without area awareness do not form hypotheses for segments too large to be the part:
+:func:`area_admissible` is that filter (for the front end / pipeline).
+
+Across views (beyond the paper, issue 5).  The masses of one part of one object track
+accumulate over views and observers with Dempster's rule (:func:`accumulate`): a part occluded
+in one view (vacuous) and seen present in the next gains belief; seen where the space is empty,
+it gains disbelief.  Two choices, mvrec's:
+
+* **Discounting.**  Each view's mass is first discounted by a reliability α (default 0.9,
+  :class:`AccumulationConfig`): ``m'(h) = α m(h)``, ``m'(h_n) = α m(h_n)``, the rest to
+  ignorance (Shafer's discounting).  A single view is then never categorical in the memory, so
+  one wrong alignment cannot lock a part in disbelief for ever, and two views can never be in
+  total conflict.  With ``reliability = 1`` this is plain Dempster's rule; a total conflict then
+  keeps the newest view's mass (the scene may have changed) and is counted.
+* **Views are treated as independent sources**, which they are not (the same static scene seen
+  twice): repeated consistent views drive the mass towards certainty.  That is the intended
+  multi-view effect; α tempers it.
+
+The weights of eq. 20 are *not* part of the accumulated mass: they are applied once, in the
+metric stage (:mod:`mvrec.fusion.scene_theory`), to the accumulated mass, with the positive
+weight when :attr:`PartTrack.found` (``m(h) > m(h_n)``) and the negative weight otherwise.
+
+Written by hand: these are the paper's formulas; no library computes them.
+
+References
+----------
+Ignorance paper (``papers/ignorance_dempster_shafer_scene_understanding``) §4.1 eq. 12–16,
+§4.2 eq. 17–19, §5 (the four systems); DESIGN §4.4.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from typing import Literal, get_args
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from mvrec._checks import check_array, check_finite, check_positive, check_transform
+from mvrec._typing import FloatArray
+from mvrec.errors import ConfigError, InputError
+from mvrec.fusion.dempster_shafer import BinaryCombination, BinaryMass, combine_binary
+from mvrec.geometry.camera import CameraIntrinsics, project_points
+
+__all__ = [
+    "VARIANTS",
+    "AbsentPart",
+    "AccumulationConfig",
+    "IgnoranceVariant",
+    "PartMassConfig",
+    "PartTrack",
+    "PresentPart",
+    "Visibility",
+    "absent_part_mass",
+    "accumulate",
+    "accumulate_part",
+    "accumulate_parts",
+    "area_admissible",
+    "part_q",
+    "part_s",
+    "part_visibility",
+    "present_part_mass",
+    "segment_q_s",
+    "u_area",
+    "u_dist",
+]
+
+IgnoranceVariant = Literal["none", "absent", "present", "full"]
+"""Which kinds of ignorance a system models (§5): none, absent parts only, present parts only, both."""
+
+VARIANTS: tuple[str, ...] = get_args(IgnoranceVariant)
+"""The paper's four systems, in the order of Fig. 5."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PartMassConfig:
+    """Parameters of the part masses (units, defaults, sources).
+
+    Attributes
+    ----------
+    variant : {"none", "absent", "present", "full"}, default "full"
+        Which ignorance is modelled (§5; module docstring).
+    d_max : float, default 4.0
+        Maximum sensor range of eq. 15, metres.  The paper: "the maximum sensor range" (a
+        Kinect); 4.0 m is the simulator's ``SensorModel.max_range`` (Kinect v1).
+    epsilon : float, default 0.02
+        Margin ε of eq. 17, metres: a model point counts as visible only if the measured surface
+        lies more than ε behind it.  The paper: "a small distance margin … to compensate
+        alignment imperfections", no value; 2 cm is about the Monte Carlo alignment's error
+        plus the sensor's depth noise at 3 m (σ ≈ 1.5 cm, DESIGN §5).
+    absent_gain : float, default 2.0
+        The factor of eq. 19, ``m(h_u) = clip(absent_gain (1 − v))``; the paper: 2 (a part at
+        most half visible gives no evidence).
+    unaware_present_ignorance : float, default 0.0
+        ``m(h_u)`` of a present part in the variants without present-part awareness ("none",
+        "absent"); 0: only q and s decide (§5, system 1).  mvrec's reading.  Note that eq. 20
+        cannot reweight a mass without ignorance, so with 0 the positive part weights have no
+        effect in those variants; a value > 0 lets them act.
+    unaware_absent_disbelief : float, default 0.5
+        ``m(h_n)`` of an absent part in the variants without absent-part awareness ("none",
+        "present"), whatever its visibility; mvrec's reading (module docstring).
+    max_area_ratio : float, default 2.0
+        :func:`area_admissible`: a segment larger than ``max_area_ratio`` × the model part's
+        area gets no hypothesis of that part (§5: "hypotheses are not formulated for segments
+        whose size is too big"); 2 is where u_area of eq. 14 reaches 0.
+    """
+
+    variant: IgnoranceVariant = "full"
+    d_max: float = 4.0
+    epsilon: float = 0.02
+    absent_gain: float = 2.0
+    unaware_present_ignorance: float = 0.0
+    unaware_absent_disbelief: float = 0.5
+    max_area_ratio: float = 2.0
+
+    def __post_init__(self) -> None:
+        if self.variant not in VARIANTS:
+            raise ConfigError(
+                f"PartMassConfig.variant must be one of {list(VARIANTS)} (§5's four systems); got {self.variant!r}"
+            )
+        check_positive(self.d_max, "PartMassConfig.d_max")
+        check_positive(self.epsilon, "PartMassConfig.epsilon", strict=False)
+        check_positive(self.absent_gain, "PartMassConfig.absent_gain")
+        check_positive(self.max_area_ratio, "PartMassConfig.max_area_ratio")
+        for name in ("unaware_present_ignorance", "unaware_absent_disbelief"):
+            v = check_finite(getattr(self, name), f"PartMassConfig.{name}")
+            if not 0.0 <= v <= 1.0:
+                raise ConfigError(f"PartMassConfig.{name} is a mass and must lie in [0, 1]; got {v}")
+
+    @property
+    def present_aware(self) -> bool:
+        """Whether present-part ignorance (eq. 14–16) is modelled."""
+        return self.variant in ("present", "full")
+
+    @property
+    def absent_aware(self) -> bool:
+        """Whether absent-part ignorance (eq. 17–19) is modelled."""
+        return self.variant in ("absent", "full")
+
+
+def part_q(corr: float, corr_min: float) -> float:
+    """``q = clip(2 corr / (1 + corr_min), 0, 1)`` (eq. 12).
+
+    Parameters
+    ----------
+    corr : float
+        Pearson correlation of the segment's and the model part's CAT histograms (eq. 11), in [−1, 1].
+    corr_min : float
+        The part's correlation threshold, in (−1, 1].
+
+    Examples
+    --------
+    >>> part_q(0.5, 0.6), part_q(0.9, 0.6)
+    (0.625, 1.0)
+    """
+    c = check_finite(corr, "corr")
+    cm = check_finite(corr_min, "corr_min")
+    if not -1.0 - 1e-9 <= c <= 1.0 + 1e-9:
+        raise InputError(f"corr is a Pearson correlation and must lie in [−1, 1]; got {c}")
+    if not -1.0 < cm <= 1.0:
+        raise InputError(f"corr_min must lie in (−1, 1]; got {cm}")
+    return float(np.clip(2.0 * c / (1.0 + cm), 0.0, 1.0))  # eq. 12
+
+
+def part_s(qs: ArrayLike) -> FloatArray:
+    """``s_j = q_j (Σ q − q_j) / Σ q`` for every part hypothesis j of one segment (eq. 13).
+
+    Parameters
+    ----------
+    qs : array-like, shape (n,)
+        q (eq. 12) of all candidate part hypotheses of the segment, each in [0, 1].
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        s of each; 0 where Σ q = 0.
+
+    Examples
+    --------
+    >>> part_s([1.0, 0.5]).round(4).tolist()
+    [0.3333, 0.3333]
+    """
+    q = check_array(qs, "qs", shape=(None,), finite=True)
+    if q.size and (q.min() < 0 or q.max() > 1):
+        raise InputError(f"qs must lie in [0, 1] (eq. 12 clips q); got range {q.min():.3g}..{q.max():.3g}")
+    total = float(q.sum())
+    if total <= 0:
+        return np.zeros_like(q)
+    return q * (total - q) / total  # eq. 13
+
+
+def segment_q_s(corrs: ArrayLike, corr_mins: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """q (eq. 12) and s (eq. 13) of all part hypotheses of one segment at once.
+
+    Parameters
+    ----------
+    corrs, corr_mins : array-like, shape (n,)
+        Each hypothesis' correlation and its part's threshold.
+
+    Returns
+    -------
+    q, s : ndarray, shape (n,)
+    """
+    c = check_array(corrs, "corrs", shape=(None,), finite=True)
+    cm = check_array(corr_mins, "corr_mins", shape=(c.size,), finite=True)
+    q = np.array([part_q(a, b) for a, b in zip(c, cm, strict=True)], dtype=np.float64)
+    return q, part_s(q)
+
+
+def u_area(area: float, model_area: float) -> float:
+    """``u_area = clip(1 − |A_M − A_S| / A_M, 0, 1)`` (eq. 14); A_S = ``area``, A_M = ``model_area``, same unit."""
+    a = check_positive(area, "area", strict=False)
+    am = check_positive(model_area, "model_area")
+    return float(np.clip(1.0 - abs(am - a) / am, 0.0, 1.0))  # eq. 14
+
+
+def u_dist(distance: float, d_max: float) -> float:
+    """``u_dist = clip(1 − d / d_max, 0, 1)`` (eq. 15); metres."""
+    d = check_positive(distance, "distance", strict=False)
+    dm = check_positive(d_max, "d_max")
+    return float(np.clip(1.0 - d / dm, 0.0, 1.0))  # eq. 15
+
+
+def area_admissible(area: float, model_area: float, config: PartMassConfig | None = None) -> bool:
+    """Whether a segment of ``area`` may be the model part of ``model_area`` (§5, system 1's filter).
+
+    True when ``area ≤ max_area_ratio · model_area`` (same unit).
+    """
+    cfg = PartMassConfig() if config is None else config
+    a = check_positive(area, "area", strict=False)
+    am = check_positive(model_area, "model_area")
+    return a <= cfg.max_area_ratio * am
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PresentPart:
+    """Evidence for one part of an object hypothesis that was found on a scene segment (§4.1).
+
+    Attributes
+    ----------
+    part : str
+        The model part's name (``ObjectModel.part_names``).
+    segment : int
+        Id of the scene segment the part is attached to.
+    q : float
+        Eq. 12, in [0, 1] (:func:`part_q` or :func:`segment_q_s`).
+    s : float
+        Eq. 13, in [0, q] (:func:`part_s` over all hypotheses of the segment).
+    area_m2 : float
+        A_S of eq. 14: the segment's surface area, m².
+    model_area_m2 : float
+        A_M of eq. 14: the model part's expected area, m² (> 0).
+    distance_m : float
+        d of eq. 15: mean distance from the sensor to the segment's points, metres.
+    """
+
+    part: str
+    segment: int
+    q: float
+    s: float
+    area_m2: float
+    model_area_m2: float
+    distance_m: float
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.part, str) or not self.part:
+            raise InputError(f"PresentPart.part must be a non-empty part name; got {self.part!r}")
+        object.__setattr__(self, "segment", _segment_id(self.segment, "PresentPart.segment"))
+        q = check_finite(self.q, "PresentPart.q")
+        s = check_finite(self.s, "PresentPart.s")
+        if not 0.0 <= q <= 1.0:
+            raise InputError(f"PresentPart.q must lie in [0, 1] (eq. 12 clips it); got {q}")
+        if not 0.0 <= s <= q + 1e-12:
+            raise InputError(f"PresentPart.s must lie in [0, q] = [0, {q}] (eq. 13); got {s}")
+        object.__setattr__(self, "q", q)
+        object.__setattr__(self, "s", min(s, q))
+        object.__setattr__(self, "area_m2", check_positive(self.area_m2, "PresentPart.area_m2", strict=False))
+        object.__setattr__(
+            self, "model_area_m2", check_positive(self.model_area_m2, "PresentPart.model_area_m2")
+        )
+        object.__setattr__(
+            self, "distance_m", check_positive(self.distance_m, "PresentPart.distance_m", strict=False)
+        )
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class AbsentPart:
+    """Evidence from one part of an object hypothesis that was not found (§4.2).
+
+    Attributes
+    ----------
+    part : str
+        The model part's name.
+    visibility : float
+        v of eq. 18 in [0, 1] (:func:`part_visibility`).
+    """
+
+    part: str
+    visibility: float
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.part, str) or not self.part:
+            raise InputError(f"AbsentPart.part must be a non-empty part name; got {self.part!r}")
+        v = check_finite(self.visibility, "AbsentPart.visibility")
+        if not 0.0 <= v <= 1.0:
+            raise InputError(f"AbsentPart.visibility is a fraction (eq. 18) and must lie in [0, 1]; got {v}")
+        object.__setattr__(self, "visibility", v)
+
+
+def _segment_id(value: object, name: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise InputError(f"{name} must be an int segment id; got {value!r}")
+    return int(value)
+
+
+def present_part_mass(part: PresentPart, config: PartMassConfig | None = None) -> BinaryMass:
+    """The mass of a found part (eq. 14–16; variants in the module docstring).
+
+    Examples
+    --------
+    >>> p = PresentPart(part="seat", segment=0, q=0.8, s=0.2, area_m2=0.2, model_area_m2=0.25, distance_m=1.0)
+    >>> [round(x, 4) for x in present_part_mass(p).as_tuple()]
+    [0.48, 0.12, 0.4]
+    """
+    cfg = PartMassConfig() if config is None else config
+    if cfg.present_aware:
+        ua = u_area(part.area_m2, part.model_area_m2)  # eq. 14
+        ud = u_dist(part.distance_m, cfg.d_max)  # eq. 15
+        m_u = 1.0 - ua * ud  # eq. 16
+    else:
+        m_u = cfg.unaware_present_ignorance
+    if part.q + part.s <= 0.0:
+        return BinaryMass.vacuous()
+    evidence = 1.0 - m_u
+    m_h = part.q * evidence / (part.q + part.s)  # eq. 16
+    m_n = part.s * evidence / (part.q + part.s)  # eq. 16
+    return BinaryMass.from_support(m_h, m_n)
+
+
+def absent_part_mass(part: AbsentPart | float, config: PartMassConfig | None = None) -> BinaryMass:
+    """The mass of a part that was not found (eq. 19; variants in the module docstring).
+
+    Parameters
+    ----------
+    part : AbsentPart or float
+        The evidence, or its visibility v directly.
+
+    Examples
+    --------
+    >>> absent_part_mass(1.0).as_tuple(), absent_part_mass(0.5).as_tuple()
+    ((0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    >>> [round(x, 3) for x in absent_part_mass(0.8).as_tuple()]
+    [0.0, 0.6, 0.4]
+    """
+    cfg = PartMassConfig() if config is None else config
+    v = part.visibility if isinstance(part, AbsentPart) else AbsentPart(part="_", visibility=part).visibility
+    if cfg.absent_aware:
+        m_u = float(np.clip(cfg.absent_gain * (1.0 - v), 0.0, 1.0))  # eq. 19
+        return BinaryMass(0.0, 1.0 - m_u, m_u)
+    return BinaryMass(0.0, cfg.unaware_absent_disbelief, 1.0 - cfg.unaware_absent_disbelief)
+
+
+@dataclass(frozen=True, slots=True)
+class Visibility:
+    """Visibility of a model part projected into a depth map (eq. 17–18).
+
+    Attributes
+    ----------
+    v : float
+        ``N_VMP / N_TMP`` in [0, 1] (eq. 18).
+    n_visible : int
+        N_VMP: model points in front of the measured surface by more than ε (eq. 17).
+    n_total : int
+        N_TMP: all model points of the part.
+    n_in_image : int
+        Points in front of the camera that project inside the image (the rest are out of the
+        field of view).
+    n_occluded : int
+        Points inside the image with a measured surface closer than ``d + ε`` (occluded, or the
+        surface is there) or without depth.
+    """
+
+    v: float
+    n_visible: int
+    n_total: int
+    n_in_image: int
+    n_occluded: int
+
+
+def part_visibility(
+    points_obj: ArrayLike,
+    T_cam_obj: ArrayLike,
+    depth: ArrayLike,
+    intrinsics: CameraIntrinsics,
+    *,
+    epsilon: float = 0.02,
+) -> Visibility:
+    """Visibility v of a model part under an object hypothesis' pose (eq. 17–18).
+
+    Parameters
+    ----------
+    points_obj : array-like, shape (n, 3)
+        The model part's points in the object frame, metres (n ≥ 1); e.g. sampled from the
+        part's triangles.
+    T_cam_obj : (4, 4) array-like
+        The hypothesis' pose: object frame to camera frame (OpenCV camera).
+    depth : array-like, shape (H, W)
+        Measured depth map K, metres, 0 (or non-finite) = no data.
+    intrinsics : CameraIntrinsics
+        Of the depth map; ``intrinsics.shape`` must equal ``depth.shape``.
+    epsilon : float, default 0.02
+        ε of eq. 17, metres (:attr:`PartMassConfig.epsilon`).
+
+    Returns
+    -------
+    Visibility
+
+    Raises
+    ------
+    InputError
+        On an empty or non-finite point set, a bad transform, or a depth map that does not match
+        the intrinsics.
+    """
+    p = check_array(points_obj, "points_obj", shape=(None, 3), finite=True)
+    if p.shape[0] == 0:
+        raise InputError("points_obj must hold at least one model point of the part; got none")
+    T = check_transform(T_cam_obj, "T_cam_obj")
+    if not isinstance(intrinsics, CameraIntrinsics):
+        raise InputError(f"intrinsics must be a CameraIntrinsics; got {type(intrinsics).__name__}")
+    K = check_array(depth, "depth", shape=intrinsics.shape)
+    eps = check_positive(epsilon, "epsilon", strict=False)
+    K = np.where(np.isfinite(K), K, 0.0)
+    p_cam = p @ T[:3, :3].T + T[:3, 3]
+    d = p_cam[:, 2]
+    uv = project_points(p_cam, intrinsics)  # NaN behind the camera
+    with np.errstate(invalid="ignore"):
+        uv_r = np.rint(uv)  # nearest pixel centre; NaN behind the camera
+        inside = (
+            (d > 0)
+            & (uv_r[:, 0] >= 0)
+            & (uv_r[:, 0] <= intrinsics.width - 1)
+            & (uv_r[:, 1] >= 0)
+            & (uv_r[:, 1] <= intrinsics.height - 1)
+        )
+    cols = uv_r[inside, 0].astype(np.int64)
+    rows = uv_r[inside, 1].astype(np.int64)
+    k = K[rows, cols]
+    visible = (k - d[inside] - eps) > 0  # T(k − d − ε), eq. 17; k = 0 (no data) is never visible
+    n_vis = int(np.count_nonzero(visible))
+    n_in = int(np.count_nonzero(inside))
+    return Visibility(
+        v=n_vis / p.shape[0],  # eq. 18
+        n_visible=n_vis,
+        n_total=int(p.shape[0]),
+        n_in_image=n_in,
+        n_occluded=n_in - n_vis,
+    )
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class AccumulationConfig:
+    """How part masses accumulate across views and observers (beyond the paper; module docstring).
+
+    Attributes
+    ----------
+    reliability : float, default 0.9
+        α of Shafer's discounting applied to each view's mass before Dempster's rule, in (0, 1].
+        mvrec's choice: 0.9 keeps a single view from being categorical in the memory; 1 is plain
+        Dempster's rule.
+    """
+
+    reliability: float = 0.9
+
+    def __post_init__(self) -> None:
+        r = check_finite(self.reliability, "AccumulationConfig.reliability")
+        if not 0.0 < r <= 1.0:
+            raise ConfigError(f"AccumulationConfig.reliability must lie in (0, 1]; got {r}")
+
+
+def accumulate(
+    previous: BinaryMass, new: BinaryMass, config: AccumulationConfig | None = None
+) -> BinaryCombination:
+    """Combine a part's accumulated mass with one new view's mass (module docstring, "Across views").
+
+    ``new`` is discounted by ``config.reliability`` and combined with ``previous`` by
+    Dempster's rule (eq. 6).  On total conflict (only possible with ``reliability = 1``) the
+    result is the newest mass with conflict 1: the scene may have changed, the newest view wins.
+
+    Examples
+    --------
+    >>> hidden = absent_part_mass(0.3)             # occluded: vacuous
+    >>> seen = BinaryMass(0.6, 0.1, 0.3)
+    >>> after = accumulate(accumulate(BinaryMass.vacuous(), hidden).mass, seen).mass
+    >>> round(after.h, 3), round(after.not_h, 3)
+    (0.54, 0.09)
+    """
+    cfg = AccumulationConfig() if config is None else config
+    if not isinstance(previous, BinaryMass) or not isinstance(new, BinaryMass):
+        raise InputError(
+            f"accumulate takes two BinaryMass values; got {type(previous).__name__}, {type(new).__name__}"
+        )
+    discounted = new.scaled(cfg.reliability) if cfg.reliability < 1.0 else new
+    out = combine_binary(previous, discounted)
+    if isinstance(out, BinaryCombination):
+        return out
+    return BinaryCombination(discounted, 1.0)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PartTrack:
+    """The accumulated evidence about one part of one object track.
+
+    Attributes
+    ----------
+    mass : BinaryMass
+        Accumulated mass (vacuous before any view).
+    views : int
+        Views (of any observer) that contributed.
+    present_views, absent_views : int
+        Of those, the views in which the part was found / not found.
+    conflict : float
+        Dempster's conflict K of the last combination.
+    total_conflicts : int
+        Combinations that were in total conflict (newest view kept).
+    observers : tuple of str
+        Observers that contributed, in order of first contribution.
+    """
+
+    mass: BinaryMass = field(default_factory=BinaryMass.vacuous)
+    views: int = 0
+    present_views: int = 0
+    absent_views: int = 0
+    conflict: float = 0.0
+    total_conflicts: int = 0
+    observers: tuple[str, ...] = ()
+
+    @property
+    def found(self) -> bool:
+        """Whether the evidence says the part is there, ``m(h) > m(h_n)``; picks eq. 20's positive weight."""
+        return self.mass.h > self.mass.not_h
+
+
+def accumulate_part(
+    track: PartTrack,
+    new: BinaryMass,
+    *,
+    present: bool,
+    observer: str = "",
+    config: AccumulationConfig | None = None,
+) -> PartTrack:
+    """A part track updated with one view's mass (:func:`accumulate` plus bookkeeping).
+
+    Parameters
+    ----------
+    track : PartTrack
+        The part's evidence so far (``PartTrack()`` for a new track).
+    new : BinaryMass
+        This view's mass of the part (:func:`present_part_mass` or :func:`absent_part_mass`).
+    present : bool
+        Whether the part was found in this view.
+    observer : str, default ""
+        Who saw it (``Frame.observer``).
+    """
+    if not isinstance(track, PartTrack):
+        raise InputError(f"track must be a PartTrack; got {type(track).__name__}")
+    out = accumulate(track.mass, new, config)
+    observers = track.observers if observer in track.observers else (*track.observers, observer)
+    return replace(
+        track,
+        mass=out.mass,
+        views=track.views + 1,
+        present_views=track.present_views + int(bool(present)),
+        absent_views=track.absent_views + int(not present),
+        conflict=out.conflict,
+        total_conflicts=track.total_conflicts + int(out.conflict >= 1.0),
+        observers=observers,
+    )
+
+
+def accumulate_parts(
+    tracks: Mapping[str, PartTrack],
+    present: Mapping[str, BinaryMass],
+    absent: Mapping[str, BinaryMass],
+    *,
+    observer: str = "",
+    config: AccumulationConfig | None = None,
+) -> dict[str, PartTrack]:
+    """All parts of one object track updated with one view (:func:`accumulate_part` per part).
+
+    Parts in neither ``present`` nor ``absent`` (not evaluated in this view) are kept unchanged.
+    """
+    both = set(present) & set(absent)
+    if both:
+        raise InputError(f"a part cannot be both present and absent in one view; got {sorted(both)} in both")
+    out = dict(tracks)
+    for name, m in present.items():
+        out[name] = accumulate_part(
+            out.get(name, PartTrack()), m, present=True, observer=observer, config=config
+        )
+    for name, m in absent.items():
+        out[name] = accumulate_part(
+            out.get(name, PartTrack()), m, present=False, observer=observer, config=config
+        )
+    return out

@@ -1,0 +1,257 @@
+"""Part masses: present parts (eq. 12–16), absent parts and visibility (eq. 17–19), variants, accumulation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mvrec.errors import ConfigError, InputError
+from mvrec.fusion.dempster_shafer import BinaryMass
+from mvrec.fusion.part_masses import (
+    VARIANTS,
+    AbsentPart,
+    AccumulationConfig,
+    PartMassConfig,
+    PartTrack,
+    PresentPart,
+    absent_part_mass,
+    accumulate,
+    accumulate_part,
+    accumulate_parts,
+    area_admissible,
+    part_q,
+    part_s,
+    part_visibility,
+    present_part_mass,
+    segment_q_s,
+    u_area,
+    u_dist,
+)
+from mvrec.geometry.camera import CameraIntrinsics
+from mvrec.geometry.se3 import transform_from_rotvec
+
+K = CameraIntrinsics(fx=50.0, fy=50.0, cx=31.5, cy=23.5, width=64, height=48)
+Z = 2.0
+
+
+def _part_points() -> np.ndarray:
+    """A planar part at Z = 2 m whose points project onto pixel centres, columns 10..29, rows 10..19."""
+    v, u = np.mgrid[10:20, 10:30]
+    x = (u.ravel() - K.cx) / K.fx * Z
+    y = (v.ravel() - K.cy) / K.fy * Z
+    return np.stack([x, y, np.full(x.size, Z)], axis=1)
+
+
+def _wall(depth: float = 3.0) -> np.ndarray:
+    return np.full(K.shape, depth, dtype=np.float32)
+
+
+def _mass(m: BinaryMass) -> tuple[float, float, float]:
+    return tuple(round(x, 12) for x in m.as_tuple())  # type: ignore[return-value]
+
+
+# ---------------------------------------------------------------- visibility, eq. 17–19
+
+
+def test_fully_visible_missing_part_gives_disbelief_one() -> None:
+    vis = part_visibility(_part_points(), np.eye(4), _wall(), K)
+    assert (vis.v, vis.n_visible, vis.n_total, vis.n_in_image) == (1.0, 200, 200, 200)
+    assert _mass(absent_part_mass(vis.v)) == (0.0, 1.0, 0.0)
+
+
+def test_half_hidden_missing_part_gives_ignorance_one() -> None:
+    depth = _wall()
+    depth[:, :20] = 1.5  # an occluder in front of the part's left half (columns 10..19)
+    vis = part_visibility(_part_points(), np.eye(4), depth, K)
+    assert vis.v == pytest.approx(0.5) and vis.n_occluded == 100
+    assert _mass(absent_part_mass(AbsentPart(part="leg", visibility=vis.v))) == (0.0, 0.0, 1.0)
+
+
+def test_three_quarters_visible_splits_disbelief_and_ignorance() -> None:
+    depth = _wall()
+    depth[:, :15] = 1.5  # columns 10..14 hidden: 50 of 200 points
+    vis = part_visibility(_part_points(), np.eye(4), depth, K)
+    assert vis.v == pytest.approx(0.75)
+    m = absent_part_mass(vis.v)  # m(h_u) = 2 (1 − 0.75) = 0.5
+    assert m.as_tuple() == pytest.approx((0.0, 0.5, 0.5))
+
+
+def test_measured_surface_at_the_part_missing_depth_and_border_are_not_visible() -> None:
+    pts = _part_points()
+    # the surface is where the part would be (within ε): not seen empty
+    assert part_visibility(pts, np.eye(4), _wall(Z + 0.01), K, epsilon=0.02).v == 0.0
+    assert part_visibility(pts, np.eye(4), _wall(Z + 0.03), K, epsilon=0.02).v == 1.0
+    # no depth (0) or NaN: no evidence
+    depth = _wall()
+    depth[:, 10:20] = 0.0
+    depth[:, 20:25] = np.nan
+    assert part_visibility(pts, np.eye(4), depth, K).v == pytest.approx(0.25)
+    # half the part out of the image (shifted left by 20 columns at 2 m): it stays in N_TMP
+    shift = np.eye(4)
+    shift[0, 3] = -20 / K.fx * Z
+    vis = part_visibility(pts, shift, _wall(), K)
+    assert (vis.n_in_image, vis.v) == (100, 0.5)
+    # behind the camera
+    flip = transform_from_rotvec([0.0, np.pi, 0.0])
+    assert part_visibility(pts, flip, _wall(), K).n_in_image == 0
+    # on the camera plane and far off-axis: out of the image, no overflow warning (warnings are errors)
+    odd = np.array([[1.0, 0.0, 1e-300], [1e300, 0.0, 1.0], [0.0, 0.0, Z]])
+    assert part_visibility(odd, np.eye(4), _wall(), K).n_in_image == 1
+
+
+def test_visibility_uses_the_pose() -> None:
+    # the part defined in an object frame 1 m to the right, brought back by T_cam_obj
+    pts_obj = _part_points() + np.array([1.0, 0.0, 0.0])
+    T = np.eye(4)
+    T[0, 3] = -1.0
+    depth = _wall()
+    depth[:, :20] = 1.5
+    assert part_visibility(pts_obj, T, depth, K).v == pytest.approx(0.5)
+
+
+def test_visibility_bad_input() -> None:
+    with pytest.raises(InputError, match="at least one model point"):
+        part_visibility(np.zeros((0, 3)), np.eye(4), _wall(), K)
+    with pytest.raises(InputError, match=r"depth must have shape \(48, 64\)"):
+        part_visibility(_part_points(), np.eye(4), np.zeros((10, 10)), K)
+    with pytest.raises(InputError, match="T_cam_obj"):
+        part_visibility(_part_points(), np.ones((4, 4)), _wall(), K)
+    with pytest.raises(InputError, match=r"visibility is a fraction"):
+        AbsentPart(part="leg", visibility=1.2)
+
+
+# ---------------------------------------------------------------- present parts, eq. 12–16
+
+
+def test_q_s_by_hand() -> None:
+    assert part_q(0.5, 0.6) == pytest.approx(0.625)  # 2·0.5/1.6
+    assert part_q(0.95, 0.6) == 1.0  # clipped
+    assert part_q(-0.2, 0.6) == 0.0
+    q, s = segment_q_s([0.5, 0.3], [0.6, 0.2])  # q = 0.625, 0.5
+    assert q == pytest.approx([0.625, 0.5])
+    total = 1.125
+    assert s == pytest.approx([0.625 * 0.5 / total, 0.5 * 0.625 / total])
+    assert part_s([0.7]).tolist() == [0.0]  # the only hypothesis: no alternatives
+    assert part_s([0.0, 0.0]).tolist() == [0.0, 0.0]
+
+
+def test_u_area_u_dist_by_hand() -> None:
+    assert u_area(0.2, 0.25) == pytest.approx(0.8)
+    assert u_area(0.3, 0.25) == pytest.approx(0.8)
+    assert u_area(0.6, 0.25) == 0.0  # clipped
+    assert u_dist(1.0, 4.0) == pytest.approx(0.75)
+    assert u_dist(5.0, 4.0) == 0.0
+    assert area_admissible(0.45, 0.25) and not area_admissible(0.55, 0.25)
+
+
+def _seat(**kw: float) -> PresentPart:
+    args: dict[str, float] = {"q": 0.8, "s": 0.2, "area_m2": 0.2, "model_area_m2": 0.25, "distance_m": 1.0}
+    args.update(kw)
+    return PresentPart(part="seat", segment=3, **args)  # type: ignore[arg-type]
+
+
+def test_present_part_mass_by_hand() -> None:
+    # u_area 0.8, u_dist 0.75 → m(h_u) = 0.4; m(h) = 0.8·0.6/1.0; m(h_n) = 0.2·0.6/1.0
+    assert present_part_mass(_seat()).as_tuple() == pytest.approx((0.48, 0.12, 0.4))
+    # far and too large: all ignorance
+    assert present_part_mass(_seat(area_m2=0.6)).is_vacuous
+    assert present_part_mass(_seat(distance_m=4.5)).is_vacuous
+    # no evidence at all
+    assert present_part_mass(_seat(q=0.0, s=0.0)).is_vacuous
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(st.floats(0.0, 1.0), min_size=1, max_size=5),
+    st.floats(0.0, 1.0),
+    st.floats(0.0, 5.0),
+)
+def test_found_parts_support_more_than_deny(qs: list[float], area: float, dist: float) -> None:
+    s = part_s(qs)
+    for q_j, s_j in zip(qs, s, strict=True):
+        m = present_part_mass(_seat(q=q_j, s=float(s_j), area_m2=area, distance_m=dist))
+        assert m.h >= m.not_h - 1e-12  # §4.1: m(h) ≥ m(h_n)
+
+
+# ---------------------------------------------------------------- variants (§5)
+
+
+def test_variants_drop_what_the_paper_says() -> None:
+    seat = _seat()
+    for variant in VARIANTS:
+        cfg = PartMassConfig(variant=variant)
+        present, absent = present_part_mass(seat, cfg), absent_part_mass(1.0, cfg)
+        hidden = absent_part_mass(0.2, cfg)
+        if variant in ("present", "full"):
+            assert present.as_tuple() == pytest.approx((0.48, 0.12, 0.4))
+        else:  # unaware of precision: q and s only
+            assert present.as_tuple() == pytest.approx((0.8, 0.2, 0.0))
+        if variant in ("absent", "full"):
+            assert absent.as_tuple() == pytest.approx((0.0, 1.0, 0.0))
+            assert hidden.is_vacuous
+        else:  # unaware of occlusion: the same disbelief whatever the visibility
+            assert absent.as_tuple() == hidden.as_tuple() == pytest.approx((0.0, 0.5, 0.5))
+    with pytest.raises(ConfigError, match="variant must be one of"):
+        PartMassConfig(variant="partial")  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="must lie in"):
+        PartMassConfig(unaware_absent_disbelief=1.5)
+
+
+def test_present_part_bad_input() -> None:
+    with pytest.raises(InputError, match=r"s must lie in \[0, q\]"):
+        _seat(s=0.9)
+    with pytest.raises(InputError, match="q must lie in"):
+        _seat(q=1.2)
+    with pytest.raises(InputError, match="segment must be an int"):
+        PresentPart(part="seat", segment=1.5, q=0.5, s=0.1, area_m2=0.1, model_area_m2=0.1, distance_m=1)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="Pearson correlation"):
+        part_q(1.5, 0.5)
+
+
+# ---------------------------------------------------------------- across views
+
+
+def test_occluded_then_seen_present_gains_belief() -> None:
+    cfg = AccumulationConfig(reliability=0.9)
+    occluded = absent_part_mass(0.3)  # vacuous
+    track = accumulate_part(PartTrack(), occluded, present=False, observer="a", config=cfg)
+    assert track.mass.is_vacuous and not track.found
+    seen = present_part_mass(_seat())  # (0.48, 0.12, 0.4)
+    track = accumulate_part(track, seen, present=True, observer="b", config=cfg)
+    assert track.mass.as_tuple() == pytest.approx((0.9 * 0.48, 0.9 * 0.12, 1 - 0.9 * 0.6))
+    assert track.found and track.views == 2 and track.present_views == 1 and track.observers == ("a", "b")
+    again = accumulate_part(track, seen, present=True, observer="a", config=cfg)
+    assert again.mass.h > track.mass.h  # a second consistent view adds belief
+
+
+def test_occluded_then_seen_absent_gains_disbelief() -> None:
+    track = accumulate_part(PartTrack(), absent_part_mass(0.4), present=False)
+    track = accumulate_part(track, absent_part_mass(1.0), present=False)
+    assert track.mass.not_h == pytest.approx(0.9) and track.mass.h == 0.0
+    assert not track.found
+
+
+def test_seen_absent_does_not_lock_with_discounting() -> None:
+    m = accumulate(BinaryMass.vacuous(), absent_part_mass(1.0)).mass  # (0, 0.9, 0.1)
+    later = accumulate(m, BinaryMass(0.9, 0.0, 0.1)).mass
+    assert later.h > 0.0 and later.not_h < m.not_h
+
+
+def test_plain_dempster_total_conflict_keeps_newest() -> None:
+    cfg = AccumulationConfig(reliability=1.0)
+    track = accumulate_part(PartTrack(), BinaryMass(0.0, 1.0, 0.0), present=False, config=cfg)
+    track = accumulate_part(track, BinaryMass(1.0, 0.0, 0.0), present=True, config=cfg)
+    assert track.mass.as_tuple() == (1.0, 0.0, 0.0)
+    assert track.total_conflicts == 1 and track.conflict == 1.0
+    with pytest.raises(ConfigError, match="reliability"):
+        AccumulationConfig(reliability=0.0)
+
+
+def test_accumulate_parts_updates_only_what_was_seen() -> None:
+    tracks = accumulate_parts({}, {"seat": BinaryMass(0.5, 0.1, 0.4)}, {"back": absent_part_mass(0.9)})
+    tracks2 = accumulate_parts(tracks, {}, {"leg": absent_part_mass(0.2)})
+    assert tracks2["seat"] is tracks["seat"] and tracks2["leg"].views == 1
+    with pytest.raises(InputError, match="both present and absent"):
+        accumulate_parts({}, {"seat": BinaryMass.vacuous()}, {"seat": BinaryMass.vacuous()})

@@ -1,0 +1,123 @@
+"""L1 nearest-neighbour matching of descriptors: FLANN vs exact, direction, zero rows, per model."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mvrec.errors import InputError
+from mvrec.perception.correspondences import FeatureSet
+from mvrec.perception.matching import DISTANCE_SCALE, build_index, match_database, match_features
+
+
+def _fs(rng: np.random.Generator, n: int, kinds: dict[str, np.ndarray] | None = None) -> FeatureSet:
+    p = rng.random((n, 3))
+    nrm = rng.normal(size=(n, 3))
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    return FeatureSet(points=p, normals=nrm, descriptors=kinds or {})
+
+
+def test_flann_and_exact_agree_on_small_sets(rng: np.random.Generator) -> None:
+    model_d = rng.random((300, 33)).astype(np.float32)
+    scene_d = (model_d[rng.choice(300, 120)] + 0.01 * rng.random((120, 33))).astype(np.float32)
+    model = _fs(rng, 300, {"fpfh": model_d})
+    scene = _fs(rng, 120, {"fpfh": scene_d})
+    a = match_features("m", model, scene, method="exact")
+    b = match_features("m", model, scene, method="flann")
+    assert len(a) == len(b) == 120
+    assert np.array_equal(a.model_points, b.model_points)
+    assert np.allclose(a.distances, b.distances, rtol=1e-5)
+
+
+def test_the_metric_is_l1_not_l2(rng: np.random.Generator) -> None:
+    # query 0; candidate A = (3, 0): L1 3, L2 3; candidate B = (1.6, 1.6): L1 3.2, L2 2.26
+    model_d = np.array([[3.0, 0.0], [1.6, 1.6]], dtype=np.float32)
+    model = FeatureSet(
+        points=[[1.0, 0, 0], [0, 1.0, 0]], normals=np.eye(3)[:2], descriptors={"shot": model_d}
+    )
+    scene = FeatureSet(
+        points=[[0, 0, 1.0]], normals=[[0, 0, 1.0]], descriptors={"shot": np.zeros((1, 2)) + 1e-9}
+    )
+    for method in ("exact", "flann"):
+        c = match_features("m", model, scene, method=method)
+        assert c.model_points.tolist() == [[1.0, 0.0, 0.0]]  # A: nearer in L1
+        assert c.distances[0] == pytest.approx(3.0, abs=1e-5)
+
+
+def test_each_scene_keypoint_gets_its_k_nearest_model_keypoints(rng: np.random.Generator) -> None:
+    model_d = np.arange(10, dtype=np.float32)[:, None] * np.ones((1, 4), np.float32)
+    model = _fs(rng, 10, {"sift": model_d})
+    scene = _fs(rng, 2, {"sift": np.array([[2.1] * 4, [7.1] * 4], dtype=np.float32)})
+    c = match_features("m", model, scene, k=3, view=4, method="exact")
+    assert len(c) == 6
+    # scene keypoint 0 → model rows 2, 3, 1 (L1 0.4, 3.6, 4.4), scaled by SIFT's 512
+    assert np.allclose(c.model_points[:3], model.points[[2, 3, 1]])
+    assert np.allclose(c.scene_points[:3], scene.points[0])
+    assert np.allclose(c.distances[:3], np.array([0.4, 3.6, 4.4]) / DISTANCE_SCALE["sift"], atol=1e-5)
+    assert c.views.tolist() == [4] * 6
+    assert np.allclose(c.model_normals, model.normals[[2, 3, 1, 7, 8, 6]])
+
+
+def test_all_zero_rows_are_skipped_on_both_sides(rng: np.random.Generator) -> None:
+    md = rng.random((6, 8)).astype(np.float32)
+    md[[1, 4]] = 0.0
+    sd = md.copy()
+    sd[2] = 0.0
+    c = match_features(
+        "m",
+        _fs(rng, 6, {"shot": md}),
+        FeatureSet(points=rng.random((6, 3)), normals=np.tile([0.0, 0, 1], (6, 1)), descriptors={"shot": sd}),
+    )
+    assert len(c) == 3  # scene rows 0, 3, 5
+    assert np.all(c.distances < 1e-6)
+
+
+def test_kinds_match_separately_and_max_distance_filters(rng: np.random.Generator) -> None:
+    sift = rng.random((5, 128)).astype(np.float32) * 100
+    shot = rng.random((5, 352)).astype(np.float32)
+    sift[3:] = 0
+    shot[:3] = 0
+    model = _fs(rng, 5, {"sift": sift, "shot": shot})
+    c = match_features("m", model, model)
+    assert len(c) == 5 and np.allclose(c.model_points, c.scene_points)
+    only = match_features("m", model, model, kinds=["shot"])
+    assert len(only) == 2
+    far = _fs(rng, 5, {"sift": sift + 50, "shot": shot})
+    assert len(match_features("m", model, far, max_distance={"sift": 1.0})) == 2
+
+
+def test_match_database_keeps_the_nearest_over_all_models(rng: np.random.Generator) -> None:
+    a = rng.random((20, 16)).astype(np.float32)
+    b = rng.random((30, 16)).astype(np.float32)
+    models = {"a": _fs(rng, 20, {"shot": a}), "b": _fs(rng, 30, {"shot": b}), "c": _fs(rng, 3)}
+    index = build_index(models)
+    scene = _fs(rng, 8, {"shot": np.concatenate([a[:5], b[:3]])})
+    res = match_database(index, scene)
+    assert set(res) == {"a", "b", "c"} and len(res["c"]) == 0
+    assert len(res["a"]) == 5 and len(res["b"]) == 3
+    assert np.allclose(res["a"].model_points, models["a"].points[:5])
+    # the same index serves match_features for a single model
+    solo = build_index({"a": models["a"]})
+    assert np.array_equal(match_features("a", solo, scene).scene_points[:5], scene.points[:5])
+    with pytest.raises(InputError, match="one model"):
+        match_features("a", index, scene)
+
+
+def test_empty_and_bad_inputs(rng: np.random.Generator) -> None:
+    model = _fs(rng, 4, {"shot": rng.random((4, 8)).astype(np.float32)})
+    empty = FeatureSet(
+        points=np.zeros((0, 3)), normals=np.zeros((0, 3)), descriptors={"shot": np.zeros((0, 8))}
+    )
+    assert len(match_features("m", model, empty)) == 0
+    assert len(match_features("m", empty, model)) == 0
+    with pytest.raises(InputError, match="method"):
+        match_features("m", model, model, method="brute")
+    with pytest.raises(InputError, match="checks"):
+        build_index({"m": model}, checks=0)
+    with pytest.raises(InputError, match="k must"):
+        match_features("m", model, model, k=0)
+    with pytest.raises(InputError, match="FeatureSet"):
+        match_features("m", model, "scene")  # type: ignore[arg-type]
+    other = _fs(rng, 4, {"shot": rng.random((4, 9)).astype(np.float32)})
+    with pytest.raises(InputError, match="length"):
+        match_features("m", model, other)

@@ -1,0 +1,1183 @@
+"""Ignorance-aware scene understanding with Dempster–Shafer theory, across views (a Recognizer).
+
+The system of ``papers/ignorance_dempster_shafer_scene_understanding`` (§4), end to end, and
+extended to many views and observers:
+
+1. **Features and segmentation** (§4): CAT features of the depth image, as 8-bit maps, mean
+   shift, Canny, closing, segments ≥ 100 px (:func:`mvrec.perception.cat_segmentation.segment_cat`).
+2. **Part hypotheses** (§4, eq. 11): Pearson correlation of each segment's CAT histogram with
+   the learned model parts' (:func:`mvrec.perception.part_hypotheses.part_hypotheses`); every
+   segment also keeps the null hypothesis.
+3. **Low-level inference** (§4): Monte Carlo alignment of the model clouds to groups of
+   segments (:mod:`mvrec.perception.part_alignment`), giving object hypotheses with a pose,
+   the parts they explain and the parts they miss.
+4. **Part masses** (§4.1–4.2, eq. 12–19, :mod:`mvrec.fusion.part_masses`): a found part from q,
+   s, u_area and u_dist; a missing part from its visibility in the depth map (eq. 17–18), the
+   model part's points projected with the hypothesis' pose.  The variant (§5's four systems:
+   ``none``, ``absent``, ``present``, ``full``) decides which ignorance is modelled.
+   Hypotheses whose origin lies outside the class's altitude bounds above the floor (§4;
+   :data:`OFFICE_ALTITUDES`) are not formed.
+5. **Across views** (beyond the paper; issue 5): every object hypothesis joins an *object track*
+   (same model, position within ``track_distance`` of the model's size).  The masses of each
+   found part of the track accumulate over views and observers with Dempster's rule after a
+   discount (:func:`mvrec.fusion.part_masses.accumulate_parts`).  For a missing part, the model
+   points seen in empty space (eq. 17) are pooled over the views (``absent_accumulation``) and
+   eq. 18–19 applied to the pooled visibility.  In a view where a track is in the field of view
+   but no hypothesis of it was formed, all its parts are tested as missing at the track's pose:
+   where they are hidden they carry ignorance and change nothing, where the space is seen to
+   be empty they carry disbelief.  So a part occluded in view 1 (ignorance) and seen in view 2
+   — present or absent — changes the belief.
+6. **High-level inference** (§4.3–4.4, :mod:`mvrec.fusion.scene_theory`): the tracks are the
+   object hypotheses of one scene problem (their genes are all the segments they ever explained,
+   so two tracks that explained the same segment exclude each other); the metric stage weighs
+   the accumulated part masses with the positive/negative part weights (eq. 20), the semantic
+   stage adds the priors of the relations detected between the tracks' poses (above, below,
+   beside; :data:`OFFICE_RELATION_PRIORS`), the scene stage scales and combines, and the
+   genetic algorithm finds the scene theory of highest m(h).
+7. **Decision**: an object of the best theory is reported as known when its belief (semantic
+   stage) is the largest of its three masses; when ignorance is larger the decision is
+   postponed (the object stays unknown until more views come, §3's motivation for measuring
+   ignorance), and when disbelief is larger it is unknown.  Each reported object carries its
+   (belief, disbelief, ignorance).  ``decision="theory"`` reports every object of the theory.
+
+The world frame of the estimates is the odometry frame (``Frame.T_odom_cam``), or the true
+pose (``T_world_cam``) for frames without odometry.  Gravity for θ comes from the same pose.
+
+The front end works on every ``pixel_stride``-th pixel (default 2) for speed.
+
+With a single view, step 5 is the identity up to the discount α of the accumulation (default
+0.9: every single-view found-part mass keeps 10 % more ignorance), so the single-view system is
+the paper's; :class:`IgnoranceRecognizer` with :meth:`~IgnoranceRecognizer.reset` before every view
+is the single-view baseline.
+
+Written by hand: the data flow between the front end and the fusion (tracks, relation
+detection, the part groups of the office models) is this pipeline's; each algorithm is in its
+own module.
+
+References
+----------
+Ignorance paper §4–5, eq. 8–22, Fig. 2; DESIGN §4.4; issue 5 ("Across views").
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, fields, replace
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from mvrec._typing import DepthImage, FloatArray, Transform
+from mvrec.data import UNKNOWN, Frame, FrameGroundTruth, ObjectEstimate, ObjectModel, SceneEstimate
+from mvrec.errors import ConfigError, InputError
+from mvrec.fusion.dempster_shafer import BinaryCombination, BinaryMass, combine_binary
+from mvrec.fusion.part_masses import (
+    VARIANTS,
+    AbsentPart,
+    AccumulationConfig,
+    IgnoranceVariant,
+    PartMassConfig,
+    PartTrack,
+    PresentPart,
+    absent_part_mass,
+    accumulate_parts,
+    part_visibility,
+    present_part_mass,
+)
+from mvrec.fusion.scene_theory import (
+    ObjectHypothesis,
+    PartMass,
+    PartWeight,
+    Relation,
+    SceneKnowledge,
+    SceneTheoryConfig,
+    metric_mass,
+    prepare_scene,
+    search_ga,
+)
+from mvrec.geometry import CameraIntrinsics, TriangleMesh, invert
+from mvrec.perception.cat import gravity_from_pose
+from mvrec.perception.cat_segmentation import CatSegmentationConfig, segment_cat
+from mvrec.perception.part_alignment import AlignmentConfig, ModelCloud, align_objects, model_clouds
+from mvrec.perception.part_hypotheses import (
+    PartLearningConfig,
+    PartLibrary,
+    learn_part_library,
+    part_hypotheses,
+)
+
+__all__ = [
+    "OFFICE_ALTITUDES",
+    "OFFICE_PART_WEIGHTS",
+    "OFFICE_RELATION_PRIORS",
+    "IgnoranceConfig",
+    "IgnoranceKnowledge",
+    "IgnoranceRecognizer",
+    "ObjectTrack",
+    "ViewEvidence",
+    "ViewHypothesis",
+    "cautious_binary",
+    "detect_relations",
+    "group_ground_truth",
+    "group_parts",
+    "office_knowledge",
+    "train_ignorance",
+]
+
+Progress = Callable[[int, int], None]
+
+#: Human-provided part weights (positive, negative) of the complex office classes (§4.3, eq. 20).
+#: The paper uses such weights but publishes none; these are mvrec's: flat patches (a table top,
+#: a screen, a seat) are common, so finding one is weak evidence (positive < 1) while missing
+#: one where it should be seen is strong (negative > 1); thin parts (legs, arms, stands) are
+#: often lost by the segmentation, so missing them is weak evidence (negative < 1).
+OFFICE_PART_WEIGHTS: Mapping[tuple[str, str], PartWeight] = MappingProxyType(
+    {
+        ("table", "top"): PartWeight(positive=0.6, negative=1.5),
+        ("table", "legs"): PartWeight(positive=1.0, negative=0.5),
+        ("chair", "seat"): PartWeight(positive=0.7, negative=1.2),
+        ("chair", "back"): PartWeight(positive=0.8, negative=1.2),
+        ("chair", "legs"): PartWeight(positive=1.0, negative=0.5),
+        ("monitor", "screen"): PartWeight(positive=0.7, negative=1.5),
+        ("monitor", "stand"): PartWeight(positive=1.0, negative=0.7),
+        ("lamp", "base"): PartWeight(positive=0.8, negative=0.8),
+        ("lamp", "arm"): PartWeight(positive=1.0, negative=0.5),
+        ("lamp", "shade"): PartWeight(positive=1.2, negative=1.2),
+        ("laptop", "base"): PartWeight(positive=0.8, negative=1.0),
+        ("laptop", "lid"): PartWeight(positive=0.8, negative=1.0),
+    }
+)
+
+#: Altitude bounds of each class (§4: "boundaries for altitude above the ground level"): the
+#: height of the object frame's origin (the bottom of the object) above the floor, metres, in
+#: the world frame (z up, floor at z = 0).  mvrec's values: furniture stands on the floor, desk
+#: objects on a desk or the floor.  Hypotheses outside are not formed.
+OFFICE_ALTITUDES: Mapping[str, tuple[float, float]] = MappingProxyType(
+    {
+        "chair": (-0.08, 0.08),
+        "table": (-0.08, 0.08),
+        "clock": (-0.08, 1.4),
+        "cup": (-0.08, 1.4),
+        "lamp": (-0.08, 1.4),
+        "laptop": (-0.08, 1.4),
+        "monitor": (-0.08, 1.4),
+        "mouse": (-0.08, 1.4),
+        "pencil_case": (-0.08, 1.4),
+    }
+)
+
+_DESK = ("clock", "cup", "lamp", "laptop", "monitor", "mouse", "pencil_case")
+
+
+def _relation_priors() -> dict[tuple[str, str, str], BinaryMass]:
+    pos = BinaryMass.from_support(0.3, 0.0)
+    weak = BinaryMass.from_support(0.15, 0.0)
+    never = BinaryMass(0.0, 1.0, 0.0)
+    rules: dict[tuple[str, str, str], BinaryMass] = {}
+    for d in _DESK:  # 7 + 7: desk objects stand on the table
+        rules[(d, "above", "table")] = pos
+        rules[("table", "below", d)] = weak
+    rules[("chair", "beside", "table")] = pos  # 15
+    rules[("table", "beside", "chair")] = weak  # 16
+    rules[("mouse", "beside", "laptop")] = weak  # 17
+    rules[("mouse", "beside", "monitor")] = weak  # 18
+    rules[("chair", "above", "table")] = never  # 19: a chair is never on a desk
+    rules[("table", "above", "table")] = never  # 20
+    rules[("monitor", "above", "chair")] = never  # 21: (the paper's "chair above monitor", reversed)
+    return rules
+
+
+#: The 21 semantic relation priors of the office (§4, §5: "21 semantic relations"), mvrec's
+#: values: positive (m(h) = 0.3 or 0.15) for the usual desk layout, categorical rejection
+#: (m(h_n) = 1) for impossible ones.
+OFFICE_RELATION_PRIORS: Mapping[tuple[str, str, str], BinaryMass] = MappingProxyType(_relation_priors())
+
+
+def office_knowledge() -> SceneKnowledge:
+    """Part weights and relation priors of the office scenes (:data:`OFFICE_PART_WEIGHTS`, …)."""
+    return SceneKnowledge(
+        part_weights=dict(OFFICE_PART_WEIGHTS), relation_priors=dict(OFFICE_RELATION_PRIORS)
+    )
+
+
+# ------------------------------------------------------------------------------------ config
+@dataclass(frozen=True, slots=True, kw_only=True)
+class IgnoranceConfig:
+    """Every parameter of the ignorance-aware DS pipeline (units, defaults, sources).
+
+    Attributes
+    ----------
+    variant : {"none", "absent", "present", "full"}, default "full"
+        §5's four systems: no ignorance, absent-part ignorance only (occlusion and field of view,
+        eq. 17–19), present-part ignorance only (area and distance, eq. 14–16), both.
+    segmentation : CatSegmentationConfig
+        §4: CAT radius, mean shift (10 px, 20), Canny, 3×3 closing, 100 px; default D2's.
+    learning : PartLearningConfig
+        Training of the part histograms (purity 0.6, per-part ``corr_min`` by Youden's J).  Its
+        segmentation is replaced by ``segmentation``, so training and scenes agree.
+    alignment : AlignmentConfig
+        Low-level inference (§4): Monte Carlo trials, 4-DoF ICP, grouping; default D2's.
+    masses : PartMassConfig
+        Eq. 12–19: d_max 4 m, ε 2 cm, the unaware variants' masses.  Its ``variant`` is replaced
+        by ``variant``.
+    accumulation : AccumulationConfig
+        Across views: discount α = 0.9 of each view's mass before it is combined.
+    present_accumulation : {"cautious", "dempster"}, default "cautious"
+        The rule that combines one found part's (discounted) masses of successive views.
+        "dempster": Dempster's rule (:func:`mvrec.fusion.part_masses.accumulate_parts`), which
+        treats the views as independent sources, so the same lookalike seen five times ends up
+        nearly certain.  "cautious": Denœux's normalised cautious rule (:func:`cautious_binary`),
+        made for sources that are not independent — views of one static scene are not: it is
+        idempotent (a view that repeats what is known changes nothing), a more committed view
+        raises the belief, a vacuous (occluded) view leaves it, and evidence for and against
+        still combine.  mvrec's choice.  On held-out hard scenes (seeds 600–605, five views,
+        variant "full") the false positives grew from 1 to 12 over the views with Dempster's
+        rule and from 1 to 10 with the cautious rule (E2 after five views 0.54 and 0.47): most
+        of them are new lookalikes met in later views, which neither rule removes.
+    theory : SceneTheoryConfig
+        Scene stage (scale 0.1, §4.4) and the genetic algorithm.
+    pixel_stride : int, default 2
+        Every ``pixel_stride``-th row and column of the depth image is used, in training and on
+        the scenes (2: 320 × 240 of a 640 × 480 frame).  Not in the paper (it used Kinect
+        Fusion clouds and took up to a minute per scene); needed for the ≤ 2 s per scene budget:
+        at full resolution the mean-shift filter alone takes about 1.5 s.  The segments' 100 px
+        minimum then means 400 px of the full image.
+    model_points : int, default 300
+        Points sampled per model part for the visibility test of eq. 17 (unitless).  300 points
+        resolve a visibility to ±3 %; more costs time linearly.
+    track_distance : float, default 0.35
+        A hypothesis joins a track of the same model whose origin is within this fraction of
+        the model's largest side (unitless; 0.35 × 1.5 m = 0.5 m for the desk, 4 cm for a mouse).
+    track_min_distance : float, default 0.05
+        … but at least this far (metres).
+    relation_height : float, default 0.08
+        "above"/"below": the subject's bottom within this of the object's top (metres); "beside":
+        the two bottoms within it.
+    relation_gap : float, default 0.15
+        "beside": horizontal gap between the bounding boxes below this (metres).  The simulator's
+        ground truth uses 0.10 m between footprints; boxes are a little larger.
+    altitudes : mapping of model name to (min, max), default :data:`OFFICE_ALTITUDES`
+        Height of a hypothesis' origin above the floor (world z, metres) allowed per model (§4's
+        altitude boundaries); models not listed are not limited.
+    absent_accumulation : {"union", "dempster"}, default "union"
+        How the evidence about a missing part accumulates over views.  "dempster": each view's
+        absent-part mass (eq. 19 from that view's visibility v) is combined by Dempster's rule,
+        like the present parts.  "union": the model points of the part seen in empty space
+        (eq. 17) are pooled over views, and eq. 18–19 are applied once to the pooled
+        visibility — so a part whose place was half seen from one side and half from the other
+        is seen absent (v = 1), which no single view shows (v ≤ ½, m(h_u) = 1), and one view's
+        evidence is not counted again in every later view.  Identical for a single view.  mvrec's
+        extension (the issue's "Across views").
+    decision : {"belief_over_ignorance", "belief", "theory"}, default "belief_over_ignorance"
+        Which objects of the best scene theory are reported as known.  "theory": all of them
+        (§4.4).  "belief_over_ignorance": only those whose belief exceeds their ignorance,
+        ``m(h) > m(h_u)`` after the semantic stage; the others stay unknown for now, the decision
+        postponed "until enough information is gathered" (§3) — e.g. by the next view.  The
+        paper's theory search accepts every object whose evidence leans towards h, and found
+        parts always lean towards h (eq. 16), so without this rule ignorance would lower
+        beliefs without ever changing a decision.  mvrec's reading; the same rule for all four
+        variants.  "belief": those whose belief exceeds their disbelief.
+    min_belief : float, default 0.0
+        A reported object also needs semantic m(h) above this (unitless); 0: no extra condition.
+    """
+
+    variant: IgnoranceVariant = "full"
+    segmentation: CatSegmentationConfig = field(default_factory=CatSegmentationConfig)
+    learning: PartLearningConfig = field(default_factory=PartLearningConfig)
+    alignment: AlignmentConfig = field(default_factory=AlignmentConfig)
+    masses: PartMassConfig = field(default_factory=PartMassConfig)
+    accumulation: AccumulationConfig = field(default_factory=AccumulationConfig)
+    present_accumulation: str = "cautious"
+    theory: SceneTheoryConfig = field(default_factory=SceneTheoryConfig)
+    pixel_stride: int = 2
+    model_points: int = 300
+    track_distance: float = 0.35
+    track_min_distance: float = 0.05
+    relation_height: float = 0.08
+    relation_gap: float = 0.15
+    altitudes: Mapping[str, tuple[float, float]] = field(default_factory=lambda: dict(OFFICE_ALTITUDES))
+    absent_accumulation: str = "union"
+    decision: str = "belief_over_ignorance"
+    min_belief: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.variant not in VARIANTS:
+            raise ConfigError(
+                f"variant must be one of {list(VARIANTS)} (§5's four systems); got {self.variant!r}"
+            )
+        checks = (
+            ("segmentation", CatSegmentationConfig),
+            ("learning", PartLearningConfig),
+            ("alignment", AlignmentConfig),
+            ("masses", PartMassConfig),
+            ("accumulation", AccumulationConfig),
+            ("theory", SceneTheoryConfig),
+        )
+        for name, typ in checks:
+            if not isinstance(getattr(self, name), typ):
+                raise ConfigError(
+                    f"IgnoranceConfig.{name} must be a {typ.__name__}; got {type(getattr(self, name)).__name__}"
+                )
+        for name, lo in (("pixel_stride", 1), ("model_points", 10)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
+                raise ConfigError(f"IgnoranceConfig.{name} must be an integer ≥ {lo}; got {v!r}")
+        for name in ("track_distance", "track_min_distance", "relation_height", "relation_gap"):
+            v = getattr(self, name)
+            if not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
+                raise ConfigError(f"IgnoranceConfig.{name} must be a positive number; got {v!r}")
+        if self.present_accumulation not in ("cautious", "dempster"):
+            raise ConfigError(
+                f"present_accumulation must be 'cautious' or 'dempster'; got {self.present_accumulation!r}"
+            )
+        if self.absent_accumulation not in ("union", "dempster"):
+            raise ConfigError(
+                f"absent_accumulation must be 'union' or 'dempster'; got {self.absent_accumulation!r}"
+            )
+        if self.decision not in ("belief_over_ignorance", "belief", "theory"):
+            raise ConfigError(
+                f"decision must be 'belief_over_ignorance', 'belief' or 'theory'; got {self.decision!r}"
+            )
+        if not 0.0 <= float(self.min_belief) < 1.0:
+            raise ConfigError(f"min_belief must lie in [0, 1); got {self.min_belief!r}")
+        object.__setattr__(self, "masses", replace(self.masses, variant=self.variant))
+        object.__setattr__(self, "learning", replace(self.learning, segmentation=self.segmentation))
+
+    def to_json(self) -> str:
+        """The configuration as JSON (nested configs as objects)."""
+
+        def plain(x: Any) -> Any:
+            if hasattr(x, "__dataclass_fields__"):
+                return {f.name: plain(getattr(x, f.name)) for f in fields(x)}
+            return x
+
+        return json.dumps(plain(self), sort_keys=True)
+
+
+# ----------------------------------------------------------------------------------- strides
+def _strided_intrinsics(K: CameraIntrinsics, stride: int) -> CameraIntrinsics:
+    """Intrinsics of the image made of every ``stride``-th row and column (pixel (0, 0) kept)."""
+    if stride == 1:
+        return K
+    return CameraIntrinsics(
+        fx=K.fx / stride,
+        fy=K.fy / stride,
+        cx=K.cx / stride,
+        cy=K.cy / stride,
+        width=-(-K.width // stride),
+        height=-(-K.height // stride),
+    )
+
+
+def _strided_frame(frame: Frame, stride: int) -> Frame:
+    if stride == 1 or frame.depth is None:
+        return frame
+    depth = np.ascontiguousarray(np.asarray(frame.depth)[::stride, ::stride])
+    return replace(
+        frame,
+        depth=depth,
+        rgb=None,
+        mask=None,
+        rois=(),
+        intrinsics=_strided_intrinsics(frame.intrinsics, stride),
+    )
+
+
+def _strided_truth(gt: FrameGroundTruth, stride: int) -> FrameGroundTruth:
+    if stride == 1:
+        return gt
+    im = None if gt.instance_mask is None else np.asarray(gt.instance_mask)[::stride, ::stride]
+    pm = None if gt.part_mask is None else np.asarray(gt.part_mask)[::stride, ::stride]
+    return replace(gt, instance_mask=im, part_mask=pm)
+
+
+# --------------------------------------------------------------------------------- knowledge
+def group_parts(model: ObjectModel, groups: Mapping[str, Sequence[str]]) -> ObjectModel:
+    """The model with its mesh parts merged into the recogniser's parts (``groups``: part → mesh parts).
+
+    Raises
+    ------
+    InputError
+        If the model has no part labels or a group names a mesh part it does not have.
+    """
+    mesh = model.mesh
+    if mesh is None or mesh.triangle_parts is None:
+        raise InputError(f"model {model.name!r} has no labelled mesh; its parts cannot be grouped")
+    new_names = tuple(groups)
+    remap = np.full(len(mesh.part_names), -1, dtype=np.int64)
+    for g, (_, members) in enumerate(groups.items()):
+        for m in members:
+            if m not in mesh.part_names:
+                raise InputError(
+                    f"part group of {model.name!r} names {m!r}; the mesh has {list(mesh.part_names)}"
+                )
+            remap[mesh.part_names.index(m)] = g
+    if np.any(remap < 0):
+        left = [mesh.part_names[i] for i in np.flatnonzero(remap < 0)]
+        raise InputError(
+            f"part groups of {model.name!r} leave mesh parts {left} out; give every part a group"
+        )
+    new_mesh = replace(mesh, triangle_parts=remap[np.asarray(mesh.triangle_parts)], part_names=new_names)
+    return replace(model, mesh=new_mesh)
+
+
+def group_ground_truth(
+    gt: FrameGroundTruth, groups: Mapping[str, Mapping[str, Sequence[str]]]
+) -> FrameGroundTruth:
+    """A frame's ground truth with part masks relabelled by the part groups (models without groups unchanged)."""
+    if gt.part_mask is None:
+        raise InputError("the ground truth has no part mask; render the training frames with part masks")
+    pm = np.asarray(gt.part_mask).copy()
+    names = dict(gt.part_names)
+    src = np.asarray(gt.part_mask)
+    for o in gt.objects:
+        g = groups.get(o.model)
+        old = gt.part_names.get(o.model)
+        if g is None or not old:
+            continue
+        for gi, (_, members) in enumerate(g.items()):
+            for m in members:
+                if m in old:
+                    pm[src == o.instance_id * 1000 + old.index(m) + 1] = o.instance_id * 1000 + gi + 1
+        names[o.model] = tuple(g)
+    return replace(gt, part_mask=pm, part_names=names)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class IgnoranceKnowledge:
+    """What the pipeline knows: the models (parts grouped), their part histograms and point samples.
+
+    Attributes
+    ----------
+    models : tuple of ObjectModel
+        The database models with the recogniser's parts.
+    library : PartLibrary
+        Learned part histograms, thresholds and areas (§4).
+    part_points : mapping of (model, part) to (n, 3) array
+        Points sampled on each part's surface in the object frame (eq. 17's model points).
+    clouds : mapping of model name to ModelCloud
+        The part-labelled model clouds of the Monte Carlo alignment (§4).
+    knowledge : SceneKnowledge
+        Part weights and relation priors (§4.3–4.4).
+    """
+
+    models: tuple[ObjectModel, ...]
+    library: PartLibrary
+    part_points: Mapping[tuple[str, str], FloatArray]
+    clouds: Mapping[str, ModelCloud]
+    knowledge: SceneKnowledge
+
+    def model(self, name: str) -> ObjectModel:
+        """The (part-grouped) model called ``name``."""
+        for m in self.models:
+            if m.name == name:
+                return m
+        raise InputError(f"no model {name!r}; the knowledge has {[m.name for m in self.models]}")
+
+
+def _sample_parts(
+    models: Sequence[ObjectModel], n: int, rng: np.random.Generator
+) -> dict[tuple[str, str], FloatArray]:
+    out: dict[tuple[str, str], FloatArray] = {}
+    for m in models:
+        mesh = m.mesh
+        if mesh is None:
+            continue
+        for name in mesh.part_names:
+            pts, _ = mesh.part(name).sample_points(n, rng=rng)
+            out[(m.name, name)] = np.asarray(pts, dtype=np.float64)
+    return out
+
+
+def train_ignorance(
+    models: Sequence[ObjectModel],
+    training: Sequence[Any],
+    *,
+    config: IgnoranceConfig | None = None,
+    part_groups: Mapping[str, Mapping[str, Sequence[str]]] | None = None,
+    knowledge: SceneKnowledge | None = None,
+    progress: Progress | None = None,
+    rng: int | np.random.Generator | None = 0,
+) -> IgnoranceKnowledge:
+    """Learn the part histograms from labelled training scenes (§5, "training set").
+
+    Parameters
+    ----------
+    models : sequence of ObjectModel
+        The database models (with labelled mesh parts).
+    training : sequence of Scenario or Sequence
+        Labelled training scenes (:func:`mvrec.sim.office.office_training_scenarios`), rendered
+        here if they are scenarios; their ground truth must have part masks.
+    config : IgnoranceConfig, optional
+        Segmentation and learning parameters (the variant does not matter here).
+    part_groups : mapping, optional
+        Recogniser parts of each class as groups of mesh parts; default
+        :data:`mvrec.sim.office.PART_GROUPS` for the classes it lists.
+    knowledge : SceneKnowledge, optional
+        Part weights and relation priors; default :func:`office_knowledge`.
+    progress : callable(done, total), optional
+        After each training scene.
+    rng : int or Generator, default 0
+        For the model point samples.
+
+    Returns
+    -------
+    IgnoranceKnowledge
+
+    Raises
+    ------
+    InputError
+        If no training scene is given, a scene lacks ground truth, or a model lacks parts.
+    """
+    from mvrec.data import Sequence as FrameSequence
+
+    cfg = IgnoranceConfig() if config is None else config
+    if part_groups is None:
+        from mvrec.sim.office import PART_GROUPS
+
+        part_groups = PART_GROUPS
+    items = list(training)
+    if not items:
+        raise InputError(
+            "training is empty; give labelled training scenes (office_training_scenarios)", source="training"
+        )
+    grouped = tuple(group_parts(m, part_groups[m.name]) if m.name in part_groups else m for m in models)
+    frames: list[Frame] = []
+    gts: list[FrameGroundTruth] = []
+    for i, item in enumerate(items):
+        seq = item if isinstance(item, FrameSequence) else item.simulate()
+        if seq.ground_truth is None:
+            raise InputError(
+                f"training scene {i} has no ground truth; it must be labelled", source="training"
+            )
+        for f, g in zip(seq.frames, seq.ground_truth, strict=True):
+            frames.append(_strided_frame(f, cfg.pixel_stride))
+            gts.append(_strided_truth(group_ground_truth(g, part_groups), cfg.pixel_stride))
+        if progress is not None:
+            progress(i + 1, len(items))
+    library = learn_part_library(frames, gts, grouped, config=cfg.learning)
+    gen = np.random.default_rng(rng)
+    points = _sample_parts(grouped, cfg.model_points, gen)
+    return IgnoranceKnowledge(
+        models=grouped,
+        library=library,
+        part_points=points,
+        clouds=model_clouds(grouped, rng=gen),
+        knowledge=office_knowledge() if knowledge is None else knowledge,
+    )
+
+
+# ------------------------------------------------------------------------------ view evidence
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class ViewHypothesis:
+    """One object hypothesis of one view, with its raw part evidence (variant-independent).
+
+    Attributes
+    ----------
+    model : str
+    T_world_obj : (4, 4) array
+    present : tuple of PresentPart
+        Found parts (segment ids are global: unique across views).
+    absent : tuple of AbsentPart
+        Missing parts with their visibility (eq. 18).
+    segments : frozenset of int
+        Global ids of the segments it explains.
+    """
+
+    model: str
+    T_world_obj: Transform
+    present: tuple[PresentPart, ...]
+    absent: tuple[AbsentPart, ...]
+    segments: frozenset[int]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class ViewEvidence:
+    """What the front end found in one frame (:meth:`IgnoranceRecognizer.observe`).
+
+    Attributes
+    ----------
+    t : float
+        Seconds.
+    observer : str
+    T_world_cam : (4, 4) array
+        Pose used (odometry, else true).
+    depth : (H, W) float32 array
+        The depth map, kept for the absent-part test of other tracks (eq. 17).
+    intrinsics : CameraIntrinsics
+    hypotheses : tuple of ViewHypothesis
+    n_segments : int
+        Segments of the view (all of them, also those without a part hypothesis).
+    notes : tuple of str
+    """
+
+    t: float
+    observer: str
+    T_world_cam: Transform
+    depth: DepthImage
+    intrinsics: CameraIntrinsics
+    hypotheses: tuple[ViewHypothesis, ...]
+    n_segments: int
+    notes: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class ObjectTrack:
+    """The accumulated evidence about one object hypothesis over views (across views, step 5).
+
+    Attributes
+    ----------
+    track_id : int
+    model : str
+    T_world_obj : (4, 4) array
+        Pose of the hypothesis with the highest per-view belief so far.
+    best_belief : float
+        That belief (metric stage of its view, unweighted by relations).
+    parts : mapping of part name to PartTrack
+    segments : frozenset of int
+        Every global segment id its hypotheses explained.
+    views : int
+        Views that contributed (as present or absent evidence).
+    observers : tuple of str
+    empty : mapping of part name to (n,) bool array
+        With ``absent_accumulation="union"``: which of the part's model points
+        (:attr:`IgnoranceKnowledge.part_points`) some view has seen to lie in empty space
+        (eq. 17), in a view where the part was not found.
+    """
+
+    track_id: int
+    model: str
+    T_world_obj: Transform
+    best_belief: float
+    parts: Mapping[str, PartTrack]
+    segments: frozenset[int]
+    views: int = 0
+    observers: tuple[str, ...] = ()
+    empty: Mapping[str, np.ndarray] = field(default_factory=dict)
+
+
+# -------------------------------------------------------------------------------- relations
+def _world_box(mesh: TriangleMesh, T: Transform) -> tuple[FloatArray, FloatArray]:
+    lo, hi = mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    w = corners @ T[:3, :3].T + T[:3, 3]
+    return w.min(axis=0), w.max(axis=0)
+
+
+def detect_relations(
+    models: Sequence[ObjectModel],
+    poses: Sequence[Transform],
+    *,
+    height_tolerance: float = 0.08,
+    gap: float = 0.15,
+) -> tuple[Relation, ...]:
+    """Semantic relations (above, below, beside) between posed models, from their world bounding boxes.
+
+    ``i above j`` (and ``j below i``) when i's bottom is within ``height_tolerance`` of j's top
+    and i's centre lies over j's box; ``i beside j`` (both ways) when their bottoms are within
+    ``height_tolerance`` and the horizontal gap between their boxes is below ``gap`` (metres).
+
+    Parameters
+    ----------
+    models : sequence of ObjectModel
+        With meshes.
+    poses : sequence of (4, 4) arrays
+        ``T_world_obj`` of each (world z up).
+    """
+    if len(models) != len(poses):
+        raise InputError(f"models and poses must pair up; got {len(models)} and {len(poses)}")
+    boxes = []
+    for m, T in zip(models, poses, strict=True):
+        if m.mesh is None:
+            raise InputError(f"model {m.name!r} has no mesh; relations need its extent")
+        boxes.append(_world_box(m.mesh, np.asarray(T, dtype=np.float64)))
+    out: list[Relation] = []
+    n = len(boxes)
+    for i in range(n):
+        lo_i, hi_i = boxes[i]
+        c_i = (lo_i + hi_i) / 2
+        for j in range(n):
+            if i == j:
+                continue
+            lo_j, hi_j = boxes[j]
+            over = lo_j[0] <= c_i[0] <= hi_j[0] and lo_j[1] <= c_i[1] <= hi_j[1]
+            if over and abs(lo_i[2] - hi_j[2]) <= height_tolerance:
+                out.append(Relation(i, "above", j))
+                out.append(Relation(j, "below", i))
+            elif j > i and abs(lo_i[2] - lo_j[2]) <= height_tolerance:
+                dx = max(lo_j[0] - hi_i[0], lo_i[0] - hi_j[0], 0.0)
+                dy = max(lo_j[1] - hi_i[1], lo_i[1] - hi_j[1], 0.0)
+                if math.hypot(dx, dy) < gap:
+                    out.append(Relation(i, "beside", j))
+                    out.append(Relation(j, "beside", i))
+    return tuple(out)
+
+
+def cautious_binary(m1: BinaryMass, m2: BinaryMass) -> BinaryMass:
+    """Denœux's normalised cautious rule of two non-dogmatic masses on the binary frame.
+
+    Each mass is the conjunctive sum of two simple support functions, on {h} with weight
+    ``w_h = m(h_u) / (m(h) + m(h_u))`` and on {¬h} with ``w_n = m(h_u) / (m(h_n) + m(h_u))``
+    (its canonical decomposition); the rule keeps the smaller weight of each, recombines
+    (``m(h) ∝ (1 − w_h) w_n``, ``m(h_n) ∝ w_h (1 − w_n)``, ``m(h_u) ∝ w_h w_n``) and normalises
+    the conflict ``(1 − w_h)(1 − w_n)`` away.  It is commutative, associative and idempotent
+    (``cautious_binary(m, m) == m``), and the vacuous mass is its neutral element.  A dogmatic
+    mass (``m(h_u) = 0``) has no decomposition; it is returned as is when met (callers discount
+    first: with α < 1 no view mass is dogmatic).
+
+    Written by hand (a few lines; no maintained library has it).
+
+    References
+    ----------
+    T. Denœux, "Conjunctive and disjunctive combination of belief functions induced by
+    nondistinct bodies of evidence", Artificial Intelligence 172 (2008) 234–264.
+
+    Examples
+    --------
+    >>> m = BinaryMass(0.5, 0.1, 0.4)
+    >>> [round(x, 9) for x in cautious_binary(m, m).as_tuple()]
+    [0.5, 0.1, 0.4]
+    >>> [round(x, 4) for x in cautious_binary(m, BinaryMass(0.7, 0.0, 0.3)).as_tuple()]
+    [0.6512, 0.0698, 0.2791]
+    """
+    if m1.ignorance <= 0.0:
+        return m1
+    if m2.ignorance <= 0.0:
+        return m2
+    w_h = min(m1.ignorance / (m1.h + m1.ignorance), m2.ignorance / (m2.h + m2.ignorance))
+    w_n = min(m1.ignorance / (m1.not_h + m1.ignorance), m2.ignorance / (m2.not_h + m2.ignorance))
+    h, n, u = (1.0 - w_h) * w_n, w_h * (1.0 - w_n), w_h * w_n
+    total = h + n + u  # 1 − conflict; > 0 since w_h, w_n > 0
+    return BinaryMass(h / total, n / total, max(1.0 - h / total - n / total, 0.0))
+
+
+def _seen_empty(
+    points_obj: FloatArray, T_cam_obj: Transform, depth: np.ndarray, K: CameraIntrinsics, epsilon: float
+) -> tuple[np.ndarray, int]:
+    """Per model point: does the measured surface lie more than ε behind it (eq. 17's T(k − d − ε))?
+
+    Returns the (n,) bool mask and the number of points in front of the camera inside the image.
+    Points outside the image or on pixels without depth are not seen empty.  The per-point form
+    of :func:`mvrec.fusion.part_masses.part_visibility` (which returns counts only).
+    """
+    p = points_obj @ T_cam_obj[:3, :3].T + T_cam_obj[:3, 3]
+    z = p[:, 2]
+    out = np.zeros(len(p), dtype=bool)
+    front = z > 1e-6
+    u = np.full(len(p), -1, dtype=np.int64)
+    v = np.full(len(p), -1, dtype=np.int64)
+    u[front] = np.rint(K.fx * p[front, 0] / z[front] + K.cx).astype(np.int64)
+    v[front] = np.rint(K.fy * p[front, 1] / z[front] + K.cy).astype(np.int64)
+    inside = front & (u >= 0) & (u < K.width) & (v >= 0) & (v < K.height)
+    k = depth[v[inside], u[inside]]
+    out[inside] = (k > 0) & (k - z[inside] - epsilon > 0)  # eq. 17
+    return out, int(np.count_nonzero(inside))
+
+
+# ------------------------------------------------------------------------------- recogniser
+_SEGMENT_STRIDE = 100_000
+"""Global segment id = view number × this + segment label (labels stay far below it)."""
+
+
+class IgnoranceRecognizer:
+    """The ignorance-aware DS system as a :class:`~mvrec.data.Recognizer`, accumulating over views.
+
+    Parameters
+    ----------
+    knowledge : IgnoranceKnowledge
+        From :func:`train_ignorance`.
+    config : IgnoranceConfig, optional
+    rng : int or Generator, optional
+        Seeds the Monte Carlo alignment and the genetic search (same seed, same result).
+
+    Notes
+    -----
+    :meth:`step` = :meth:`observe` on each frame (the front end, variant-independent) then
+    :meth:`integrate` (masses of the configured variant, tracks, scene theory).  The bench runs
+    :meth:`observe` once and :meth:`integrate` for each variant.
+    """
+
+    def __init__(
+        self,
+        knowledge: IgnoranceKnowledge,
+        *,
+        config: IgnoranceConfig | None = None,
+        rng: int | np.random.Generator | None = None,
+    ) -> None:
+        if not isinstance(knowledge, IgnoranceKnowledge):
+            raise InputError(
+                f"knowledge must be an IgnoranceKnowledge (train_ignorance); got {type(knowledge).__name__}"
+            )
+        self.knowledge = knowledge
+        self.config = IgnoranceConfig() if config is None else config
+        if not isinstance(self.config, IgnoranceConfig):
+            raise InputError(f"config must be an IgnoranceConfig; got {type(self.config).__name__}")
+        self._seed = rng
+        self._models = {m.name: m for m in knowledge.models}
+        self._size = {
+            m.name: float(np.max(np.ptp(m.mesh.vertices, axis=0))) if m.mesh is not None else 0.1
+            for m in knowledge.models
+        }
+        self.reset()
+
+    # -------------------------------------------------------------------------- state
+    def reset(self) -> None:
+        """Forget every track and view."""
+        self._rng = np.random.default_rng(self._seed)
+        self._tracks: list[ObjectTrack] = []
+        self._next_track = 1
+        self._n_views = 0
+
+    @property
+    def tracks(self) -> tuple[ObjectTrack, ...]:
+        """The object tracks so far."""
+        return tuple(self._tracks)
+
+    # ----------------------------------------------------------------------- front end
+    def observe(self, frame: Frame) -> ViewEvidence:
+        """The front end on one frame: segments, part hypotheses, alignment, raw part evidence.
+
+        Raises
+        ------
+        InputError
+            If the frame has no depth or no pose.
+        """
+        if not isinstance(frame, Frame):
+            raise InputError(f"frame must be a Frame; got {type(frame).__name__}")
+        if frame.depth is None:
+            raise InputError(
+                "the frame has no depth image; this pipeline works on depth", source="frame.depth"
+            )
+        T_wc = frame.T_odom_cam if frame.T_odom_cam is not None else frame.T_world_cam
+        if T_wc is None:
+            raise InputError(
+                "the frame has neither T_odom_cam nor T_world_cam; gravity and the world frame need one"
+            )
+        T_world_cam = np.asarray(T_wc, dtype=np.float64)
+        view = self._n_views
+        self._n_views += 1
+        small = _strided_frame(frame, self.config.pixel_stride)
+        K = small.intrinsics
+        depth = np.asarray(small.depth, dtype=np.float32)
+        gravity = gravity_from_pose(T_world_cam)
+        seg = segment_cat(depth, K, gravity, config=self.config.segmentation)  # §4
+        hyps = part_hypotheses(seg, self.knowledge.library)  # eq. 11
+        aligned = align_objects(
+            hyps,
+            self.knowledge.library,
+            self.knowledge.clouds,
+            depth,
+            K,
+            gravity,
+            config=self.config.alignment,
+            rng=self._rng,
+        )
+        out = []
+        notes = []
+        for ob in aligned:
+            z = float((T_world_cam @ ob.T_cam_obj)[2, 3])
+            lo, hi = self.config.altitudes.get(ob.model, (-math.inf, math.inf))
+            if not lo <= z <= hi:  # §4: altitude boundaries of the known objects
+                notes.append(f"{ob.model} hypothesis at altitude {z:.2f} m dropped (allowed {lo}..{hi} m)")
+                continue
+            present = [
+                PresentPart(
+                    part=pe.part,
+                    segment=view * _SEGMENT_STRIDE + pe.segment_labels[0],
+                    q=pe.q,  # eq. 12
+                    s=min(pe.s, pe.q),  # eq. 13
+                    area_m2=pe.area_m2,  # A_S of eq. 14
+                    model_area_m2=pe.model_area_m2,  # A_M of eq. 14
+                    distance_m=pe.distance,  # d of eq. 15
+                )
+                for pe in ob.parts
+            ]
+            absent = []
+            for part in ob.missing:  # untrained parts can never be found: no evidence either way
+                vis = part_visibility(  # eq. 17–18
+                    self.knowledge.part_points[(ob.model, part)],
+                    ob.T_cam_obj,
+                    depth,
+                    K,
+                    epsilon=self.config.masses.epsilon,
+                )
+                absent.append(AbsentPart(part=part, visibility=vis.v))
+            out.append(
+                ViewHypothesis(
+                    model=ob.model,
+                    T_world_obj=T_world_cam @ ob.T_cam_obj,
+                    present=tuple(present),
+                    absent=tuple(absent),
+                    segments=frozenset(view * _SEGMENT_STRIDE + lab for lab in ob.segments),
+                )
+            )
+        return ViewEvidence(
+            t=float(frame.t),
+            observer=frame.observer,
+            T_world_cam=T_world_cam,
+            depth=depth,
+            intrinsics=K,
+            hypotheses=tuple(out),
+            n_segments=len(seg.segments),
+            notes=tuple(notes),
+        )
+
+    # ------------------------------------------------------------------------- fusion
+    def _view_masses(self, h: ViewHypothesis) -> tuple[dict[str, BinaryMass], dict[str, BinaryMass]]:
+        cfg = self.config.masses
+        present = {p.part: present_part_mass(p, cfg) for p in h.present}  # eq. 12–16
+        absent = {a.part: absent_part_mass(a, cfg) for a in h.absent}  # eq. 17–19
+        return present, absent
+
+    def _view_belief(self, h: ViewHypothesis) -> float:
+        """Metric-stage m(h) of one view's hypothesis (eq. 20 and eq. 6 over its parts)."""
+        hyp = ObjectHypothesis.from_evidence(
+            h.model, h.present, h.absent, config=self.config.masses, segments=h.segments
+        )
+        return metric_mass(hyp, self.knowledge.knowledge).h
+
+    def _track_for(self, h: ViewHypothesis) -> ObjectTrack | None:
+        """The nearest track of the same model within the track distance, or None."""
+        p = h.T_world_obj[:3, 3]
+        limit = max(self.config.track_min_distance, self.config.track_distance * self._size[h.model])
+        best, best_d = None, math.inf
+        for tr in self._tracks:
+            if tr.model != h.model:
+                continue
+            d = float(np.linalg.norm(tr.T_world_obj[:3, 3] - p))
+            if d <= limit and d < best_d:
+                best, best_d = tr, d
+        return best
+
+    def _absent_all(self, tr: ObjectTrack, ev: ViewEvidence) -> dict[str, BinaryMass] | None:
+        """Every part of a track not hypothesised in this view, tested as absent (eq. 17–19); None if out of view."""
+        T_cam_obj = invert(ev.T_world_cam) @ tr.T_world_obj
+        out: dict[str, BinaryMass] = {}
+        in_view = 0
+        for part in self._models[tr.model].part_names:
+            vis = part_visibility(
+                self.knowledge.part_points[(tr.model, part)],
+                T_cam_obj,
+                ev.depth,
+                ev.intrinsics,
+                epsilon=self.config.masses.epsilon,
+            )
+            in_view += vis.n_in_image
+            out[part] = absent_part_mass(AbsentPart(part=part, visibility=vis.v), self.config.masses)
+        return out if in_view > 0 else None
+
+    def _cautious_parts(
+        self,
+        tracks: Mapping[str, PartTrack],
+        present: Mapping[str, BinaryMass],
+        absent: Mapping[str, BinaryMass],
+        observer: str,
+    ) -> dict[str, PartTrack]:
+        """Part tracks updated with one view by the cautious rule, after the discount α."""
+        alpha = self.config.accumulation.reliability
+        out = dict(tracks)
+        for found, masses in ((True, present), (False, absent)):
+            for name, m in masses.items():
+                tr = out.get(name, PartTrack())
+                new = m.scaled(alpha) if alpha < 1.0 else m
+                out[name] = replace(
+                    tr,
+                    mass=cautious_binary(tr.mass, new),
+                    views=tr.views + 1,
+                    present_views=tr.present_views + int(found),
+                    absent_views=tr.absent_views + int(not found),
+                    observers=tr.observers if observer in tr.observers else (*tr.observers, observer),
+                )
+        return out
+
+    def _pool_empty(
+        self, tr: ObjectTrack, parts: Sequence[str], T_cam_obj: Transform, ev: ViewEvidence
+    ) -> tuple[dict[str, np.ndarray], int]:
+        """The track's seen-empty masks with this view's added for ``parts`` (and the points in view)."""
+        out = dict(tr.empty)
+        in_view = 0
+        for part in parts:
+            pts = self.knowledge.part_points[(tr.model, part)]
+            mask, n_in = _seen_empty(pts, T_cam_obj, ev.depth, ev.intrinsics, self.config.masses.epsilon)
+            in_view += n_in
+            prev = out.get(part)
+            out[part] = mask if prev is None else (prev | mask)
+        return out, in_view
+
+    def _part_masses(self, tr: ObjectTrack) -> tuple[PartMass, ...]:
+        """The track's part masses for the metric stage: found-part masses accumulated by Dempster's
+        rule, combined with the absent-part mass (eq. 18–19) of the pooled visibility."""
+        out = []
+        for part in self._models[tr.model].part_names:
+            pt = tr.parts.get(part)
+            mask = tr.empty.get(part)
+            if pt is None and mask is None:
+                continue
+            mass = pt.mass if pt is not None else BinaryMass.vacuous()
+            if mask is not None:
+                absent = absent_part_mass(
+                    AbsentPart(part=part, visibility=float(mask.mean())), self.config.masses
+                )
+                both = combine_binary(mass, absent)
+                mass = both.mass if isinstance(both, BinaryCombination) else mass  # total conflict: seen wins
+            out.append(PartMass(part=part, mass=mass, found=mass.h > mass.not_h))
+        return tuple(out)
+
+    def _integrate_view(self, ev: ViewEvidence) -> None:
+        acc = self.config.accumulation
+        union = self.config.absent_accumulation == "union"
+        # One hypothesis per track and view: the one of highest belief.
+        beliefs = [self._view_belief(h) for h in ev.hypotheses]
+        order: list[int] = [int(k) for k in np.argsort(-np.asarray(beliefs), kind="stable")]
+        taken: set[int] = set()
+        updates: dict[int, ObjectTrack] = {}
+        for k in order:
+            h, belief = ev.hypotheses[int(k)], beliefs[int(k)]
+            tr = self._track_for(h)
+            if tr is not None and tr.track_id in taken:
+                # A weaker alternative of a track already updated in this view: its segments
+                # join the track's genes (so rival tracks on them stay exclusive), not its masses.
+                cur = updates[tr.track_id]
+                updates[tr.track_id] = replace(cur, segments=cur.segments | h.segments)
+                continue
+            present, absent = self._view_masses(h)
+            if tr is None:
+                tr = ObjectTrack(
+                    track_id=self._next_track,
+                    model=h.model,
+                    T_world_obj=h.T_world_obj,
+                    best_belief=belief,
+                    parts={},
+                    segments=frozenset(),
+                )
+                self._next_track += 1
+                self._tracks.append(tr)
+            taken.add(tr.track_id)
+            empty = tr.empty
+            if union:
+                T_cam_obj = invert(ev.T_world_cam) @ h.T_world_obj
+                empty = self._pool_empty(tr, [a.part for a in h.absent], T_cam_obj, ev)[0]
+                absent = {}
+            if self.config.present_accumulation == "cautious":
+                parts = self._cautious_parts(tr.parts, present, absent, ev.observer)
+            else:
+                parts = accumulate_parts(tr.parts, present, absent, observer=ev.observer, config=acc)
+            better = belief > tr.best_belief
+            updates[tr.track_id] = replace(
+                tr,
+                parts=parts,
+                empty=empty,
+                T_world_obj=h.T_world_obj if better else tr.T_world_obj,
+                best_belief=max(belief, tr.best_belief),
+                segments=tr.segments | h.segments,
+                views=tr.views + 1,
+                observers=tr.observers if ev.observer in tr.observers else (*tr.observers, ev.observer),
+            )
+        for tr in self._tracks:
+            if tr.track_id in taken:
+                continue
+            if union:
+                T_cam_obj = invert(ev.T_world_cam) @ tr.T_world_obj
+                empty, in_view = self._pool_empty(tr, self._models[tr.model].part_names, T_cam_obj, ev)
+                if in_view:
+                    updates[tr.track_id] = replace(tr, empty=empty, views=tr.views + 1)
+                continue
+            absent_all = self._absent_all(tr, ev)
+            if absent_all is None:
+                continue
+            if self.config.present_accumulation == "cautious":
+                parts = self._cautious_parts(tr.parts, {}, absent_all, ev.observer)
+            else:
+                parts = accumulate_parts(tr.parts, {}, absent_all, observer=ev.observer, config=acc)
+            updates[tr.track_id] = replace(tr, parts=parts, views=tr.views + 1)
+        self._tracks = [updates.get(tr.track_id, tr) for tr in self._tracks]
+
+    def _decided(self, mass: BinaryMass) -> bool:
+        """Whether an object of the best theory is reported as known (``IgnoranceConfig.decision``)."""
+        if mass.h <= self.config.min_belief:
+            return False
+        if self.config.decision == "theory":
+            return True
+        if mass.h <= mass.not_h:  # the evidence leans against it
+            return False
+        return self.config.decision == "belief" or mass.h > mass.ignorance
+
+    def integrate(self, evidence: Sequence[ViewEvidence], *, t: float | None = None) -> SceneEstimate:
+        """Fuse views into the tracks and return the best scene theory (steps 4–6).
+
+        Parameters
+        ----------
+        evidence : sequence of ViewEvidence
+            The views of this time step (one per observer), from :meth:`observe` (of any
+            recogniser with the same knowledge).
+        t : float, optional
+            Time of the estimate; default the latest view's.
+        """
+        evs = list(evidence)
+        for i, ev in enumerate(evs):
+            if not isinstance(ev, ViewEvidence):
+                raise InputError(
+                    f"evidence[{i}] must be a ViewEvidence (from observe); got {type(ev).__name__}"
+                )
+            self._integrate_view(ev)
+        t_out = float(t) if t is not None else (max(e.t for e in evs) if evs else 0.0)
+        notes: list[str] = []
+        tracks = [tr for tr in self._tracks if tr.segments]
+        if not tracks:
+            if evs and not any(e.hypotheses for e in evs):
+                notes.append("no object hypothesis in this step: every segment is unknown")
+            return SceneEstimate(t=t_out, objects=(), notes=tuple(notes))
+        hyps = [
+            ObjectHypothesis(
+                model=tr.model,
+                segments=tr.segments,
+                parts=self._part_masses(tr),
+                T_world_obj=tr.T_world_obj,
+                label=str(tr.track_id),
+            )
+            for tr in tracks
+        ]
+        relations = detect_relations(
+            [self._models[tr.model] for tr in tracks],
+            [tr.T_world_obj for tr in tracks],
+            height_tolerance=self.config.relation_height,
+            gap=self.config.relation_gap,
+        )
+        problem = prepare_scene(hyps, relations, self.knowledge.knowledge, self.config.theory)
+        theory = search_ga(problem, rng=self._rng)
+        objects = []
+        postponed = 0
+        for j, mass in zip(theory.chosen, theory.object_masses, strict=True):
+            tr = tracks[j]
+            if not self._decided(mass):
+                postponed += 1
+                continue
+            objects.append(
+                ObjectEstimate(
+                    track_id=tr.track_id,
+                    model=tr.model,
+                    confidence=mass.h,
+                    T_world_obj=tr.T_world_obj,
+                    belief=mass.h,
+                    disbelief=mass.not_h,
+                    ignorance=mass.ignorance,
+                    observers=tr.observers,
+                    distribution={tr.model: mass.h, UNKNOWN: 1.0 - mass.h},
+                )
+            )
+        notes.append(
+            f"scene theory: {len(theory.chosen)} of {len(tracks)} tracks chosen, m(h) = {theory.mass.h:.4g} "
+            f"({theory.evaluations} theories evaluated); {len(objects)} reported, {postponed} postponed "
+            "(belief not above ignorance)"
+        )
+        return SceneEstimate(t=t_out, objects=tuple(objects), notes=tuple(notes))
+
+    def step(self, frames: Sequence[Frame]) -> SceneEstimate:
+        """Integrate all observers' frames of one time step (:meth:`observe` then :meth:`integrate`)."""
+        fs = list(frames)
+        if not fs:
+            raise InputError("frames is empty; give the frames of this time step", source="frames")
+        return self.integrate([self.observe(f) for f in fs], t=max(float(f.t) for f in fs))

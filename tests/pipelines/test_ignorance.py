@@ -1,0 +1,208 @@
+"""The ignorance-aware DS pipeline: decisions on hand-made evidence, accumulation across views, a rendered scene."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from mvrec.data import Recognizer, SceneEstimate
+from mvrec.errors import ConfigError, InputError
+from mvrec.fusion.dempster_shafer import BinaryMass
+from mvrec.fusion.part_masses import AbsentPart, PresentPart
+from mvrec.geometry import CameraIntrinsics, invert, yaw_transform
+from mvrec.perception.part_hypotheses import PartLibrary
+from mvrec.pipelines.ignorance import (
+    IgnoranceConfig,
+    IgnoranceKnowledge,
+    IgnoranceRecognizer,
+    ViewEvidence,
+    ViewHypothesis,
+    cautious_binary,
+    detect_relations,
+    group_parts,
+    office_knowledge,
+    train_ignorance,
+)
+from mvrec.sim.office import PART_GROUPS, office_models, office_scene, office_training_scenarios
+from mvrec.sim.trajectory import look_at
+
+K = CameraIntrinsics(fx=262.5, fy=262.5, cx=159.5, cy=119.5, width=320, height=240)
+
+
+@pytest.fixture(scope="module")
+def knowledge() -> IgnoranceKnowledge:
+    """The office models with grouped parts and sampled part points; no histograms (not needed here)."""
+    models = tuple(group_parts(m, PART_GROUPS[m.name]) for m in office_models(0))
+    rng = np.random.default_rng(0)
+    points = {}
+    for m in models:
+        for p in m.mesh.part_names:
+            points[(m.name, p)] = m.mesh.part(p).sample_points(300, rng=rng)[0]
+    library = PartLibrary(parts=(), part_names={m.name: m.mesh.part_names for m in models})
+    return IgnoranceKnowledge(
+        models=models, library=library, part_points=points, clouds={}, knowledge=office_knowledge()
+    )
+
+
+CAMERA = look_at([0.0, -2.0, 1.2], [0.0, 0.0, 0.5])
+CHAIR_POSE = yaw_transform(0.0, (0.0, 0.0, 0.0))
+
+
+def _present(
+    part: str, seg: int, *, q: float = 0.95, s: float = 0.0, area: float = 0.2, d: float = 1.5
+) -> PresentPart:
+    return PresentPart(part=part, segment=seg, q=q, s=s, area_m2=area, model_area_m2=area, distance_m=d)
+
+
+def _view(hyps: list[ViewHypothesis], *, depth: float, t: float = 0.0) -> ViewEvidence:
+    return ViewEvidence(
+        t=t,
+        observer="robot1",
+        T_world_cam=CAMERA,
+        depth=np.full((K.height, K.width), depth, dtype=np.float32),
+        intrinsics=K,
+        hypotheses=tuple(hyps),
+        n_segments=len(hyps),
+    )
+
+
+def _chair(present: list[PresentPart], absent: list[AbsentPart]) -> ViewHypothesis:
+    return ViewHypothesis(
+        model="chair",
+        T_world_obj=CHAIR_POSE,
+        present=tuple(present),
+        absent=tuple(absent),
+        segments=frozenset(p.segment for p in present),
+    )
+
+
+def test_a_known_object_with_its_parts_found_is_recognised(knowledge):
+    rec = IgnoranceRecognizer(knowledge, config=IgnoranceConfig(variant="full"), rng=0)
+    assert isinstance(rec, Recognizer)
+    ev = _view(
+        [_chair([_present("seat", 1), _present("back", 2), _present("legs", 3, area=0.02)], [])], depth=2.0
+    )
+    est = rec.integrate([ev])
+    assert [o.model for o in est.objects] == ["chair"]
+    o = est.objects[0]
+    assert o.belief > o.ignorance and o.belief + o.disbelief + o.ignorance == pytest.approx(1.0)
+    assert np.allclose(o.T_world_obj, CHAIR_POSE)
+
+
+def test_an_unknown_object_resembling_one_part_is_left_unknown(knowledge):
+    # One seat-like segment; the back should stand in plain view (the space is seen empty: v = 1).
+    rec = IgnoranceRecognizer(knowledge, config=IgnoranceConfig(variant="full"), rng=0)
+    ev = _view(
+        [
+            _chair(
+                [_present("seat", 1)],
+                [AbsentPart(part="back", visibility=1.0), AbsentPart(part="legs", visibility=0.9)],
+            )
+        ],
+        depth=4.0,
+    )
+    est = rec.integrate([ev])
+    assert est.objects == ()
+    # The system unaware of occlusions (variant "none") takes it for a chair: the paper's false positive.
+    none = IgnoranceRecognizer(knowledge, config=IgnoranceConfig(variant="none", decision="theory"), rng=0)
+    assert [o.model for o in none.integrate([ev]).objects] == ["chair"]
+
+
+def test_a_part_occluded_in_view_one_and_seen_in_view_two_changes_the_belief(knowledge):
+    seat = [_present("seat", 1, area=0.15)]
+    hidden = [AbsentPart(part="back", visibility=0.2), AbsentPart(part="legs", visibility=0.3)]
+    cfg = IgnoranceConfig(variant="full", decision="theory")
+
+    def belief_after(second: ViewHypothesis | None, depth2: float) -> tuple[float, float]:
+        rec = IgnoranceRecognizer(knowledge, config=cfg, rng=0)
+        first = rec.integrate([_view([_chair(seat, hidden)], depth=2.0)])
+        b1 = first.objects[0].belief if first.objects else 0.0
+        est = rec.integrate([_view([] if second is None else [second], depth=depth2, t=1.0)])
+        return b1, (est.objects[0].belief if est.objects else 0.0)
+
+    # Occluded back = ignorance: the first view alone gives only the seat's weak belief.
+    # Seen present in view 2: the belief rises.
+    b1, b2 = belief_after(_chair([_present("seat", 11, area=0.15), _present("back", 12)], []), 2.0)
+    assert b2 > b1 > 0
+    # Not hypothesised in view 2, but the space where the chair should be is seen empty (the
+    # measured surface is 5 m away, behind it): disbelief, the chair is no longer chosen.
+    b1, b2 = belief_after(None, 5.0)
+    assert b1 > 0 and b2 < b1
+    # Still occluded in view 2 (something at 0.5 m in front of it): nothing changes.
+    b1, b2 = belief_after(None, 0.5)
+    assert b2 == pytest.approx(b1)
+
+
+def test_relations_from_poses():
+    models = {m.name: m for m in office_models(0)}
+    table = yaw_transform(0.0, (0.0, 0.0, 0.0))
+    top = float(models["table"].mesh.vertices[:, 2].max())
+    cup = yaw_transform(0.0, (0.2, 0.0, top))
+    chair = yaw_transform(0.0, (0.0, 0.75, 0.0))
+    rel = detect_relations([models["table"], models["cup"], models["chair"]], [table, cup, chair])
+    triples = {(r.subject, r.relation, r.object) for r in rel}
+    assert (1, "above", 0) in triples and (0, "below", 1) in triples
+    assert (2, "above", 0) not in triples
+    assert ((2, "beside", 0) in triples) == ((0, "beside", 2) in triples)
+
+
+def test_config_and_input_errors(knowledge):
+    with pytest.raises(ConfigError, match="variant"):
+        IgnoranceConfig(variant="some")
+    with pytest.raises(ConfigError, match="pixel_stride"):
+        IgnoranceConfig(pixel_stride=0)
+    assert IgnoranceConfig(variant="absent").masses.variant == "absent"
+    rec = IgnoranceRecognizer(knowledge)
+    with pytest.raises(InputError, match="ViewEvidence"):
+        rec.integrate(["not evidence"])  # type: ignore[list-item]
+    with pytest.raises(InputError, match="frames is empty"):
+        rec.step([])
+    with pytest.raises(InputError, match="training is empty"):
+        train_ignorance(office_models(0), [])
+
+
+def test_rendered_scene_end_to_end():
+    """Train on two labelled scenes, run a two-view hard scene through step(): a valid estimate."""
+    db = office_models(0)
+    cfg = IgnoranceConfig(pixel_stride=2)
+    kn = train_ignorance(
+        db, office_training_scenarios(n_scenes=2, width=320, height=240, models=db), config=cfg
+    )
+    assert kn.library.parts  # some parts were learned
+    rec = IgnoranceRecognizer(kn, config=cfg, rng=0)
+    seq = office_scene("hard", frames=2, seed=1, width=320, height=240, models=db).simulate()
+    out = [rec.step(frames) for _, frames in seq.steps()]
+    assert all(isinstance(e, SceneEstimate) for e in out) and out[-1].notes
+    for o in out[-1].objects:
+        assert o.model in {m.name for m in db} and o.belief > o.ignorance
+        assert o.observers == ("robot1",)
+    assert all(tr.views >= 1 for tr in rec.tracks)
+    # The world frame is the odometry frame: the first camera pose there is the frame's own.
+    assert np.allclose(invert(seq.frames[0].T_odom_cam) @ seq.frames[0].T_odom_cam, np.eye(4))
+
+
+def _mass(h: float, n: float) -> BinaryMass:
+    return BinaryMass.from_support(h, n)
+
+
+@given(
+    st.floats(0.0, 0.6),
+    st.floats(0.0, 0.3),
+    st.floats(0.0, 0.6),
+    st.floats(0.0, 0.3),
+    st.floats(0.0, 0.6),
+    st.floats(0.0, 0.3),
+)
+def test_cautious_rule_is_idempotent_commutative_associative(a, b, c, d, e, f):
+    m1, m2, m3 = _mass(a, b), _mass(c, d), _mass(e, f)
+    assert cautious_binary(m1, m1).as_tuple() == pytest.approx(m1.as_tuple(), abs=1e-9)
+    assert cautious_binary(m1, BinaryMass.vacuous()).as_tuple() == pytest.approx(m1.as_tuple(), abs=1e-9)
+    assert cautious_binary(m1, m2).as_tuple() == pytest.approx(cautious_binary(m2, m1).as_tuple(), abs=1e-9)
+    left = cautious_binary(cautious_binary(m1, m2), m3)
+    right = cautious_binary(m1, cautious_binary(m2, m3))
+    assert left.as_tuple() == pytest.approx(right.as_tuple(), abs=1e-9)
+    # Without evidence against, the belief is the more committed source's (not their Dempster sum).
+    p1, p2 = _mass(a, 0.0), _mass(c, 0.0)
+    assert cautious_binary(p1, p2).h == pytest.approx(max(a, c), abs=1e-9)

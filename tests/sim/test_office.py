@@ -1,0 +1,120 @@
+"""Office scenes of the ignorance experiment: database, easy/hard sets, multi-view, training scenes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mvrec.errors import InputError
+from mvrec.sim.objects import OBJECT_KINDS
+from mvrec.sim.office import (
+    COMPLEX_CLASSES,
+    OFFICE_CLASSES,
+    PART_GROUPS,
+    office_models,
+    office_scene,
+    office_set,
+    office_training_scenarios,
+    relations_by_name,
+    scenario_office_easy,
+    scenario_office_hard,
+)
+
+
+@pytest.fixture(scope="module")
+def models():
+    return office_models(0)
+
+
+def test_database_is_the_nine_classes_and_reproducible(models):
+    again = office_models(0)
+    assert tuple(m.name for m in models) == OFFICE_CLASSES
+    assert all(np.array_equal(a.mesh.vertices, b.mesh.vertices) for a, b in zip(models, again, strict=True))
+    assert {m.kind for m in models} == {
+        "chair",
+        "clock",
+        "cup",
+        "lamp",
+        "laptop",
+        "monitor",
+        "mouse",
+        "pencil_case",
+        "table",
+    }
+    # The part groups cover every mesh part of the class, and the complex classes have several.
+    for cls, groups in PART_GROUPS.items():
+        mesh_parts = [p for ps in groups.values() for p in ps]
+        assert sorted(mesh_parts) == sorted(OBJECT_KINDS[cls].part_names)
+        assert (len(groups) > 1) == (cls in COMPLEX_CLASSES)
+
+
+def test_easy_scene_has_known_objects_on_the_desk_and_relations(models):
+    sc = office_scene("easy", frames=1, seed=0, width=80, height=60, models=models)
+    placed = [p for p in sc.world.placements if not p.background]
+    known = [p for p in placed if p.in_database]
+    assert sc.name == "office_easy"
+    assert set(sc.world.database) == set(OFFICE_CLASSES)
+    assert {"table", "chair"} <= {p.model for p in known}
+    assert len(known) >= 5 and len(placed) - len(known) <= 1
+    rel = relations_by_name(sc.world)
+    desk = [p.model for p in known if p.support == 1]
+    for name in desk:
+        assert (name, "above", "table") in rel and ("table", "below", name) in rel
+    assert {r[1] for r in rel} <= {"above", "below", "beside"}
+    # "beside" is symmetric, "above" mirrors "below".
+    for a, r, b in rel:
+        assert (b, {"above": "below", "below": "above", "beside": "beside"}[r], a) in rel
+
+
+def test_hard_scenes_have_more_unknown_objects_than_easy_ones(models):
+    def unknown_share(difficulty: str) -> float:
+        shares = []
+        for s in range(4):
+            sc = office_scene(difficulty, frames=1, seed=s, width=80, height=60, models=models)
+            pl = [p for p in sc.world.placements if not p.background]
+            shares.append(np.mean([not p.in_database for p in pl]))
+        return float(np.mean(shares))
+
+    assert unknown_share("hard") > 0.5 > unknown_share("easy") + 0.25
+
+
+def test_multiview_camera_moves_along_an_arc_and_renders(models):
+    sc = office_scene("hard", frames=3, seed=1, width=80, height=60, models=models)
+    T = sc.observers[0].trajectory.T_world_cam
+    assert len(T) == 3
+    steps = np.linalg.norm(np.diff(T[:, :3, 3], axis=0), axis=1)
+    assert np.all(steps > 0.1)
+    seq = sc.simulate()
+    assert len(seq.frames) == 3 and seq.ground_truth is not None
+    assert seq.ground_truth[0].part_mask is not None
+
+
+def test_training_scenes_label_parts_of_known_objects(models):
+    (sc,) = office_training_scenarios(n_scenes=1, width=80, height=60, models=models)
+    assert all(p.in_database for p in sc.world.placements if not p.background)
+    seq = sc.simulate()
+    gt = seq.ground_truth[0]
+    labels = np.unique(gt.part_mask)
+    assert len(labels[labels > 0]) >= 4  # table top, legs and parts of the desk objects
+    assert "table" in gt.part_names
+
+
+def test_sets_and_registry_builders(models):
+    easy = office_set("easy", n_scenes=2, width=80, height=60, models=models)
+    assert len(easy) == 2 and easy[0].seed != easy[1].seed
+    a = scenario_office_easy(frames=1, seed=5, width=80, height=60)
+    b = scenario_office_hard(frames=2, seed=5, width=80, height=60)
+    assert a.name == "office_easy" and b.name == "office_hard" and b.n_frames == 2
+
+
+def test_bad_arguments(models):
+    with pytest.raises(InputError, match="difficulty"):
+        office_scene("medium", frames=1, seed=0)
+    with pytest.raises(InputError, match="frames must be an integer"):
+        office_scene("easy", frames=0, seed=0)
+    with pytest.raises(InputError, match="seed must be an integer"):
+        scenario_office_hard(frames=1, seed=-2)
+    with pytest.raises(InputError, match="nine office classes"):
+        office_scene("easy", frames=1, seed=0, models=models[:3])
+    with pytest.raises(InputError, match="n_scenes"):
+        office_set("hard", n_scenes=13)

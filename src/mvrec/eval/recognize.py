@@ -1,0 +1,338 @@
+"""The ``mvrec recognize`` command: find known objects in one scene cloud (issue 6, "Real data").
+
+A user has a folder of model files (meshes or clouds: ``.ply``, ``.obj``, ``.pcd``) and one
+scene (``.pcd`` or ``.ply``).  :func:`run_recognize`
+
+1. reads the models (:func:`mvrec.pipelines.feature_database.models_from_folder`) and trains
+   their keypoints and descriptors (:func:`~mvrec.pipelines.feature_database.build_feature_database`);
+2. reads the scene: an organised cloud in a camera frame (most points in front of the sensor)
+   stays organised and gets the 2.5 m distance filter; anything else (a laser scan) is used as
+   an unorganised cloud; normals face the sensor — the PCD ``VIEWPOINT`` when it is set, the
+   origin otherwise, or the ``viewpoint`` given (DESIGN §4.2);
+3. extracts the scene's geometric features (a file has no image: SIFT is off and the result's
+   notes say so), matches them to every model (L1 nearest neighbour), and runs the single-view
+   recognition core (:func:`mvrec.perception.local_recognition.recognize`: grouping, RANSAC,
+   ICP, verification against this view, global choice);
+4. returns and writes the detections: JSON
+   ``{"detections": [{"model": <file stem>, "pose": <4×4 model-to-scene, row-major, metres>,
+   "confidence": <0..1>}, ...]}`` (an empty list when nothing is found) and a V4R ``.anno``
+   file (one ``name (confidence): 16 numbers`` line per detection).
+
+:func:`analyse_scene` is step 2 and :func:`recognize_scene` step 3, for a database already built
+(the real-data checks reuse one database across scenes); :func:`recognize_cloud` does both.
+
+References
+----------
+Fäulhammer et al., ICRA 2015, §III-C–F; V4R ``.anno`` format (research/anchors.md §1.6).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from mvrec._checks import check_array
+from mvrec.data import read_pcd, read_ply
+from mvrec.data.v4r import AnnoEntry, write_anno
+from mvrec.errors import ConfigError, InputError
+from mvrec.geometry import PointCloud, TriangleMesh
+from mvrec.perception.local_features import FrontEndConfig, LocalView, analyse_cloud
+from mvrec.perception.local_recognition import LocalRecognitionConfig, RecognitionResult, recognize
+from mvrec.perception.matching import build_index, match_database
+from mvrec.perception.verification import ModelCloud, VerificationScene
+from mvrec.pipelines.feature_database import FeatureDatabase, build_feature_database, models_from_folder
+
+__all__ = [
+    "RecognizeConfig",
+    "SceneAnalysis",
+    "analyse_scene",
+    "detections_from_result",
+    "load_scene_cloud",
+    "recognize_cloud",
+    "recognize_scene",
+    "run_recognize",
+]
+
+_CAMERA_FRACTION = 0.9
+"""An organised cloud with at least this fraction of its points at z > 0 is taken to be in a
+camera frame (distance filter along z); otherwise it is treated as an unorganised scan."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RecognizeConfig:
+    """Parameters of :func:`run_recognize` (the stage configs document their own fields)."""
+
+    front_end: FrontEndConfig = field(default_factory=lambda: FrontEndConfig(descriptors=("shot",)))
+    """Keypoints and descriptors of models and scene; default SHOT on uniform keypoints (2 cm,
+    4 cm support; V4R's SHOT pipeline).  A file has no image, so SIFT is not used."""
+    recognition: LocalRecognitionConfig = field(default_factory=LocalRecognitionConfig)
+    """Grouping, RANSAC, ICP and verification (paper §IV-A defaults)."""
+    k: int = 1
+    """Nearest model keypoints per scene keypoint; default 1 (paper eq. 3)."""
+    seed: int = 0
+    """Seed of RANSAC and of the global choice (same seed, same result)."""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.front_end, FrontEndConfig):
+            raise ConfigError(f"front_end must be a FrontEndConfig; got {type(self.front_end).__name__}")
+        if not isinstance(self.recognition, LocalRecognitionConfig):
+            raise ConfigError(
+                f"recognition must be a LocalRecognitionConfig; got {type(self.recognition).__name__}"
+            )
+        if isinstance(self.k, bool) or int(self.k) != self.k or self.k < 1:
+            raise ConfigError(f"k must be an integer ≥ 1; got {self.k!r}")
+
+
+def load_scene_cloud(scene_file: str | os.PathLike[str], *, units: str = "m") -> PointCloud:
+    """Read a scene cloud (``.pcd`` or ``.ply``) in metres.
+
+    Raises
+    ------
+    InputError
+        Unknown suffix, unreadable file, a mesh-only PLY, no finite point, unknown ``units``.
+    """
+    if units not in ("m", "mm"):
+        raise InputError(f"units must be 'm' or 'mm'; got {units!r}", source="units")
+    path = Path(scene_file)
+    suffix = path.suffix.lower()
+    if suffix == ".pcd":
+        cloud = read_pcd(path)
+    elif suffix == ".ply":
+        geom = read_ply(path)
+        if isinstance(geom, TriangleMesh):
+            cloud = PointCloud(points=np.asarray(geom.vertices, dtype=np.float64))
+        else:
+            cloud = geom
+    else:
+        raise InputError(f"scene must be a .pcd or .ply point cloud; got {suffix or 'no suffix'!r}", source=str(path))
+    if not cloud.finite_mask.any():
+        raise InputError("the scene has no finite point", source=str(path))
+    if units == "mm":
+        vp = np.array(cloud.viewpoint)
+        vp[:3] *= 1e-3
+        cloud = PointCloud(
+            points=np.asarray(cloud.points) * 1e-3,
+            colors=cloud.colors,
+            normals=cloud.normals,
+            fields=dict(cloud.fields),
+            viewpoint=vp,
+        )
+    return cloud
+
+
+def _scene_viewpoint(cloud: PointCloud, viewpoint: ArrayLike | None) -> np.ndarray:
+    if viewpoint is not None:
+        return np.asarray(check_array(viewpoint, "viewpoint", shape=(3,), finite=True), dtype=np.float64)
+    return np.asarray(cloud.viewpoint[:3], dtype=np.float64)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class SceneAnalysis:
+    """A scene cloud after the front end, ready to be matched and verified against.
+
+    Attributes
+    ----------
+    view : LocalView
+        Keypoint features and the dense cloud (scene frame).
+    scene : VerificationScene
+        The dense cloud as verification sees it.
+    notes : tuple of str
+        What the front end switched off.
+    """
+
+    view: LocalView
+    scene: VerificationScene | None
+    notes: tuple[str, ...]
+
+
+def analyse_scene(
+    cloud: PointCloud, *, viewpoint: ArrayLike | None = None, config: RecognizeConfig | None = None
+) -> SceneAnalysis:
+    """Front end of one scene cloud: filter, normals towards the sensor, keypoints, descriptors.
+
+    Parameters
+    ----------
+    cloud : PointCloud
+        The scene, metres; organised in a camera frame or an unorganised scan.
+    viewpoint : array-like (3,), optional
+        Sensor position in the scene frame; default the cloud's PCD viewpoint (the origin
+        unless the file says otherwise).
+    config : RecognizeConfig, optional
+    """
+    cfg = config or RecognizeConfig()
+    if not isinstance(cloud, PointCloud):
+        raise InputError(f"cloud must be a mvrec.geometry.PointCloud; got {type(cloud).__name__}")
+    vp = _scene_viewpoint(cloud, viewpoint)
+    pts = np.asarray(cloud.points)
+    fin = cloud.finite_mask
+    organised_camera = cloud.is_organized and float(np.mean(pts[fin][:, 2] > 0)) >= _CAMERA_FRACTION
+    if organised_camera:
+        points, colors = pts, cloud.colors
+    else:
+        points, colors = pts[fin], None if cloud.colors is None else np.asarray(cloud.colors)[fin]
+    view = analyse_cloud(points, None, colors, viewpoint=vp, config=cfg.front_end)
+    notes = tuple(view.features.notes)
+    if len(view.cloud) == 0:
+        return SceneAnalysis(view=view, scene=None, notes=(*notes, "the scene has no valid point after filtering"))
+    scene = VerificationScene.from_points(
+        view.cloud.points,
+        view.cloud.normals,
+        view.cloud.colors,
+        viewpoint=vp,
+        config=cfg.recognition.verification,
+    )
+    return SceneAnalysis(view=view, scene=scene, notes=notes)
+
+
+def recognize_scene(
+    database: FeatureDatabase,
+    analysis: SceneAnalysis,
+    *,
+    config: RecognizeConfig | None = None,
+    rng: np.random.Generator | int | None = None,
+) -> RecognitionResult:
+    """Match an analysed scene to every model and recognise them (single view, §III-C–F).
+
+    Parameters
+    ----------
+    database : FeatureDatabase
+        Built with the same ``config.front_end``.
+    analysis : SceneAnalysis
+        From :func:`analyse_scene`.
+    config : RecognizeConfig, optional
+    rng : Generator, int or None
+        Default ``config.seed``.
+
+    Returns
+    -------
+    RecognitionResult
+        Its notes include the front end's (no image, no colour, …).
+    """
+    cfg = config or RecognizeConfig()
+    gen = np.random.default_rng(cfg.seed if rng is None else rng)
+    notes = analysis.notes
+    usable = {n: f for n, f in database.features.items() if len(f)}
+    if analysis.scene is None or not usable or len(analysis.view.features) == 0:
+        return RecognitionResult(notes=(*notes, "no keypoints to match"))
+    corr = match_database(build_index(usable), analysis.view.features, k=cfg.k)
+    vres = cfg.recognition.verification.resolution
+    models = {n: ModelCloud.from_point_cloud(n, database.clouds[n], resolution=vres) for n in usable}
+    sets = [c for c in corr.values() if len(c)]
+    if not sets:
+        return RecognitionResult(notes=(*notes, "no correspondences"))
+    result = recognize(sets, models, analysis.scene, config=cfg.recognition, rng=gen)
+    return RecognitionResult(hypotheses=result.hypotheses, notes=(*notes, *result.notes))
+
+
+def recognize_cloud(
+    database: FeatureDatabase,
+    cloud: PointCloud,
+    *,
+    viewpoint: ArrayLike | None = None,
+    config: RecognizeConfig | None = None,
+    rng: np.random.Generator | int | None = None,
+) -> RecognitionResult:
+    """:func:`analyse_scene` then :func:`recognize_scene`."""
+    return recognize_scene(
+        database, analyse_scene(cloud, viewpoint=viewpoint, config=config), config=config, rng=rng
+    )
+
+
+def detections_from_result(result: RecognitionResult) -> list[dict[str, Any]]:
+    """The accepted hypotheses as JSON-ready detections (model, 4×4 pose in metres, confidence)."""
+    return [
+        {
+            "model": h.model,
+            "pose": [[float(v) for v in row] for row in h.T_cam_obj],
+            "confidence": float(h.score),
+        }
+        for h in result.accepted
+    ]
+
+
+def run_recognize(
+    models_dir: str | os.PathLike[str],
+    scene_file: str | os.PathLike[str],
+    *,
+    units: str = "m",
+    json_out: str | os.PathLike[str] | None = None,
+    anno_out: str | os.PathLike[str] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    viewpoint: ArrayLike | None = None,
+    config: RecognizeConfig | None = None,
+) -> dict[str, Any]:
+    """Find the models of a folder in one scene file; the logic of ``mvrec recognize``.
+
+    Parameters
+    ----------
+    models_dir : path-like
+        Folder of model meshes or clouds (``.ply``, ``.obj``, ``.pcd``); the model name is the
+        file stem, and poses are relative to each file's frame.
+    scene_file : path-like
+        Scene cloud (``.pcd`` or ``.ply``).
+    units : {"m", "mm"}, default "m"
+        Units of the model and scene files; poses are reported in metres either way.
+    json_out : path-like, optional
+        Write ``{"detections": [...]}`` here.
+    anno_out : path-like, optional
+        Write a V4R ``.anno`` file here.
+    progress : callable, optional
+        ``progress(done, total)`` over the models trained and then the scene.
+    viewpoint : array-like (3,), optional
+        Sensor position in the scene frame, metres (whatever ``units``), if the file does not say.
+    config : RecognizeConfig, optional
+
+    Returns
+    -------
+    dict
+        ``{"detections": [...], "notes": [...], "seconds": {"models": s, "scene": s}}``; the
+        JSON file holds the ``detections`` key only.
+
+    Raises
+    ------
+    InputError
+        Naming the file: missing or unreadable models folder or scene, bad units.
+    """
+    cfg = config or RecognizeConfig()
+    t0 = time.perf_counter()
+    models = models_from_folder(models_dir, units=units)
+    n_total = len(models) + 1
+
+    def _model_progress(name: str, i: int, n: int) -> None:
+        if progress is not None:
+            progress(i, n_total)
+
+    db = build_feature_database(models, config=cfg.front_end, progress=_model_progress)
+    t1 = time.perf_counter()
+    cloud = load_scene_cloud(scene_file, units=units)
+    result = recognize_cloud(db, cloud, viewpoint=viewpoint, config=cfg)
+    t2 = time.perf_counter()
+    if progress is not None:
+        progress(n_total, n_total)
+    detections = detections_from_result(result)
+    notes = list(result.notes)
+    if db.summary.no_keypoints:
+        notes.append(f"models without keypoints (cannot be recognised): {', '.join(db.summary.no_keypoints)}")
+    if json_out is not None:
+        try:
+            Path(json_out).write_text(json.dumps({"detections": detections}, indent=2) + "\n", encoding="utf-8")
+        except OSError as exc:
+            raise InputError(f"cannot write the JSON file ({exc.strerror or exc})", source=str(json_out)) from None
+    if anno_out is not None:
+        write_anno(
+            anno_out,
+            [AnnoEntry(name=d["model"], value=d["confidence"], T_cam_obj=np.array(d["pose"])) for d in detections],
+        )
+    return {
+        "detections": detections,
+        "notes": notes,
+        "seconds": {"models": t1 - t0, "scene": t2 - t1},
+    }

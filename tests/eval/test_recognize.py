@@ -1,0 +1,261 @@
+"""Real-data checks of single-view recognition (issue 6) and the ``recognize`` command.
+
+Every check moves the model first by seeded random rigid motions, so that a method that only
+works because the stored model sits near the scene's frame fails here (issue 6, DESIGN §4.2).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
+
+from mvrec.data import read_pcd, write_pcd
+from mvrec.data.ply import read_ply_cloud, read_ply_mesh
+from mvrec.data.scan_conf import read_scan_conf
+from mvrec.data.v4r import read_anno
+from mvrec.errors import InputError
+from mvrec.eval.recognize import (
+    RecognizeConfig,
+    analyse_scene,
+    detections_from_result,
+    load_scene_cloud,
+    recognize_scene,
+    run_recognize,
+)
+from mvrec.geometry import PointCloud, invert, rotation_error
+from mvrec.perception.geometric_consistency import GroupingConfig
+from mvrec.perception.local_features import FrontEndConfig
+from mvrec.perception.local_recognition import LocalRecognitionConfig
+from mvrec.perception.verification import VerificationConfig
+from mvrec.pipelines.feature_database import CloudModel, build_feature_database
+
+
+def _motion(seed: int, spread: float = 1.0) -> np.ndarray:
+    """A random rigid motion: uniform rotation, translation uniform in ±spread metres."""
+    rng = np.random.default_rng(seed)
+    M = np.eye(4)
+    M[:3, :3] = Rotation.random(random_state=rng).as_matrix()
+    M[:3, 3] = rng.uniform(-spread, spread, 3)
+    return M
+
+
+def _moved(points: np.ndarray, M: np.ndarray) -> np.ndarray:
+    return np.asarray(points) @ M[:3, :3].T + M[:3, 3]
+
+
+# ============================================================================ PCL milk carton
+MILK = "pcl_milk_recognition"
+
+
+@pytest.fixture(scope="module")
+def milk(data_dir: Path) -> dict:
+    root = data_dir / MILK
+    model = read_pcd(root / "milk_model.pcd")
+    cloud = read_pcd(root / "milk_cartoon_all_small_clorox.pcd")
+    segment = read_pcd(root / "milk_scene_segment.pcd").points
+    cfg = RecognizeConfig()
+    return {
+        "model": model,
+        "cloud": cloud,
+        "segment": cKDTree(segment),
+        "analysis": analyse_scene(cloud, config=cfg),
+        "config": cfg,
+    }
+
+
+def _milk_fraction(milk: dict, model_points: np.ndarray, T_cam_obj: np.ndarray) -> float:
+    """Fraction of model points that the pose puts within 1 cm of the carton's scene points."""
+    d, _ = milk["segment"].query(_moved(model_points, T_cam_obj))
+    return float(np.mean(d <= 0.01))
+
+
+@pytest.mark.data
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_milk_found_once_under_random_motion(milk: dict, seed: int) -> None:
+    M = _motion(seed)
+    pts = _moved(milk["model"].points, M)
+    model = CloudModel(name="milk", cloud=PointCloud(points=pts, colors=milk["model"].colors))
+    db = build_feature_database([model], config=milk["config"].front_end)
+    result = recognize_scene(db, milk["analysis"], config=milk["config"], rng=seed)
+    found = result.accepted
+    assert len(found) == 1, [(h.model, h.score) for h in found]
+    assert _milk_fraction(milk, pts, found[0].T_cam_obj) >= 0.8
+    assert 0.0 < found[0].score <= 1.0
+    # the painted (uniform blue) model colour says nothing: the colour term must be off, and said
+    assert any("uniform colour" in n for n in result.notes)
+
+
+@pytest.mark.data
+def test_run_recognize_writes_json_and_anno(milk: dict, data_dir: Path, tmp_path: Path) -> None:
+    M = _motion(7)
+    pts = _moved(milk["model"].points, M)
+    models = tmp_path / "models"
+    models.mkdir()
+    write_pcd(models / "milk.pcd", PointCloud(points=pts, colors=milk["model"].colors))
+    out = tmp_path / "det.json"
+    anno = tmp_path / "det.anno"
+    seen: list[tuple[int, int]] = []
+    res = run_recognize(
+        models,
+        data_dir / MILK / "milk_cartoon_all_small_clorox.pcd",
+        json_out=out,
+        anno_out=anno,
+        progress=lambda i, n: seen.append((i, n)),
+    )
+    on_disk = json.loads(out.read_text())
+    assert set(on_disk) == {"detections"}
+    assert on_disk["detections"] == res["detections"]
+    assert [d["model"] for d in on_disk["detections"]] == ["milk"]
+    det = on_disk["detections"][0]
+    T = np.array(det["pose"])
+    assert T.shape == (4, 4) and 0.0 < det["confidence"] <= 1.0
+    # written float32 → the fraction is checked on the points as stored
+    stored = read_pcd(models / "milk.pcd").points
+    assert _milk_fraction(milk, stored, T) >= 0.8
+    entries = read_anno(anno)
+    assert [e.name for e in entries] == ["milk"]
+    np.testing.assert_allclose(entries[0].T_cam_obj, T, atol=1e-9)
+    assert seen and seen[-1] == (2, 2)
+
+
+def test_run_recognize_nothing_found_gives_empty_list(milk: dict, tmp_path: Path) -> None:
+    # a model that is not in the scene: a small sphere-like blob far from anything known
+    rng = np.random.default_rng(0)
+    v = rng.normal(size=(3000, 3))
+    v = 0.03 * v / np.linalg.norm(v, axis=1, keepdims=True)
+    models = tmp_path / "models"
+    models.mkdir()
+    write_pcd(models / "ball.pcd", PointCloud(points=v))
+    scene = tmp_path / "scene.pcd"
+    # a plane seen from 1 m: nothing ball-shaped in it
+    g = np.stack(np.meshgrid(np.linspace(-0.3, 0.3, 120), np.linspace(-0.3, 0.3, 120)), -1).reshape(-1, 2)
+    write_pcd(scene, PointCloud(points=np.column_stack([g, np.full(len(g), 1.0)])))
+    out = tmp_path / "det.json"
+    res = run_recognize(models, scene, json_out=out)
+    assert res["detections"] == []
+    assert json.loads(out.read_text()) == {"detections": []}
+
+
+def test_scene_in_millimetres_is_read_in_metres(tmp_path: Path) -> None:
+    pts = np.random.default_rng(0).uniform(-100.0, 100.0, (20, 3))
+    vp = np.array([10.0, 20.0, 30.0, 1.0, 0.0, 0.0, 0.0])
+    write_pcd(tmp_path / "s.pcd", PointCloud(points=pts, viewpoint=vp), data="ascii")
+    cloud = load_scene_cloud(tmp_path / "s.pcd", units="mm")
+    np.testing.assert_allclose(cloud.points, pts * 1e-3, rtol=1e-6)
+    np.testing.assert_allclose(cloud.viewpoint[:3], [0.01, 0.02, 0.03])
+    np.testing.assert_allclose(load_scene_cloud(tmp_path / "s.pcd").points, pts, rtol=1e-6)
+
+
+def test_run_recognize_bad_input(tmp_path: Path) -> None:
+    with pytest.raises(InputError, match="models folder not found"):
+        run_recognize(tmp_path / "nope", tmp_path / "scene.pcd")
+    (tmp_path / "m").mkdir()
+    write_pcd(tmp_path / "m" / "a.pcd", PointCloud(points=np.random.default_rng(0).normal(size=(50, 3))))
+    (tmp_path / "scene.xyz").write_text("0 0 0\n")
+    with pytest.raises(InputError, match=r"\.pcd or \.ply"):
+        run_recognize(tmp_path / "m", tmp_path / "scene.xyz")
+    with pytest.raises(InputError, match="units"):
+        run_recognize(tmp_path / "m", tmp_path / "scene.xyz", units="cm")
+
+
+# ============================================================================ Stanford bunny
+BUNNY = "stanford_bunny_scans"
+SCANNER = (0.0, 0.0, 1.0)
+"""The Cyberware scanner looks at the bunny from +z in every scan frame: normals oriented to
+(0, 0, 1) agree in sign with the outward normals of the registered reconstruction for 97 % of
+the points of all ten scans (checked here); the PLY files carry no viewpoint."""
+
+# The bunny is 15 cm across: V4R's 2 cm keypoint spacing would leave ~80 keypoints on it, so
+# the bunny checks sample keypoints every 1 cm with a 3 cm SHOT support, at 3 mm resolution,
+# and accept clusters of 5 correspondences (the paper's setting for the small Willow objects;
+# with 7, ear_back failed for two of three motions).
+BUNNY_CONFIG = RecognizeConfig(
+    front_end=FrontEndConfig(
+        descriptors=("shot",), uniform_leaf=0.01, support_radius=0.03, cloud_resolution=0.003, normal_radius=0.009
+    ),
+    recognition=LocalRecognitionConfig(
+        grouping=GroupingConfig(min_cluster_size=5), verification=VerificationConfig(resolution=0.003)
+    ),
+)
+
+
+@pytest.fixture(scope="module")
+def bunny(data_dir: Path) -> dict:
+    root = data_dir / BUNNY
+    conf = read_scan_conf(root / "data" / "bun.conf")
+    scans = {}
+    for name in conf.T_world_scan:
+        cloud = read_ply_cloud(root / "data" / name).finite()
+        scans[name] = analyse_scene(cloud, viewpoint=SCANNER, config=BUNNY_CONFIG)
+    return {"conf": conf, "scans": scans, "root": root}
+
+
+def _errors(T_est: np.ndarray, T_gt: np.ndarray, centroid: np.ndarray) -> tuple[float, float]:
+    """Rotation error (degrees) and translation error at the model centroid (metres; V4R's
+    recognition-rate definition, research/anchors.md §1.7)."""
+    rot = np.degrees(rotation_error(T_est, T_gt))
+    trans = float(np.linalg.norm(_moved(centroid[None], T_est) - _moved(centroid[None], T_gt)))
+    return rot, trans
+
+
+def _bunny_passes(bunny: dict, db, T_world_model: np.ndarray, skip: str | None) -> dict[str, bool]:
+    centroid = np.asarray(db.clouds["bunny"].points).mean(axis=0)
+    out = {}
+    for name, analysis in bunny["scans"].items():
+        if name == skip:
+            continue
+        result = recognize_scene(db, analysis, config=BUNNY_CONFIG, rng=0)
+        found = result.accepted
+        T_gt = invert(bunny["conf"].T_world_scan[name]) @ T_world_model  # T_scan_model
+        ok = len(found) == 1
+        if ok:
+            rot, trans = _errors(found[0].T_cam_obj, T_gt, centroid)
+            ok = rot <= 5.0 and trans <= 0.01
+        out[name] = ok
+        assert all(d["model"] == "bunny" for d in detections_from_result(result))
+    return out
+
+
+@pytest.mark.data
+@pytest.mark.parametrize("seed", [11, 12])
+def test_bunny_reconstruction_found_in_every_scan(bunny: dict, seed: int) -> None:
+    import open3d as o3d
+
+    M = _motion(seed, spread=0.5)
+    mesh = read_ply_mesh(bunny["root"] / "reconstruction" / "bun_zipper.ply")
+    V = _moved(mesh.vertices, M)
+    om = o3d.geometry.TriangleMesh(
+        o3d.utility.Vector3dVector(V), o3d.utility.Vector3iVector(np.array(mesh.triangles))
+    )
+    om.compute_vertex_normals()  # outward: the zipper mesh is consistently wound (volume > 0)
+    model = CloudModel(name="bunny", cloud=PointCloud(points=V, normals=np.asarray(om.vertex_normals)))
+    db = build_feature_database([model], config=BUNNY_CONFIG.front_end)
+    passes = _bunny_passes(bunny, db, invert(M), skip=None)
+    assert all(passes.values()), passes
+
+
+BUN000_PASSES = 4
+"""Scans (of 9) in which scan bun000 as the model is found within 5° / 1 cm: measured 4 / 6 / 4
+/ 4 / 4 for motion seeds 21–25 (the test uses 21), so the floor is 4.  bun180, top2 and
+ear_back, which see little of what bun000 sees, failed for every seed."""
+
+
+@pytest.mark.data
+def test_bunny_scan_as_model_partial_overlap(bunny: dict) -> None:
+    M = _motion(21, spread=0.5)
+    scan = read_ply_cloud(bunny["root"] / "data" / "bun000.ply").finite()
+    model = CloudModel(
+        name="bunny",
+        cloud=PointCloud(points=_moved(scan.points, M)),
+        viewpoint=_moved(np.array([SCANNER]), M)[0],  # the scanner, moved with the scan
+    )
+    db = build_feature_database([model], config=BUNNY_CONFIG.front_end)
+    T_world_model = bunny["conf"].T_world_scan["bun000.ply"] @ invert(M)
+    passes = _bunny_passes(bunny, db, T_world_model, skip="bun000.ply")
+    print(f"bun000 as the model: {sum(passes.values())}/9 scans pass", passes)
+    assert sum(passes.values()) >= BUN000_PASSES, passes

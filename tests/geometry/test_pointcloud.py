@@ -39,3 +39,19 @@ def test_bad_input():
         voxel_downsample([[0, 0, 0]], 0.0)
     with pytest.raises(InputError, match="k must be ≥ 3"):
         estimate_normals(np.zeros((10, 3)), k=2)
+
+
+def test_read_only_arrays_reach_open3d(rng):
+    # Our frozen values hold read-only arrays; Open3D's vectors refuse those unless copied.
+    from mvrec.geometry import PointCloud, TriangleMesh
+
+    pts = rng.normal(size=(60, 3))
+    pts.setflags(write=False)
+    n = estimate_normals(pts, k=10)
+    assert n.shape == (60, 3)
+    assert np.allclose(np.linalg.norm(n, axis=1), 1.0)
+    cloud = PointCloud(points=pts)
+    assert len(cloud.to_open3d().points) == 60
+    mesh = TriangleMesh(vertices=np.eye(3), triangles=np.array([[0, 1, 2]]))
+    assert not mesh.vertices.flags.writeable
+    assert len(mesh.to_open3d().triangles) == 1

@@ -233,14 +233,17 @@ class TriangleMesh:
         """Convert to ``open3d.geometry.TriangleMesh`` (legacy), with colours and UVs."""
         import open3d as o3d
 
+        # Open3D refuses read-only arrays, and this value's arrays are read-only: pass copies.
         m = o3d.geometry.TriangleMesh(
-            o3d.utility.Vector3dVector(self.vertices),
-            o3d.utility.Vector3iVector(self.triangles.astype(np.int32)),
+            o3d.utility.Vector3dVector(np.array(self.vertices, dtype=np.float64)),
+            o3d.utility.Vector3iVector(np.array(self.triangles, dtype=np.int32)),
         )
         if self.vertex_colors is not None:
-            m.vertex_colors = o3d.utility.Vector3dVector(self.vertex_colors)
+            m.vertex_colors = o3d.utility.Vector3dVector(np.array(self.vertex_colors, dtype=np.float64))
         if self.triangle_uvs is not None:
-            m.triangle_uvs = o3d.utility.Vector2dVector(self.triangle_uvs.reshape(-1, 2))
+            m.triangle_uvs = o3d.utility.Vector2dVector(
+                np.array(self.triangle_uvs, dtype=np.float64).reshape(-1, 2)
+            )
         m.compute_vertex_normals()
         return m
 
@@ -333,9 +336,10 @@ class PointCloud:
         import open3d as o3d
 
         f = self.finite()
-        pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(f.points))
+        # Copies: Open3D refuses the read-only arrays this value holds.
+        pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.array(f.points, dtype=np.float64)))
         if f.colors is not None:
             pc.colors = o3d.utility.Vector3dVector(f.colors.astype(np.float64) / 255.0)
         if f.normals is not None:
-            pc.normals = o3d.utility.Vector3dVector(f.normals)
+            pc.normals = o3d.utility.Vector3dVector(np.array(f.normals, dtype=np.float64))
         return pc

@@ -68,7 +68,8 @@ def estimate_normals(
     p = _finite_points(points)
     if int(k) < 3:
         raise InputError(f"k must be ≥ 3 neighbours to fit a plane; got {k}")
-    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(p))
+    # Open3D refuses read-only arrays (our frozen values hold read-only arrays): pass a copy.
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.array(p, dtype=np.float64)))
     param: object
     if radius is None:
         param = o3d.geometry.KDTreeSearchParamKNN(int(k))

@@ -1,0 +1,206 @@
+"""Part hypotheses (Pearson's correlation, eq. 11; corr_min; null hypothesis) and their training."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mvrec.data.frame import Frame, FrameGroundTruth, ObjectGroundTruth
+from mvrec.errors import ConfigError, InputError
+from mvrec.geometry import CameraIntrinsics, invert, yaw_transform
+from mvrec.perception.cat import gravity_from_pose
+from mvrec.perception.cat_segmentation import segment_cat
+from mvrec.perception.part_hypotheses import (
+    UNKNOWN,
+    PartHypothesis,
+    PartLearningConfig,
+    PartLibrary,
+    SegmentHypotheses,
+    label_segments,
+    learn_part_library,
+    part_hypotheses,
+    pearson,
+    pearson_matrix,
+)
+
+K = CameraIntrinsics.default(320, 240)
+
+
+def render_frame(models, yaws, eye, target, seed):
+    """One simulated frame (floor + models side by side) with its part-mask ground truth."""
+    from mvrec.sim.render import RenderInstance, render_instances
+    from mvrec.sim.scene import make_floor
+    from mvrec.sim.sensor import SensorModel, apply_sensor
+    from mvrec.sim.trajectory import look_at
+
+    inst = [RenderInstance(1, make_floor(6.0, rng=1).mesh, np.eye(4))]
+    poses = []
+    for i, (m, yaw) in enumerate(zip(models, yaws, strict=True)):
+        poses.append(yaw_transform(yaw, (1.2 * i, 0.0, 0.0)))
+        inst.append(RenderInstance(i + 2, m.mesh, poses[-1]))
+    T_world_cam = look_at(eye, target)
+    r = render_instances(inst, K, T_world_cam)
+    _, depth = apply_sensor(None, r.depth, SensorModel.kinect(), rng=seed, intrinsics=K)
+    part_mask = np.where(r.instance_mask == 1, 0, r.part_mask)  # the floor has no parts
+    objects = tuple(
+        ObjectGroundTruth(instance_id=i + 2, model=m.name, T_cam_obj=invert(T_world_cam) @ T)
+        for i, (m, T) in enumerate(zip(models, poses, strict=True))
+    )
+    gt = FrameGroundTruth(
+        objects=objects, part_mask=part_mask, part_names={m.name: m.part_names for m in models}
+    )
+    return Frame(t=0.0, observer="cam", intrinsics=K, depth=depth, T_world_cam=T_world_cam), gt
+
+
+def _around(radius: float, azimuth: float, height: float) -> tuple[float, float, float]:
+    return (radius * np.cos(azimuth), radius * np.sin(azimuth), height)
+
+
+@pytest.fixture(scope="module")
+def trained():
+    """A library learned from 3 views of a chair and 2 of a table, and a new view of the chair."""
+    from mvrec.sim.objects import make_object
+
+    chair, table = make_object("chair", rng=0), make_object("table", rng=1)
+    train = [
+        render_frame([chair], [yaw], _around(1.9, az, 1.2), (0.0, 0.0, 0.45), seed)
+        for seed, (yaw, az) in enumerate([(0.3, -0.4), (2.0, 0.5), (-1.5, 1.8)])
+    ]
+    train += [
+        render_frame([table], [yaw], _around(2.4, az, 1.4), (0.0, 0.0, 0.4), 10 + seed)
+        for seed, (yaw, az) in enumerate([(0.3, -0.4), (1.0, 2.0)])
+    ]
+    library = learn_part_library([f for f, _ in train], [g for _, g in train], [chair, table])
+    test = render_frame([chair], [1.0], _around(1.8, -1.0, 1.1), (0.0, 0.0, 0.45), 99)
+    return library, test, chair
+
+
+def test_pearson_known_values() -> None:
+    x = np.array([0.1, 0.5, 0.4])
+    assert pearson(x, x) == pytest.approx(1.0)
+    assert pearson(x, 2 * x + 3) == pytest.approx(1.0)
+    assert pearson(x, -x) == pytest.approx(-1.0)
+    np.testing.assert_allclose(pearson(x, x[::-1]), np.corrcoef(x, x[::-1])[0, 1])
+    assert pearson(x, np.full(3, 1 / 3)) == 0.0  # a flat histogram: undefined, reported as 0
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(min_value=0, max_value=10_000))
+def test_pearson_matrix_matches_numpy(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    a, b = rng.random((3, 12)), rng.random((4, 12))
+    expected = np.corrcoef(np.vstack([a, b]))[:3, 3:]
+    np.testing.assert_allclose(pearson_matrix(a, b), expected, atol=1e-12)
+    np.testing.assert_allclose(np.diag(pearson_matrix(a, a)), 1.0)
+
+
+def test_pearson_bad_input() -> None:
+    with pytest.raises(InputError, match="same length"):
+        pearson([1.0, 2.0], [1.0, 2.0, 3.0])
+    with pytest.raises(InputError, match="same number of bins"):
+        pearson_matrix(np.ones((2, 3)), np.ones((2, 4)))
+
+
+def test_q_and_s_follow_eq_12_and_13() -> None:
+    h1 = PartHypothesis(segment=1, model="a", part="p", correlation=0.8, corr_min=0.6)
+    h2 = PartHypothesis(segment=1, model="b", part="p", correlation=0.5, corr_min=0.6)
+    assert h1.q == 1.0  # 2·0.8/1.6 = 1, truncated to [0, 1]
+    assert h2.q == pytest.approx(2 * 0.5 / 1.6)
+    null = PartHypothesis(segment=1, model=UNKNOWN, part=UNKNOWN, correlation=0.0, corr_min=0.0)
+    assert null.is_null and null.q == 0.0 and not h1.is_null
+    from mvrec.perception.cat_segmentation import Segment
+
+    seg = Segment(
+        label=1,
+        pixels=np.arange(3),
+        image_shape=(2, 2),
+        points_cam=np.ones((3, 3)),
+        normals_cam=np.ones((3, 3)),
+        mean_distance=1.0,
+        area_m2=0.01,
+        touches_border=False,
+        histogram=np.ones(3) / 3,
+    )
+    sh = SegmentHypotheses(segment=seg, parts=(h1, h2), null=null)
+    total = h1.q + h2.q
+    assert sh.s("a", "p") == pytest.approx(h1.q * (total - h1.q) / total)
+    assert sh.s("b", "p") == pytest.approx(h2.q * (total - h2.q) / total)
+    assert sh.all[-1] is null
+    with pytest.raises(InputError, match="no hypothesis"):
+        sh.s("c", "p")
+
+
+def test_library_has_every_part_with_sane_values(trained) -> None:
+    library, _, chair = trained
+    assert library.models == ("chair", "table")
+    assert library.part_names["chair"] == chair.part_names
+    for p in library.parts:
+        np.testing.assert_allclose(p.histogram.sum(), 1.0)
+        assert library.config.corr_min_floor <= p.corr_min <= library.config.corr_min_ceiling
+        assert 0 < p.area_m2 <= p.max_area_m2 and p.n_training >= 1
+    # the chair back (about 0.4 × 0.45 m, partly hidden) is between 0.05 and 0.25 m²
+    assert 0.05 < library.get("chair", "back").area_m2 < 0.25
+    assert len(library.for_model("chair")) + sum(m == "chair" for m, _ in library.untrained) == 3
+    with pytest.raises(InputError, match="no trained part"):
+        library.get("chair", "armrest")
+
+
+def test_learned_library_recognises_parts_of_a_new_view(trained) -> None:
+    library, (frame, gt), _ = trained
+    seg = segment_cat(frame.depth, K, gravity_from_pose(frame.T_world_cam))
+    truth = label_segments(seg, gt)
+    hyps = {h.label: h for h in part_hypotheses(seg, library)}
+    for part in ("back", "seat"):
+        # the largest segment that is this part carries the right hypothesis, above corr_min
+        labels = [lab for lab, mp in truth.items() if mp == ("chair", part)]
+        label = max(labels, key=lambda x: hyps[x].segment.n_pixels)
+        found = [h for h in hyps[label].parts if (h.model, h.part) == ("chair", part)]
+        assert found, part
+        assert found[0].correlation >= found[0].corr_min
+
+
+def test_every_segment_has_the_null_hypothesis(trained) -> None:
+    library, (frame, _), _ = trained
+    seg = segment_cat(frame.depth, K, gravity_from_pose(frame.T_world_cam))
+    hyps = part_hypotheses(seg, library)
+    assert len(hyps) == len(seg)
+    for h in hyps:
+        assert h.null.is_null and h.null.segment == h.label
+        assert h.all[-1] is h.null
+        assert all(not p.is_null and p.correlation >= p.corr_min for p in h.parts)
+        corrs = [p.correlation for p in h.parts]
+        assert corrs == sorted(corrs, reverse=True)
+    # an empty library still gives every segment its null hypothesis
+    empty = PartLibrary(parts=(), part_names={})
+    assert all(not h.parts and h.null.is_null for h in part_hypotheses(seg, empty))
+
+
+def test_too_large_segments_get_no_hypothesis(trained) -> None:
+    library, (frame, _), _ = trained
+    seg = segment_cat(frame.depth, K, gravity_from_pose(frame.T_world_cam))
+    hyps = part_hypotheses(seg, library)
+    for h in hyps:
+        for p in h.parts:
+            pm = library.get(p.model, p.part)
+            assert h.segment.area_m2 <= library.config.max_area_factor * pm.max_area_m2
+
+
+def test_learning_bad_input(trained) -> None:
+    _, (frame, gt), chair = trained
+    with pytest.raises(InputError, match="pair up"):
+        learn_part_library([frame], [], [chair])
+    from mvrec.data.model import ObjectModel
+
+    with pytest.raises(InputError, match="no model has labelled parts"):
+        learn_part_library([frame], [gt], [ObjectModel(name="blob")])
+    no_pose = Frame(t=0.0, observer="cam", intrinsics=K, depth=frame.depth)
+    with pytest.raises(InputError, match="T_world_cam"):
+        learn_part_library([no_pose], [gt], [chair])
+    with pytest.raises(InputError, match="part_mask"):
+        label_segments(segment_cat(frame.depth, K, gravity_from_pose(frame.T_world_cam)), FrameGroundTruth())
+    with pytest.raises(ConfigError, match="min_purity"):
+        PartLearningConfig(min_purity=0.0)
+    with pytest.raises(InputError, match="PartLibrary"):
+        part_hypotheses([], "not a library")  # type: ignore[arg-type]

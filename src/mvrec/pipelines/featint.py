@@ -1,0 +1,889 @@
+"""Multi-view recognition by temporal integration of feature correspondences, and its two baselines.
+
+Three :class:`~mvrec.data.Recognizer` s of the temporal-integration paper share one frozen
+:class:`FeatIntConfig` and one model database (:func:`build_database`):
+
+* :class:`FeatIntRecognizer` (``featint``, the paper's method, Fig. 2): each view's keypoint
+  correspondences (SIFT and SHOT, L1 nearest neighbour; §III-C,
+  :mod:`mvrec.perception.local_features`, :mod:`mvrec.perception.matching`) go into the
+  correspondence memory of the current semantic region
+  (:mod:`mvrec.fusion.correspondence_memory`); the memory's correspondences of up to T = 10
+  views are transferred into the current camera frame, redundant ones dropped (eq. 5–7), and
+  the merged set is grouped, posed and verified **against the current view only**
+  (:func:`mvrec.perception.local_recognition.hypotheses_from_correspondences` and
+  :func:`mvrec.perception.verification.verify_hypotheses`, §III-E–F).  The clusters of
+  verified hypotheses are kept until the hypothesis has been absent for T views.
+* :class:`SingleViewRecognizer` (``single_view``, the paper's [4]): the same pipeline with
+  T = 1 and nothing kept.
+* :class:`HypothesisProjectionRecognizer` (``hypothesis_projection``, the paper's [10]):
+  hypotheses are generated from each view's own correspondences, transferred from the last
+  T views into the current camera frame and verified against the **accumulated cloud** of
+  those views (each down-sampled to the verification resolution).  Objects that moved leave
+  their old points in that cloud, so their old hypotheses still verify: the known weakness in
+  dynamic scenes (§IV-C).
+
+**Camera poses** (§III-D).  The relative pose between consecutive views comes from odometry
+(``Frame.T_odom_cam``, or ``T_world_cam`` when a source only has that) and is refined by ICP
+of the current cloud onto the previous one (Open3D point-to-plane,
+:func:`mvrec.perception.pose.icp_refine`); a refinement that pairs too few points or
+jumps farther than :attr:`FeatIntConfig.camera_icp_max_jump` from odometry is rejected and
+odometry kept (the step's notes say so).  The chained poses define the memory's reference
+frame.  A multi-view pipeline given a frame with neither pose raises :class:`InputError`.
+
+**Output**.  ``ObjectEstimate.T_world_obj = T_world_cam · T_cam_obj`` with ``T_world_cam``
+the frame's own pose (:func:`camera_pose_of`: odometry if present, else the true pose; the
+identity for a single-view frame without any, noted), so an evaluation can recover the
+camera-frame pose exactly; ``confidence`` is the verification fitness.  Track ids follow a
+hypothesis of one model whose origin stays within 3 cm in the reference frame.
+
+**Beyond the paper** (each a :class:`FeatIntConfig` field that says why): the table plane
+and what lies below it are removed before keypoints are extracted (V4R's ``remove_planes_``);
+only the largest clusters of each model go on to RANSAC, ICP and verification, and grouping
+sees at most the best 1,000 correspondences of a model (caps on work); accepted hypotheses
+need a verification fitness of 0.75 and one model at one place is reported once.
+
+Written here: the pipelines' glue and a small seeded RANSAC for the table plane (Open3D's
+``segment_plane`` is not reproducible run to run; research/anchors.md §4).  Everything else is
+the front end (F1: Open3D, OpenCV), the recognition core (F2) and the memory.
+
+With several frames per step (several observers) each frame is processed in turn, in the
+given order, through the same memory; the estimate is that of the last frame.
+
+References
+----------
+Fäulhammer et al., "Temporal integration of feature correspondences for enhanced recognition
+in cluttered and dynamic environments", ICRA 2015, §III (Fig. 2), §IV-A; DESIGN §4.2.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from collections.abc import Mapping
+from collections.abc import Sequence as SequenceABC
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from mvrec._checks import check_positive
+from mvrec._typing import FloatArray, IntArray, Transform
+from mvrec.data import Frame, ObjectEstimate, SceneEstimate
+from mvrec.errors import ConfigError, Failed, InputError
+from mvrec.fusion.correspondence_memory import (
+    MemoryConfig,
+    MemoryState,
+    SemanticRegion,
+    choose_region,
+    memory_add_view,
+    memory_merge,
+    memory_start,
+    memory_update_verified,
+)
+from mvrec.geometry import invert, points_from_depth, rotation_error, transform_points, voxel_downsample
+from mvrec.perception.correspondences import Correspondences, FeatureSet
+from mvrec.perception.geometric_consistency import GroupingConfig, group_correspondences
+from mvrec.perception.keypoints import distance_filter, organised_normals
+from mvrec.perception.local_features import FrontEndConfig, analyse_frame
+from mvrec.perception.local_recognition import (
+    LocalRecognitionConfig,
+    hypotheses_from_correspondences,
+)
+from mvrec.perception.matching import FeatureIndex, build_index, match_database
+from mvrec.perception.pose import IcpConfig, IcpResult, icp_refine
+from mvrec.perception.segmentation import SupportPlane
+from mvrec.perception.verification import Hypothesis, ModelCloud, VerificationScene, verify_hypotheses
+
+__all__ = [
+    "PIPELINE_NAMES",
+    "FeatIntConfig",
+    "FeatIntDatabase",
+    "FeatIntRecognizer",
+    "HypothesisProjectionRecognizer",
+    "SingleViewRecognizer",
+    "build_database",
+    "camera_pose_of",
+    "database_from_features",
+    "make_recognizer",
+    "models_for_bench",
+]
+
+#: Names of the three pipelines, as the bench reports them.
+PIPELINE_NAMES = ("single_view", "hypothesis_projection", "featint")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class FeatIntConfig:
+    """Every parameter of the three pipelines (units, defaults, sources).
+
+    Attributes
+    ----------
+    front_end : FrontEndConfig
+        Distance filter 2.5 m, keypoints and descriptors (SIFT + SHOT), §III-C, §IV-A.
+    recognition : LocalRecognitionConfig
+        Grouping ε = 15 mm, ε_n = 0.2, ≥ 7; RANSAC; 10 ICP iterations; verification at 5 mm
+        with 15 mm inliers, σ_L = 0.6, σ_AB = 0.5 (§IV-A).
+    clusters_per_model : int, default 5
+        Only the members of the largest this many clusters of each model go on to RANSAC, ICP
+        and verification: a cap on work for the 1 s budget, not in the paper (every cluster
+        costs a RANSAC, an ICP and a verification; these scenes hold at most two instances of
+        a model).
+    max_clusters_searched : int, default 100
+        Clusters looked for per model before the largest are chosen (not in the paper).
+    max_grouped : int, default 1000
+        At most this many correspondences of a model, the best by descriptor distance, are
+        grouped (grouping is quadratic in them; F2's ``max_correspondences``).  Not in the
+        paper, which reports the time growing with the stored correspondences (§IV-D).
+    memory : MemoryConfig
+        Window T = 10 views, redundancy 5 mm / 0.2 / 5 mm (eq. 5–7), verified clusters kept
+        (§III-D, §III-F).  The single-view pipeline uses T = 1 and keeps nothing.
+    regions : tuple of SemanticRegion, default ()
+        Semantic regions (§III-B); empty = one region for everything.
+    match_kinds : tuple of str, default ("sift", "shot")
+        Descriptor kinds matched, each giving its own nearest-neighbour correspondences (§IV-A:
+        "matched … by first nearest neighbor search with respect to their SIFT and SHOT
+        description"); kinds a view lacks (no colour: no SIFT) are skipped.  The nearest
+        neighbour is taken over one index of all models (V4R's local recogniser), not within
+        each model as eq. 3 reads: per-model neighbours give every scene keypoint one
+        correspondence per model (8× more, nearly all outliers) and grouping is quadratic in
+        them — too slow for the 1 s budget with T = 10.
+    camera_icp : bool, default True
+        Refine the odometry's relative camera pose by ICP between consecutive views (§III-D).
+    camera_icp_voxel : float, default 0.01
+        Voxel size of the two clouds for camera ICP (metres; not in the paper).
+    camera_icp_distance : float, default 0.01
+        ICP correspondence distance of the fine stage (metres; a coarse stage at 3 × runs
+        first; not in the paper).  Chained over ten views the poses must stay within the
+        grouping's ε = 15 mm of each other, or the correspondences of old views stop being
+        consistent with the new ones.
+    camera_icp_iterations : int, default 20
+        ICP iterations for the camera pose (not in the paper).
+    camera_icp_max_depth : float, default 1.5
+        Only points nearer than this take part in camera ICP (metres; not in the paper).  The
+        Kinect's depth noise grows with z²: with the far floor (to 2.5 m) in the clouds the
+        chained pose drifted by up to 11 mm and 0.9° per view on a tuning sequence, within
+        1.5 m by at most 1.5 mm and 0.15°.
+    camera_icp_min_fitness : float, default 0.2
+        Fraction of paired points below which the refinement is rejected (not in the paper).
+    camera_icp_max_jump : float, default 0.05
+        Largest change from the odometry guess accepted (metres of translation; a rotation of
+        5° counts alike; not in the paper).
+    accumulated_voxel : float, default 0.005
+        Resolution of each view's cloud in the accumulated cloud of hypothesis projection
+        (metres; the verification resolution, §IV-A).
+    track_radius : float, default 0.03
+        A hypothesis of the same model within this distance of a previous one (reference
+        frame) keeps its track id (metres; the paper's TP distance).
+    """
+
+    front_end: FrontEndConfig = field(default_factory=FrontEndConfig)
+    recognition: LocalRecognitionConfig = field(default_factory=LocalRecognitionConfig)
+    clusters_per_model: int = 5
+    max_clusters_searched: int = 100
+    max_grouped: int = 1000
+    memory: MemoryConfig = field(default_factory=MemoryConfig)
+    regions: tuple[SemanticRegion, ...] = ()
+    match_kinds: tuple[str, ...] = ("sift", "shot")
+    camera_icp: bool = True
+    camera_icp_voxel: float = 0.01
+    camera_icp_distance: float = 0.01
+    camera_icp_iterations: int = 20
+    camera_icp_max_depth: float = 1.5
+    camera_icp_min_fitness: float = 0.2
+    camera_icp_max_jump: float = 0.05
+    accumulated_voxel: float = 0.005
+    track_radius: float = 0.03
+    nms_fraction: float = 0.5
+    min_confidence: float = 0.75
+    remove_support_plane: bool = True
+    plane_distance: float = 0.01
+    plane_min_voxels: int = 300
+
+    def __post_init__(self) -> None:
+        for name, cls in (
+            ("front_end", FrontEndConfig),
+            ("recognition", LocalRecognitionConfig),
+            ("memory", MemoryConfig),
+        ):
+            if not isinstance(getattr(self, name), cls):
+                raise ConfigError(f"{name} must be a {cls.__name__}; got {type(getattr(self, name)).__name__}")
+        regs = tuple(self.regions)
+        if any(not isinstance(r, SemanticRegion) for r in regs):
+            raise ConfigError("regions must be SemanticRegion values")
+        if len({r.name for r in regs}) != len(regs):
+            raise ConfigError(f"region names must be unique; got {[r.name for r in regs]}")
+        object.__setattr__(self, "regions", regs)
+        kinds = tuple(self.match_kinds)
+        if not kinds or any(not isinstance(k, str) for k in kinds):
+            raise ConfigError(f"match_kinds must be a non-empty tuple of descriptor kinds; got {self.match_kinds!r}")
+        object.__setattr__(self, "match_kinds", kinds)
+        for name in ("clusters_per_model", "max_clusters_searched", "max_grouped"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or int(v) != v or v < 1:
+                raise ConfigError(f"{name} must be an integer ≥ 1; got {v!r}")
+        if int(self.plane_min_voxels) != self.plane_min_voxels or self.plane_min_voxels < 3:
+            raise ConfigError(f"plane_min_voxels must be an integer ≥ 3; got {self.plane_min_voxels!r}")
+        for name in (
+            "camera_icp_voxel",
+            "camera_icp_distance",
+            "camera_icp_max_jump",
+            "accumulated_voxel",
+            "track_radius",
+            "plane_distance",
+            "nms_fraction",
+            "camera_icp_max_depth",
+        ):
+            check_positive(getattr(self, name), name)
+        if int(self.camera_icp_iterations) != self.camera_icp_iterations or self.camera_icp_iterations < 1:
+            raise ConfigError(f"camera_icp_iterations must be an integer ≥ 1; got {self.camera_icp_iterations!r}")
+        if not 0.0 <= self.min_confidence <= 1.0:
+            raise ConfigError(f"min_confidence must lie in [0, 1]; got {self.min_confidence}")
+        if not 0.0 <= self.camera_icp_min_fitness <= 1.0:
+            raise ConfigError(f"camera_icp_min_fitness must lie in [0, 1]; got {self.camera_icp_min_fitness}")
+
+    def to_json(self) -> str:
+        """The configuration as JSON (nested configs as objects)."""
+        return json.dumps(dataclasses.asdict(self), sort_keys=True)
+
+    @classmethod
+    def from_json(cls, text: str) -> FeatIntConfig:
+        """Inverse of :meth:`to_json`."""
+        from mvrec.perception.pose import RansacConfig
+        from mvrec.perception.verification import VerificationConfig
+
+        d = json.loads(text)
+        r = d["recognition"]
+        d["recognition"] = LocalRecognitionConfig(
+            **{
+                **r,
+                "grouping": GroupingConfig(**r["grouping"]),
+                "ransac": RansacConfig(**r["ransac"]),
+                "icp": IcpConfig(**r["icp"]),
+                "verification": VerificationConfig(**r["verification"]),
+            }
+        )
+        fe = d["front_end"]
+        d["front_end"] = FrontEndConfig(**{**fe, "descriptors": tuple(fe["descriptors"])})
+        d["memory"] = MemoryConfig(**d["memory"])
+        d["regions"] = tuple(SemanticRegion(name=x["name"], centre=tuple(x["centre"])) for x in d["regions"])
+        d["match_kinds"] = tuple(d["match_kinds"])
+        return cls(**d)
+
+
+# ------------------------------------------------------------------------------ database
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class FeatIntDatabase:
+    """The models as the pipelines use them.
+
+    Attributes
+    ----------
+    features : mapping of model name to FeatureSet
+        Model keypoints and descriptors in the object frame (F1's feature database).
+    clouds : mapping of model name to ModelCloud
+        Dense model clouds with outward normals and colours, for ICP and verification.
+    index : FeatureIndex
+        Descriptor search structures over all models (:func:`mvrec.perception.matching.build_index`).
+    summary : object
+        The build summary of :func:`mvrec.pipelines.feature_database.build_feature_database`
+        (models without keypoints are listed there, not raised).
+    """
+
+    features: Mapping[str, FeatureSet]
+    clouds: Mapping[str, ModelCloud]
+    index: FeatureIndex
+    summary: Any = None
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(self.features)
+
+
+def _model_cloud(name: str, cloud: Any, resolution: float) -> ModelCloud:
+    if isinstance(cloud, ModelCloud):
+        return cloud
+    return ModelCloud.from_point_cloud(name, cloud, resolution=resolution)
+
+
+def database_from_features(db: Any, *, resolution: float = 0.005) -> FeatIntDatabase:
+    """Wrap a :class:`~mvrec.pipelines.feature_database.FeatureDatabase` for the pipelines."""
+    feats = {n: f for n, f in db.features.items() if len(f)}
+    clouds = {n: _model_cloud(n, db.clouds[n], resolution) for n in feats}
+    return FeatIntDatabase(features=feats, clouds=clouds, index=build_index(feats), summary=db.summary)
+
+
+def build_database(
+    models: SequenceABC[Any],
+    *,
+    quick: bool = False,
+    seed: int = 0,
+    config: FeatIntConfig | None = None,
+    cache_dir: str | None = None,
+) -> FeatIntDatabase:
+    """Train the model database of the pipelines (render views, keypoints, descriptors; §III-A).
+
+    Parameters
+    ----------
+    models : sequence of ObjectModel (or F1's CloudModel)
+        The database models.
+    quick : bool, default False
+        Eight 320 × 240 training views per mesh instead of F1's sixteen at 640 × 480 (for tests
+        and the quick bench).
+    seed : int, default 0
+        Unused (training renders with an ideal sensor); kept so benches pass one seed everywhere.
+    config : FeatIntConfig, optional
+        Its front end is used for the training views (it must be the scenes').
+    cache_dir : str, optional
+        Descriptor cache (:class:`mvrec.data.ModelDatabase`).
+
+    Returns
+    -------
+    FeatIntDatabase
+        Models without keypoints are left out and listed in ``summary.no_keypoints``.
+    """
+    from mvrec.pipelines.feature_database import TrainingConfig, build_feature_database
+
+    cfg = config or FeatIntConfig()
+    training = TrainingConfig(n_views=8, width=320, height=240) if quick else TrainingConfig()
+    db = build_feature_database(list(models), config=cfg.front_end, training=training, cache_dir=cache_dir)
+    return database_from_features(db, resolution=cfg.recognition.verification.resolution)
+
+
+def models_for_bench(models_dir: str) -> list[Any]:
+    """The models of a user's folder (``mvrec bench featint --models DIR``), metres: meshes as
+    ObjectModel, clouds as F1's CloudModel (the bench renders only the meshes)."""
+    from mvrec.pipelines.feature_database import models_from_folder
+
+    return list(models_from_folder(models_dir))
+
+
+# ------------------------------------------------------------------------------- helpers
+def camera_pose_of(frame: Frame) -> Transform:
+    """The pose the pipelines put the frame's estimates in: odometry, else truth, else identity."""
+    if frame.T_odom_cam is not None:
+        return np.asarray(frame.T_odom_cam)
+    if frame.T_world_cam is not None:
+        return np.asarray(frame.T_world_cam)
+    return np.eye(4)
+
+
+def _require_pose(frame: Frame, pipeline: str) -> Transform:
+    if frame.T_odom_cam is None and frame.T_world_cam is None:
+        raise InputError(
+            f"the {pipeline} pipeline needs the camera pose of every frame (T_odom_cam from odometry, or "
+            f"T_world_cam) to transfer information between views; frame {frame.index} of observer "
+            f"{frame.observer!r} at t={frame.t} has neither. Use the single_view pipeline for frames without poses",
+            source="frames",
+        )
+    return camera_pose_of(frame)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class _View:
+    """What the pipelines compute once per frame."""
+
+    features: FeatureSet
+    points: FloatArray  # (n, 3) object points (support plane removed), camera frame, 5 mm
+    normals: FloatArray
+    colors: np.ndarray | None
+    scene: VerificationScene
+    icp_points: FloatArray  # (m, 3) the whole filtered view at the camera-ICP voxel size
+    icp_normals: FloatArray
+    notes: tuple[str, ...]
+
+
+def _plane_ransac(
+    q: FloatArray, up: FloatArray, distance: float, iterations: int, rng: np.random.Generator
+) -> tuple[FloatArray, float, IntArray] | None:
+    """The largest plane facing ``up`` (within 30°): unit normal n (n · up > 0), offset d, inliers.
+
+    A small seeded RANSAC (Open3D's ``segment_plane`` draws from a global seed and is not
+    reproducible across runs, research/anchors.md §4); the inliers are refitted by SVD.
+    """
+    if len(q) < 3:
+        return None
+    best: IntArray = np.zeros(0, dtype=np.int64)
+    for _ in range(iterations):
+        a, b, c = q[rng.choice(len(q), 3, replace=False)]
+        n = np.cross(b - a, c - a)
+        ln = float(np.linalg.norm(n))
+        if ln < 1e-9:
+            continue
+        n /= ln
+        if abs(float(n @ up)) < np.cos(np.radians(30.0)):
+            continue
+        inl = np.flatnonzero(np.abs((q - a) @ n) <= distance)
+        if len(inl) > len(best):
+            best = inl
+    if len(best) < 3:
+        return None
+    p = q[best]
+    centre = p.mean(axis=0)
+    n = np.linalg.svd(p - centre, full_matrices=False)[2][2]
+    if n @ up < 0:
+        n = -n
+    return n, float(-n @ centre), best
+
+
+def _support_plane(
+    points: FloatArray, up_cam: FloatArray, cfg: FeatIntConfig, rng: np.random.Generator
+) -> SupportPlane | Failed:
+    """The highest large plane facing up (the table top), or Failed.
+
+    Planes are searched up to three times, each time among the points more than 5 cm above the
+    last one found, so a table is found above the floor it stands on.
+    """
+    up = up_cam / max(float(np.linalg.norm(up_cam)), 1e-12)
+    q = voxel_downsample(points, 0.02)[0]
+    best: SupportPlane | Failed = Failed("no plane facing up")
+    for _ in range(3):
+        if len(q) < cfg.plane_min_voxels:
+            break
+        found = _plane_ransac(q, up, cfg.plane_distance, 200, rng)
+        if found is None or len(found[2]) < cfg.plane_min_voxels:
+            break
+        n, d, _ = found
+        best = SupportPlane(normal=(float(n[0]), float(n[1]), float(n[2])), offset=d, n_inliers=len(found[2]))
+        q = q[q @ n + d > 0.05]
+    return best
+
+
+def _view(frame: Frame, cfg: FeatIntConfig, rng: np.random.Generator) -> _View:
+    """Front end of one frame: plane removal, features (§III-C), verification scene, ICP cloud."""
+    if frame.depth is None:
+        raise InputError(
+            f"frame {frame.index} of {frame.observer!r} has no depth image; the local-feature pipelines need RGB-D",
+            source="frames",
+        )
+    notes: list[str] = []
+    org = distance_filter(points_from_depth(frame.depth, frame.intrinsics), cfg.front_end.max_depth)  # §III-C
+    valid = np.all(np.isfinite(org), axis=2)
+    if not valid.any():
+        raise InputError(
+            f"frame {frame.index} of {frame.observer!r} has no valid depth within "
+            f"{cfg.front_end.max_depth} m; check the depth image and the distance filter",
+            source="frames",
+        )
+    pose = frame.T_odom_cam if frame.T_odom_cam is not None else frame.T_world_cam
+    up_cam = np.array([0.0, -1.0, 0.0]) if pose is None else np.asarray(pose)[2, :3].copy()  # world z in camera
+    depth = np.asarray(frame.depth)
+    if cfg.remove_support_plane:
+        plane = _support_plane(org[valid], up_cam, cfg, rng)
+        if isinstance(plane, SupportPlane):
+            h = np.full(depth.shape, -np.inf)
+            h[valid] = plane.heights(org[valid])
+            keep = h > cfg.plane_distance
+            depth = np.where(keep, depth, 0.0).astype(np.float32)
+        else:
+            notes.append(f"no support plane found ({plane.reason}); nothing removed")
+    local = analyse_frame(dataclasses.replace(frame, depth=depth), config=cfg.front_end)  # §III-C
+    cloud = local.cloud
+    if len(cloud) == 0:
+        cp, cn, cc = np.array([[0.0, 0.0, 1.0]]), np.array([[0.0, 0.0, -1.0]]), None
+        notes.append("no object points above the support plane")
+    else:
+        cp, cn, cc = np.asarray(cloud.points), np.asarray(cloud.normals), cloud.colors
+    scene = VerificationScene.from_points(
+        cp,
+        cn,
+        cc if cc is not None and len(cc) == len(cp) else None,
+        intrinsics=frame.intrinsics,
+        depth=frame.depth,  # occlusion against the whole view
+        config=cfg.recognition.verification,
+    )
+    ip, inrm = np.zeros((0, 3)), np.zeros((0, 3))
+    if cfg.camera_icp:
+        nrm = organised_normals(org, window=cfg.front_end.normal_window, max_depth_change=cfg.front_end.max_depth_change)
+        ok = valid & np.all(np.isfinite(nrm), axis=2) & (np.nan_to_num(org[..., 2], nan=np.inf) <= cfg.camera_icp_max_depth)
+        if ok.any():
+            ip, na, _ = voxel_downsample(org[ok], cfg.camera_icp_voxel, colors=nrm[ok])
+            if na is not None:
+                inrm = na / np.maximum(np.linalg.norm(na, axis=1, keepdims=True), 1e-12)
+    return _View(
+        features=local.features,
+        points=cp,
+        normals=cn,
+        colors=None if cc is None else np.asarray(cc),
+        scene=scene,
+        icp_points=ip,
+        icp_normals=inrm,
+        notes=(*notes, *local.features.notes),
+    )
+
+
+def _match(view: _View, db: FeatIntDatabase, cfg: FeatIntConfig, index: int) -> dict[str, Correspondences]:
+    """Correspondences of every model with the view (eq. 3–4): each scene keypoint's L1-nearest
+    model keypoint per descriptor kind, over the index of all models (V4R's single index)."""
+    kinds = [k for k in cfg.match_kinds if k in db.index.kinds and k in view.features.descriptors]
+    if not kinds or not len(view.features):
+        return {}
+    found = match_database(db.index, view.features, kinds=kinds, k=1, view=index)
+    return {n: c for n, c in found.items() if len(c)}
+
+
+def _camera_icp(
+    prev: _View, cur: _View, T_prev_cur0: Transform, cfg: FeatIntConfig
+) -> tuple[Transform, str]:
+    """Refine ``T_camprev_camcur`` by ICP of the current cloud onto the previous one (§III-D)."""
+    if len(cur.icp_points) < 10 or len(prev.icp_points) < 10:
+        return T_prev_cur0, "camera ICP skipped: too few points; odometry kept"
+    res: IcpResult | Failed = Failed("not run")
+    T = T_prev_cur0
+    # coarse to fine: pairs within 3 × then 1 × the correspondence distance
+    for dist in (3 * cfg.camera_icp_distance, cfg.camera_icp_distance):
+        res = icp_refine(
+            cur.icp_points,
+            prev.icp_points,
+            T,
+            target_normals=prev.icp_normals,
+            config=IcpConfig(iterations=int(cfg.camera_icp_iterations), max_correspondence_distance=dist),
+        )
+        if not isinstance(res, IcpResult):
+            break
+        T = res.T_target_source
+    if not isinstance(res, IcpResult):
+        return T_prev_cur0, f"camera ICP failed ({res.reason}); odometry kept"
+    jump = float(np.linalg.norm(T[:3, 3] - T_prev_cur0[:3, 3]))
+    turn = float(rotation_error(T, T_prev_cur0))
+    if res.fitness < cfg.camera_icp_min_fitness or jump > cfg.camera_icp_max_jump or turn > np.radians(5.0):
+        return T_prev_cur0, (
+            f"camera ICP rejected (fitness {res.fitness:.2f}, {1e3 * jump:.0f} mm, {np.degrees(turn):.1f}° from "
+            "odometry); odometry kept"
+        )
+    return T, ""
+
+
+def _largest_clusters(merged: Mapping[str, Correspondences], cfg: FeatIntConfig) -> list[Correspondences]:
+    """Per model, the correspondences of its ``clusters_per_model`` largest consistent clusters.
+
+    Grouping (eq. 8–9) returns clusters in the order of their seeds (descriptor distance); with
+    the correspondences of ten views, many small chance clusters come before an object's large
+    one.  Grouping once here and passing on only the members of the largest clusters makes
+    the hypothesis generation (which groups them again, now cheaply) spend its RANSAC, ICP
+    and verification on the best-supported poses.
+    """
+    grouping = dataclasses.replace(
+        cfg.recognition.grouping, max_clusters=cfg.max_clusters_searched, max_correspondences=cfg.max_grouped
+    )
+    out = []
+    for c in merged.values():
+        clusters = group_correspondences(c, config=grouping)
+        if not clusters:
+            continue
+        best = sorted(clusters, key=len, reverse=True)[: cfg.clusters_per_model]
+        out.append(c.subset(np.sort(np.concatenate(best))))
+    return out
+
+
+def _lap(timings: dict[str, float], stage: str, t0: float) -> float:
+    """Record the seconds since ``t0`` under ``stage``; return now."""
+    now = time.perf_counter()
+    timings[stage] = timings.get(stage, 0.0) + now - t0
+    return now
+
+
+class _Tracks:
+    """Stable ids for hypotheses of one model that stay in place (reference frame)."""
+
+    def __init__(self, radius: float) -> None:
+        self.radius = radius
+        self.items: list[tuple[int, str, FloatArray]] = []
+        self.next_id = 1
+
+    def id_for(self, model: str, p_ref: FloatArray) -> int:
+        for k, (tid, m, p) in enumerate(self.items):
+            if m == model and float(np.linalg.norm(p - p_ref)) <= self.radius:
+                self.items[k] = (tid, m, p_ref)
+                return tid
+        tid = self.next_id
+        self.next_id += 1
+        self.items.append((tid, model, p_ref))
+        return tid
+
+
+# ----------------------------------------------------------------------------- pipelines
+class _Base:
+    """State shared by the three pipelines: the view counter, camera chain, tracks."""
+
+    name = "base"
+    needs_pose = True
+
+    def __init__(self, database: FeatIntDatabase, *, config: FeatIntConfig | None = None, rng: Any = None) -> None:
+        if not isinstance(database, FeatIntDatabase):
+            raise InputError(
+                f"database must be a FeatIntDatabase (from build_database); got {type(database).__name__}",
+                source="database",
+            )
+        if not database.features:
+            raise InputError("the database has no model with keypoints; see its build summary", source="database")
+        self.database = database
+        self.config = FeatIntConfig() if config is None else config
+        if not isinstance(self.config, FeatIntConfig):
+            raise InputError(f"config must be a FeatIntConfig; got {type(self.config).__name__}")
+        self._seed = rng
+        self.reset()
+
+    def reset(self) -> None:
+        self.rng = np.random.default_rng(self._seed)
+        self.view_index = -1
+        self._prev: _View | None = None
+        self._prev_odom: Transform | None = None
+        self._T_ref_cam: Transform = np.eye(4)
+        self._tracks = _Tracks(self.config.track_radius)
+        self.n_correspondences: list[int] = []
+        self.timings: list[dict[str, float]] = []
+
+    def _advance(self, frame: Frame, view: _View) -> tuple[Transform, list[str]]:
+        """Chain the camera pose of a new view into the reference frame (odometry + ICP)."""
+        notes: list[str] = []
+        odom = _require_pose(frame, self.name) if self.needs_pose else camera_pose_of(frame)
+        if self._prev is None or self._prev_odom is None:
+            self._T_ref_cam = np.eye(4) if not self.needs_pose else np.asarray(odom, dtype=np.float64).copy()
+        else:
+            T_prev_cur = invert(self._prev_odom) @ odom
+            if self.needs_pose and self.config.camera_icp:
+                T_prev_cur, note = _camera_icp(self._prev, view, T_prev_cur, self.config)
+                if note:
+                    notes.append(note)
+            self._T_ref_cam = self._T_ref_cam @ T_prev_cur
+        self._prev, self._prev_odom = view, odom
+        return self._T_ref_cam, notes
+
+    def _verify(self, hyps: SequenceABC[Hypothesis], scene: VerificationScene) -> tuple[list[Hypothesis], list[str]]:
+        """Verification and global choice (§III-F), then the confidence floor and suppression."""
+        if not hyps:
+            return [], ["no cluster of consistent correspondences"]
+        cfg = self.config
+        verified, notes = verify_hypotheses(
+            hyps, dict(self.database.clouds), scene, config=cfg.recognition.verification, rng=self.rng
+        )
+        ok = [h for h in verified if h.verified and h.score >= cfg.min_confidence]
+        return _suppress(ok, self.database, cfg.nms_fraction), list(notes)
+
+    def _estimate(self, frame: Frame, accepted: SequenceABC[Hypothesis], notes: SequenceABC[str]) -> SceneEstimate:
+        T_world_cam = camera_pose_of(frame)
+        out = []
+        for h in accepted:
+            p_ref = transform_points(self._T_ref_cam, h.T_cam_obj[:3, 3][None])[0]
+            out.append(
+                ObjectEstimate(
+                    track_id=self._tracks.id_for(h.model, p_ref),
+                    model=h.model,
+                    confidence=float(np.clip(h.score, 0.0, 1.0)),
+                    T_world_obj=T_world_cam @ h.T_cam_obj,
+                    observers=(frame.observer,),
+                )
+            )
+        extra = [] if frame.T_odom_cam is not None or frame.T_world_cam is not None else [
+            "frame has no camera pose: poses are in the camera frame"
+        ]
+        return SceneEstimate(t=frame.t, objects=tuple(out), notes=tuple(dict.fromkeys([*notes, *extra])))
+
+    def step(self, frames: SequenceABC[Frame]) -> SceneEstimate:
+        """Recognise the objects in the frames of time t (see the module docstring)."""
+        fs = list(frames)
+        if not fs:
+            raise InputError("frames is empty; give at least one Frame", source="frames")
+        for i, f in enumerate(fs):
+            if not isinstance(f, Frame):
+                raise InputError(f"frames[{i}] must be a Frame; got {type(f).__name__}", source="frames")
+            if self.needs_pose:
+                _require_pose(f, self.name)
+        est = None
+        for f in fs:
+            est = self._step_frame(f)
+        if est is None:  # pragma: no cover - fs is not empty
+            raise InputError("no frame processed")
+        return est
+
+    def _step_frame(self, frame: Frame) -> SceneEstimate:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+
+class FeatIntRecognizer(_Base):
+    """The paper's method: correspondences accumulated over T views, verified on the current view.
+
+    Parameters
+    ----------
+    database : FeatIntDatabase
+        From :func:`build_database`.
+    config : FeatIntConfig, optional
+    rng : Generator, int or None
+        RANSAC and the global choice of verification (STYLE §8).
+
+    Raises
+    ------
+    InputError
+        From :meth:`step`, for a frame without a camera pose or without depth.
+    """
+
+    name = "featint"
+
+    def reset(self) -> None:
+        """Forget every view (all regions' memories, camera chain, tracks)."""
+        super().reset()
+        self.memories: dict[str, MemoryState] = {}
+
+    def _memory_config(self) -> MemoryConfig:
+        return self.config.memory
+
+    def _region(self, frame: Frame) -> str:
+        if not self.config.regions:
+            return "default"
+        return choose_region(self.config.regions, camera_pose_of(frame)[:3, 3])
+
+    def _step_frame(self, frame: Frame) -> SceneEstimate:
+        cfg = self.config
+        tm: dict[str, float] = {}
+        t0 = time.perf_counter()
+        view = _view(frame, cfg, self.rng)
+        self.view_index += 1
+        v = self.view_index
+        t0 = _lap(tm, "front end", t0)
+        T_ref_cam, notes = self._advance(frame, view)
+        t0 = _lap(tm, "camera pose", t0)
+        fresh = _match(view, self.database, cfg, v)
+        t0 = _lap(tm, "matching", t0)
+        region = self._region(frame)
+        state = self.memories.get(region) or memory_start(self._memory_config())
+        state = memory_add_view(state, v, T_ref_cam, fresh)  # §III-D
+        merged = memory_merge(state, T_ref_cam)  # Algorithm 1, eq. 5–7
+        self.n_correspondences.append(sum(len(c) for c in merged.values()))
+        t0 = _lap(tm, "merging correspondences", t0)
+        hyps = hypotheses_from_correspondences(  # §III-E
+            _largest_clusters(merged, cfg), self.database.clouds, view.scene, config=cfg.recognition, rng=self.rng
+        )
+        t0 = _lap(tm, "generation of object hypotheses", t0)
+        accepted, vnotes = self._verify(hyps, view.scene)  # §III-F, current view only
+        _lap(tm, "verification of object hypotheses", t0)
+        clusters = [(h.model, h.T_cam_obj, h.correspondences) for h in accepted if h.correspondences is not None]
+        state = memory_update_verified(state, v, T_ref_cam, clusters)  # §III-F
+        self.memories[region] = state
+        self.timings.append(tm)
+        return self._estimate(frame, accepted, [*notes, *view.notes, *vnotes])
+
+
+class SingleViewRecognizer(FeatIntRecognizer):
+    """Single-view baseline (the paper's [4]): the same pipeline with T = 1, nothing kept."""
+
+    name = "single_view"
+    needs_pose = False
+
+    def _memory_config(self) -> MemoryConfig:
+        return dataclasses.replace(self.config.memory, window=1, keep_verified=False)
+
+
+class HypothesisProjectionRecognizer(_Base):
+    """Hypothesis projection (the paper's [10]): single-view hypotheses of the last T views,
+    transferred and verified against the accumulated cloud of those views."""
+
+    name = "hypothesis_projection"
+
+    def reset(self) -> None:
+        """Forget the stored hypotheses and clouds."""
+        super().reset()
+        self._hyps: list[tuple[int, Hypothesis, Transform]] = []  # (view, hypothesis, T_ref_obj)
+        self._clouds: list[tuple[int, FloatArray, FloatArray, np.ndarray | None]] = []  # ref frame
+
+    def _step_frame(self, frame: Frame) -> SceneEstimate:
+        cfg = self.config
+        tm: dict[str, float] = {}
+        t0 = time.perf_counter()
+        view = _view(frame, cfg, self.rng)
+        self.view_index += 1
+        v = self.view_index
+        t0 = _lap(tm, "front end", t0)
+        T_ref_cam, notes = self._advance(frame, view)
+        t0 = _lap(tm, "camera pose", t0)
+        fresh = _match(view, self.database, cfg, v)
+        t0 = _lap(tm, "matching", t0)
+        new = hypotheses_from_correspondences(
+            _largest_clusters(fresh, cfg), self.database.clouds, view.scene, config=cfg.recognition, rng=self.rng
+        )
+        t0 = _lap(tm, "generation of object hypotheses", t0)
+        W = cfg.memory.window
+        self._hyps = [x for x in self._hyps if v - x[0] < W] + [(v, h, T_ref_cam @ h.T_cam_obj) for h in new]
+        p, attrs, _ = voxel_downsample(
+            view.points,
+            cfg.accumulated_voxel,
+            colors=view.normals if view.colors is None else np.hstack([view.normals, view.colors.astype(np.float64)]),
+        )
+        if attrs is None:  # pragma: no cover - voxel_downsample returns attributes when given them
+            raise InputError("internal: no attributes from voxel_downsample")
+        n_ref = attrs[:, :3] @ T_ref_cam[:3, :3].T
+        c = None if view.colors is None else attrs[:, 3:]
+        self._clouds = [x for x in self._clouds if v - x[0] < W] + [(v, transform_points(T_ref_cam, p), n_ref, c)]
+        T_cam_ref = invert(T_ref_cam)
+        pts = transform_points(T_cam_ref, np.concatenate([x[1] for x in self._clouds]))
+        nms = np.concatenate([x[2] for x in self._clouds]) @ T_cam_ref[:3, :3].T
+        nms /= np.maximum(np.linalg.norm(nms, axis=1, keepdims=True), 1e-12)
+        cols = None
+        if all(x[3] is not None for x in self._clouds):
+            cols = np.clip(np.round(np.concatenate([x[3] for x in self._clouds if x[3] is not None])), 0, 255).astype(np.uint8)
+        front = pts[:, 2] > 1e-3
+        scene = VerificationScene.from_points(
+            pts[front], nms[front], None if cols is None else cols[front], intrinsics=frame.intrinsics, config=cfg.recognition.verification
+        )
+        candidates = _dedup([dataclasses.replace(h, T_cam_obj=T_cam_ref @ T) for _, h, T in reversed(self._hyps)], self.database)
+        self.n_correspondences.append(len(candidates))
+        t0 = _lap(tm, "cloud integration", t0)
+        accepted, vnotes = self._verify(candidates, scene)  # against the accumulated cloud
+        _lap(tm, "verification of object hypotheses", t0)
+        self.timings.append(tm)
+        return self._estimate(frame, accepted, [*notes, *view.notes, *vnotes])
+
+
+def _suppress(hyps: SequenceABC[Hypothesis], db: FeatIntDatabase, fraction: float) -> list[Hypothesis]:
+    """Non-maximum suppression of verified hypotheses of one model at one place.
+
+    Two accepted instances of a model whose centroids are closer than ``fraction`` × the
+    model's radius (centroid to farthest point) would interpenetrate: only the one with the
+    higher verification score is kept.
+    """
+    out: list[Hypothesis] = []
+    for h in sorted(hyps, key=lambda h: -h.score):
+        m = db.clouds[h.model]
+        c = m.centroid
+        r = float(np.max(np.linalg.norm(m.points - c, axis=1))) if len(m) else 0.0
+        ch = h.T_cam_obj[:3, :3] @ c + h.T_cam_obj[:3, 3]
+        if any(
+            k.model == h.model and np.linalg.norm(k.T_cam_obj[:3, :3] @ c + k.T_cam_obj[:3, 3] - ch) < fraction * r
+            for k in out
+        ):
+            continue
+        out.append(h)
+    return out
+
+
+def _dedup(hyps: SequenceABC[Hypothesis], db: FeatIntDatabase, distance: float = 0.02, angle_deg: float = 10.0) -> list[Hypothesis]:
+    """Hypotheses of one model at the same pose (2 cm, 10°, V4R) kept once, the newest first."""
+    out: list[Hypothesis] = []
+    for h in hyps:
+        c = db.clouds[h.model].centroid
+        ch = h.T_cam_obj[:3, :3] @ c + h.T_cam_obj[:3, 3]
+        dup = False
+        for k in out:
+            if k.model != h.model:
+                continue
+            ck = k.T_cam_obj[:3, :3] @ c + k.T_cam_obj[:3, 3]
+            if np.linalg.norm(ck - ch) < distance and np.degrees(rotation_error(k.T_cam_obj, h.T_cam_obj)) < angle_deg:
+                dup = True
+                break
+        if not dup:
+            out.append(h)
+    return out
+
+
+def make_recognizer(
+    name: str, database: FeatIntDatabase, *, config: FeatIntConfig | None = None, rng: Any = None
+) -> FeatIntRecognizer | HypothesisProjectionRecognizer:
+    """One of :data:`PIPELINE_NAMES` by name."""
+    classes: dict[str, Any] = {
+        "featint": FeatIntRecognizer,
+        "single_view": SingleViewRecognizer,
+        "hypothesis_projection": HypothesisProjectionRecognizer,
+    }
+    if name not in classes:
+        raise InputError(f"unknown pipeline {name!r}; choose one of {list(PIPELINE_NAMES)}", source="name")
+    rec: FeatIntRecognizer | HypothesisProjectionRecognizer = classes[name](database, config=config, rng=rng)
+    return rec

@@ -1,0 +1,131 @@
+"""Featint evaluation (§IV-A): scoring, V4R recognition rate from .anno files, the quick bench."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mvrec.data.frame import FrameGroundTruth, ObjectGroundTruth
+from mvrec.data.v4r import AnnoEntry, write_anno
+from mvrec.eval.featint import recognition_rate_v4r, score_frame, summarise
+from mvrec.geometry import transform_from_rotvec
+
+
+def _T(x, y=0.0, z=1.0, rot=(0.0, 0.0, 0.0)):
+    return transform_from_rotvec(rot, [x, y, z])
+
+
+def _gt(*objs):
+    return FrameGroundTruth(
+        objects=tuple(
+            ObjectGroundTruth(instance_id=i + 1, model=m, T_cam_obj=T, visible_fraction=v, in_database=db)
+            for i, (m, T, v, db) in enumerate(objs)
+        )
+    )
+
+
+C = {"box": np.zeros(3), "can": np.array([0.0, 0.0, 0.05])}
+
+
+def test_tp_within_3cm_same_model_only():
+    gt = _gt(("box", _T(0.0), 1.0, True), ("can", _T(0.3), 1.0, True))
+    s = score_frame([("box", _T(0.02)), ("can", _T(0.0)), ("box", _T(0.021))], gt, C)
+    # box at 2 cm: TP; the second box on the same object: FP; can at the box's place: FP; can missed
+    assert (s.tp, s.fp, s.fn) == (1, 2, 1)
+    assert s.trans_err_mm == pytest.approx((20.0,))
+    s2 = score_frame([("box", _T(0.031))], gt, C)
+    assert (s2.tp, s2.fp, s2.fn) == (0, 1, 2)
+
+
+def test_heavily_occluded_objects_do_not_count():
+    gt = _gt(("box", _T(0.0), 0.04, True), ("can", _T(0.3), 0.05, True))
+    s = score_frame([("box", _T(0.0))], gt, C)
+    assert (s.tp, s.fp, s.fn) == (0, 0, 1)  # box: neither; can (exactly 5 % visible) missed
+    assert s.precision is None and s.recall == 0.0
+
+
+def test_distractor_detection_is_fp_and_rotation_error():
+    gt = _gt(("box", _T(0.0), 1.0, True), ("distractor_can", _T(0.2), 1.0, False))
+    s = score_frame([("box", _T(0.0, rot=(0.0, 0.0, np.radians(10))))], gt, C)
+    assert s.rot_err_deg == pytest.approx((10.0,))
+    assert (s.tp, s.fp, s.fn) == (1, 0, 0)
+
+
+def test_summary_averages_intermediate_results():
+    gt = _gt(("box", _T(0.0), 1.0, True), ("can", _T(0.3), 1.0, True))
+    a = score_frame([("box", _T(0.0))], gt, C)  # P 1, R 0.5
+    b = score_frame([("box", _T(0.0)), ("can", _T(0.3)), ("can", _T(0.6))], gt, C)  # P 2/3, R 1
+    c = score_frame([], gt, C)  # no precision, R 0
+    s = summarise([a, b, c])
+    assert s["precision"] == pytest.approx((1 + 2 / 3) / 2)
+    assert s["recall"] == pytest.approx(0.5)
+    P, R = s["precision"], s["recall"]
+    assert s["f_score"] == pytest.approx(2 * P * R / (P + R))
+    assert s["tp"] == 3 and s["fp"] == 1 and s["fn"] == 3
+    assert summarise([])["rot_err_deg_mean"] is None
+
+
+def test_v4r_recognition_rate_from_anno(tmp_path: Path):
+    gt, res = tmp_path / "gt", tmp_path / "res"
+    (gt / "s0").mkdir(parents=True)
+    (res / "s0").mkdir(parents=True)
+    write_anno(gt / "s0" / "v0.anno", [AnnoEntry(name="box", value=0.9, T_cam_obj=_T(0.0)),
+                                       AnnoEntry(name="can", value=0.02, T_cam_obj=_T(0.3))])
+    # box 4 cm off (V4R TP: ≤ 5 cm), can (98 % occluded) found 10 cm off: only an FP
+    write_anno(res / "s0" / "v0.anno", [AnnoEntry(name="box", value=0.5, T_cam_obj=_T(0.04)),
+                                        AnnoEntry(name="can", value=0.5, T_cam_obj=_T(0.4))])
+    write_anno(gt / "s0" / "v1.anno", [AnnoEntry(name="box", value=0.9, T_cam_obj=_T(0.0))])
+    # rotated 40° about x: the z axis turns 40° > 30° → FN + FP
+    write_anno(res / "s0" / "v1.anno", [AnnoEntry(name="box", value=0.5, T_cam_obj=_T(0.0, rot=(np.radians(40), 0, 0)))])
+    r = recognition_rate_v4r(res, gt, C)
+    assert (r["tp"], r["fp"], r["fn"], r["views"]) == (1, 2, 1, 2)
+    assert r["precision"] == pytest.approx(1 / 3)
+    assert r["recall"] == pytest.approx(0.5)
+    (res / "s0" / "v1.anno").unlink()
+    from mvrec.errors import InputError
+
+    with pytest.raises(InputError, match="no result file"):
+        recognition_rate_v4r(res, gt, C)
+
+
+def test_quick_bench_writes_every_key_and_the_plots(tmp_path: Path):
+    from mvrec.eval.featint import PIPELINES, bench_featint
+
+    out = tmp_path / "featint.json"
+    calls = []
+    report = bench_featint(quick=True, seed=0, models_dir=None, json_path=str(out), progress=lambda i, n: calls.append((i, n)))
+    assert calls[-1] == (2, 2)
+    data = json.loads(out.read_text())
+    keys = {"precision", "recall", "f_score", "rot_err_deg_mean", "trans_err_mm_mean"}
+    for p in PIPELINES:
+        for s in ("static", "dynamic"):
+            assert set(data[p][s]) == keys
+            for k in ("precision", "recall", "f_score"):
+                v = data[p][s][k]
+                assert v is None or 0.0 <= v <= 1.0
+    ms = data["featint"]["ms_per_frame_by_views"]
+    assert list(ms) == [str(k) for k in range(1, 11)]
+    assert all(ms[str(k)] > 0 for k in range(1, 4)) and ms["4"] is None  # quick runs have 3 views
+    assert data["featint"]["static"]["recall"] is not None
+    for p in PIPELINES:
+        for s in ("static", "dynamic"):
+            r = data["v4r_recognition_rate"][p][s]
+            assert r["views"] == 3 and r["tp"] + r["fn"] > 0
+    for png in report["plots"]:
+        assert Path(png).is_file() and Path(png).parent == tmp_path
+    assert (tmp_path / "featint_anno" / "ground_truth").is_dir()
+
+
+def test_bench_rejects_bad_seed_and_models_folder(tmp_path: Path):
+    from mvrec.errors import InputError
+    from mvrec.eval.featint import bench_featint
+
+    with pytest.raises(InputError, match="seed"):
+        bench_featint(quick=True, seed=-1, models_dir=None, json_path=str(tmp_path / "x.json"))
+    (tmp_path / "models").mkdir()
+    (tmp_path / "models" / "readme.txt").write_text("no models here")
+    with pytest.raises(InputError):
+        bench_featint(quick=True, seed=0, models_dir=str(tmp_path / "models"), json_path=str(tmp_path / "x.json"))

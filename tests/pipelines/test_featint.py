@@ -1,0 +1,134 @@
+"""The featint pipelines (temporal-integration paper §III): multi-view beats single view, bad input."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from mvrec.data import Recognizer
+from mvrec.errors import ConfigError, InputError
+from mvrec.eval.featint import _centroid, _detections, score_frame, summarise
+from mvrec.fusion.correspondence_memory import SemanticRegion
+from mvrec.pipelines.featint import (
+    FeatIntConfig,
+    HypothesisProjectionRecognizer,
+    build_database,
+    camera_pose_of,
+    make_recognizer,
+)
+from mvrec.sim.featint_scenes import featint_models, featint_tabletop_run
+
+
+@pytest.fixture(scope="module")
+def models():
+    return list(featint_models(0))[:4]
+
+
+@pytest.fixture(scope="module")
+def database(models, tmp_path_factory):
+    return build_database(models, quick=True, cache_dir=str(tmp_path_factory.mktemp("featint_cache")))
+
+
+@pytest.fixture(scope="module")
+def sequence(models):
+    return featint_tabletop_run(models, frames=3, seed=1, dynamic=False, width=320, height=240).simulate()
+
+
+def _run(rec, seq, models):
+    C = {m.name: _centroid(m) for m in models}
+    out = []
+    for (_, frames), gt in zip(seq.steps(), seq.ground_truth, strict=True):
+        est = rec.step(frames)
+        out.append(score_frame([(m, T) for m, T, _ in _detections(est, camera_pose_of(frames[0]))], gt, C))
+    return summarise(out)
+
+
+def test_multi_view_beats_single_view_on_a_static_table(database, sequence, models):
+    single = _run(make_recognizer("single_view", database, rng=0), sequence, models)
+    featint = make_recognizer("featint", database, rng=0)
+    assert isinstance(featint, Recognizer)
+    multi = _run(featint, sequence, models)
+    assert multi["recall"] > single["recall"]
+    assert multi["tp"] > single["tp"]
+    assert multi["precision"] >= 0.9
+    # the memory holds the correspondences of all three views and grows
+    assert featint.n_correspondences[-1] > featint.n_correspondences[0]
+    # reset forgets: the same run again gives the same figures
+    featint.reset()
+    again = _run(featint, sequence, models)
+    assert {k: again[k] for k in ("tp", "fp", "fn")} == {k: multi[k] for k in ("tp", "fp", "fn")}
+    assert again["trans_err_mm_mean"] == pytest.approx(multi["trans_err_mm_mean"], rel=1e-6)
+
+
+def test_estimates_carry_world_poses(database, sequence):
+    rec = make_recognizer("featint", database, rng=0)
+    (_, frames), gt = next(iter(sequence.steps())), sequence.ground_truth[0]
+    est = rec.step(frames)
+    assert est.objects
+    for o in est.objects:
+        g = [x for x in gt.objects if x.model == o.model]
+        assert g, f"{o.model} is not on the table"
+        # T_world_obj through the frame's odometry pose; the truth in the true world frame
+        T_cam = np.linalg.inv(camera_pose_of(frames[0])) @ o.T_world_obj
+        assert min(np.linalg.norm(T_cam[:3, 3] - x.T_cam_obj[:3, 3]) for x in g) < 0.03
+        assert 0.0 <= o.confidence <= 1.0
+
+
+def test_hypothesis_projection_runs_and_single_view_needs_no_pose(database, sequence):
+    rec = make_recognizer("hypothesis_projection", database, rng=0)
+    assert isinstance(rec, HypothesisProjectionRecognizer)
+    for _, frames in list(sequence.steps())[:2]:
+        est = rec.step(frames)
+    assert est.objects
+    assert rec.n_correspondences[-1] >= rec.n_correspondences[0]  # hypotheses of both views
+    f = dataclasses.replace(sequence.frames[0], T_odom_cam=None, T_world_cam=None)
+    est = make_recognizer("single_view", database, rng=0).step([f])
+    assert any("no camera pose" in n for n in est.notes)
+
+
+@pytest.mark.parametrize("name", ["featint", "hypothesis_projection"])
+def test_frame_without_pose_is_an_input_error(database, sequence, name):
+    f = dataclasses.replace(sequence.frames[0], T_odom_cam=None, T_world_cam=None)
+    with pytest.raises(InputError, match="camera pose"):
+        make_recognizer(name, database).step([f])
+
+
+def test_bad_input(database, sequence):
+    with pytest.raises(InputError, match="unknown pipeline"):
+        make_recognizer("multi", database)
+    with pytest.raises(InputError, match="FeatIntDatabase"):
+        make_recognizer("featint", object())  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="empty"):
+        make_recognizer("featint", database).step([])
+    no_depth = dataclasses.replace(sequence.frames[0], depth=None)
+    with pytest.raises(InputError, match="depth"):
+        make_recognizer("featint", database).step([no_depth])
+    no_keypoints = dataclasses.replace(database, features={}, clouds={})
+    with pytest.raises(InputError, match="no model with keypoints"):
+        make_recognizer("featint", no_keypoints)
+    empty = dataclasses.replace(sequence.frames[0], depth=np.zeros_like(sequence.frames[0].depth))
+    with pytest.raises(InputError, match="no valid depth"):
+        make_recognizer("single_view", database).step([empty])
+    with pytest.raises(ConfigError, match="min_confidence"):
+        FeatIntConfig(min_confidence=1.5)
+    r = SemanticRegion(name="table", centre=(0.0, 0.0, 0.8))
+    with pytest.raises(ConfigError, match="unique"):
+        FeatIntConfig(regions=(r, r))
+
+
+def test_one_memory_per_region(database, sequence):
+    far = SemanticRegion(name="kitchenette", centre=(50.0, 0.0, 0.8))
+    near = SemanticRegion(name="table", centre=(0.0, 0.0, 0.8))
+    rec = make_recognizer("featint", database, config=FeatIntConfig(regions=(far, near)), rng=0)
+    for _, frames in list(sequence.steps())[:2]:
+        rec.step(frames)
+    assert set(rec.memories) == {"table"}
+    assert len(rec.memories["table"].views) == 2
+
+
+def test_config_round_trips_through_json():
+    cfg = FeatIntConfig(regions=(SemanticRegion(name="table", centre=(1.0, 2.0, 0.8)),), min_confidence=0.6)
+    back = FeatIntConfig.from_json(cfg.to_json())
+    assert back == cfg

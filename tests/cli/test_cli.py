@@ -25,7 +25,7 @@ def test_help_lists_the_commands(capsys):
         main(["--help"])
     assert exc.value.code == 0
     out = capsys.readouterr().out
-    for cmd in ("simulate", "show", "demo", "bench"):
+    for cmd in ("simulate", "show", "demo", "bench", "recognize"):
         assert cmd in out
 
 
@@ -39,6 +39,10 @@ def test_help_lists_the_commands(capsys):
         ),
         (["show", "/nonexistent/folder"], "/nonexistent/folder"),
         (["bench", "sim"], "--json"),
+        (["bench", "featint", "--models", "/nonexistent/models", "--json", "x.json"], "/nonexistent/models"),
+        (["recognize", "--models", "/nonexistent/models", "--scene", "s.pcd"], "/nonexistent/models"),
+        (["recognize", "--models", ".", "--scene", "/nonexistent/scene.pcd"], "/nonexistent/scene.pcd"),
+        (["recognize", "--models", ".", "--scene", "README.md", "--units", "km"], "invalid choice: 'km'"),
     ],
 )
 def test_bad_input_exits_2_without_traceback(args, message):
@@ -93,3 +97,32 @@ def test_same_seed_same_files(tmp_path):
     assert (other / "test" / "000001" / "scene_gt.json").read_bytes() != (
         outs[0] / "test" / "000001" / "scene_gt.json"
     ).read_bytes()
+
+
+@pytest.mark.data
+def test_recognize_finds_the_milk_carton(tmp_path, data_dir):
+    # The user's command end to end on the real Kinect scene: one detection, JSON and .anno written.
+    import shutil
+
+    src = data_dir / "pcl_milk_recognition"
+    models = tmp_path / "models"
+    models.mkdir()
+    shutil.copy(src / "milk_model.pcd", models / "milk.pcd")
+    out = tmp_path / "out" / "milk.json"
+    r = _run(
+        "recognize",
+        "--models",
+        str(models),
+        "--scene",
+        str(src / "milk_cartoon_all_small_clorox.pcd"),
+        "--json",
+        str(out),
+    )
+    assert r.returncode == 0, r.stderr
+    detections = json.loads(out.read_text())["detections"]
+    assert [d["model"] for d in detections] == ["milk"]
+    pose = detections[0]["pose"]
+    assert len(pose) == 4 and all(len(row) == 4 for row in pose)
+    assert 0.0 < detections[0]["confidence"] <= 1.0
+    assert out.with_suffix(".anno").read_text().startswith("milk")
+    assert "milk  confidence" in r.stdout

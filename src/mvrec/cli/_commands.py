@@ -88,15 +88,46 @@ def register(sub: Any) -> None:
         "odometry HMM viewpoint recognition: 20 objects × 8 views, single view vs HMM (paper §III)",
         _bench_odometry,
     )
+    b = _add_bench(
+        bench,
+        "featint",
+        "multi-view RGB-D recognition by accumulated correspondences vs single view (paper §IV)",
+        _bench_featint,
+    )
+    b.add_argument("--models", help="folder of model meshes (PLY/OBJ) replacing the simulated object set")
+    _add_bench(
+        bench,
+        "ignorance",
+        "Dempster–Shafer scene understanding with ignorance: 4 variants, easy/hard offices (paper §5)",
+        _bench_ignorance,
+    )
+
+    p = sub.add_parser("recognize", help="find known objects (model folder) in one scene cloud (PCD/PLY)")
+    p.add_argument("--models", required=True, help="folder of model meshes or clouds (.ply, .obj, .pcd)")
+    p.add_argument("--scene", required=True, help="scene point cloud (.pcd or .ply)")
+    p.add_argument(
+        "--units", choices=("m", "mm"), default="m", help="units of the model and scene files (default m)"
+    )
+    p.add_argument(
+        "--viewpoint",
+        nargs=3,
+        type=float,
+        metavar=("X", "Y", "Z"),
+        help="sensor position in the scene's frame (scene units), towards which scene normals are "
+        "turned; default: the PCD file's VIEWPOINT, else the origin (wrong for registered laser scans)",
+    )
+    p.add_argument("--json", help="write the detections as JSON here (a V4R .anno file goes beside it)")
+    p.set_defaults(handler=_recognize)
 
 
-def _add_bench(bench: Any, name: str, help_text: str, handler: Callable[[argparse.Namespace], int]) -> None:
-    """One ``mvrec bench NAME [--quick] [--seed S] --json FILE`` subcommand."""
+def _add_bench(bench: Any, name: str, help_text: str, handler: Callable[[argparse.Namespace], int]) -> Any:
+    """One ``mvrec bench NAME [--quick] [--seed S] --json FILE`` subcommand; returns its parser."""
     b = bench.add_parser(name, help=help_text)
     b.add_argument("--quick", action="store_true", help="a small, fast run (what the tests use)")
     b.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     b.add_argument("--json", required=True, help="where to write the figures; plots go beside it")
     b.set_defaults(handler=handler)
+    return b
 
 
 def _simulate(args: argparse.Namespace) -> int:
@@ -159,4 +190,67 @@ def _bench_odometry(args: argparse.Namespace) -> int:
     _write_json(args.json, figures)
     print(json.dumps({k: figures[k] for k in ("full_circle", "multi", "ms_per_frame_median")}, indent=2))
     print(f"wrote {args.json} and {', '.join(figures['plots'])}")
+    return 0
+
+
+def _bench_featint(args: argparse.Namespace) -> int:
+    from mvrec.eval.featint import bench_featint
+
+    if args.models is not None and not Path(args.models).is_dir():
+        raise InputError(f"--models {args.models} is not a folder; give a folder of PLY/OBJ meshes")
+    figures = bench_featint(
+        quick=args.quick,
+        seed=args.seed,
+        models_dir=args.models,
+        json_path=args.json,
+        progress=_progress("bench featint"),
+    )
+    print(json.dumps(figures, indent=2))
+    print(f"wrote {args.json}")
+    return 0
+
+
+def _bench_ignorance(args: argparse.Namespace) -> int:
+    from mvrec.eval.ignorance import bench_ignorance
+
+    figures = bench_ignorance(
+        quick=args.quick, seed=args.seed, json_path=args.json, progress=_progress("bench ignorance")
+    )
+    print(json.dumps(figures, indent=2))
+    print(f"wrote {args.json}")
+    return 0
+
+
+def _recognize(args: argparse.Namespace) -> int:
+    from mvrec.eval.recognize import run_recognize
+
+    for flag, path, kind in (("--models", args.models, "folder"), ("--scene", args.scene, "file")):
+        p = Path(path)
+        if not p.exists() or (kind == "folder") != p.is_dir():
+            raise InputError(f"{flag} {path} is not an existing {kind}")
+    anno = None if args.json is None else str(Path(args.json).with_suffix(".anno"))
+    if args.json is not None:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+    viewpoint = None
+    if args.viewpoint is not None:
+        viewpoint = tuple(v / 1000.0 if args.units == "mm" else v for v in args.viewpoint)
+    result = run_recognize(
+        args.models,
+        args.scene,
+        units=args.units,
+        json_out=args.json,
+        anno_out=anno,
+        progress=_progress("recognize"),
+        viewpoint=viewpoint,
+    )
+    for note in result.get("notes", ()):
+        print(f"note: {note}")
+    detections = result["detections"]
+    if not detections:
+        print("no known object found")
+    for d in detections:
+        pose = "\n    ".join(" ".join(f"{v: .4f}" for v in row) for row in d["pose"])
+        print(f"{d['model']}  confidence {d['confidence']:.3f}\n    {pose}")
+    if args.json is not None:
+        print(f"wrote {args.json} and {anno}")
     return 0

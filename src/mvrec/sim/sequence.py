@@ -34,7 +34,9 @@ from mvrec.data import (
 from mvrec.errors import InputError
 from mvrec.geometry import CameraIntrinsics, invert
 from mvrec.sim.cooperative import scenario_cooperative
+from mvrec.sim.featint_scenes import scenario_tabletop_dynamic, scenario_tabletop_static
 from mvrec.sim.odometry_runs import scenario_floor_circle, scenario_floor_multi
+from mvrec.sim.office import scenario_office_easy, scenario_office_hard
 from mvrec.sim.render import Renderer, RenderInstance, RenderResult
 from mvrec.sim.scene import Lighting, Placement, World, compose_floor, compose_tabletop, move_object
 from mvrec.sim.sensor import SensorModel, apply_sensor
@@ -554,6 +556,10 @@ SCENARIOS: Mapping[str, ScenarioBuilder] = MappingProxyType(
         "cooperative": scenario_cooperative,
         "floor_circle": scenario_floor_circle,
         "floor_multi": scenario_floor_multi,
+        "tabletop_static": scenario_tabletop_static,
+        "tabletop_dynamic": scenario_tabletop_dynamic,
+        "office_easy": scenario_office_easy,
+        "office_hard": scenario_office_hard,
     }
 )
 
@@ -573,7 +579,7 @@ def run_simulate(
     Parameters
     ----------
     scenario : str
-        A key of :data:`SCENARIOS` ("tabletop" or "floor").
+        A key of :data:`SCENARIOS` (``mvrec simulate --help`` lists them).
     frames : int
         Frames per observer (≥ 1).
     seed : int

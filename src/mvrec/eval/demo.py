@@ -36,7 +36,11 @@ def show_folder(folder: str | Path, *, out: str | Path | None = None, max_frames
 
 
 def run_demo(out: str | Path = "out/demo", *, seed: int = 0, progress: ProgressFn | None = None) -> str:
-    """Simulate a short tabletop sequence, write it and its contact sheet to ``out``.
+    """The main job: simulate, then run every pipeline against its single-view baseline.
+
+    Writes to ``out``: a short tabletop sequence (BOP layout) and its contact sheet, then the
+    comparisons of the cooperative belief nets, the odometry HMM, the correspondence
+    accumulation (featint) and the Dempster–Shafer scene understanding, each with its plot.
 
     Returns
     -------
@@ -59,4 +63,13 @@ def run_demo(out: str | Path = "out/demo", *, seed: int = 0, progress: ProgressF
     from mvrec.eval.odometry import run_odometry_demo
 
     odometry = run_odometry_demo(out, seed=seed, progress=progress)
-    return f"simulated tabletop sequence: {sim_dir}\ncontact sheet: {sheet}\n{cooperative}\n{odometry}"
+    from mvrec.eval.featint import run_featint_demo
+
+    featint = run_featint_demo(out, seed=seed, progress=progress)
+    from mvrec.eval.ignorance import run_ignorance_demo
+
+    ignorance = run_ignorance_demo(out, seed=seed, progress=progress)
+    return (
+        f"simulated tabletop sequence: {sim_dir}\ncontact sheet: {sheet}\n"
+        f"{cooperative}\n{odometry}\n{featint}\n{ignorance}"
+    )

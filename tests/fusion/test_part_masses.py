@@ -21,11 +21,13 @@ from mvrec.fusion.part_masses import (
     accumulate_part,
     accumulate_parts,
     area_admissible,
+    null_part_mass,
     part_q,
     part_s,
     part_visibility,
     present_part_mass,
     segment_q_s,
+    segment_q_sum,
     u_area,
     u_dist,
 )
@@ -152,14 +154,51 @@ def _seat(**kw: float) -> PresentPart:
     return PresentPart(part="seat", segment=3, **args)  # type: ignore[arg-type]
 
 
+PAPER = PartMassConfig(null_q=0.0)  # eq. 13 without the null hypothesis among the candidates
+
+
 def test_present_part_mass_by_hand() -> None:
     # u_area 0.8, u_dist 0.75 → m(h_u) = 0.4; m(h) = 0.8·0.6/1.0; m(h_n) = 0.2·0.6/1.0
-    assert present_part_mass(_seat()).as_tuple() == pytest.approx((0.48, 0.12, 0.4))
+    assert present_part_mass(_seat(), PAPER).as_tuple() == pytest.approx((0.48, 0.12, 0.4))
     # far and too large: all ignorance
     assert present_part_mass(_seat(area_m2=0.6)).is_vacuous
     assert present_part_mass(_seat(distance_m=4.5)).is_vacuous
     # no evidence at all
     assert present_part_mass(_seat(q=0.0, s=0.0)).is_vacuous
+
+
+def test_null_hypothesis_in_eq_13_by_hand() -> None:
+    # q = 0.8, s = 0.2 → Σq = 0.64 / 0.6; with q_0 = 0.5: s' = 0.8 (Σq + 0.5 − 0.8) / (Σq + 0.5)
+    total = 0.64 / 0.6
+    assert segment_q_sum(0.8, 0.2) == pytest.approx(total)
+    assert segment_q_sum(0.7, 0.0) == pytest.approx(0.7)  # the only candidate
+    s_new = 0.8 * (total + 0.5 - 0.8) / (total + 0.5)
+    cfg = PartMassConfig(null_q=0.5)
+    m = present_part_mass(_seat(), cfg)
+    assert m.as_tuple() == pytest.approx((0.8 * 0.6 / (0.8 + s_new), s_new * 0.6 / (0.8 + s_new), 0.4))
+    # The null's own mass: q_0 = 0.5, s_0 = 0.5 Σq / (Σq + 0.5); ignorance 1 − u_dist = 0.25 only.
+    s0 = 0.5 * total / (total + 0.5)
+    assert null_part_mass(_seat(), cfg).as_tuple() == pytest.approx(
+        (0.5 * 0.75 / (0.5 + s0), s0 * 0.75 / (0.5 + s0), 0.25)
+    )
+    # A lone lookalike (s = 0) is no longer pure belief once the null competes.
+    lone = _seat(q=1.0, s=0.0, area_m2=0.25)
+    assert present_part_mass(lone, PAPER).not_h == 0.0
+    assert present_part_mass(lone, cfg).not_h > 0.0
+    # null_q = 0: the paper's eq. 13, and no null mass.
+    assert null_part_mass(_seat(), PAPER).is_vacuous
+    # Unaware of precision: neither the part nor the null has ignorance.
+    assert null_part_mass(_seat(), PartMassConfig(variant="none", null_q=0.5)).ignorance == pytest.approx(0.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(0.01, 1.0), st.floats(0.0, 1.0), st.floats(0.0, 1.0), st.floats(0.0, 5.0))
+def test_found_parts_beat_the_null_alternative_in_their_own_mass(q, frac, q0, dist) -> None:
+    # §4.1's normalisation m(h) ≥ m(h_n) survives the null among the candidates.
+    part = _seat(q=q, s=q * frac, distance_m=dist)
+    m = present_part_mass(part, PartMassConfig(null_q=q0))
+    assert m.h >= m.not_h - 1e-12
+    assert m.h + m.not_h + m.ignorance == pytest.approx(1.0)
 
 
 @settings(max_examples=60, deadline=None)
@@ -184,15 +223,21 @@ def test_variants_drop_what_the_paper_says() -> None:
         cfg = PartMassConfig(variant=variant)
         present, absent = present_part_mass(seat, cfg), absent_part_mass(1.0, cfg)
         hidden = absent_part_mass(0.2, cfg)
+        cfg_paper = PartMassConfig(variant=variant, null_q=0.0)
         if variant in ("present", "full"):
-            assert present.as_tuple() == pytest.approx((0.48, 0.12, 0.4))
+            assert present_part_mass(seat, cfg_paper).as_tuple() == pytest.approx((0.48, 0.12, 0.4))
+            assert present.ignorance == pytest.approx(0.4)
         else:  # unaware of precision: q and s only
-            assert present.as_tuple() == pytest.approx((0.8, 0.2, 0.0))
+            assert present_part_mass(seat, cfg_paper).as_tuple() == pytest.approx((0.8, 0.2, 0.0))
+            assert present.ignorance == pytest.approx(0.0, abs=1e-12)
         if variant in ("absent", "full"):
             assert absent.as_tuple() == pytest.approx((0.0, 1.0, 0.0))
             assert hidden.is_vacuous
-        else:  # unaware of occlusion: the same disbelief whatever the visibility
-            assert absent.as_tuple() == hidden.as_tuple() == pytest.approx((0.0, 0.5, 0.5))
+        else:  # unaware of occlusion: a missing part is no evidence source (§5: no absent-part DST)
+            assert absent.is_vacuous and hidden.is_vacuous
+            fixed = PartMassConfig(variant=variant, unaware_absent_disbelief=0.5)  # the other reading
+            assert absent_part_mass(1.0, fixed).as_tuple() == absent_part_mass(0.2, fixed).as_tuple()
+            assert absent_part_mass(1.0, fixed).as_tuple() == pytest.approx((0.0, 0.5, 0.5))
     with pytest.raises(ConfigError, match="variant must be one of"):
         PartMassConfig(variant="partial")  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match="must lie in"):
@@ -218,7 +263,7 @@ def test_occluded_then_seen_present_gains_belief() -> None:
     occluded = absent_part_mass(0.3)  # vacuous
     track = accumulate_part(PartTrack(), occluded, present=False, observer="a", config=cfg)
     assert track.mass.is_vacuous and not track.found
-    seen = present_part_mass(_seat())  # (0.48, 0.12, 0.4)
+    seen = present_part_mass(_seat(), PAPER)  # (0.48, 0.12, 0.4)
     track = accumulate_part(track, seen, present=True, observer="b", config=cfg)
     assert track.mass.as_tuple() == pytest.approx((0.9 * 0.48, 0.9 * 0.12, 1 - 0.9 * 0.6))
     assert track.found and track.views == 2 and track.present_views == 1 and track.observers == ("a", "b")

@@ -7,6 +7,8 @@ import time
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mvrec.errors import ConfigError, InputError
 from mvrec.fusion.dempster_shafer import BinaryCombination, BinaryMass, combine_binary, combine_binary_many
@@ -77,7 +79,7 @@ def test_metric_stage_total_conflict_rejects() -> None:
 
 
 def test_from_evidence_uses_the_part_masses() -> None:
-    cfg = PartMassConfig(variant="full")
+    cfg = PartMassConfig(variant="full", null_q=0.0)  # the paper's eq. 13 (no null candidate)
     seat = PresentPart(part="seat", segment=4, q=0.8, s=0.2, area_m2=0.2, model_area_m2=0.25, distance_m=1.0)
     h = ObjectHypothesis.from_evidence("chair", [seat], [AbsentPart(part="back", visibility=0.9)], config=cfg)
     assert h.segments == frozenset({4})
@@ -292,6 +294,44 @@ def test_empty_scene_and_nothing_worth_choosing() -> None:
     assert margin.chosen == () and margin.assignment == (-1, -1) and margin.fitness == 0.0
     with pytest.raises(InputError, match="too large"):
         search_brute_force(_random_scene(np.random.default_rng(0), 20, 10, 0), max_hypotheses=18)
+
+
+def test_the_fitness_criterion_and_the_null_hypothesis_rival() -> None:
+    # Module docstring: adding (c, d) to a theory (a, b) raises m(h) exactly when c (1 − b) > a d.
+    base = [_hyp("table", (0,), (0.5, 0.0, True))]
+    a = scene_mass([metric_mass(base[0])]).h
+    for c, d in ((0.05, 0.9), (0.02, 0.5), (0.3, 0.1)):
+        cup = _hyp("cup", (1,), (c, d, True))
+        both = theory_mass(prepare_scene([*base, cup]), [0, 1]).mass.h
+        assert (both > a) == (0.1 * c * (1 - 0) > a * 0.1 * d)
+    # A null hypothesis (model "unknown") on the cup's segment: the stronger of the two wins it.
+    for cup_h, chosen in ((0.2, (0, 2)), (0.6, (0, 1))):
+        hyps = [*base, _hyp("cup", (1,), (cup_h, 0.05, True)), _hyp("unknown", (1,), (0.4, 0.3, True))]
+        best = search_brute_force(prepare_scene(hyps))
+        assert best.chosen == chosen
+        assert search_ga(prepare_scene(hyps), rng=0).chosen == chosen
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.floats(0.05, 1.0), st.floats(0.0, 1.0), st.floats(0.0, 1.0), st.floats(0.0, 1.0), st.floats(0.1, 3.0)
+)
+def test_absent_part_awareness_only_adds_evidence_against(q, frac, v1, v2, area) -> None:
+    # §5: the system aware of occlusions has fewer false positives than the unaware one.  With
+    # the unaware systems' missing parts vacuous, eq. 19 can only lower the object's belief.
+    seat = PresentPart(
+        part="seat", segment=1, q=q, s=q * frac, area_m2=area, model_area_m2=1.0, distance_m=1.5
+    )
+    absent = [AbsentPart(part="back", visibility=v1), AbsentPart(part="legs", visibility=v2)]
+    for unaware, aware in (("none", "absent"), ("present", "full")):
+        m = {
+            v: metric_mass(
+                ObjectHypothesis.from_evidence("chair", [seat], absent, config=PartMassConfig(variant=v))
+            )
+            for v in (unaware, aware)
+        }
+        assert m[aware].h <= m[unaware].h + 1e-12
+        assert m[aware].not_h >= m[unaware].not_h - 1e-12
 
 
 def test_across_views_an_occluded_part_changes_the_object_belief() -> None:

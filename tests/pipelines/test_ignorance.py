@@ -135,6 +135,77 @@ def test_a_part_occluded_in_view_one_and_seen_in_view_two_changes_the_belief(kno
     assert b2 == pytest.approx(b1)
 
 
+CLOCK_POSE = yaw_transform(0.0, (0.0, 0.0, 0.5))
+
+
+def _clock(seg: int, *, area_ratio: float = 1.0, d: float = 3.0) -> ViewHypothesis:
+    body = PresentPart(
+        part="body", segment=seg, q=1.0, s=0.0, area_m2=0.02 * area_ratio, model_area_m2=0.02, distance_m=d
+    )
+    return ViewHypothesis(
+        model="clock", T_world_obj=CLOCK_POSE, present=(body,), absent=(), segments=frozenset({seg})
+    )
+
+
+def _clock_depth(knowledge, *, offset: float) -> float:
+    """Depth of a flat surface ``offset`` behind the clock's centre, seen from CAMERA (metres)."""
+    pts = knowledge.part_points[("clock", "body")]
+    cam = (invert(CAMERA) @ CLOCK_POSE)[:3, :3] @ pts.mean(axis=0) + (invert(CAMERA) @ CLOCK_POSE)[:3, 3]
+    return float(cam[2] + offset)
+
+
+def test_the_null_hypothesis_competes_inside_the_theory(knowledge):
+    """The best theory is the recognition (§4.4); the null hypothesis of the segment is its rival."""
+
+    def models(variant: str, hyp: ViewHypothesis, **kw) -> list[str]:
+        rec = IgnoranceRecognizer(knowledge, config=IgnoranceConfig(variant=variant, **kw), rng=0)
+        return [o.model for o in rec.integrate([_view([hyp], depth=0.5)]).objects]
+
+    # A clock matched well at 3 m: eq. 15 puts 3/4 of its mass on ignorance, yet nothing explains
+    # the segment better, so it is recognised (the old "belief over ignorance" rule dropped it).
+    good = _clock(1)
+    assert models("full", good) == ["clock"]
+    assert models("full", good, decision="belief_over_ignorance") == []
+    # The same histogram on a segment 2.5 times too large (u_area = 0, eq. 14): the full system
+    # leaves it to its null hypothesis (unknown); the system unaware of precision takes it.
+    odd = _clock(1, area_ratio=2.5)
+    assert models("full", odd) == models("present", odd) == []
+    assert models("none", odd) == models("absent", odd) == ["clock"]
+
+
+def test_a_lookalike_not_met_again_in_later_views_loses_belief(knowledge):
+    """Across views: a view that sees the place of a found part and forms no hypothesis is evidence against it."""
+    cfg = IgnoranceConfig(variant="full")
+    surface = _clock_depth(knowledge, offset=0.0)  # something is there, unoccluded
+    first = _view([_clock(1, d=surface)], depth=0.5, t=0.0)
+
+    def belief(second_depth: float | None, **kw) -> float:
+        rec = IgnoranceRecognizer(knowledge, config=IgnoranceConfig(variant="full", **kw), rng=0)
+        rec.integrate([first])
+        if second_depth is not None:
+            rec.integrate([_view([], depth=second_depth, t=1.0)])
+        (tr,) = rec.tracks
+        return rec._part_masses(tr)[0].mass.h
+
+    b1 = belief(None)
+    assert b1 > 0
+    assert belief(surface) < b1  # seen, not recognised: disbelief
+    assert belief(0.5) == pytest.approx(b1)  # occluded in view 2: nothing changes
+    assert belief(surface, miss_disbelief=0.0) == pytest.approx(b1)  # misses off
+    # A track created in view 2 is tested against view 1 as well (retro_views).
+    rec = IgnoranceRecognizer(knowledge, config=cfg, rng=0)
+    rec.integrate([_view([], depth=surface, t=0.0)])
+    rec.integrate([_view([_clock(2, d=surface)], depth=0.5, t=1.0)])
+    (tr,) = rec.tracks
+    assert tr.misses["body"].mass.not_h > 0 and rec._part_masses(tr)[0].mass.h < b1
+    no_retro = IgnoranceRecognizer(
+        knowledge, config=IgnoranceConfig(variant="full", retro_views=False), rng=0
+    )
+    no_retro.integrate([_view([], depth=surface, t=0.0)])
+    no_retro.integrate([_view([_clock(2, d=surface)], depth=0.5, t=1.0)])
+    assert no_retro._part_masses(no_retro.tracks[0])[0].mass.h == pytest.approx(b1)
+
+
 def test_relations_from_poses():
     models = {m.name: m for m in office_models(0)}
     table = yaw_transform(0.0, (0.0, 0.0, 0.0))
@@ -176,7 +247,8 @@ def test_rendered_scene_end_to_end():
     out = [rec.step(frames) for _, frames in seq.steps()]
     assert all(isinstance(e, SceneEstimate) for e in out) and out[-1].notes
     for o in out[-1].objects:
-        assert o.model in {m.name for m in db} and o.belief > o.ignorance
+        assert o.model in {m.name for m in db} and o.belief > 0
+        assert o.belief + o.disbelief + o.ignorance == pytest.approx(1.0)
         assert o.observers == ("robot1",)
     assert all(tr.views >= 1 for tr in rec.tracks)
     # The world frame is the odometry frame: the first camera pose there is the frame's own.

@@ -34,28 +34,49 @@ they stay in N_TMP, so a part cut by the image border or occluded carries ignora
 disbelief.  A part at most half visible has ``m(h_u) = 1``; a fully visible (empty) space gives
 ``m(h_n) = 1``.
 
-Variants (§5, the paper's four systems; :data:`VARIANTS`):
+The null hypothesis (unknown object) in eq. 13.  §4 attaches a null hypothesis to every segment,
+and eq. 13's sum runs over "all the candidate hypotheses of the given segment (including j)".
+mvrec counts the null hypothesis among those candidates with a fixed strength
+``q_0 = PartMassConfig.null_q`` (it has no histogram, hence no correlation)::
+
+    s_j     = q_j (Σ_i q_i + q_0 − q_j) / (Σ_i q_i + q_0)                eq. 13 with the null
+
+so a segment with a single part hypothesis is no longer certain to be that part (without the
+null, ``s = 0`` and ``m(h_n) = 0``: any lone lookalike got pure belief).  ``s_j ≤ q_j`` still
+holds, so found parts keep ``m(h) ≥ m(h_n)`` (§4.1).  The null hypothesis itself gets the mass
+of eq. 16 with ``q = q_0`` and ``s_0 = q_0 Σ_i q_i / (Σ_i q_i + q_0)`` (:func:`null_part_mass`);
+its ignorance is the distance term ``1 − u_dist`` only (an unknown object predicts no area, so
+eq. 14 does not apply).  The scene-theory search lets the null hypothesis of an object's
+segments compete with the object (:mod:`mvrec.fusion.scene_theory`).  ``null_q = 0`` gives the
+paper's formulas exactly.
+
+Variants (§5, the paper's four systems; :data:`VARIANTS`).  Each drops exactly the knowledge §5
+says it drops:
 
 ``"full"``
     Both kinds of ignorance: eq. 16 and eq. 19 as above.
 ``"present"``
-    Present-part ignorance only (limited precision), unaware of occlusions and field of view:
-    an absent part gets the fixed mass ``m(h_n) = unaware_absent_disbelief`` (default 0.5),
-    ``m(h_u) = 1 − m(h_n)``, whatever its visibility.
+    Present-part ignorance only (limited precision), "not aware of occlusions and limited field
+    of view", i.e. not "using DST parameters for absent object parts": a part that was not found
+    is no evidence source at all (``m(h_u) = unaware_absent_disbelief = 0`` by default, so the
+    mass is vacuous).
 ``"absent"``
     Absent-part ignorance only (occlusions, field of view), unaware of limited precision: a
-    present part gets ``m(h_u) = unaware_present_ignorance`` (default 0, i.e. only q, s and the
-    part weights decide, as the paper says of its first system).
+    present part gets ``m(h_u) = unaware_present_ignorance`` (default 0), i.e. its belief is
+    limited "based only on alternative hypotheses strength [s, eq. 13] and provided part
+    weights", as the paper says of its first system.
 ``"none"``
     Neither.
 
-The paper's systems without absent-part awareness cannot have given absent parts the
-categorical ``m(h_n) = 1`` that v = 1 would give — every object with one unseen part would be
-rejected, the opposite of the many false positives they report — so an unaware system treats
-an absent part as evidence against of fixed, unit-less strength that eq. 20's negative weight
-then scales (mvrec's reading; tune ``unaware_absent_disbelief``).  §5 also says that systems
-without area awareness do not form hypotheses for segments too large to be the part:
-:func:`area_admissible` is that filter (for the front end / pipeline).
+Why absent parts are vacuous, not a fixed disbelief, in the unaware systems: a system that does
+not know where a missing part could have been seen cannot weigh its absence, and §5 describes
+system (1)'s belief as limited *only* by the alternatives and the weights.  With a fixed
+disbelief (D1's first reading, 0.5), the absent-aware system came out with *more* false positives
+than the unaware one (a hidden part's fixed 0.5 disbelief became ignorance), the opposite of §5;
+with the vacuous reading, absent-part awareness can only add disbelief where the space is seen
+empty, so it removes false positives as the paper reports.  ``unaware_absent_disbelief`` keeps
+the other reading available.  §5 also says that systems without area awareness do not form
+hypotheses for segments too large to be the part: :func:`area_admissible` is that filter.
 
 Across views (beyond the paper, issue 5).  The masses of one part of one object track
 accumulate over views and observers with Dempster's rule (:func:`accumulate`): a part occluded
@@ -113,11 +134,13 @@ __all__ = [
     "accumulate_part",
     "accumulate_parts",
     "area_admissible",
+    "null_part_mass",
     "part_q",
     "part_s",
     "part_visibility",
     "present_part_mass",
     "segment_q_s",
+    "segment_q_sum",
     "u_area",
     "u_dist",
 ]
@@ -153,13 +176,19 @@ class PartMassConfig:
         "absent"); 0: only q and s decide (§5, system 1).  mvrec's reading.  Note that eq. 20
         cannot reweight a mass without ignorance, so with 0 the positive part weights have no
         effect in those variants; a value > 0 lets them act.
-    unaware_absent_disbelief : float, default 0.5
+    unaware_absent_disbelief : float, default 0.0
         ``m(h_n)`` of an absent part in the variants without absent-part awareness ("none",
-        "present"), whatever its visibility; mvrec's reading (module docstring).
-    max_area_ratio : float, default 2.0
-        :func:`area_admissible`: a segment larger than ``max_area_ratio`` × the model part's
-        area gets no hypothesis of that part (§5: "hypotheses are not formulated for segments
-        whose size is too big"); 2 is where u_area of eq. 14 reaches 0.
+        "present"), whatever its visibility; 0: a missing part is no evidence source (§5: those
+        systems do not use "DST parameters for absent object parts"; module docstring).
+    null_q : float, default 0.1
+        q_0, the strength of the null hypothesis (unknown object) among the candidates of eq. 13
+        (module docstring), unitless in [0, 1].  The paper attaches the null hypothesis to every
+        segment but gives it no number.  As q_0 → 0 the null's own mass tends to an even split,
+        ``m(h) = m(h_n) = (1 − m(h_u)) / 2``, while the parts' s (eq. 13) tends to the paper's;
+        0.1 keeps both close to that limit.  Chosen on held-out seeds 1 and 2 (the benchmark uses
+        seed 0) among 0.05, 0.1, 0.15, 0.2, 0.25, 0.35, 0.5: the smallest mean E1 and E2 of the
+        full system over both seeds (seed 1 preferred small, seed 2 larger values).  0 gives the
+        paper's eq. 13 without the null and no null mass.
     """
 
     variant: IgnoranceVariant = "full"
@@ -167,8 +196,9 @@ class PartMassConfig:
     epsilon: float = 0.02
     absent_gain: float = 2.0
     unaware_present_ignorance: float = 0.0
-    unaware_absent_disbelief: float = 0.5
+    unaware_absent_disbelief: float = 0.0
     max_area_ratio: float = 2.0
+    null_q: float = 0.1
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
@@ -179,7 +209,7 @@ class PartMassConfig:
         check_positive(self.epsilon, "PartMassConfig.epsilon", strict=False)
         check_positive(self.absent_gain, "PartMassConfig.absent_gain")
         check_positive(self.max_area_ratio, "PartMassConfig.max_area_ratio")
-        for name in ("unaware_present_ignorance", "unaware_absent_disbelief"):
+        for name in ("unaware_present_ignorance", "unaware_absent_disbelief", "null_q"):
             v = check_finite(getattr(self, name), f"PartMassConfig.{name}")
             if not 0.0 <= v <= 1.0:
                 raise ConfigError(f"PartMassConfig.{name} is a mass and must lie in [0, 1]; got {v}")
@@ -370,14 +400,41 @@ def _segment_id(value: object, name: str) -> int:
     return int(value)
 
 
+def segment_q_sum(q: float, s: float) -> float:
+    """Σ_i q_i of eq. 13 recovered from one hypothesis' q and s (s computed without the null).
+
+    ``s = q (Σ − q) / Σ`` gives ``Σ = q² / (q − s)``; ``s = 0`` means q was the only candidate.
+    For a part spread over several segments (pixel-weighted q and s) this is the sum of a
+    representative segment.  0 when q = 0.
+    """
+    if q <= 0.0:
+        return 0.0
+    if s >= q:  # cannot happen for s from eq. 13; treat as a very crowded segment
+        return float("inf")
+    return q * q / (q - s)
+
+
+def _null_s(q: float, s: float, null_q: float) -> tuple[float, float]:
+    """(s_j with the null among the candidates, Σ_i q_i of the known parts), eq. 13."""
+    total = segment_q_sum(q, s)
+    if null_q <= 0.0 or not np.isfinite(total):
+        return s, total
+    return q * (total + null_q - q) / (total + null_q), total  # eq. 13 with the null
+
+
 def present_part_mass(part: PresentPart, config: PartMassConfig | None = None) -> BinaryMass:
-    """The mass of a found part (eq. 14–16; variants in the module docstring).
+    """The mass of a found part (eq. 14–16, the null hypothesis in eq. 13; module docstring).
+
+    ``part.s`` is eq. 13 over the segment's known-part hypotheses; the null hypothesis
+    (``config.null_q``) is added to the candidates here.
 
     Examples
     --------
     >>> p = PresentPart(part="seat", segment=0, q=0.8, s=0.2, area_m2=0.2, model_area_m2=0.25, distance_m=1.0)
-    >>> [round(x, 4) for x in present_part_mass(p).as_tuple()]
+    >>> [round(x, 4) for x in present_part_mass(p, PartMassConfig(null_q=0.0)).as_tuple()]
     [0.48, 0.12, 0.4]
+    >>> [round(x, 4) for x in present_part_mass(p, PartMassConfig(null_q=0.5)).as_tuple()]
+    [0.4029, 0.1971, 0.4]
     """
     cfg = PartMassConfig() if config is None else config
     if cfg.present_aware:
@@ -386,12 +443,41 @@ def present_part_mass(part: PresentPart, config: PartMassConfig | None = None) -
         m_u = 1.0 - ua * ud  # eq. 16
     else:
         m_u = cfg.unaware_present_ignorance
-    if part.q + part.s <= 0.0:
+    if part.q <= 0.0:
         return BinaryMass.vacuous()
+    s, _ = _null_s(part.q, part.s, cfg.null_q)  # eq. 13
     evidence = 1.0 - m_u
-    m_h = part.q * evidence / (part.q + part.s)  # eq. 16
-    m_n = part.s * evidence / (part.q + part.s)  # eq. 16
+    m_h = part.q * evidence / (part.q + s)  # eq. 16
+    m_n = s * evidence / (part.q + s)  # eq. 16
     return BinaryMass.from_support(m_h, m_n)
+
+
+def null_part_mass(part: PresentPart, config: PartMassConfig | None = None) -> BinaryMass:
+    """The mass of the null hypothesis (unknown object) on the segment(s) of a found part.
+
+    Eq. 16 with ``q = q_0 = config.null_q`` and ``s_0 = q_0 Σ_i q_i / (Σ_i q_i + q_0)`` (eq. 13
+    with the known-part hypotheses as the null's alternatives); ignorance ``1 − u_dist``
+    (eq. 15) in the present-aware variants, ``unaware_present_ignorance`` otherwise (module
+    docstring).  Vacuous when ``null_q = 0``.
+
+    Examples
+    --------
+    >>> p = PresentPart(part="seat", segment=0, q=1.0, s=0.0, area_m2=0.2, model_area_m2=0.2, distance_m=2.0)
+    >>> cfg = PartMassConfig(null_q=0.5)
+    >>> [round(x, 4) for x in null_part_mass(p, cfg).as_tuple()]   # Σq = 1, s_0 = 1/3, u_dist = 0.5
+    [0.3, 0.2, 0.5]
+    >>> [round(x, 4) for x in present_part_mass(p, cfg).as_tuple()]  # s = 1/3: the part beats the null
+    [0.375, 0.125, 0.5]
+    """
+    cfg = PartMassConfig() if config is None else config
+    q0 = cfg.null_q
+    if q0 <= 0.0:
+        return BinaryMass.vacuous()
+    _, total = _null_s(part.q, part.s, q0)
+    s0 = q0 if not np.isfinite(total) else q0 * total / (total + q0)  # eq. 13 for the null
+    m_u = 1.0 - u_dist(part.distance_m, cfg.d_max) if cfg.present_aware else cfg.unaware_present_ignorance
+    evidence = 1.0 - m_u
+    return BinaryMass.from_support(q0 * evidence / (q0 + s0), s0 * evidence / (q0 + s0))  # eq. 16
 
 
 def absent_part_mass(part: AbsentPart | float, config: PartMassConfig | None = None) -> BinaryMass:

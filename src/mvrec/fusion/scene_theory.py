@@ -20,15 +20,30 @@ three fusion stages give it (Fig. 2):
    scaled by 0.1 (the rest to ignorance) unless ``m(h_n) = 1``, combined into the theory's mass.
    An object with ``m(h_n) = 1`` makes the theory's ``m(h) = 0``: the theory is *impossible*.
 
-Segments explained by the null hypothesis contribute nothing; the all-unknown theory has the
-vacuous mass, ``m(h) = 0``.  Note what the paper's fitness implies: added to a theory with
-``m(h) = a``, an object of scaled mass (c, d) gives ``(a(c + w) + u c) / (1 − a d − b c)``, so
-in an otherwise empty theory *any* object with ``m(h) > 0`` raises the fitness, even one whose
-evidence is mostly against it; in a theory with support, objects with net negative evidence
-lower it.  Two remedies, neither in the paper: :meth:`SceneTheory.accepted` keeps only chosen
-objects whose own (semantic-stage) belief exceeds their disbelief, and
+What the paper's fitness implies.  Adding an object of scaled mass (c, d, w) to a theory of
+mass (a, b, u) gives ``m(h) = (a c + a w + u c) / (1 − a d − b c)``, which exceeds a exactly when
+``c (1 − b) > a d``.  So in a theory with no support yet (a = 0) *any* object with m(h) > 0 raises
+the fitness, however strong the evidence against it, and in a theory with support an object
+lowers it only when its disbelief outweighs its belief by the factor ``(1 − b) / a`` — a mostly
+denied object (c = 0.005, d = 0.09 next to a = 0.05) still raises m(h).  Hence the fitness alone
+cannot leave a segment unknown if nothing competes with the objects: the *null hypotheses* must.
+
+The null hypotheses (§4: "a null hypothesis (hypothesis of unknown object) is additionally
+attached to each segment").  They are ordinary hypotheses here, with the model name ``unknown``
+(:data:`mvrec.data.UNKNOWN`), the segments of the object they compete with (so the theory holds
+either the object or its null) and, as parts, the null's masses on those segments
+(:func:`mvrec.fusion.part_masses.null_part_mass`: eq. 13 and 16 with the null's strength q_0 and
+the known parts as its alternatives).  A theory that leaves segments unknown then has a mass of
+its own, and an object enters the theory only where its belief beats the null's — e.g. where
+present-part ignorance (eq. 14–16) or absent-part disbelief (eq. 19) has lowered it.  The
+caller builds them (:mod:`mvrec.pipelines.ignorance`); no relation rule mentions ``unknown``,
+so the semantic stage leaves them unchanged.  Segments explained by no hypothesis contribute
+nothing; the empty theory has the vacuous mass, ``m(h) = 0``.
+
+Two further remedies, neither in the paper, are kept as options: :meth:`SceneTheory.accepted`
+keeps only chosen objects whose own (semantic-stage) belief exceeds their disbelief, and
 ``SceneTheoryConfig(fitness="margin")`` searches for the theory maximising ``m(h) − m(h_n)``
-instead of ``m(h)`` (then an object with net negative evidence never helps).
+(then an object with net negative evidence never helps).
 
 A relation applies its prior to its *subject* only: ``Relation(i, "above", j)`` looks up the
 rule ``(model_i, "above", model_j)`` and fuses that prior into object i.  Whoever detects
@@ -53,8 +68,8 @@ milliseconds per generation.  :func:`search_brute_force` enumerates all consiste
 small scenes and tests.  :func:`theory_mass` evaluates one theory with the scalar stage functions
 (the reference the vectorised fitness is tested against).
 
-Not implemented from the paper: the altitude bounds of known objects above the ground (§4,
-"boundaries for altitude") — a hypothesis outside them should not be formed by the front end.
+The altitude bounds of known objects above the ground (§4, "boundaries for altitude") are not
+applied here: a hypothesis outside them is not formed (:mod:`mvrec.pipelines.ignorance`).
 
 Written by hand: the fusion stages are the paper's; no maintained library offers a genetic
 search over set-packing assignments with this fitness (DEAP/pygad would add a dependency for a

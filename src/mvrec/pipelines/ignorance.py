@@ -19,26 +19,39 @@ extended to many views and observers:
    :data:`OFFICE_ALTITUDES`) are not formed.
 5. **Across views** (beyond the paper; issue 5): every object hypothesis joins an *object track*
    (same model, position within ``track_distance`` of the model's size).  The masses of each
-   found part of the track accumulate over views and observers with Dempster's rule after a
-   discount (:func:`mvrec.fusion.part_masses.accumulate_parts`).  For a missing part, the model
-   points seen in empty space (eq. 17) are pooled over the views (``absent_accumulation``) and
-   eq. 18–19 applied to the pooled visibility.  In a view where a track is in the field of view
-   but no hypothesis of it was formed, all its parts are tested as missing at the track's pose:
-   where they are hidden they carry ignorance and change nothing, where the space is seen to
-   be empty they carry disbelief.  So a part occluded in view 1 (ignorance) and seen in view 2
-   — present or absent — changes the belief.
+   found part of the track accumulate over views and observers (Denœux's cautious rule after a
+   discount, :func:`cautious_binary`), and so do the masses of the track's null hypothesis.  For
+   a missing part, the model points seen in empty space (eq. 17) are pooled over the views
+   (``absent_accumulation``) and eq. 18–19 applied to the pooled visibility.  In a view where a
+   track is in the field of view but no hypothesis of it was formed, all its parts are tested
+   as missing at the track's pose: where they are hidden they carry ignorance and change
+   nothing, where the space is seen to be empty they carry disbelief; and where the place of a
+   found part is seen, unoccluded, with a surface there, yet the front end formed no hypothesis
+   of the track (a lookalike not met again), that *miss* is disbelief of strength
+   ``miss_disbelief`` (:meth:`IgnoranceRecognizer._missed`), combined over views by Dempster's
+   rule.  A track created in a later view is also tested against the earlier views
+   (``retro_views``): a lookalike met only in view 4 was in view, and not recognised, in views
+   1–3.  So a part occluded in view 1 (ignorance) and seen in view 2 — present or absent —
+   changes the belief, and evidence against a hypothesis accumulates as well as evidence for it.
 6. **High-level inference** (§4.3–4.4, :mod:`mvrec.fusion.scene_theory`): the tracks are the
    object hypotheses of one scene problem (their genes are all the segments they ever explained,
-   so two tracks that explained the same segment exclude each other); the metric stage weighs
-   the accumulated part masses with the positive/negative part weights (eq. 20), the semantic
-   stage adds the priors of the relations detected between the tracks' poses (above, below,
-   beside; :data:`OFFICE_RELATION_PRIORS`), the scene stage scales and combines, and the
-   genetic algorithm finds the scene theory of highest m(h).
-7. **Decision**: an object of the best theory is reported as known when its belief (semantic
-   stage) is the largest of its three masses; when ignorance is larger the decision is
-   postponed (the object stays unknown until more views come, §3's motivation for measuring
-   ignorance), and when disbelief is larger it is unknown.  Each reported object carries its
-   (belief, disbelief, ignorance).  ``decision="theory"`` reports every object of the theory.
+   so two tracks that explained the same segment exclude each other), and every track has a
+   rival *null hypothesis* on the same segments ("unknown object", §4) whose masses come from
+   eq. 13 and 16 with the null's strength ``q_0`` (:func:`mvrec.fusion.part_masses.null_part_mass`);
+   the metric stage weighs the accumulated part masses with the positive/negative part weights
+   (eq. 20), the semantic stage adds the priors of the relations detected between the tracks'
+   poses (above, below, beside; :data:`OFFICE_RELATION_PRIORS`), the scene stage scales and
+   combines, and the genetic algorithm finds the scene theory of highest m(h) (the paper's
+   fitness).
+7. **Decision** (``decision="theory"``, the paper's): the known objects of the best theory are
+   the recognitions; a track whose null hypothesis the theory holds is unknown.  Each reported
+   object carries its (belief, disbelief, ignorance).  The variants differ only in their masses,
+   so ignorance changes decisions through the competition with the null hypothesis: a far or
+   odd-sized segment (eq. 14–16) or a part missing in plain view (eq. 19) lowers the object's
+   belief below its null's.  D3's extra rules ("belief_over_ignorance": belief larger than
+   ignorance too; "belief": larger than disbelief) remain as options; the first rejected every
+   object beyond d_max / 2 = 2 m, since eq. 15 alone puts half of each part's mass on ignorance
+   there.
 
 The world frame of the estimates is the odometry frame (``Frame.T_odom_cam``), or the true
 pose (``T_world_cam``) for frames without odometry.  Gravity for θ comes from the same pose.
@@ -84,6 +97,7 @@ from mvrec.fusion.part_masses import (
     PresentPart,
     absent_part_mass,
     accumulate_parts,
+    null_part_mass,
     part_visibility,
     present_part_mass,
 )
@@ -221,7 +235,8 @@ class IgnoranceConfig:
     alignment : AlignmentConfig
         Low-level inference (§4): Monte Carlo trials, 4-DoF ICP, grouping; default D2's.
     masses : PartMassConfig
-        Eq. 12–19: d_max 4 m, ε 2 cm, the unaware variants' masses.  Its ``variant`` is replaced
+        Eq. 12–19: d_max 4 m (the simulator's sensor range), ε 2 cm, the null's q_0 (eq. 13), the
+        unaware variants' masses.  Its ``variant`` is replaced
         by ``variant``.
     accumulation : AccumulationConfig
         Across views: discount α = 0.9 of each view's mass before it is combined.
@@ -271,17 +286,40 @@ class IgnoranceConfig:
         is seen absent (v = 1), which no single view shows (v ≤ ½, m(h_u) = 1), and one view's
         evidence is not counted again in every later view.  Identical for a single view.  mvrec's
         extension (the issue's "Across views").
-    decision : {"belief_over_ignorance", "belief", "theory"}, default "belief_over_ignorance"
+    decision : {"theory", "belief_over_ignorance", "belief"}, default "theory"
         Which objects of the best scene theory are reported as known.  "theory": all of them
-        (§4.4).  "belief_over_ignorance": only those whose belief exceeds their ignorance,
-        ``m(h) > m(h_u)`` after the semantic stage; the others stay unknown for now, the decision
-        postponed "until enough information is gathered" (§3) — e.g. by the next view.  The
-        paper's theory search accepts every object whose evidence leans towards h, and found
-        parts always lean towards h (eq. 16), so without this rule ignorance would lower
-        beliefs without ever changing a decision.  mvrec's reading; the same rule for all four
-        variants.  "belief": those whose belief exceeds their disbelief.
+        (§4.4: the best theory *is* the recognition; the null hypotheses compete inside it,
+        module docstring).  "belief_over_ignorance": only those whose belief also exceeds their
+        ignorance (``m(h) > m(h_u)``), the others postponed "until enough information is
+        gathered" (§3); "belief": those whose belief exceeds their disbelief.  Not in the paper;
+        with d_max = 4 m (eq. 15) the first rejects every found part beyond 2 m.
     min_belief : float, default 0.0
         A reported object also needs semantic m(h) above this (unitless); 0: no extra condition.
+    miss_disbelief : float, default 0.5
+        Across views: the disbelief of a found part whose place a later (or earlier) view saw —
+        in view and unoccluded: a surface there or empty space — without forming a hypothesis
+        of the track (module docstring, step 5), unitless in [0, 1]; scaled by ``clip(2 w, 0,
+        1)`` with w the fraction of the part's model points so seen (about half of a part faces
+        the camera).  Not 1 because the front end also misses true parts: 0.5 is about its miss
+        rate — it formed a hypothesis of a true object in about half of the views in which the
+        object was visible (held-out seed 1).  Checked on held-out seeds 1 and 2 against 0.2
+        and 0.35: 0.5 gave the lowest mean multi-view E2 on both.  0 turns misses off.  Only
+        in the absent-aware variants (it is visibility evidence).  Points seen in empty space
+        also count here, so such a part gets both this and eq. 19's disbelief
+        (``miss_includes_empty=False`` separates them).  Applied with
+        ``absent_accumulation="union"`` (the default).
+    surface_margin : float, default 0.03
+        A model point counts as unoccluded for a miss when the measured depth is not more than
+        this in front of it (metres); about the alignment's error (``AlignmentConfig``'s 2 cm
+        fit distance) plus depth noise.
+    retro_views : bool, default True
+        Test a track created in a later view against the earlier views of the same recogniser
+        (their depth maps are kept until :meth:`~IgnoranceRecognizer.reset`, about 0.3 MB per
+        640 × 480 view at ``pixel_stride=2``: reset long runs): seen empty (eq. 17) or missed
+        there.  mvrec's extension.
+    miss_includes_empty : bool, default True
+        Whether model points seen in empty space count in the w of ``miss_disbelief`` (True) or
+        only points at a measured surface (False).
     """
 
     variant: IgnoranceVariant = "full"
@@ -300,8 +338,12 @@ class IgnoranceConfig:
     relation_gap: float = 0.15
     altitudes: Mapping[str, tuple[float, float]] = field(default_factory=lambda: dict(OFFICE_ALTITUDES))
     absent_accumulation: str = "union"
-    decision: str = "belief_over_ignorance"
+    decision: str = "theory"
     min_belief: float = 0.0
+    miss_disbelief: float = 0.5
+    surface_margin: float = 0.03
+    retro_views: bool = True
+    miss_includes_empty: bool = True
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
@@ -337,10 +379,14 @@ class IgnoranceConfig:
             raise ConfigError(
                 f"absent_accumulation must be 'union' or 'dempster'; got {self.absent_accumulation!r}"
             )
-        if self.decision not in ("belief_over_ignorance", "belief", "theory"):
+        if self.decision not in ("theory", "belief_over_ignorance", "belief"):
             raise ConfigError(
-                f"decision must be 'belief_over_ignorance', 'belief' or 'theory'; got {self.decision!r}"
+                f"decision must be 'theory', 'belief_over_ignorance' or 'belief'; got {self.decision!r}"
             )
+        if not isinstance(self.surface_margin, int | float) or not self.surface_margin >= 0:
+            raise ConfigError(f"surface_margin must be a distance ≥ 0 (metres); got {self.surface_margin!r}")
+        if not 0.0 <= float(self.miss_disbelief) <= 1.0:
+            raise ConfigError(f"miss_disbelief is a mass and must lie in [0, 1]; got {self.miss_disbelief!r}")
         if not 0.0 <= float(self.min_belief) < 1.0:
             raise ConfigError(f"min_belief must lie in [0, 1); got {self.min_belief!r}")
         object.__setattr__(self, "masses", replace(self.masses, variant=self.variant))
@@ -646,6 +692,13 @@ class ObjectTrack:
         With ``absent_accumulation="union"``: which of the part's model points
         (:attr:`IgnoranceKnowledge.part_points`) some view has seen to lie in empty space
         (eq. 17), in a view where the part was not found.
+    nulls : mapping of part name to PartTrack
+        The null hypothesis' (unknown object's) mass on the segments of each found part
+        (:func:`mvrec.fusion.part_masses.null_part_mass`), accumulated over the views in which
+        the part was found, by the same rule as the part's own mass.
+    misses : mapping of part name to PartTrack
+        Disbelief from views that saw the place of a found part but formed no hypothesis of the
+        track (:meth:`IgnoranceRecognizer._missed`), combined over views by Dempster's rule.
     """
 
     track_id: int
@@ -657,6 +710,8 @@ class ObjectTrack:
     views: int = 0
     observers: tuple[str, ...] = ()
     empty: Mapping[str, np.ndarray] = field(default_factory=dict)
+    nulls: Mapping[str, PartTrack] = field(default_factory=dict)
+    misses: Mapping[str, PartTrack] = field(default_factory=dict)
 
 
 # -------------------------------------------------------------------------------- relations
@@ -777,6 +832,38 @@ def _seen_empty(
     return out, int(np.count_nonzero(inside))
 
 
+def _seen_surface(
+    points_obj: FloatArray,
+    T_cam_obj: Transform,
+    depth: np.ndarray,
+    K: CameraIntrinsics,
+    margin: float,
+    *,
+    include_empty: bool = True,
+    empty_margin: float = 0.02,
+) -> float:
+    """Fraction of a part's model points whose pixel shows a surface within ``margin`` of the point's depth.
+
+    The part's place is in view and not occluded, and something is there: had the front end
+    recognised it, the part would have been found.  (Points seen in empty space, eq. 17, and
+    occluded points do not count.)
+    """
+    p = points_obj @ T_cam_obj[:3, :3].T + T_cam_obj[:3, 3]
+    z = p[:, 2]
+    front = z > 1e-6
+    if not np.any(front):
+        return 0.0
+    u = np.rint(K.fx * p[front, 0] / z[front] + K.cx).astype(np.int64)
+    v = np.rint(K.fy * p[front, 1] / z[front] + K.cy).astype(np.int64)
+    inside = (u >= 0) & (u < K.width) & (v >= 0) & (v < K.height)
+    k = depth[v[inside], u[inside]]
+    zi = z[front][inside]
+    seen = (k > 0) & (k >= zi - margin)  # nothing in front of it
+    if not include_empty:
+        seen &= k - zi - empty_margin <= 0  # … but not seen empty (that is eq. 17's evidence)
+    return float(np.count_nonzero(seen)) / len(p)
+
+
 # ------------------------------------------------------------------------------- recogniser
 _SEGMENT_STRIDE = 100_000
 """Global segment id = view number × this + segment label (labels stay far below it)."""
@@ -828,6 +915,7 @@ class IgnoranceRecognizer:
         """Forget every track and view."""
         self._rng = np.random.default_rng(self._seed)
         self._tracks: list[ObjectTrack] = []
+        self._past: list[ViewEvidence] = []
         self._next_track = 1
         self._n_views = 0
 
@@ -926,11 +1014,15 @@ class IgnoranceRecognizer:
         )
 
     # ------------------------------------------------------------------------- fusion
-    def _view_masses(self, h: ViewHypothesis) -> tuple[dict[str, BinaryMass], dict[str, BinaryMass]]:
+    def _view_masses(
+        self, h: ViewHypothesis
+    ) -> tuple[dict[str, BinaryMass], dict[str, BinaryMass], dict[str, BinaryMass]]:
+        """(found parts, missing parts, null hypothesis on each found part's segments) of one view."""
         cfg = self.config.masses
         present = {p.part: present_part_mass(p, cfg) for p in h.present}  # eq. 12–16
         absent = {a.part: absent_part_mass(a, cfg) for a in h.absent}  # eq. 17–19
-        return present, absent
+        nulls = {p.part: null_part_mass(p, cfg) for p in h.present}  # eq. 13, 16 for the null
+        return present, absent, nulls
 
     def _view_belief(self, h: ViewHypothesis) -> float:
         """Metric-stage m(h) of one view's hypothesis (eq. 20 and eq. 6 over its parts)."""
@@ -993,6 +1085,37 @@ class IgnoranceRecognizer:
                 )
         return out
 
+    def _missed(self, tr: ObjectTrack, T_cam_obj: Transform, ev: ViewEvidence) -> dict[str, BinaryMass]:
+        """Disbelief for the found parts of a track that this view saw but did not recognise.
+
+        For each part found in an earlier view, w is the fraction of its model points whose pixel
+        shows a surface at the point's depth (in view, not occluded, something there); at most
+        about half of a part's surface faces the camera (the rest hides behind it), so
+        ``m(h_n) = miss_disbelief · clip(2 w, 0, 1)``: full strength when the whole visible half is
+        seen.  Discounted by ``miss_disbelief`` since the front end misses true parts too.
+        Only in the absent-aware variants (it is evidence from the part's visibility).
+        """
+        cfg = self.config
+        if cfg.miss_disbelief <= 0.0 or not cfg.masses.absent_aware:
+            return {}
+        out: dict[str, BinaryMass] = {}
+        for part, pt in tr.parts.items():
+            if pt.present_views == 0:
+                continue
+            w = _seen_surface(
+                self.knowledge.part_points[(tr.model, part)],
+                T_cam_obj,
+                ev.depth,
+                ev.intrinsics,
+                cfg.surface_margin,
+                include_empty=cfg.miss_includes_empty,
+                empty_margin=cfg.masses.epsilon,
+            )
+            n = cfg.miss_disbelief * float(np.clip(2.0 * w, 0.0, 1.0))
+            if n > 0.0:
+                out[part] = BinaryMass(0.0, n, 1.0 - n)
+        return out
+
     def _pool_empty(
         self, tr: ObjectTrack, parts: Sequence[str], T_cam_obj: Transform, ev: ViewEvidence
     ) -> tuple[dict[str, np.ndarray], int]:
@@ -1017,6 +1140,10 @@ class IgnoranceRecognizer:
             if pt is None and mask is None:
                 continue
             mass = pt.mass if pt is not None else BinaryMass.vacuous()
+            miss = tr.misses.get(part)
+            if miss is not None and not miss.mass.is_vacuous:
+                both = combine_binary(mass, miss.mass)
+                mass = both.mass if isinstance(both, BinaryCombination) else mass
             if mask is not None:
                 absent = absent_part_mass(
                     AbsentPart(part=part, visibility=float(mask.mean())), self.config.masses
@@ -1033,6 +1160,7 @@ class IgnoranceRecognizer:
         beliefs = [self._view_belief(h) for h in ev.hypotheses]
         order: list[int] = [int(k) for k in np.argsort(-np.asarray(beliefs), kind="stable")]
         taken: set[int] = set()
+        created: set[int] = set()
         updates: dict[int, ObjectTrack] = {}
         for k in order:
             h, belief = ev.hypotheses[int(k)], beliefs[int(k)]
@@ -1043,7 +1171,7 @@ class IgnoranceRecognizer:
                 cur = updates[tr.track_id]
                 updates[tr.track_id] = replace(cur, segments=cur.segments | h.segments)
                 continue
-            present, absent = self._view_masses(h)
+            present, absent, null_masses = self._view_masses(h)
             if tr is None:
                 tr = ObjectTrack(
                     track_id=self._next_track,
@@ -1055,6 +1183,7 @@ class IgnoranceRecognizer:
                 )
                 self._next_track += 1
                 self._tracks.append(tr)
+                created.add(tr.track_id)
             taken.add(tr.track_id)
             empty = tr.empty
             if union:
@@ -1063,13 +1192,16 @@ class IgnoranceRecognizer:
                 absent = {}
             if self.config.present_accumulation == "cautious":
                 parts = self._cautious_parts(tr.parts, present, absent, ev.observer)
+                nulls = self._cautious_parts(tr.nulls, null_masses, {}, ev.observer)
             else:
                 parts = accumulate_parts(tr.parts, present, absent, observer=ev.observer, config=acc)
+                nulls = accumulate_parts(tr.nulls, null_masses, {}, observer=ev.observer, config=acc)
             better = belief > tr.best_belief
             updates[tr.track_id] = replace(
                 tr,
                 parts=parts,
                 empty=empty,
+                nulls=nulls,
                 T_world_obj=h.T_world_obj if better else tr.T_world_obj,
                 best_belief=max(belief, tr.best_belief),
                 segments=tr.segments | h.segments,
@@ -1078,22 +1210,40 @@ class IgnoranceRecognizer:
             )
         for tr in self._tracks:
             if tr.track_id in taken:
+                if tr.track_id in created and self.config.retro_views:
+                    # A new track: the earlier views saw (or not) the place where it stands.
+                    cur = updates[tr.track_id]
+                    for past in self._past:
+                        cur = self._unseen(cur, past) or cur
+                    updates[tr.track_id] = cur
                 continue
-            if union:
-                T_cam_obj = invert(ev.T_world_cam) @ tr.T_world_obj
-                empty, in_view = self._pool_empty(tr, self._models[tr.model].part_names, T_cam_obj, ev)
-                if in_view:
-                    updates[tr.track_id] = replace(tr, empty=empty, views=tr.views + 1)
-                continue
-            absent_all = self._absent_all(tr, ev)
-            if absent_all is None:
-                continue
-            if self.config.present_accumulation == "cautious":
-                parts = self._cautious_parts(tr.parts, {}, absent_all, ev.observer)
-            else:
-                parts = accumulate_parts(tr.parts, {}, absent_all, observer=ev.observer, config=acc)
-            updates[tr.track_id] = replace(tr, parts=parts, views=tr.views + 1)
+            new_tr = self._unseen(tr, ev)
+            if new_tr is not None:
+                updates[tr.track_id] = new_tr
         self._tracks = [updates.get(tr.track_id, tr) for tr in self._tracks]
+        if self.config.retro_views:
+            self._past.append(ev)
+
+    def _unseen(self, tr: ObjectTrack, ev: ViewEvidence) -> ObjectTrack | None:
+        """A track updated with a view that formed no hypothesis of it; None if it was out of view."""
+        acc = self.config.accumulation
+        T_cam_obj = invert(ev.T_world_cam) @ tr.T_world_obj
+        if self.config.absent_accumulation == "union":
+            empty, in_view = self._pool_empty(tr, self._models[tr.model].part_names, T_cam_obj, ev)
+            if not in_view:
+                return None
+            missed = self._missed(tr, T_cam_obj, ev)
+            # Misses from different views are different failures of the front end: Dempster's rule.
+            misses = accumulate_parts(tr.misses, {}, missed, observer=ev.observer, config=acc)
+            return replace(tr, empty=empty, misses=misses, views=tr.views + 1)
+        absent_all = self._absent_all(tr, ev)
+        if absent_all is None:
+            return None
+        if self.config.present_accumulation == "cautious":
+            parts = self._cautious_parts(tr.parts, {}, absent_all, ev.observer)
+        else:
+            parts = accumulate_parts(tr.parts, {}, absent_all, observer=ev.observer, config=acc)
+        return replace(tr, parts=parts, views=tr.views + 1)
 
     def _decided(self, mass: BinaryMass) -> bool:
         """Whether an object of the best theory is reported as known (``IgnoranceConfig.decision``)."""
@@ -1146,11 +1296,30 @@ class IgnoranceRecognizer:
             height_tolerance=self.config.relation_height,
             gap=self.config.relation_gap,
         )
-        problem = prepare_scene(hyps, relations, self.knowledge.knowledge, self.config.theory)
+        # The null hypotheses (§4: "a null hypothesis … attached to each segment"): for every
+        # track, "its segments are an unknown object", with the null's masses on the segments
+        # of each found part (eq. 13, 16 with q_0).  It covers the same segments, so the theory
+        # holds either the object or its null (or a rival): the null competes with the object
+        # in the paper's fitness m(h) (scene_theory module docstring).
+        nulls = [
+            ObjectHypothesis(
+                model=UNKNOWN,
+                segments=tr.segments,
+                parts=tuple(PartMass(part=n, mass=pt.mass, found=True) for n, pt in tr.nulls.items()),
+                label=f"null of {tr.track_id}",
+            )
+            for tr in tracks
+            if self.config.masses.null_q > 0 and tr.nulls
+        ]
+        problem = prepare_scene([*hyps, *nulls], relations, self.knowledge.knowledge, self.config.theory)
         theory = search_ga(problem, rng=self._rng)
         objects = []
         postponed = 0
+        unknown = 0
         for j, mass in zip(theory.chosen, theory.object_masses, strict=True):
+            if j >= len(tracks):
+                unknown += 1
+                continue
             tr = tracks[j]
             if not self._decided(mass):
                 postponed += 1
@@ -1169,9 +1338,9 @@ class IgnoranceRecognizer:
                 )
             )
         notes.append(
-            f"scene theory: {len(theory.chosen)} of {len(tracks)} tracks chosen, m(h) = {theory.mass.h:.4g} "
-            f"({theory.evaluations} theories evaluated); {len(objects)} reported, {postponed} postponed "
-            "(belief not above ignorance)"
+            f"scene theory: {len(theory.chosen) - unknown} of {len(tracks)} tracks chosen, {unknown} left to "
+            f"their null hypothesis (unknown), m(h) = {theory.mass.h:.4g} ({theory.evaluations} theories "
+            f"evaluated); {len(objects)} reported, {postponed} not decided ({self.config.decision!r} rule)"
         )
         return SceneEstimate(t=t_out, objects=tuple(objects), notes=tuple(notes))
 

@@ -11,9 +11,11 @@ from mvrec.data import Recognizer
 from mvrec.errors import ConfigError, InputError
 from mvrec.eval.featint import _centroid, _detections, score_frame, summarise
 from mvrec.fusion.correspondence_memory import SemanticRegion
+from mvrec.perception.correspondences import Correspondences
 from mvrec.pipelines.featint import (
     FeatIntConfig,
     HypothesisProjectionRecognizer,
+    _largest_clusters,
     build_database,
     camera_pose_of,
     make_recognizer,
@@ -132,3 +134,31 @@ def test_config_round_trips_through_json():
     cfg = FeatIntConfig(regions=(SemanticRegion(name="table", centre=(1.0, 2.0, 0.8)),), min_confidence=0.6)
     back = FeatIntConfig.from_json(cfg.to_json())
     assert back == cfg
+
+
+def _cluster_at(rng, offset, n, view):
+    m = rng.uniform(-0.05, 0.05, (n, 3))
+    up = np.tile([0.0, 0.0, 1.0], (n, 1))
+    return Correspondences(
+        model="box",
+        model_points=m,
+        model_normals=up,
+        scene_points=m + offset,
+        scene_normals=up,
+        distances=rng.uniform(0.0, 1.0, n),
+        views=np.full(n, view, dtype=np.int64),
+    )
+
+
+@pytest.mark.parametrize("on", [True, False])
+def test_current_view_cluster_survives_the_cluster_cap(on):
+    # six well-supported clusters of an old view at other places and the current view's small one
+    # (an object just moved there): with current_view_clusters the small one still goes on
+    rng = np.random.default_rng(3)
+    parts = [_cluster_at(rng, np.array([0.5 * k, 0.0, 1.0]), 20, view=0) for k in range(6)]
+    parts.append(_cluster_at(rng, np.array([0.0, 0.6, 1.0]), 8, view=1))
+    merged = {"box": Correspondences.concatenate(parts)}
+    cfg = FeatIntConfig(current_view_clusters=on)
+    (out,) = _largest_clusters(merged, cfg, current_view=1)
+    assert int(np.sum(out.views == 1)) == (8 if on else 0)
+    assert int(np.sum(out.views == 0)) == 5 * 20

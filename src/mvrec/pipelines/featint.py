@@ -39,7 +39,9 @@ hypothesis of one model whose origin stays within 3 cm in the reference frame.
 **Beyond the paper** (each a :class:`FeatIntConfig` field that says why): the table plane
 and what lies below it are removed before keypoints are extracted (V4R's ``remove_planes_``);
 only the largest clusters of each model go on to RANSAC, ICP and verification, and grouping
-sees at most the best 1,000 correspondences of a model (caps on work); accepted hypotheses
+sees at most the best 1,000 correspondences of a model (caps on work) — with the largest
+clusters of the current view's own correspondences always among them, so that the caps never
+hide an object the single view finds (one just moved or added); accepted hypotheses
 need a verification fitness of 0.75 and one model at one place is reported once.
 
 Written here: the pipelines' glue and a small seeded RANSAC for the table plane (Open3D's
@@ -135,6 +137,12 @@ class FeatIntConfig:
         At most this many correspondences of a model, the best by descriptor distance, are
         grouped (grouping is quadratic in them; F2's ``max_correspondences``).  Not in the
         paper, which reports the time growing with the stored correspondences (§IV-D).
+    current_view_clusters : bool, default True
+        The multi-view pipeline also passes on the ``clusters_per_model`` largest clusters of
+        the current view's own correspondences (grouped alone), so the two caps above never
+        leave it fewer hypotheses than the single view has.  Not in the paper (which has no
+        caps); found on the tuning seed 1000: an object moved just before a view was missed
+        by featint and found by single view, its current-view cluster outnumbered by old ones.
     memory : MemoryConfig
         Window T = 10 views, redundancy 5 mm / 0.2 / 5 mm (eq. 5–7), verified clusters kept
         (§III-D, §III-F).  The single-view pipeline uses T = 1 and keeps nothing.
@@ -182,6 +190,7 @@ class FeatIntConfig:
     clusters_per_model: int = 5
     max_clusters_searched: int = 100
     max_grouped: int = 1000
+    current_view_clusters: bool = True
     memory: MemoryConfig = field(default_factory=MemoryConfig)
     regions: tuple[SemanticRegion, ...] = ()
     match_kinds: tuple[str, ...] = ("sift", "shot")
@@ -553,8 +562,17 @@ def _camera_icp(
     return T, ""
 
 
-def _largest_clusters(merged: Mapping[str, Correspondences], cfg: FeatIntConfig) -> list[Correspondences]:
+def _largest_clusters(
+    merged: Mapping[str, Correspondences], cfg: FeatIntConfig, current_view: int | None = None
+) -> list[Correspondences]:
     """Per model, the correspondences of its ``clusters_per_model`` largest consistent clusters.
+
+    With ``current_view`` given and :attr:`FeatIntConfig.current_view_clusters` on, the
+    ``clusters_per_model`` largest clusters of that view's own correspondences (grouped alone,
+    as the single-view pipeline groups them) go on as well: the two caps above are ours, and
+    they must not hide from the multi-view pipeline what the single view sees (an object moved
+    or added since the last views has only the current view's support, outnumbered by the
+    clusters of ten views at other places).
 
     Grouping (eq. 8–9) returns clusters in the order of their seeds (descriptor distance); with
     the correspondences of ten views, many small chance clusters come before an object's large
@@ -567,11 +585,15 @@ def _largest_clusters(merged: Mapping[str, Correspondences], cfg: FeatIntConfig)
     )
     out = []
     for c in merged.values():
-        clusters = group_correspondences(c, config=grouping)
-        if not clusters:
+        best = sorted(group_correspondences(c, config=grouping), key=len, reverse=True)[: cfg.clusters_per_model]
+        if current_view is not None and cfg.current_view_clusters:
+            fresh = np.flatnonzero(c.views == current_view)
+            if len(fresh) < len(c):  # else the merged set is the current view's
+                own = group_correspondences(c.subset(fresh), config=grouping)
+                best += [fresh[k] for k in sorted(own, key=len, reverse=True)[: cfg.clusters_per_model]]
+        if not best:
             continue
-        best = sorted(clusters, key=len, reverse=True)[: cfg.clusters_per_model]
-        out.append(c.subset(np.sort(np.concatenate(best))))
+        out.append(c.subset(np.unique(np.concatenate(best))))
     return out
 
 
@@ -751,7 +773,7 @@ class FeatIntRecognizer(_Base):
         self.n_correspondences.append(sum(len(c) for c in merged.values()))
         t0 = _lap(tm, "merging correspondences", t0)
         hyps = hypotheses_from_correspondences(  # §III-E
-            _largest_clusters(merged, cfg), self.database.clouds, view.scene, config=cfg.recognition, rng=self.rng
+            _largest_clusters(merged, cfg, v), self.database.clouds, view.scene, config=cfg.recognition, rng=self.rng
         )
         t0 = _lap(tm, "generation of object hypotheses", t0)
         accepted, vnotes = self._verify(hyps, view.scene)  # §III-F, current view only

@@ -117,3 +117,73 @@ def test_config_validation() -> None:
         GroupingConfig(min_cluster_size=2)
     with pytest.raises(ConfigError, match="max_clusters"):
         GroupingConfig(max_clusters=0)
+
+
+def _reference_matrix(c: Correspondences, eps: float, eps_n: float) -> np.ndarray:
+    """Eq. 8–9 pair by pair, the plain way."""
+    n = len(c)
+    ok = np.zeros((n, n), dtype=bool)
+    for a in range(n):
+        for b in range(n):
+            if a == b:
+                continue
+            dm = np.linalg.norm(c.model_points[a] - c.model_points[b])
+            ds = np.linalg.norm(c.scene_points[a] - c.scene_points[b])
+            dn = c.model_normals[a] @ c.model_normals[b] - c.scene_normals[a] @ c.scene_normals[b]
+            ok[a, b] = abs(dm - ds) < eps and abs(dn) < eps_n
+    return ok
+
+
+def _reference_grouping(C: np.ndarray, distances: np.ndarray, need: int) -> list[list[int]]:
+    """The greedy rule of the module docstring, recounting every degree at every step."""
+    taken = np.zeros(len(C), dtype=bool)
+    out = []
+    for seed in np.argsort(distances, kind="stable"):
+        if taken[seed]:
+            continue
+        members = [int(seed)]
+        cand = C[seed] & ~taken
+        while cand.any():
+            idx = np.flatnonzero(cand)
+            best = int(idx[int(np.argmax(C[np.ix_(idx, idx)].sum(axis=1)))])
+            members.append(best)
+            cand &= C[best]
+            cand[best] = False
+        if len(members) >= need:
+            taken[members] = True
+            out.append(members)
+    return out
+
+
+def _cluttered(seed: int) -> Correspondences:
+    """Two instances plus outliers scattered over the same region (many chance consistencies)."""
+    rng = np.random.default_rng(seed)
+    parts = [_instance(rng, 12, _pose(rng, (0.0, 0.0, 1.0))), _instance(rng, 9, _pose(rng, (0.2, 0.0, 1.0)))]
+    k = 60
+    m = rng.uniform(-0.05, 0.05, (k, 3))
+    s = rng.uniform(-0.06, 0.26, (k, 3)) + np.array([0.0, 0.0, 1.0])
+    nm = rng.normal(size=(k, 3))
+    ns = rng.normal(size=(k, 3))
+    parts.append((m, nm / np.linalg.norm(nm, axis=1, keepdims=True), s, ns / np.linalg.norm(ns, axis=1, keepdims=True)))
+    c = _corr(parts)
+    return c.subset(rng.permutation(len(c)))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_matrix_and_clusters_equal_the_plain_reference(seed: int) -> None:
+    c = _cluttered(seed)
+    C = consistency_matrix(c)
+    np.testing.assert_array_equal(C, _reference_matrix(c, 0.015, 0.2))
+    got = group_correspondences(c, config=GroupingConfig(min_cluster_size=5))
+    want = _reference_grouping(C, c.distances, 5)
+    assert [g.tolist() for g in got] == want
+    assert len(want) >= 2  # both instances found: the comparison is not between empty lists
+
+
+def test_block_size_does_not_change_the_matrix(monkeypatch: pytest.MonkeyPatch) -> None:
+    import mvrec.perception.geometric_consistency as gc
+
+    c = _cluttered(3)
+    whole = consistency_matrix(c)
+    monkeypatch.setattr(gc, "_BLOCK_ENTRIES", 7 * len(c))  # blocks of 7 rows
+    np.testing.assert_array_equal(consistency_matrix(c), whole)

@@ -82,6 +82,49 @@ def test_normals_are_nan_without_depth() -> None:
         organised_normals(np.zeros((10, 3)))
 
 
+def _reference_normals(p: np.ndarray, w: int, dz_max: float, min_support: float) -> np.ndarray:
+    """The rule of organised_normals pixel by pixel (slow, plain loops)."""
+    H, W = p.shape[:2]
+    valid = np.all(np.isfinite(p), axis=2)
+    out = np.full((H, W, 3), np.nan)
+    h = w // 2
+    for y in range(H):
+        for x in range(W):
+            if not valid[y, x]:
+                continue
+            gu, gv, cu, cv = np.zeros(3), np.zeros(3), 0, 0
+            for yy in range(max(y - h, 0), min(y + h + 1, H)):
+                for xx in range(max(x - h, 0), min(x + h + 1, W)):
+                    if 0 < xx < W - 1 and valid[yy, xx + 1] and valid[yy, xx - 1]:
+                        d = p[yy, xx + 1] - p[yy, xx - 1]
+                        if abs(d[2]) <= dz_max:
+                            gu, cu = gu + d, cu + 1
+                    if 0 < yy < H - 1 and valid[yy + 1, xx] and valid[yy - 1, xx]:
+                        d = p[yy + 1, xx] - p[yy - 1, xx]
+                        if abs(d[2]) <= dz_max:
+                            gv, cv = gv + d, cv + 1
+            n = np.cross(gu, gv)
+            if min(cu, cv) < min_support * w * w or np.linalg.norm(n) <= 1e-12:
+                continue
+            n = n / np.linalg.norm(n)
+            out[y, x] = -n if n @ p[y, x] > 0 else n
+    return out
+
+
+def test_normals_equal_the_pixel_by_pixel_rule(rng: np.random.Generator) -> None:
+    k = CameraIntrinsics.default(24, 18)
+    yy, xx = np.mgrid[0 : k.height, 0 : k.width]
+    depth = (1.0 + 0.002 * xx + 0.05 * np.sin(yy / 3.0)).astype(np.float32)
+    depth[:, 15:] += 0.3  # a jump
+    depth[rng.random(depth.shape) < 0.08] = 0.0  # holes
+    pts = points_from_depth(depth, k)
+    got = organised_normals(pts, window=5)
+    want = _reference_normals(pts, 5, 0.02, 0.25)
+    np.testing.assert_array_equal(np.isfinite(got), np.isfinite(want))
+    assert np.isfinite(want).mean() > 0.5
+    np.testing.assert_allclose(got[np.isfinite(got)], want[np.isfinite(want)], rtol=0, atol=1e-12)
+
+
 def test_uniform_keypoints_pick_the_point_nearest_each_voxel_centroid() -> None:
     pts = np.array(
         [[0.001, 0.001, 0.001], [0.009, 0.009, 0.009], [0.004, 0.006, 0.005], [0.015, 0.001, 0.001]]

@@ -18,10 +18,16 @@ consistent with every member, the one consistent with the most other such candid
 next (a greedy maximum-clique step, close in spirit to V4R's graph-based grouping), which keeps a
 lucky outlier from blocking a large inlier set.  A cluster is kept when it has at least
 ``min_cluster_size`` correspondences (the paper's "at least 7"; Willow 5); its members are then
-taken.  The pairwise checks are vectorised over the candidate pairs (scene points closer than
-the model's extent + ε, found with SciPy's k-d tree) into one (N, N) boolean matrix, so a few
-thousand correspondences are cheap.  No maintained Python library offers this grouping (PCL's Python
-bindings are dead, research/anchors.md §2), so it is written here with numpy.
+taken.  The pairwise checks are vectorised into one (N, N) boolean matrix, computed densely in
+blocks of rows (SciPy's ``cdist``; eq. 9 only on the pairs that pass eq. 8; a 6-D matrix
+product for eq. 9 was 1.5× faster with one BLAS thread but 2× slower with the default threads
+on this loaded 2-core machine, so BLAS is avoided).  The greedy growth runs on the rows of that
+matrix packed into Python integers used as bit sets (AND and ``int.bit_count`` on a seed's few
+candidates instead of numpy calls).  On the 156 groupings of an 11-view featint run (up to
+1,000 correspondences each) this gave the identical clusters in 40 % of the CPU time of the
+previous numpy loop (k-d tree pair list, then an ``np.ix_`` degree recount at every step).  No
+maintained Python library offers this grouping (PCL's Python bindings are dead,
+research/anchors.md §2), so it is written here with numpy and the standard library.
 
 References
 ----------
@@ -35,7 +41,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
+from scipy.spatial.distance import cdist
 
 from mvrec._checks import check_positive
 from mvrec._typing import BoolArray, IntArray
@@ -43,6 +49,9 @@ from mvrec.errors import ConfigError
 from mvrec.perception.correspondences import Correspondences
 
 __all__ = ["GroupingConfig", "consistency_matrix", "group_correspondences"]
+
+_BLOCK_ENTRIES = 4_000_000
+"""Largest (rows × N) temporary of :func:`consistency_matrix` (32 MB of float64)."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -112,34 +121,31 @@ def consistency_matrix(
     """
     eps = check_positive(consensus_distance, "consensus_distance")
     eps_n = None if normal_tolerance is None else check_positive(normal_tolerance, "normal_tolerance")
-    mp = correspondences.model_points
-    sp = correspondences.scene_points
+    mp = np.asarray(correspondences.model_points, dtype=np.float64)
+    sp = np.asarray(correspondences.scene_points, dtype=np.float64)
+    nm = np.asarray(correspondences.model_normals, dtype=np.float64)
+    ns = np.asarray(correspondences.scene_normals, dtype=np.float64)
     n = len(mp)
-    ok = np.zeros((n, n), dtype=bool)
     if n < 2:
-        return ok
-    # Eq. 8 needs ‖s_i − s_k‖ < ‖m_j − m_l‖ + ε ≤ (model extent) + ε, so only scene pairs that
-    # close can be consistent: a k-d tree finds them, and the checks run on those pairs only.
-    extent = float(np.linalg.norm(mp.max(axis=0) - mp.min(axis=0)))
-    pairs = cKDTree(sp).query_pairs(extent + eps, output_type="ndarray")
-    if len(pairs) == 0:
-        return ok
-    i, k = pairs[:, 0], pairs[:, 1]
-    m32 = (mp - mp.mean(axis=0)).astype(np.float32)  # float32 halves the memory traffic;
-    s32 = (sp - sp.mean(axis=0)).astype(np.float32)  # centred, it is exact to ~0.1 µm here
-    d = m32[i] - m32[k]
-    dm = np.sqrt(np.einsum("ij,ij->i", d, d))
-    d = s32[i] - s32[k]
-    ds = np.sqrt(np.einsum("ij,ij->i", d, d))
-    good = np.abs(dm - ds) < eps  # eq. 8
-    if eps_n is not None:
-        nm = correspondences.model_normals
-        ns = correspondences.scene_normals
-        gi, gk = i[good], k[good]
-        dn = np.einsum("ij,ij->i", nm[gi], nm[gk]) - np.einsum("ij,ij->i", ns[gi], ns[gk])
-        good[np.flatnonzero(good)] = np.abs(dn) < eps_n  # eq. 9
-    ok[i[good], k[good]] = True
-    ok[k[good], i[good]] = True
+        return np.zeros((n, n), dtype=bool)
+    # Dense in blocks of rows against the columns from the block on (the upper triangle; the
+    # matrix is symmetric), with SciPy's cdist: for the sizes the pipelines group (≤ a few
+    # thousand) this is faster than listing the close scene pairs with a k-d tree first (most
+    # pairs of a model's correspondences are within its extent + ε of each other anyway), and
+    # no temporary exceeds _BLOCK_ENTRIES floats whatever N.
+    ok = np.zeros((n, n), dtype=bool)
+    rows = max(1, min(n, _BLOCK_ENTRIES // n, 512))
+    for a in range(0, n, rows):
+        b = min(n, a + rows)
+        diff = cdist(mp[a:b], mp[a:])
+        diff -= cdist(sp[a:b], sp[a:])
+        good = np.abs(diff, out=diff) < eps  # eq. 8
+        if eps_n is not None:  # eq. 9, on the pairs that pass eq. 8
+            i, k = np.nonzero(good)
+            dn = np.einsum("ij,ij->i", nm[a + i], nm[a + k]) - np.einsum("ij,ij->i", ns[a + i], ns[a + k])
+            good[i, k] = np.abs(dn) < eps_n
+        ok[a:b, a:] = good
+    ok |= ok.T
     np.fill_diagonal(ok, False)
     return ok
 
@@ -177,27 +183,63 @@ def group_correspondences(
         consensus_distance=cfg.consensus_distance,
         normal_tolerance=cfg.normal_tolerance if cfg.check_normals else None,
     )
-    taken = np.zeros(n, dtype=bool)
+    # Rows of C as Python integers used as bit sets: the greedy step below touches only a
+    # seed's few candidates, and int AND / bit_count on them costs far less than numpy calls.
+    packed = np.packbits(C, axis=1, bitorder="little")
+    rows = [int.from_bytes(r.tobytes(), "little") for r in packed]
+    need = int(cfg.min_cluster_size)
+    free = (1 << n) - 1  # bit set of correspondences not yet in a cluster
+    untaken = np.ones(n, dtype=bool)  # the same, as an array
     clusters: list[IntArray] = []
-    for seed in order:
-        if taken[seed]:
+    for seed in order.tolist():
+        if not untaken[seed]:
             continue
-        members = [int(seed)]
-        candidates = C[seed] & ~taken
-        if int(candidates.sum()) + 1 < cfg.min_cluster_size:
+        idx = np.flatnonzero(C[seed] & untaken)
+        if len(idx) + 1 < need:
             continue  # the cluster can never be large enough
-        while candidates.any():
-            idx = np.flatnonzero(candidates)
-            # greedy maximum-clique step: the candidate consistent with most other candidates
-            degree = C[np.ix_(idx, idx)].sum(axis=1)
-            best = int(idx[int(np.argmax(degree))])
-            members.append(best)
-            candidates &= C[best]
-            candidates[best] = False
-        if len(members) >= cfg.min_cluster_size:
-            cluster = np.array(members, dtype=np.int64)
-            taken[cluster] = True
-            clusters.append(cluster)
-            if len(clusters) >= cfg.max_clusters:
-                break
+        members = _grow(seed, idx.tolist(), rows[seed] & free, rows, need)
+        if members is None:
+            continue
+        cluster = np.array(members, dtype=np.int64)
+        untaken[cluster] = False
+        for m in members:
+            free &= ~(1 << m)
+        clusters.append(cluster)
+        if len(clusters) >= cfg.max_clusters:
+            break
     return clusters
+
+
+def _grow(seed: int, idx: list[int], cand: int, rows: list[int], need: int) -> list[int] | None:
+    """Greedy maximum-clique growth of one seed's cluster (bit sets of correspondence indices).
+
+    ``cand`` holds the candidates (consistent with the seed, not yet in a cluster) as a bit set
+    and ``idx`` the same in ascending order; ``rows[j]`` the correspondences consistent with
+    ``j``.  At each step the candidate consistent with the most other candidates joins (the
+    lowest index on ties) and the candidates not consistent with it leave.  Returns the members, seed first, in the order they joined, or None when the
+    cluster cannot reach ``need``.
+
+    Two shortcuts that leave the result unchanged: when the remaining candidates are all
+    mutually consistent they join at once, in ascending order (what the step-by-step rule
+    does: equal degrees, lowest index first); a cluster that can no longer reach ``need``
+    (members + the best candidate + its consistent candidates) is abandoned early — it would
+    be rejected anyway and leaves nothing behind.
+    """
+    members = [seed]
+    count = len(idx)
+    while cand:
+        idx = [j for j in idx if (cand >> j) & 1]
+        degs = [(rows[j] & cand).bit_count() for j in idx]
+        top = max(degs)
+        if min(degs) == count - 1:  # the rest is a clique: all join, ascending
+            members.extend(idx)
+            break
+        if len(members) + 1 + top < need:
+            return None
+        best = idx[degs.index(top)]  # the first (lowest index) of the largest degree
+        members.append(best)
+        cand &= rows[best]
+        count = cand.bit_count()
+        if len(members) + count < need:
+            return None
+    return members if len(members) >= need else None

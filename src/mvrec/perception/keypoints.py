@@ -127,37 +127,44 @@ def organised_normals(
         raise InputError(f"window must be an odd integer ≥ 3 pixels; got {window!r}")
     dz_max = check_positive(max_depth_change, "max_depth_change")
     H, W = p.shape[:2]
-    valid = np.all(np.isfinite(p), axis=2)
+    valid = np.isfinite(p[..., 0]) & np.isfinite(p[..., 1]) & np.isfinite(p[..., 2])
     q = np.where(valid[..., None], p, 0.0)
+    ksize = (w, w)
 
     def _diffs(axis: int) -> tuple[FloatArray, FloatArray]:
         d = np.zeros_like(q)
         ok = np.zeros((H, W), dtype=bool)
         if axis == 1:
-            d[:, 1:-1] = q[:, 2:] - q[:, :-2]
-            ok[:, 1:-1] = valid[:, 2:] & valid[:, :-2]
+            np.subtract(q[:, 2:], q[:, :-2], out=d[:, 1:-1])
+            np.logical_and(valid[:, 2:], valid[:, :-2], out=ok[:, 1:-1])
         else:
-            d[1:-1] = q[2:] - q[:-2]
-            ok[1:-1] = valid[2:] & valid[:-2]
+            np.subtract(q[2:], q[:-2], out=d[1:-1])
+            np.logical_and(valid[2:], valid[:-2], out=ok[1:-1])
         ok &= np.abs(d[..., 2]) <= dz_max
-        d[~ok] = 0.0
-        ksize = (w, w)
+        d *= ok[..., None]  # zero the differences across jumps and holes (all finite here)
         s = cv2.boxFilter(d, -1, ksize, normalize=False, borderType=cv2.BORDER_CONSTANT)
-        c = cv2.boxFilter(ok.astype(np.float64), -1, ksize, normalize=False, borderType=cv2.BORDER_CONSTANT)
-        return np.asarray(s, dtype=np.float64), np.asarray(c, dtype=np.float64)
+        # the counts are small integers: exact in float32
+        c = cv2.boxFilter(ok.astype(np.float32), -1, ksize, normalize=False, borderType=cv2.BORDER_CONSTANT)
+        return np.asarray(s, dtype=np.float64), np.asarray(c)
 
     gu, cu = _diffs(1)
     gv, cv_ = _diffs(0)
-    n = np.cross(gu, gv)
-    norm = np.linalg.norm(n, axis=2)
+    # cross product, norm and orientation component-wise on the whole image: boolean gathers
+    # and scatters of (H, W, 3) arrays cost more than the arithmetic they would save
+    u0, u1, u2 = gu[..., 0], gu[..., 1], gu[..., 2]
+    v0, v1, v2 = gv[..., 0], gv[..., 1], gv[..., 2]
+    n = np.empty((H, W, 3))
+    n[..., 0] = u1 * v2 - u2 * v1
+    n[..., 1] = u2 * v0 - u0 * v2
+    n[..., 2] = u0 * v1 - u1 * v0
+    norm = np.sqrt(n[..., 0] * n[..., 0] + n[..., 1] * n[..., 1] + n[..., 2] * n[..., 2])
     need = min_support * w * w
     good = valid & (cu >= need) & (cv_ >= need) & (norm > 1e-12)
-    out = np.full((H, W, 3), np.nan)
-    nn = n[good] / norm[good][:, None]
-    flip = np.einsum("ij,ij->i", nn, p[good]) > 0  # towards the origin: n · (0 − p) ≥ 0
-    nn[flip] *= -1.0
-    out[good] = nn
-    return out
+    # towards the origin: n · (0 − p) ≥ 0, i.e. flip where n · q > 0 (q = p where valid)
+    side = n[..., 0] * q[..., 0] + n[..., 1] * q[..., 1] + n[..., 2] * q[..., 2]
+    n /= np.where(good, norm, np.nan)[..., None]  # NaN where there is no normal
+    n *= np.where(side > 0, -1.0, 1.0)[..., None]
+    return n
 
 
 def uniform_keypoints(points: ArrayLike, leaf: float = 0.02) -> IntArray:

@@ -10,10 +10,19 @@ are skipped on both sides.
 
 Search structures (``method``):
 
-* ``"flann"`` — OpenCV's FLANN randomised k-d trees with the L1 distance, V4R's settings:
-  4 trees, 512 checks by default (``kdtree_num_trees``, ``kdtree_splits``; anchors §1.3).
-  Approximate, like the paper's "fast approximate indexing (randomized kd-trees [21])".  FLANN seeds its
-  trees itself; repeated builds on the same data gave the same answers here.
+* ``"flann"`` — OpenCV's FLANN randomised k-d trees with the L1 distance: V4R's 4 trees
+  (``kdtree_num_trees``) and **256 checks** by default, half V4R's ``kdtree_splits`` 512
+  (anchors §1.3), for the 1 s budget of issue 6.  Measured 2026-12-12 on four simulated
+  table-top views (1,220 SIFT / 1,266 SHOT queries) against the 6-model database (7,368 SIFT /
+  7,383 SHOT rows), CPU seconds per 1,000 queries, share of exact L1 neighbours, mean ratio of
+  the distance found to the exact one:  SIFT 512 checks 0.26 s, 94.8 %, 1.0017; 256: 0.13 s,
+  89.9 %, 1.0046; 128: 0.07 s, 80.9 %, 1.011.  SHOT 512: 0.36 s, 98.7 %, 1.0004; 256: 0.19 s,
+  97.6 %, 1.0010; 128: 0.09 s, 95.1 %, 1.0027.  More trees at equal checks gained ≤ 1 point
+  of exactness at 20–60 % more time (8 and 16 trees measured), so the trees stay at 4.  The
+  neighbours FLANN misses are nearly as close as the exact ones (≤ 0.5 % farther on average),
+  so grouping sees nearly the same correspondences for half the matching time.
+  Approximate, like the paper's "fast approximate indexing (randomized kd-trees [21])".  FLANN
+  seeds its trees itself; repeated builds on the same data gave the same answers here.
 * ``"exact"`` — SciPy's k-d tree with the Minkowski p = 1 (L1) metric: exact.
 * ``"auto"`` (default) — exact while the model side has at most :data:`EXACT_MAX_ROWS` rows
   of a kind, FLANN above.  Measured on real descriptors of a simulated table-top view (938 SIFT
@@ -24,7 +33,7 @@ Search structures (``method``):
   On the whole database (9,504 SIFT / 5,261 SHOT rows) the exact tree took 3.4 / 4.6 s;
   FLANN's query took 0.80 / 0.81 s at 512 checks (94.5 / 97.8 % exact neighbours), 0.16 / 0.15 s
   at 128 (83 / 88 %), 0.12 / 0.12 s at 64 (74 / 80 %) — ``checks`` is a parameter of
-  :func:`build_index` for pipelines with a time budget.
+  :func:`build_index` (pass 512 for V4R's setting).
 
 Matching several models: :func:`match_features` matches one model (eq. 3, the nearest
 neighbours *within* that model).  :func:`match_database` queries one index over all models
@@ -71,8 +80,9 @@ DISTANCE_SCALE = {"sift": 512.0, "shot": 1.0, "fpfh": 200.0}
 """Per-kind divisor of the L1 distances stored in correspondences (see the module docstring)."""
 FLANN_TREES = 4
 """Randomised k-d trees of the FLANN index (V4R ``kdtree_num_trees``)."""
-FLANN_CHECKS = 512
-"""Default leaves visited per FLANN query (V4R ``kdtree_splits``)."""
+FLANN_CHECKS = 256
+"""Default leaves visited per FLANN query: half V4R's ``kdtree_splits`` 512, for the time budget
+(measured trade-off in the module docstring)."""
 _METHODS = ("auto", "flann", "exact")
 
 
@@ -175,9 +185,9 @@ def build_index(
         Kinds to index; default every kind any model has.
     method : {"auto", "flann", "exact"}, default "auto"
         See the module docstring.
-    checks : int, default 512
-        Leaves FLANN visits per query (V4R's ``kdtree_splits`` 512); fewer is faster and less
-        often exact (module docstring).  Ignored by the exact tree.
+    checks : int, default 256
+        Leaves FLANN visits per query (:data:`FLANN_CHECKS`; V4R's ``kdtree_splits`` is 512);
+        fewer is faster and less often exact (module docstring).  Ignored by the exact tree.
 
     Returns
     -------

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from mvrec.data import Recognizer, SceneEstimate
+from mvrec.data import UNKNOWN, Recognizer, SceneEstimate
 from mvrec.errors import ConfigError, InputError
 from mvrec.fusion.dempster_shafer import BinaryMass
 from mvrec.fusion.part_masses import AbsentPart, PresentPart
@@ -204,6 +204,57 @@ def test_a_lookalike_not_met_again_in_later_views_loses_belief(knowledge):
     no_retro.integrate([_view([], depth=surface, t=0.0)])
     no_retro.integrate([_view([_clock(2, d=surface)], depth=0.5, t=1.0)])
     assert no_retro._part_masses(no_retro.tracks[0])[0].mass.h == pytest.approx(b1)
+
+
+def test_misses_accumulate_by_the_chosen_rule(knowledge):
+    """miss_accumulation: the same miss seen twice counts once (cautious) or twice (Dempster)."""
+    surface = _clock_depth(knowledge, offset=0.0)
+
+    def miss(rule: str, n: int) -> float:
+        rec = IgnoranceRecognizer(
+            knowledge, config=IgnoranceConfig(variant="full", miss_accumulation=rule), rng=0
+        )
+        rec.integrate([_view([_clock(1, d=surface)], depth=0.5, t=0.0)])
+        for k in range(n):
+            rec.integrate([_view([], depth=surface, t=1.0 + k)])
+        return rec.tracks[0].misses["body"].mass.not_h
+
+    once = miss("cautious", 1)
+    assert once > 0
+    assert miss("cautious", 3) == pytest.approx(once)  # idempotent: one failure repeated
+    assert miss("dempster", 3) > miss("dempster", 1) + 0.05  # independent failures pile up
+    with pytest.raises(ConfigError, match="miss_accumulation"):
+        IgnoranceConfig(miss_accumulation="max")
+
+
+def test_null_context_gives_the_null_its_tracks_positive_relations(knowledge):
+    """null_context: the unknown object standing where a clock on the table stands is above the table too."""
+    models = {m.name: m for m in knowledge.models}
+    top = float(models["table"].mesh.vertices[:, 2].max())
+    on_table = yaw_transform(0.0, (0.1, 0.0, top))
+
+    def hyp(model: str, seg: int, T) -> ViewHypothesis:
+        part = models[model].part_names[0]
+        pp = PresentPart(
+            part=part, segment=seg, q=0.9, s=0.0, area_m2=0.02, model_area_m2=0.02, distance_m=2.0
+        )
+        return ViewHypothesis(model=model, T_world_obj=T, present=(pp,), absent=(), segments=frozenset({seg}))
+
+    table = yaw_transform(0.0, (0.0, 0.0, 0.0))
+    rec = IgnoranceRecognizer(knowledge, config=IgnoranceConfig(variant="full", null_context=True), rng=0)
+    rec.integrate([_view([hyp("table", 1, table), hyp("clock", 2, on_table)], depth=0.5)])
+    tracks = list(rec.tracks)
+    rel = detect_relations([models[t.model] for t in tracks], [t.T_world_obj for t in tracks])
+    clock = next(j for j, t in enumerate(tracks) if t.model == "clock")
+    out, kb = rec._null_context(tracks, rel, rec.knowledge.knowledge)
+    nulls = [r for r in out if r.subject >= len(tracks)]
+    assert [(r.relation, tracks[r.object].model) for r in nulls if r.subject == len(tracks) + clock] == [
+        ("above", "table")
+    ]
+    assert kb.prior(UNKNOWN, "above", "table") is kb.prior("clock", "above", "table")
+    # only positive priors are copied: no null inherits a categorical rejection
+    assert all(kb.prior(UNKNOWN, r.relation, tracks[r.object].model).h > 0 for r in nulls)
+    assert rec.knowledge.knowledge.prior(UNKNOWN, "above", "table") is None  # the knowledge is not changed
 
 
 def test_relations_from_poses():

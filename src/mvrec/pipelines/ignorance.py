@@ -40,8 +40,9 @@ extended to many views and observers:
    eq. 13 and 16 with the null's strength ``q_0`` (:func:`mvrec.fusion.part_masses.null_part_mass`);
    the metric stage weighs the accumulated part masses with the positive/negative part weights
    (eq. 20), the semantic stage adds the priors of the relations detected between the tracks'
-   poses (above, below, beside; :data:`OFFICE_RELATION_PRIORS`), the scene stage scales and
-   combines, and the genetic algorithm finds the scene theory of highest m(h) (the paper's
+   poses (above, below, beside; :data:`OFFICE_RELATION_PRIORS`) — and, with ``null_context``
+   (default), each track's positive priors to its null too, which stands in the same place — the
+   scene stage scales and combines, and the genetic algorithm finds the scene theory of highest m(h) (the paper's
    fitness).
 7. **Decision** (``decision="theory"``, the paper's): the known objects of the best theory are
    the recognitions; a track whose null hypothesis the theory holds is unknown.  Each reported
@@ -259,7 +260,13 @@ class IgnoranceConfig:
         the scenes (2: 320 × 240 of a 640 × 480 frame).  Not in the paper (it used Kinect
         Fusion clouds and took up to a minute per scene); needed for the ≤ 2 s per scene budget:
         at full resolution the mean-shift filter alone takes about 1.5 s.  The segments' 100 px
-        minimum then means 400 px of the full image.
+        minimum then means 400 px of the full image.  Checked on held-out seed 1 (18 training
+        scenes, 6 easy + 6 hard scenes, variant "full", TP/FP/FN of 61 visible known objects):
+        stride 2 with 100 px 17/1/44 (E1 0.74); stride 1 31/29/30 (E1 0.97) at 1.9 s CPU per
+        scene; stride 2 with ``min_pixels`` 25 (the paper's 100 full-image px) 32/24/29 (E1 0.87)
+        and 50 px 19/9/42 (E1 0.84).  Smaller segments train every class (cup and mouse get
+        training segments only below 100 px at stride 2) and find more objects, but bring more
+        false positives than true ones, so stride 2 and 100 px stay.
     model_points : int, default 300
         Points sampled per model part for the visibility test of eq. 17 (unitless).  300 points
         resolve a visibility to ±3 %; more costs time linearly.
@@ -320,6 +327,25 @@ class IgnoranceConfig:
     miss_includes_empty : bool, default True
         Whether model points seen in empty space count in the w of ``miss_disbelief`` (True) or
         only points at a measured surface (False).
+    miss_accumulation : {"dempster", "cautious"}, default "dempster"
+        The rule that combines the misses (``miss_disbelief``) of successive views: Dempster's
+        rule (each view's miss an independent failure of the front end) or the idempotent
+        cautious rule (:func:`cautious_binary`: a repeated miss counts once).  Checked on held-out
+        seeds 1 and 2 (6 hard scenes, five views, with and without ``null_context``): "cautious"
+        let lookalikes survive — on seed 2 the false positives after five views rose from 6 to 13
+        (mean multi-view E1 0.98 → 1.05) — so Dempster's rule stays.
+    null_context : bool, default True
+        Give each track's null hypothesis (the unknown object on the same segments) the track's
+        positive relation priors as subject (:meth:`IgnoranceRecognizer._null_context`): the
+        unknown object standing where a clock on the desk stands is "above the table" too, so a
+        relation prior (m(h) = 0.3) no longer lifts a lookalike over its own null by context
+        alone; relation priors still decide between rival known objects, and categorical
+        rejections are not copied.  mvrec's choice (the paper attaches no context to the null).
+        Held-out seeds 1 and 2 (6 easy + 6 hard single views, 6 hard scenes over five views,
+        variant "full"): single-view E2 0.148 → 0.134 (seed 1; seed 2 unchanged, 0.243), E1
+        unchanged (0.672, 0.857); multi-view E1 by views seed 1 [0.76, 0.76, 0.82, 0.84, 0.81] →
+        [0.76, 0.71, 0.73, 0.72, 0.73], seed 2 [0.89, 1.00, 0.95, 0.90, 1.14] → [0.84, 0.80,
+        1.00, 1.00, 1.00] (mean 0.98 → 0.93); False is the paper's behaviour.
     """
 
     variant: IgnoranceVariant = "full"
@@ -344,6 +370,8 @@ class IgnoranceConfig:
     surface_margin: float = 0.03
     retro_views: bool = True
     miss_includes_empty: bool = True
+    miss_accumulation: str = "dempster"
+    null_context: bool = True
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
@@ -378,6 +406,10 @@ class IgnoranceConfig:
         if self.absent_accumulation not in ("union", "dempster"):
             raise ConfigError(
                 f"absent_accumulation must be 'union' or 'dempster'; got {self.absent_accumulation!r}"
+            )
+        if self.miss_accumulation not in ("cautious", "dempster"):
+            raise ConfigError(
+                f"miss_accumulation must be 'cautious' or 'dempster'; got {self.miss_accumulation!r}"
             )
         if self.decision not in ("theory", "belief_over_ignorance", "belief"):
             raise ConfigError(
@@ -1233,8 +1265,10 @@ class IgnoranceRecognizer:
             if not in_view:
                 return None
             missed = self._missed(tr, T_cam_obj, ev)
-            # Misses from different views are different failures of the front end: Dempster's rule.
-            misses = accumulate_parts(tr.misses, {}, missed, observer=ev.observer, config=acc)
+            if self.config.miss_accumulation == "cautious":
+                misses = self._cautious_parts(tr.misses, {}, missed, ev.observer)
+            else:  # misses from different views as independent failures of the front end
+                misses = accumulate_parts(tr.misses, {}, missed, observer=ev.observer, config=acc)
             return replace(tr, empty=empty, misses=misses, views=tr.views + 1)
         absent_all = self._absent_all(tr, ev)
         if absent_all is None:
@@ -1244,6 +1278,34 @@ class IgnoranceRecognizer:
         else:
             parts = accumulate_parts(tr.parts, {}, absent_all, observer=ev.observer, config=acc)
         return replace(tr, parts=parts, views=tr.views + 1)
+
+    def _null_context(
+        self, tracks: Sequence[ObjectTrack], relations: Sequence[Relation], knowledge: SceneKnowledge
+    ) -> tuple[tuple[Relation, ...], SceneKnowledge]:
+        """Relations and rules that give each track's null hypothesis its track's positive context.
+
+        The null of a track covers the same segments, so it stands where the track stands: if
+        the track is "above the table", so is the unknown object its segments may be.  Each
+        positive relation prior (m(h) > 0, not a categorical rejection) of a track as subject is
+        also given to its null (rule ``(unknown, relation, object model)``, the largest such
+        prior of the knowledge), so a relation prior lifts an object over its own null only
+        through the part evidence, not by the context alone (``IgnoranceConfig.null_context``).
+        """
+        null_of: dict[int, int] = {}
+        for j, tr in enumerate(tracks):
+            if tr.nulls:
+                null_of[j] = len(tracks) + len(null_of)
+        rules = dict(knowledge.relation_priors)
+        out = list(relations)
+        for r in relations:
+            prior = knowledge.prior(tracks[r.subject].model, r.relation, tracks[r.object].model)
+            if r.subject not in null_of or prior is None or prior.h <= 0.0 or prior.not_h > 0.0:
+                continue
+            key = (UNKNOWN, r.relation, tracks[r.object].model)
+            if key not in rules or rules[key].h < prior.h:
+                rules[key] = prior
+            out.append(Relation(subject=null_of[r.subject], relation=r.relation, object=r.object))
+        return tuple(out), replace(knowledge, relation_priors=rules)
 
     def _decided(self, mass: BinaryMass) -> bool:
         """Whether an object of the best theory is reported as known (``IgnoranceConfig.decision``)."""
@@ -1311,7 +1373,10 @@ class IgnoranceRecognizer:
             for tr in tracks
             if self.config.masses.null_q > 0 and tr.nulls
         ]
-        problem = prepare_scene([*hyps, *nulls], relations, self.knowledge.knowledge, self.config.theory)
+        knowledge = self.knowledge.knowledge
+        if self.config.null_context and nulls:
+            relations, knowledge = self._null_context(tracks, relations, knowledge)
+        problem = prepare_scene([*hyps, *nulls], relations, knowledge, self.config.theory)
         theory = search_ga(problem, rng=self._rng)
         objects = []
         postponed = 0

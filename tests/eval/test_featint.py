@@ -72,14 +72,27 @@ def test_v4r_recognition_rate_from_anno(tmp_path: Path):
     gt, res = tmp_path / "gt", tmp_path / "res"
     (gt / "s0").mkdir(parents=True)
     (res / "s0").mkdir(parents=True)
-    write_anno(gt / "s0" / "v0.anno", [AnnoEntry(name="box", value=0.9, T_cam_obj=_T(0.0)),
-                                       AnnoEntry(name="can", value=0.02, T_cam_obj=_T(0.3))])
+    write_anno(
+        gt / "s0" / "v0.anno",
+        [
+            AnnoEntry(name="box", value=0.9, T_cam_obj=_T(0.0)),
+            AnnoEntry(name="can", value=0.02, T_cam_obj=_T(0.3)),
+        ],
+    )
     # box 4 cm off (V4R TP: ≤ 5 cm), can (98 % occluded) found 10 cm off: only an FP
-    write_anno(res / "s0" / "v0.anno", [AnnoEntry(name="box", value=0.5, T_cam_obj=_T(0.04)),
-                                        AnnoEntry(name="can", value=0.5, T_cam_obj=_T(0.4))])
+    write_anno(
+        res / "s0" / "v0.anno",
+        [
+            AnnoEntry(name="box", value=0.5, T_cam_obj=_T(0.04)),
+            AnnoEntry(name="can", value=0.5, T_cam_obj=_T(0.4)),
+        ],
+    )
     write_anno(gt / "s0" / "v1.anno", [AnnoEntry(name="box", value=0.9, T_cam_obj=_T(0.0))])
     # rotated 40° about x: the z axis turns 40° > 30° → FN + FP
-    write_anno(res / "s0" / "v1.anno", [AnnoEntry(name="box", value=0.5, T_cam_obj=_T(0.0, rot=(np.radians(40), 0, 0)))])
+    write_anno(
+        res / "s0" / "v1.anno",
+        [AnnoEntry(name="box", value=0.5, T_cam_obj=_T(0.0, rot=(np.radians(40), 0, 0)))],
+    )
     r = recognition_rate_v4r(res, gt, C)
     assert (r["tp"], r["fp"], r["fn"], r["views"]) == (1, 2, 1, 2)
     assert r["precision"] == pytest.approx(1 / 3)
@@ -96,7 +109,9 @@ def test_quick_bench_writes_every_key_and_the_plots(tmp_path: Path):
 
     out = tmp_path / "featint.json"
     calls = []
-    report = bench_featint(quick=True, seed=0, models_dir=None, json_path=str(out), progress=lambda i, n: calls.append((i, n)))
+    report = bench_featint(
+        quick=True, seed=0, models_dir=None, json_path=str(out), progress=lambda i, n: calls.append((i, n))
+    )
     assert calls[-1] == (2, 2)
     data = json.loads(out.read_text())
     keys = {"precision", "recall", "f_score", "rot_err_deg_mean", "trans_err_mm_mean"}
@@ -128,4 +143,6 @@ def test_bench_rejects_bad_seed_and_models_folder(tmp_path: Path):
     (tmp_path / "models").mkdir()
     (tmp_path / "models" / "readme.txt").write_text("no models here")
     with pytest.raises(InputError):
-        bench_featint(quick=True, seed=0, models_dir=str(tmp_path / "models"), json_path=str(tmp_path / "x.json"))
+        bench_featint(
+            quick=True, seed=0, models_dir=str(tmp_path / "models"), json_path=str(tmp_path / "x.json")
+        )

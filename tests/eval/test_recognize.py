@@ -176,7 +176,11 @@ the points of all ten scans (checked here); the PLY files carry no viewpoint."""
 # with 7, ear_back failed for two of three motions).
 BUNNY_CONFIG = RecognizeConfig(
     front_end=FrontEndConfig(
-        descriptors=("shot",), uniform_leaf=0.01, support_radius=0.03, cloud_resolution=0.003, normal_radius=0.009
+        descriptors=("shot",),
+        uniform_leaf=0.01,
+        support_radius=0.03,
+        cloud_resolution=0.003,
+        normal_radius=0.009,
     ),
     recognition=LocalRecognitionConfig(
         grouping=GroupingConfig(min_cluster_size=5), verification=VerificationConfig(resolution=0.003)

@@ -23,7 +23,11 @@ from mvrec.perception.correspondences import Correspondences
 def _corr(scene, model=None, normals=None, view=0, name="box"):
     s = np.atleast_2d(np.asarray(scene, dtype=float))
     m = s.copy() if model is None else np.atleast_2d(np.asarray(model, dtype=float))
-    n = np.tile([0.0, 0.0, -1.0], (len(s), 1)) if normals is None else np.atleast_2d(np.asarray(normals, float))
+    n = (
+        np.tile([0.0, 0.0, -1.0], (len(s), 1))
+        if normals is None
+        else np.atleast_2d(np.asarray(normals, float))
+    )
     return Correspondences(
         model=name,
         model_points=m,
@@ -96,7 +100,9 @@ def test_merge_transfers_into_current_frame_and_drops_duplicates_newest_first():
     st = memory_add_view(st, 0, T_ref_c0, {"box": seen_from(T_ref_c0, 0)})
     # view 1 sees the first point again (1 mm off) and a new one
     pts1 = np.array([[0.001, 0.0, 1.0], [0.0, 0.1, 1.0]])
-    st = memory_add_view(st, 1, T_ref_c1, {"box": seen_from(T_ref_c1, 1, pts1, np.array([[0, 0, 0], [0, 0.1, 0.0]]))})
+    st = memory_add_view(
+        st, 1, T_ref_c1, {"box": seen_from(T_ref_c1, 1, pts1, np.array([[0, 0, 0], [0, 0.1, 0.0]]))}
+    )
     merged = memory_merge(st, T_ref_c1)["box"]
     assert len(merged) == 3  # the duplicate of view 0 is dropped
     # newest first: both of view 1, then the one new point of view 0

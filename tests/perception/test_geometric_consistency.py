@@ -87,8 +87,13 @@ def test_eq8_threshold_is_strict_and_matrix_symmetric() -> None:
         s = p.copy()
         s[1, 0] += stretch
         c = Correspondences(
-            model="m", model_points=p, model_normals=n, scene_points=s, scene_normals=n,
-            distances=np.zeros(2), views=np.zeros(2, dtype=np.int64),
+            model="m",
+            model_points=p,
+            model_normals=n,
+            scene_points=s,
+            scene_normals=n,
+            distances=np.zeros(2),
+            views=np.zeros(2, dtype=np.int64),
         )
         C = consistency_matrix(c, consensus_distance=0.015)
         assert bool(C[0, 1]) is expect and bool(C[1, 0]) is expect
@@ -164,7 +169,9 @@ def _cluttered(seed: int) -> Correspondences:
     s = rng.uniform(-0.06, 0.26, (k, 3)) + np.array([0.0, 0.0, 1.0])
     nm = rng.normal(size=(k, 3))
     ns = rng.normal(size=(k, 3))
-    parts.append((m, nm / np.linalg.norm(nm, axis=1, keepdims=True), s, ns / np.linalg.norm(ns, axis=1, keepdims=True)))
+    parts.append(
+        (m, nm / np.linalg.norm(nm, axis=1, keepdims=True), s, ns / np.linalg.norm(ns, axis=1, keepdims=True))
+    )
     c = _corr(parts)
     return c.subset(rng.permutation(len(c)))
 

@@ -136,7 +136,9 @@ def test_colour_disagreement_lowers_the_score_and_colourless_says_so() -> None:
     blue = evaluate_hypothesis(_cube((20, 40, 220)), _at(), scene)
     assert red.color_used and blue.color_used
     assert blue.fitness < 0.8 * red.fitness
-    _, notes = verify_hypotheses([Hypothesis(model="cube", T_cam_obj=_at())], {"cube": _cube()}, _scene(False))
+    _, notes = verify_hypotheses(
+        [Hypothesis(model="cube", T_cam_obj=_at())], {"cube": _cube()}, _scene(False)
+    )
     assert any("no colour" in n for n in notes)
     g = np.random.default_rng(0).normal(size=(50, 3))
     painted = ModelCloud.from_points("p", g, g, np.full((50, 3), 7, dtype=np.uint8))  # uniform: dropped

@@ -39,7 +39,10 @@ def test_static_scene_views_overlap_and_nothing_moves():
     assert np.all(np.einsum("ij,ij->i", look, to_centre) > 0.95)
     n_db = sum(1 for p in sc.world.placements if p.in_database)
     assert 5 <= n_db <= 7
-    assert any(not p.in_database and not p.background and p.model.startswith("distractor") for p in sc.world.placements)
+    assert any(
+        not p.in_database and not p.background and p.model.startswith("distractor")
+        for p in sc.world.placements
+    )
 
 
 def test_dynamic_scene_moves_removes_and_adds():
@@ -54,7 +57,9 @@ def test_dynamic_scene_moves_removes_and_adds():
 
 
 def test_rendered_sequence_has_occlusion_and_ground_truth():
-    seq = featint_tabletop_run(featint_models(0), frames=2, seed=0, dynamic=False, width=160, height=120).simulate()
+    seq = featint_tabletop_run(
+        featint_models(0), frames=2, seed=0, dynamic=False, width=160, height=120
+    ).simulate()
     assert len(seq) == 2
     vis = [g.visible_fraction for gt in seq.ground_truth for g in gt.objects if g.in_database]
     assert min(vis) < 0.95  # some objects partly hidden

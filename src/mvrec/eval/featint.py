@@ -302,7 +302,9 @@ def recognition_rate_v4r(
         rel = gt_file.relative_to(gt_root)
         res_file = res_root / rel
         if not res_file.is_file():
-            raise InputError(f"no result file for ground truth {rel}; expected {res_file}", source=str(res_root))
+            raise InputError(
+                f"no result file for ground truth {rel}; expected {res_file}", source=str(res_root)
+            )
         n_views += 1
         gts, res = read_anno(gt_file), read_anno(res_file)
         for name in {e.name for e in gts} | {e.name for e in res}:
@@ -314,7 +316,10 @@ def recognition_rate_v4r(
             for i, r in enumerate(Rr):
                 for j, g in enumerate(G):
                     terr[i, j] = float(np.linalg.norm(_apply(r.T_cam_obj, c) - _apply(g.T_cam_obj, c)))
-                    ok[i, j] = terr[i, j] <= trans_thresh and _v4r_rot_deg(r.T_cam_obj, g.T_cam_obj) <= rot_thresh_deg
+                    ok[i, j] = (
+                        terr[i, j] <= trans_thresh
+                        and _v4r_rot_deg(r.T_cam_obj, g.T_cam_obj) <= rot_thresh_deg
+                    )
             pairs: list[tuple[int, int]] = []
             if len(Rr) and len(G):
                 # most TPs first, then smallest translation error
@@ -371,10 +376,16 @@ class _Plan:
 
 def _plan(quick: bool, seed: int) -> list[_Plan]:
     if quick:
-        return [_Plan(set_name="static", seed=seed * 100, frames=3), _Plan(set_name="dynamic", seed=seed * 100 + 1, frames=3)]
+        return [
+            _Plan(set_name="static", seed=seed * 100, frames=3),
+            _Plan(set_name="dynamic", seed=seed * 100 + 1, frames=3),
+        ]
     gen = np.random.default_rng(np.random.SeedSequence([int(seed), 62]))
     out = [_Plan(set_name="static", seed=seed * 100 + i, frames=int(gen.integers(7, 13))) for i in range(5)]
-    out += [_Plan(set_name="dynamic", seed=seed * 100 + 50 + i, frames=int(gen.integers(12, 17))) for i in range(3)]
+    out += [
+        _Plan(set_name="dynamic", seed=seed * 100 + 50 + i, frames=int(gen.integers(12, 17)))
+        for i in range(3)
+    ]
     return out
 
 
@@ -457,7 +468,11 @@ def _plots(out_dir: Path, stem: str, report: dict[str, Any]) -> list[str]:
     from matplotlib.ticker import MaxNLocator
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    styles = {"single_view": ("-.", "C2", "single view"), "hypothesis_projection": ("--", "C3", "hypothesis projection"), "featint": ("-", "C0", "featint")}
+    styles = {
+        "single_view": ("-.", "C2", "single view"),
+        "hypothesis_projection": ("--", "C3", "hypothesis projection"),
+        "featint": ("-", "C0", "featint"),
+    }
     sets = [s for s in ("static", "dynamic") if any(report["f_score_by_views"][p].get(s) for p in PIPELINES)]
     fig, axes = plt.subplots(1, max(len(sets), 1), figsize=(5 * max(len(sets), 1), 3.8), squeeze=False)
     for ax, s in zip(axes[0], sets, strict=False):
@@ -597,7 +612,15 @@ def bench_featint(
             name=f"{p.set_name}_{i:02d}",
         )
         _run_sequence(seq, recognizers, records, p.set_name, centroids, anno_root)
-        seq_info.append({"name": seq.name, "set": p.set_name, "views": p.frames, "seed": p.seed, "events": len(seq.events)})
+        seq_info.append(
+            {
+                "name": seq.name,
+                "set": p.set_name,
+                "views": p.frames,
+                "seed": p.seed,
+                "events": len(seq.events),
+            }
+        )
         if progress is not None:
             progress(i + 1, len(plan))
     report: dict[str, Any] = {}
@@ -621,14 +644,20 @@ def bench_featint(
             _link_set(gt_dir, sub_gt, s)
             _link_set(anno_root / name, sub_res, s)
             v4r[name][s] = recognition_rate_v4r(sub_res, sub_gt, centroids)
-    all_ms = {name: [t for s in ("static", "dynamic") for t in records[name].ms.get(s, [])] for name in PIPELINES}
+    all_ms = {
+        name: [t for s in ("static", "dynamic") for t in records[name].ms.get(s, [])] for name in PIPELINES
+    }
     report["featint"]["ms_per_frame_by_views"] = _ms_by_views(all_ms["featint"])
-    all_cpu = {name: [t for s in ("static", "dynamic") for t in records[name].cpu_ms.get(s, [])] for name in PIPELINES}
+    all_cpu = {
+        name: [t for s in ("static", "dynamic") for t in records[name].cpu_ms.get(s, [])]
+        for name in PIPELINES
+    }
     report["cpu_ms_per_frame_by_views"] = {name: _ms_by_views(all_cpu[name]) for name in PIPELINES}
     report["v4r_recognition_rate"] = v4r
     report["totals"] = totals
     report["f_score_by_views"] = {
-        name: {s: _f_by_views(records[name].scores.get(s, [])) for s in ("static", "dynamic")} for name in PIPELINES
+        name: {s: _f_by_views(records[name].scores.get(s, [])) for s in ("static", "dynamic")}
+        for name in PIPELINES
     }
     report["ms_by_views_all"] = {name: _ms_by_views(all_ms[name]) for name in PIPELINES}
     report["ms_per_frame_mean"] = {
@@ -683,7 +712,9 @@ def run_featint_demo(
     models = list(featint_models(0))
     centroids = {m.name: _centroid(m) for m in models}
     database = build_database(models, quick=True, seed=int(seed))
-    seq = featint_tabletop_run(models, frames=5, seed=int(seed), dynamic=False, width=640, height=480).simulate()
+    seq = featint_tabletop_run(
+        models, frames=5, seed=int(seed), dynamic=False, width=640, height=480
+    ).simulate()
     config = FeatIntConfig()
     rows: dict[str, list[FrameScore]] = {}
     ms: dict[str, float] = {}
@@ -708,7 +739,13 @@ def run_featint_demo(
     fig, ax = plt.subplots(figsize=(5, 3.5))
     for name, ls in zip(names, ("-.", "-"), strict=True):
         f = [_f_of(s) for s in rows[name]]
-        ax.plot([i + 1 for i, v in enumerate(f) if v is not None], [v for v in f if v is not None], ls, marker="o", label=name.replace("_", " "))
+        ax.plot(
+            [i + 1 for i, v in enumerate(f) if v is not None],
+            [v for v in f if v is not None],
+            ls,
+            marker="o",
+            label=name.replace("_", " "),
+        )
     from matplotlib.ticker import MaxNLocator
 
     ax.set_xlabel("view")
@@ -722,7 +759,9 @@ def run_featint_demo(
     plot = out / "featint_demo.png"
     fig.savefig(plot, dpi=100)
     plt.close(fig)
-    lines = [f"featint (accumulated correspondences, T = 10) vs single view: {len(seq)} views of a static tabletop"]
+    lines = [
+        f"featint (accumulated correspondences, T = 10) vs single view: {len(seq)} views of a static tabletop"
+    ]
     for name in names:
         s = summarise(rows[name])
 

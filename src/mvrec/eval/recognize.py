@@ -112,7 +112,9 @@ def load_scene_cloud(scene_file: str | os.PathLike[str], *, units: str = "m") ->
         else:
             cloud = geom
     else:
-        raise InputError(f"scene must be a .pcd or .ply point cloud; got {suffix or 'no suffix'!r}", source=str(path))
+        raise InputError(
+            f"scene must be a .pcd or .ply point cloud; got {suffix or 'no suffix'!r}", source=str(path)
+        )
     if not cloud.finite_mask.any():
         raise InputError("the scene has no finite point", source=str(path))
     if units == "mm":
@@ -181,7 +183,9 @@ def analyse_scene(
     view = analyse_cloud(points, None, colors, viewpoint=vp, config=cfg.front_end)
     notes = tuple(view.features.notes)
     if len(view.cloud) == 0:
-        return SceneAnalysis(view=view, scene=None, notes=(*notes, "the scene has no valid point after filtering"))
+        return SceneAnalysis(
+            view=view, scene=None, notes=(*notes, "the scene has no valid point after filtering")
+        )
     scene = VerificationScene.from_points(
         view.cloud.points,
         view.cloud.normals,
@@ -323,13 +327,20 @@ def run_recognize(
         notes.append(f"models without keypoints (cannot be recognised): {', '.join(db.summary.no_keypoints)}")
     if json_out is not None:
         try:
-            Path(json_out).write_text(json.dumps({"detections": detections}, indent=2) + "\n", encoding="utf-8")
+            Path(json_out).write_text(
+                json.dumps({"detections": detections}, indent=2) + "\n", encoding="utf-8"
+            )
         except OSError as exc:
-            raise InputError(f"cannot write the JSON file ({exc.strerror or exc})", source=str(json_out)) from None
+            raise InputError(
+                f"cannot write the JSON file ({exc.strerror or exc})", source=str(json_out)
+            ) from None
     if anno_out is not None:
         write_anno(
             anno_out,
-            [AnnoEntry(name=d["model"], value=d["confidence"], T_cam_obj=np.array(d["pose"])) for d in detections],
+            [
+                AnnoEntry(name=d["model"], value=d["confidence"], T_cam_obj=np.array(d["pose"]))
+                for d in detections
+            ],
         )
     return {
         "detections": detections,

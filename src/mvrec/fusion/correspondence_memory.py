@@ -268,9 +268,7 @@ def _check_view(state: MemoryState, view: int) -> int:
     if isinstance(view, bool) or not isinstance(view, int | np.integer):
         raise InputError(f"view must be an integer view index; got {view!r}", source="view")
     if state.latest_view is not None and view <= state.latest_view:
-        raise InputError(
-            f"view indices must increase; got {view} after {state.latest_view}", source="view"
-        )
+        raise InputError(f"view indices must increase; got {view} after {state.latest_view}", source="view")
     return int(view)
 
 
@@ -395,12 +393,17 @@ def memory_update_verified(
         c_ref = cluster.transformed(T_rc)
         match = None
         for i, r in enumerate(records):
-            if r.model == model and np.linalg.norm(r.T_ref_obj[:3, 3] - T_ref_obj[:3, 3]) <= state.config.track_radius:
+            if (
+                r.model == model
+                and np.linalg.norm(r.T_ref_obj[:3, 3] - T_ref_obj[:3, 3]) <= state.config.track_radius
+            ):
                 match = i
                 break
         if match is None:
             records.append(
-                VerifiedRecord(model=model, T_ref_obj=readonly(T_ref_obj), last_seen=int(view), correspondences=c_ref)
+                VerifiedRecord(
+                    model=model, T_ref_obj=readonly(T_ref_obj), last_seen=int(view), correspondences=c_ref
+                )
             )
             continue
         old = records[match]

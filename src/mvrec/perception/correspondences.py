@@ -108,7 +108,9 @@ class Correspondences:
     def __post_init__(self) -> None:
         if not isinstance(self.model, str) or not self.model:
             raise InputError(f"model must be a non-empty model name; got {self.model!r}")
-        mp = np.asarray(check_array(self.model_points, "model_points", shape=(None, 3), dtype=np.float64, finite=True))
+        mp = np.asarray(
+            check_array(self.model_points, "model_points", shape=(None, 3), dtype=np.float64, finite=True)
+        )
         n = len(mp)
         object.__setattr__(self, "model_points", readonly(mp))
         for name in ("model_normals", "scene_points", "scene_normals"):

@@ -597,7 +597,6 @@ class Hypothesis:
         object.__setattr__(self, "score", s)
 
 
-
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class HypothesisEvaluation:
     """What verification measured for one hypothesis.

@@ -216,7 +216,9 @@ class FeatIntConfig:
             ("memory", MemoryConfig),
         ):
             if not isinstance(getattr(self, name), cls):
-                raise ConfigError(f"{name} must be a {cls.__name__}; got {type(getattr(self, name)).__name__}")
+                raise ConfigError(
+                    f"{name} must be a {cls.__name__}; got {type(getattr(self, name)).__name__}"
+                )
         regs = tuple(self.regions)
         if any(not isinstance(r, SemanticRegion) for r in regs):
             raise ConfigError("regions must be SemanticRegion values")
@@ -225,7 +227,9 @@ class FeatIntConfig:
         object.__setattr__(self, "regions", regs)
         kinds = tuple(self.match_kinds)
         if not kinds or any(not isinstance(k, str) for k in kinds):
-            raise ConfigError(f"match_kinds must be a non-empty tuple of descriptor kinds; got {self.match_kinds!r}")
+            raise ConfigError(
+                f"match_kinds must be a non-empty tuple of descriptor kinds; got {self.match_kinds!r}"
+            )
         object.__setattr__(self, "match_kinds", kinds)
         for name in ("clusters_per_model", "max_clusters_searched", "max_grouped"):
             v = getattr(self, name)
@@ -245,7 +249,9 @@ class FeatIntConfig:
         ):
             check_positive(getattr(self, name), name)
         if int(self.camera_icp_iterations) != self.camera_icp_iterations or self.camera_icp_iterations < 1:
-            raise ConfigError(f"camera_icp_iterations must be an integer ≥ 1; got {self.camera_icp_iterations!r}")
+            raise ConfigError(
+                f"camera_icp_iterations must be an integer ≥ 1; got {self.camera_icp_iterations!r}"
+            )
         if not 0.0 <= self.min_confidence <= 1.0:
             raise ConfigError(f"min_confidence must lie in [0, 1]; got {self.min_confidence}")
         if not 0.0 <= self.camera_icp_min_fitness <= 1.0:
@@ -474,7 +480,9 @@ def _view(frame: Frame, cfg: FeatIntConfig, rng: np.random.Generator) -> _View:
             source="frames",
         )
     pose = frame.T_odom_cam if frame.T_odom_cam is not None else frame.T_world_cam
-    up_cam = np.array([0.0, -1.0, 0.0]) if pose is None else np.asarray(pose)[2, :3].copy()  # world z in camera
+    up_cam = (
+        np.array([0.0, -1.0, 0.0]) if pose is None else np.asarray(pose)[2, :3].copy()
+    )  # world z in camera
     depth = np.asarray(frame.depth)
     if cfg.remove_support_plane:
         plane = _support_plane(org[valid], up_cam, cfg, rng)
@@ -502,8 +510,14 @@ def _view(frame: Frame, cfg: FeatIntConfig, rng: np.random.Generator) -> _View:
     )
     ip, inrm = np.zeros((0, 3)), np.zeros((0, 3))
     if cfg.camera_icp:
-        nrm = organised_normals(org, window=cfg.front_end.normal_window, max_depth_change=cfg.front_end.max_depth_change)
-        ok = valid & np.all(np.isfinite(nrm), axis=2) & (np.nan_to_num(org[..., 2], nan=np.inf) <= cfg.camera_icp_max_depth)
+        nrm = organised_normals(
+            org, window=cfg.front_end.normal_window, max_depth_change=cfg.front_end.max_depth_change
+        )
+        ok = (
+            valid
+            & np.all(np.isfinite(nrm), axis=2)
+            & (np.nan_to_num(org[..., 2], nan=np.inf) <= cfg.camera_icp_max_depth)
+        )
         if ok.any():
             ip, na, _ = voxel_downsample(org[ok], cfg.camera_icp_voxel, colors=nrm[ok])
             if na is not None:
@@ -530,9 +544,7 @@ def _match(view: _View, db: FeatIntDatabase, cfg: FeatIntConfig, index: int) -> 
     return {n: c for n, c in found.items() if len(c)}
 
 
-def _camera_icp(
-    prev: _View, cur: _View, T_prev_cur0: Transform, cfg: FeatIntConfig
-) -> tuple[Transform, str]:
+def _camera_icp(prev: _View, cur: _View, T_prev_cur0: Transform, cfg: FeatIntConfig) -> tuple[Transform, str]:
     """Refine ``T_camprev_camcur`` by ICP of the current cloud onto the previous one (§III-D)."""
     if len(cur.icp_points) < 10 or len(prev.icp_points) < 10:
         return T_prev_cur0, "camera ICP skipped: too few points; odometry kept"
@@ -585,7 +597,9 @@ def _largest_clusters(
     )
     out = []
     for c in merged.values():
-        best = sorted(group_correspondences(c, config=grouping), key=len, reverse=True)[: cfg.clusters_per_model]
+        best = sorted(group_correspondences(c, config=grouping), key=len, reverse=True)[
+            : cfg.clusters_per_model
+        ]
         if current_view is not None and cfg.current_view_clusters:
             fresh = np.flatnonzero(c.views == current_view)
             if len(fresh) < len(c):  # else the merged set is the current view's
@@ -630,14 +644,18 @@ class _Base:
     name = "base"
     needs_pose = True
 
-    def __init__(self, database: FeatIntDatabase, *, config: FeatIntConfig | None = None, rng: Any = None) -> None:
+    def __init__(
+        self, database: FeatIntDatabase, *, config: FeatIntConfig | None = None, rng: Any = None
+    ) -> None:
         if not isinstance(database, FeatIntDatabase):
             raise InputError(
                 f"database must be a FeatIntDatabase (from build_database); got {type(database).__name__}",
                 source="database",
             )
         if not database.features:
-            raise InputError("the database has no model with keypoints; see its build summary", source="database")
+            raise InputError(
+                "the database has no model with keypoints; see its build summary", source="database"
+            )
         self.database = database
         self.config = FeatIntConfig() if config is None else config
         if not isinstance(self.config, FeatIntConfig):
@@ -671,7 +689,9 @@ class _Base:
         self._prev, self._prev_odom = view, odom
         return self._T_ref_cam, notes
 
-    def _verify(self, hyps: SequenceABC[Hypothesis], scene: VerificationScene) -> tuple[list[Hypothesis], list[str]]:
+    def _verify(
+        self, hyps: SequenceABC[Hypothesis], scene: VerificationScene
+    ) -> tuple[list[Hypothesis], list[str]]:
         """Verification and global choice (§III-F), then the confidence floor and suppression."""
         if not hyps:
             return [], ["no cluster of consistent correspondences"]
@@ -682,7 +702,9 @@ class _Base:
         ok = [h for h in verified if h.verified and h.score >= cfg.min_confidence]
         return _suppress(ok, self.database, cfg.nms_fraction), list(notes)
 
-    def _estimate(self, frame: Frame, accepted: SequenceABC[Hypothesis], notes: SequenceABC[str]) -> SceneEstimate:
+    def _estimate(
+        self, frame: Frame, accepted: SequenceABC[Hypothesis], notes: SequenceABC[str]
+    ) -> SceneEstimate:
         T_world_cam = camera_pose_of(frame)
         out = []
         for h in accepted:
@@ -696,9 +718,11 @@ class _Base:
                     observers=(frame.observer,),
                 )
             )
-        extra = [] if frame.T_odom_cam is not None or frame.T_world_cam is not None else [
-            "frame has no camera pose: poses are in the camera frame"
-        ]
+        extra = (
+            []
+            if frame.T_odom_cam is not None or frame.T_world_cam is not None
+            else ["frame has no camera pose: poses are in the camera frame"]
+        )
         return SceneEstimate(t=frame.t, objects=tuple(out), notes=tuple(dict.fromkeys([*notes, *extra])))
 
     def step(self, frames: SequenceABC[Frame]) -> SceneEstimate:
@@ -773,12 +797,18 @@ class FeatIntRecognizer(_Base):
         self.n_correspondences.append(sum(len(c) for c in merged.values()))
         t0 = _lap(tm, "merging correspondences", t0)
         hyps = hypotheses_from_correspondences(  # §III-E
-            _largest_clusters(merged, cfg, v), self.database.clouds, view.scene, config=cfg.recognition, rng=self.rng
+            _largest_clusters(merged, cfg, v),
+            self.database.clouds,
+            view.scene,
+            config=cfg.recognition,
+            rng=self.rng,
         )
         t0 = _lap(tm, "generation of object hypotheses", t0)
         accepted, vnotes = self._verify(hyps, view.scene)  # §III-F, current view only
         _lap(tm, "verification of object hypotheses", t0)
-        clusters = [(h.model, h.T_cam_obj, h.correspondences) for h in accepted if h.correspondences is not None]
+        clusters = [
+            (h.model, h.T_cam_obj, h.correspondences) for h in accepted if h.correspondences is not None
+        ]
         state = memory_update_verified(state, v, T_ref_cam, clusters)  # §III-F
         self.memories[region] = state
         self.timings.append(tm)
@@ -820,7 +850,11 @@ class HypothesisProjectionRecognizer(_Base):
         fresh = _match(view, self.database, cfg, v)
         t0 = _lap(tm, "matching", t0)
         new = hypotheses_from_correspondences(
-            _largest_clusters(fresh, cfg), self.database.clouds, view.scene, config=cfg.recognition, rng=self.rng
+            _largest_clusters(fresh, cfg),
+            self.database.clouds,
+            view.scene,
+            config=cfg.recognition,
+            rng=self.rng,
         )
         t0 = _lap(tm, "generation of object hypotheses", t0)
         W = cfg.memory.window
@@ -828,25 +862,38 @@ class HypothesisProjectionRecognizer(_Base):
         p, attrs, _ = voxel_downsample(
             view.points,
             cfg.accumulated_voxel,
-            colors=view.normals if view.colors is None else np.hstack([view.normals, view.colors.astype(np.float64)]),
+            colors=view.normals
+            if view.colors is None
+            else np.hstack([view.normals, view.colors.astype(np.float64)]),
         )
         if attrs is None:  # pragma: no cover - voxel_downsample returns attributes when given them
             raise InputError("internal: no attributes from voxel_downsample")
         n_ref = attrs[:, :3] @ T_ref_cam[:3, :3].T
         c = None if view.colors is None else attrs[:, 3:]
-        self._clouds = [x for x in self._clouds if v - x[0] < W] + [(v, transform_points(T_ref_cam, p), n_ref, c)]
+        self._clouds = [x for x in self._clouds if v - x[0] < W] + [
+            (v, transform_points(T_ref_cam, p), n_ref, c)
+        ]
         T_cam_ref = invert(T_ref_cam)
         pts = transform_points(T_cam_ref, np.concatenate([x[1] for x in self._clouds]))
         nms = np.concatenate([x[2] for x in self._clouds]) @ T_cam_ref[:3, :3].T
         nms /= np.maximum(np.linalg.norm(nms, axis=1, keepdims=True), 1e-12)
         cols = None
         if all(x[3] is not None for x in self._clouds):
-            cols = np.clip(np.round(np.concatenate([x[3] for x in self._clouds if x[3] is not None])), 0, 255).astype(np.uint8)
+            cols = np.clip(
+                np.round(np.concatenate([x[3] for x in self._clouds if x[3] is not None])), 0, 255
+            ).astype(np.uint8)
         front = pts[:, 2] > 1e-3
         scene = VerificationScene.from_points(
-            pts[front], nms[front], None if cols is None else cols[front], intrinsics=frame.intrinsics, config=cfg.recognition.verification
+            pts[front],
+            nms[front],
+            None if cols is None else cols[front],
+            intrinsics=frame.intrinsics,
+            config=cfg.recognition.verification,
         )
-        candidates = _dedup([dataclasses.replace(h, T_cam_obj=T_cam_ref @ T) for _, h, T in reversed(self._hyps)], self.database)
+        candidates = _dedup(
+            [dataclasses.replace(h, T_cam_obj=T_cam_ref @ T) for _, h, T in reversed(self._hyps)],
+            self.database,
+        )
         self.n_correspondences.append(len(candidates))
         t0 = _lap(tm, "cloud integration", t0)
         accepted, vnotes = self._verify(candidates, scene)  # against the accumulated cloud
@@ -869,7 +916,8 @@ def _suppress(hyps: SequenceABC[Hypothesis], db: FeatIntDatabase, fraction: floa
         r = float(np.max(np.linalg.norm(m.points - c, axis=1))) if len(m) else 0.0
         ch = h.T_cam_obj[:3, :3] @ c + h.T_cam_obj[:3, 3]
         if any(
-            k.model == h.model and np.linalg.norm(k.T_cam_obj[:3, :3] @ c + k.T_cam_obj[:3, 3] - ch) < fraction * r
+            k.model == h.model
+            and np.linalg.norm(k.T_cam_obj[:3, :3] @ c + k.T_cam_obj[:3, 3] - ch) < fraction * r
             for k in out
         ):
             continue
@@ -877,7 +925,9 @@ def _suppress(hyps: SequenceABC[Hypothesis], db: FeatIntDatabase, fraction: floa
     return out
 
 
-def _dedup(hyps: SequenceABC[Hypothesis], db: FeatIntDatabase, distance: float = 0.02, angle_deg: float = 10.0) -> list[Hypothesis]:
+def _dedup(
+    hyps: SequenceABC[Hypothesis], db: FeatIntDatabase, distance: float = 0.02, angle_deg: float = 10.0
+) -> list[Hypothesis]:
     """Hypotheses of one model at the same pose (2 cm, 10°, V4R) kept once, the newest first."""
     out: list[Hypothesis] = []
     for h in hyps:
@@ -888,7 +938,10 @@ def _dedup(hyps: SequenceABC[Hypothesis], db: FeatIntDatabase, distance: float =
             if k.model != h.model:
                 continue
             ck = k.T_cam_obj[:3, :3] @ c + k.T_cam_obj[:3, 3]
-            if np.linalg.norm(ck - ch) < distance and np.degrees(rotation_error(k.T_cam_obj, h.T_cam_obj)) < angle_deg:
+            if (
+                np.linalg.norm(ck - ch) < distance
+                and np.degrees(rotation_error(k.T_cam_obj, h.T_cam_obj)) < angle_deg
+            ):
                 dup = True
                 break
         if not dup:

@@ -91,7 +91,9 @@ def featint_models(seed: int = 0) -> tuple[ObjectModel, ...]:
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 60]))
     count: dict[str, int] = {}
     out = []
-    for i, ((kind, (lo, hi)), child) in enumerate(zip(FEATINT_KINDS, rng.spawn(len(FEATINT_KINDS)), strict=True)):
+    for i, ((kind, (lo, hi)), child) in enumerate(
+        zip(FEATINT_KINDS, rng.spawn(len(FEATINT_KINDS)), strict=True)
+    ):
         n = count.get(kind, 0)
         count[kind] = n + 1
         m = make_object(kind, name=f"{kind}_{n:02d}", rng=child, size=float(child.uniform(lo, hi)))

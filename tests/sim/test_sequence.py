@@ -260,7 +260,17 @@ def test_floor_scenario() -> None:
 
 
 def test_scenarios_registry_and_run_simulate(tmp_path: Path) -> None:
-    assert set(SCENARIOS) == {"tabletop", "floor", "cooperative", "floor_circle", "floor_multi"}
+    assert set(SCENARIOS) == {
+        "tabletop",
+        "floor",
+        "cooperative",
+        "floor_circle",
+        "floor_multi",
+        "tabletop_static",
+        "tabletop_dynamic",
+        "office_easy",
+        "office_hard",
+    }
     calls: list[tuple[int, int]] = []
     out = run_simulate(
         "tabletop",

@@ -673,6 +673,23 @@ class _Base:
         self.n_correspondences: list[int] = []
         self.timings: list[dict[str, float]] = []
 
+    def _observe(
+        self, frame: Frame, tm: dict[str, float]
+    ) -> tuple[_View, Transform, list[str], dict[str, Correspondences], float]:
+        """What every pipeline does first with a frame: front end, camera pose, matching.
+
+        Advances the view counter; records the stages' seconds in ``tm``; returns the view,
+        ``T_ref_cam``, the notes, the fresh correspondences per model and the time it ended.
+        """
+        t0 = time.perf_counter()
+        view = _view(frame, self.config, self.rng)
+        self.view_index += 1
+        t0 = _lap(tm, "front end", t0)
+        T_ref_cam, notes = self._advance(frame, view)
+        t0 = _lap(tm, "camera pose", t0)
+        fresh = _match(view, self.database, self.config, self.view_index)
+        return view, T_ref_cam, notes, fresh, _lap(tm, "matching", t0)
+
     def _advance(self, frame: Frame, view: _View) -> tuple[Transform, list[str]]:
         """Chain the camera pose of a new view into the reference frame (odometry + ICP)."""
         notes: list[str] = []
@@ -781,15 +798,8 @@ class FeatIntRecognizer(_Base):
     def _step_frame(self, frame: Frame) -> SceneEstimate:
         cfg = self.config
         tm: dict[str, float] = {}
-        t0 = time.perf_counter()
-        view = _view(frame, cfg, self.rng)
-        self.view_index += 1
+        view, T_ref_cam, notes, fresh, t0 = self._observe(frame, tm)
         v = self.view_index
-        t0 = _lap(tm, "front end", t0)
-        T_ref_cam, notes = self._advance(frame, view)
-        t0 = _lap(tm, "camera pose", t0)
-        fresh = _match(view, self.database, cfg, v)
-        t0 = _lap(tm, "matching", t0)
         region = self._region(frame)
         state = self.memories.get(region) or memory_start(self._memory_config())
         state = memory_add_view(state, v, T_ref_cam, fresh)  # §III-D
@@ -840,15 +850,8 @@ class HypothesisProjectionRecognizer(_Base):
     def _step_frame(self, frame: Frame) -> SceneEstimate:
         cfg = self.config
         tm: dict[str, float] = {}
-        t0 = time.perf_counter()
-        view = _view(frame, cfg, self.rng)
-        self.view_index += 1
+        view, T_ref_cam, notes, fresh, t0 = self._observe(frame, tm)
         v = self.view_index
-        t0 = _lap(tm, "front end", t0)
-        T_ref_cam, notes = self._advance(frame, view)
-        t0 = _lap(tm, "camera pose", t0)
-        fresh = _match(view, self.database, cfg, v)
-        t0 = _lap(tm, "matching", t0)
         new = hypotheses_from_correspondences(
             _largest_clusters(fresh, cfg),
             self.database.clouds,

@@ -14,6 +14,10 @@ def test_demo_writes_the_contact_sheet_and_the_comparisons(tmp_path, capsys):
         "cooperative.png",
         "odometry_recognition_rate.png",
         "odometry_multi_map.png",
+        "featint_demo.png",
+        "ignorance_demo.png",
     ):
         assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG", name
     assert "cooperative" in out and "single view" in out and "HMM" in out
+    assert "featint" in out and "single_view" in out
+    assert "ignorance-aware DS recognition" in out and "accumulated" in out

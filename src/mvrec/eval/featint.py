@@ -447,12 +447,15 @@ def _run_sequence(
 
 
 def _ms_by_views(runs: list[list[float]], window: int = TIME_VIEWS) -> dict[str, float | None]:
-    """Mean ms per step by the number of views in the memory (1 … window; later views count as window)."""
+    """Median ms per step by the number of views in the memory (1 … window; later views count as window).
+
+    Medians, not means: the machines are shared, and one frame slowed by another job should not
+    move the figure."""
     buckets: dict[int, list[float]] = {k: [] for k in range(1, window + 1)}
     for times in runs:
         for i, ms in enumerate(times):
             buckets[min(i + 1, window)].append(ms)
-    return {str(k): (float(np.mean(v)) if v else None) for k, v in buckets.items()}
+    return {str(k): (float(np.median(v)) if v else None) for k, v in buckets.items()}
 
 
 def _f_by_views(runs: list[list[FrameScore]]) -> list[float | None]:
@@ -560,7 +563,7 @@ def bench_featint(
     dict
         Per pipeline (``single_view``, ``hypothesis_projection``, ``featint``) and set
         (``static``, ``dynamic``): ``precision``, ``recall``, ``f_score``,
-        ``rot_err_deg_mean``, ``trans_err_mm_mean``; ``featint.ms_per_frame_by_views``
+        ``rot_err_deg_mean``, ``trans_err_mm_mean``; ``featint.ms_per_frame_by_views`` (median wall ms)
         (``"1"`` … ``"10"``); ``v4r_recognition_rate`` per pipeline and set;
         ``f_score_by_views``; ``totals``; ``ms_by_views_all`` and ``cpu_ms_per_frame_by_views``
         (process CPU time, all threads) for every pipeline; ``plots``; ``settings``.  Also

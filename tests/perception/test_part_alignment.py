@@ -5,9 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mvrec.data.frame import Frame, FrameGroundTruth, ObjectGroundTruth
 from mvrec.errors import ConfigError, InputError
-from mvrec.geometry import CameraIntrinsics, invert, rotation_error, translation_error, yaw_transform
+from mvrec.geometry import CameraIntrinsics, rotation_error, translation_error
 from mvrec.perception.cat import gravity_from_pose
 from mvrec.perception.cat_segmentation import segment_cat
 from mvrec.perception.part_alignment import AlignmentConfig, align_objects, model_cloud, model_clouds
@@ -16,37 +15,10 @@ from mvrec.perception.part_hypotheses import (
     PartHypothesis,
     SegmentHypotheses,
     label_segments,
-    learn_part_library,
     part_hypotheses,
 )
 
 K = CameraIntrinsics.default(320, 240)
-
-
-def render_frame(models, yaws, eye, target, seed):
-    """One simulated frame (floor + models side by side) with its part-mask ground truth."""
-    from mvrec.sim.render import RenderInstance, render_instances
-    from mvrec.sim.scene import make_floor
-    from mvrec.sim.sensor import SensorModel, apply_sensor
-    from mvrec.sim.trajectory import look_at
-
-    inst = [RenderInstance(1, make_floor(6.0, rng=1).mesh, np.eye(4))]
-    poses = []
-    for i, (m, yaw) in enumerate(zip(models, yaws, strict=True)):
-        poses.append(yaw_transform(yaw, (1.2 * i, 0.0, 0.0)))
-        inst.append(RenderInstance(i + 2, m.mesh, poses[-1]))
-    T_world_cam = look_at(eye, target)
-    r = render_instances(inst, K, T_world_cam)
-    _, depth = apply_sensor(None, r.depth, SensorModel.kinect(), rng=seed, intrinsics=K)
-    part_mask = np.where(r.instance_mask == 1, 0, r.part_mask)
-    objects = tuple(
-        ObjectGroundTruth(instance_id=i + 2, model=m.name, T_cam_obj=invert(T_world_cam) @ T)
-        for i, (m, T) in enumerate(zip(models, poses, strict=True))
-    )
-    gt = FrameGroundTruth(
-        objects=objects, part_mask=part_mask, part_names={m.name: m.part_names for m in models}
-    )
-    return Frame(t=0.0, observer="cam", intrinsics=K, depth=depth, T_world_cam=T_world_cam), gt
 
 
 def _around(radius: float, azimuth: float, height: float) -> tuple[float, float, float]:
@@ -67,21 +39,10 @@ def _oracle(seg, truth, drop=()):
 
 
 @pytest.fixture(scope="module")
-def setup():
-    from mvrec.sim.objects import make_object
-
-    chair, table = make_object("chair", rng=0), make_object("table", rng=1)
-    train = [
-        render_frame([chair], [yaw], _around(1.9, az, 1.2), (0.0, 0.0, 0.45), seed)
-        for seed, (yaw, az) in enumerate([(0.3, -0.4), (2.0, 0.5), (-1.5, 1.8)])
-    ]
-    train += [
-        render_frame([table], [yaw], _around(2.4, az, 1.4), (0.0, 0.0, 0.4), 10 + seed)
-        for seed, (yaw, az) in enumerate([(0.3, -0.4), (1.0, 2.0)])
-    ]
-    library = learn_part_library([f for f, _ in train], [g for _, g in train], [chair, table])
+def setup(render_part_frame, chair_table_library):
+    chair, table, library = chair_table_library
     clouds = model_clouds([chair, table])
-    frame, gt = render_frame([chair], [-2.0], _around(1.8, 0.3, 1.1), (0.0, 0.0, 0.45), 99)
+    frame, gt = render_part_frame([chair], [-2.0], _around(1.8, 0.3, 1.1), (0.0, 0.0, 0.45), 99)
     g = gravity_from_pose(frame.T_world_cam)
     seg = segment_cat(frame.depth, K, g)
     return library, clouds, frame, gt, g, seg

@@ -7,9 +7,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mvrec.data.frame import Frame, FrameGroundTruth, ObjectGroundTruth
+from mvrec.data.frame import Frame, FrameGroundTruth
 from mvrec.errors import ConfigError, InputError
-from mvrec.geometry import CameraIntrinsics, invert, yaw_transform
+from mvrec.geometry import CameraIntrinsics
 from mvrec.perception.cat import gravity_from_pose
 from mvrec.perception.cat_segmentation import segment_cat
 from mvrec.perception.part_hypotheses import (
@@ -28,52 +28,15 @@ from mvrec.perception.part_hypotheses import (
 K = CameraIntrinsics.default(320, 240)
 
 
-def render_frame(models, yaws, eye, target, seed):
-    """One simulated frame (floor + models side by side) with its part-mask ground truth."""
-    from mvrec.sim.render import RenderInstance, render_instances
-    from mvrec.sim.scene import make_floor
-    from mvrec.sim.sensor import SensorModel, apply_sensor
-    from mvrec.sim.trajectory import look_at
-
-    inst = [RenderInstance(1, make_floor(6.0, rng=1).mesh, np.eye(4))]
-    poses = []
-    for i, (m, yaw) in enumerate(zip(models, yaws, strict=True)):
-        poses.append(yaw_transform(yaw, (1.2 * i, 0.0, 0.0)))
-        inst.append(RenderInstance(i + 2, m.mesh, poses[-1]))
-    T_world_cam = look_at(eye, target)
-    r = render_instances(inst, K, T_world_cam)
-    _, depth = apply_sensor(None, r.depth, SensorModel.kinect(), rng=seed, intrinsics=K)
-    part_mask = np.where(r.instance_mask == 1, 0, r.part_mask)  # the floor has no parts
-    objects = tuple(
-        ObjectGroundTruth(instance_id=i + 2, model=m.name, T_cam_obj=invert(T_world_cam) @ T)
-        for i, (m, T) in enumerate(zip(models, poses, strict=True))
-    )
-    gt = FrameGroundTruth(
-        objects=objects, part_mask=part_mask, part_names={m.name: m.part_names for m in models}
-    )
-    return Frame(t=0.0, observer="cam", intrinsics=K, depth=depth, T_world_cam=T_world_cam), gt
-
-
 def _around(radius: float, azimuth: float, height: float) -> tuple[float, float, float]:
     return (radius * np.cos(azimuth), radius * np.sin(azimuth), height)
 
 
 @pytest.fixture(scope="module")
-def trained():
-    """A library learned from 3 views of a chair and 2 of a table, and a new view of the chair."""
-    from mvrec.sim.objects import make_object
-
-    chair, table = make_object("chair", rng=0), make_object("table", rng=1)
-    train = [
-        render_frame([chair], [yaw], _around(1.9, az, 1.2), (0.0, 0.0, 0.45), seed)
-        for seed, (yaw, az) in enumerate([(0.3, -0.4), (2.0, 0.5), (-1.5, 1.8)])
-    ]
-    train += [
-        render_frame([table], [yaw], _around(2.4, az, 1.4), (0.0, 0.0, 0.4), 10 + seed)
-        for seed, (yaw, az) in enumerate([(0.3, -0.4), (1.0, 2.0)])
-    ]
-    library = learn_part_library([f for f, _ in train], [g for _, g in train], [chair, table])
-    test = render_frame([chair], [1.0], _around(1.8, -1.0, 1.1), (0.0, 0.0, 0.45), 99)
+def trained(render_part_frame, chair_table_library):
+    """The shared chair/table library and a new view of the chair."""
+    chair, _, library = chair_table_library
+    test = render_part_frame([chair], [1.0], _around(1.8, -1.0, 1.1), (0.0, 0.0, 0.45), 99)
     return library, test, chair
 
 

@@ -192,5 +192,6 @@ def test_block_size_does_not_change_the_matrix(monkeypatch: pytest.MonkeyPatch) 
 
     c = _cluttered(3)
     whole = consistency_matrix(c)
-    monkeypatch.setattr(gc, "_BLOCK_ENTRIES", 7 * len(c))  # blocks of 7 rows
+    monkeypatch.setattr(gc, "_BLOCK_ROWS", 7)  # blocks of 7 rows, the last one short
+    assert len(c) % 7
     np.testing.assert_array_equal(consistency_matrix(c), whole)

@@ -19,9 +19,11 @@ next (a greedy maximum-clique step, close in spirit to V4R's graph-based groupin
 lucky outlier from blocking a large inlier set.  A cluster is kept when it has at least
 ``min_cluster_size`` correspondences (the paper's "at least 7"; Willow 5); its members are then
 taken.  The pairwise checks are vectorised into one (N, N) boolean matrix, computed densely in
-blocks of rows (SciPy's ``cdist``; eq. 9 only on the pairs that pass eq. 8; a 6-D matrix
-product for eq. 9 was 1.5× faster with one BLAS thread but 2× slower with the default threads
-on this loaded 2-core machine, so BLAS is avoided).  The greedy growth runs on the rows of that
+blocks of 64 rows (SciPy's ``cdist`` for eq. 8; eq. 9 as one 6-D matrix product,
+``[n_m, −n_s] · [n_m, n_s]ᵀ``).  Blocks that small stay below OpenBLAS's threading threshold:
+on this shared 2-core machine a 512-row block ran the product on two threads 35× slower than
+64-row blocks on one, and the whole matrix of 1,000 correspondences took 15 ms instead of
+58 ms when eq. 9 was evaluated pair by pair on the pairs passing eq. 8 (identical matrices).  The greedy growth runs on the rows of that
 matrix packed into Python integers used as bit sets (AND and ``int.bit_count`` on a seed's few
 candidates instead of numpy calls).  On the 156 groupings of an 11-view featint run (up to
 1,000 correspondences each) this gave the identical clusters in 40 % of the CPU time of the
@@ -50,8 +52,9 @@ from mvrec.perception.correspondences import Correspondences
 
 __all__ = ["GroupingConfig", "consistency_matrix", "group_correspondences"]
 
-_BLOCK_ENTRIES = 4_000_000
-"""Largest (rows × N) temporary of :func:`consistency_matrix` (32 MB of float64)."""
+_BLOCK_ROWS = 64
+"""Rows of :func:`consistency_matrix` computed at once: small enough that OpenBLAS keeps the
+eq. 9 product on one thread (see the module docstring), and the temporaries small (64 × N)."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -132,18 +135,17 @@ def consistency_matrix(
     # matrix is symmetric), with SciPy's cdist: for the sizes the pipelines group (≤ a few
     # thousand) this is faster than listing the close scene pairs with a k-d tree first (most
     # pairs of a model's correspondences are within its extent + ε of each other anyway), and
-    # no temporary exceeds _BLOCK_ENTRIES floats whatever N.
+    # no temporary exceeds _BLOCK_ROWS × N floats whatever N.
     ok = np.zeros((n, n), dtype=bool)
-    rows = max(1, min(n, _BLOCK_ENTRIES // n, 512))
-    for a in range(0, n, rows):
-        b = min(n, a + rows)
+    m6 = np.hstack([nm, -ns])  # eq. 9 as one product: n_m,j·n_m,l − n_s,i·n_s,k
+    n6 = np.hstack([nm, ns])
+    for a in range(0, n, _BLOCK_ROWS):
+        b = min(n, a + _BLOCK_ROWS)
         diff = cdist(mp[a:b], mp[a:])
         diff -= cdist(sp[a:b], sp[a:])
         good = np.abs(diff, out=diff) < eps  # eq. 8
-        if eps_n is not None:  # eq. 9, on the pairs that pass eq. 8
-            i, k = np.nonzero(good)
-            dn = np.einsum("ij,ij->i", nm[a + i], nm[a + k]) - np.einsum("ij,ij->i", ns[a + i], ns[a + k])
-            good[i, k] = np.abs(dn) < eps_n
+        if eps_n is not None:  # eq. 9
+            good &= np.abs(m6[a:b] @ n6[a:].T) < eps_n
         ok[a:b, a:] = good
     ok |= ok.T
     np.fill_diagonal(ok, False)

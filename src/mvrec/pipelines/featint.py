@@ -183,6 +183,22 @@ class FeatIntConfig:
     track_radius : float, default 0.03
         A hypothesis of the same model within this distance of a previous one (reference
         frame) keeps its track id (metres; the paper's TP distance).
+    nms_fraction : float, default 0.5
+        Two verified instances of one model whose centroids are closer than this × the model's
+        radius would interpenetrate: only the higher-scored is kept (unitless; not in the paper).
+    min_confidence : float, default 0.75
+        Verification fitness an accepted hypothesis needs (0..1; not in the paper).
+    remove_support_plane : bool, default True
+        Remove the table plane and what lies below it before keypoints are extracted (V4R's
+        ``remove_planes_``; not in the paper).
+    plane_distance : float, default 0.01
+        RANSAC inlier distance of the table plane, and the height above it below which points
+        are removed (metres; not in the paper).
+    plane_min_voxels : int, default 300
+        A plane needs this many 2 cm voxels to count as the support (not in the paper).
+    plane_score_points : int, default 2000
+        The plane RANSAC scores its 200 candidates on a regular subsample of about this many
+        2 cm voxels and counts the winner's inliers on all (a cap on work; not in the paper).
     """
 
     front_end: FrontEndConfig = field(default_factory=FrontEndConfig)
@@ -208,6 +224,7 @@ class FeatIntConfig:
     remove_support_plane: bool = True
     plane_distance: float = 0.01
     plane_min_voxels: int = 300
+    plane_score_points: int = 2000
 
     def __post_init__(self) -> None:
         for name, cls in (
@@ -235,8 +252,10 @@ class FeatIntConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or int(v) != v or v < 1:
                 raise ConfigError(f"{name} must be an integer ≥ 1; got {v!r}")
-        if int(self.plane_min_voxels) != self.plane_min_voxels or self.plane_min_voxels < 3:
-            raise ConfigError(f"plane_min_voxels must be an integer ≥ 3; got {self.plane_min_voxels!r}")
+        for name in ("plane_min_voxels", "plane_score_points"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or int(v) != v or v < 3:
+                raise ConfigError(f"{name} must be an integer ≥ 3; got {v!r}")
         for name in (
             "camera_icp_voxel",
             "camera_icp_distance",
@@ -408,36 +427,47 @@ class _View:
 
 
 def _plane_ransac(
-    q: FloatArray, up: FloatArray, distance: float, iterations: int, rng: np.random.Generator
+    q: FloatArray,
+    up: FloatArray,
+    distance: float,
+    iterations: int,
+    rng: np.random.Generator,
+    score_points: int = 2000,
 ) -> tuple[FloatArray, float, IntArray] | None:
     """The largest plane facing ``up`` (within 30°): unit normal n (n · up > 0), offset d, inliers.
 
     A small seeded RANSAC (Open3D's ``segment_plane`` draws from a global seed and is not
-    reproducible across runs, research/anchors.md §4); the inliers are refitted by SVD.
+    reproducible across runs, research/anchors.md §4); the inliers are refitted by SVD.  The
+    candidates (one per iteration, drawn in turn as before) are scored together on every k-th
+    point, about ``score_points`` of them (a regular subsample: it consumes no randomness), and
+    only the winner's inliers are counted on all points: one (score_points × iterations) product
+    instead of ``iterations`` passes over every point (≈ 100 ms → 10 ms a frame on this machine).
     """
     if len(q) < 3:
         return None
-    best: IntArray = np.zeros(0, dtype=np.int64)
-    for _ in range(iterations):
-        a, b, c = q[rng.choice(len(q), 3, replace=False)]
-        n = np.cross(b - a, c - a)
-        ln = float(np.linalg.norm(n))
-        if ln < 1e-9:
-            continue
-        n /= ln
-        if abs(float(n @ up)) < np.cos(np.radians(30.0)):
-            continue
-        inl = np.flatnonzero(np.abs((q - a) @ n) <= distance)
-        if len(inl) > len(best):
-            best = inl
+    draws = np.array([rng.choice(len(q), 3, replace=False) for _ in range(iterations)])
+    a, b, c = q[draws[:, 0]], q[draws[:, 1]], q[draws[:, 2]]
+    n = np.cross(b - a, c - a)
+    ln = np.linalg.norm(n, axis=1)
+    ok = ln >= 1e-9
+    n[ok] /= ln[ok, None]
+    ok &= np.abs(n @ up) >= np.cos(np.radians(30.0))
+    cand = np.flatnonzero(ok)
+    if not len(cand):
+        return None
+    sub = q[:: max(1, -(-len(q) // int(score_points)))]
+    offsets = np.einsum("ij,ij->i", a[cand], n[cand])
+    counts = (np.abs(sub @ n[cand].T - offsets) <= distance).sum(axis=0)
+    j = int(cand[int(np.argmax(counts))])  # the first of the best, as the loop kept it
+    best = np.flatnonzero(np.abs((q - a[j]) @ n[j]) <= distance)
     if len(best) < 3:
         return None
     p = q[best]
     centre = p.mean(axis=0)
-    n = np.linalg.svd(p - centre, full_matrices=False)[2][2]
-    if n @ up < 0:
-        n = -n
-    return n, float(-n @ centre), best
+    normal = np.linalg.svd(p - centre, full_matrices=False)[2][2]
+    if normal @ up < 0:
+        normal = -normal
+    return normal, float(-normal @ centre), best
 
 
 def _support_plane(
@@ -449,12 +479,12 @@ def _support_plane(
     last one found, so a table is found above the floor it stands on.
     """
     up = up_cam / max(float(np.linalg.norm(up_cam)), 1e-12)
-    q = voxel_downsample(points, 0.02)[0]
+    q = voxel_downsample(points, 0.02)[0]  # 2 cm voxels
     best: SupportPlane | Failed = Failed("no plane facing up")
     for _ in range(3):
         if len(q) < cfg.plane_min_voxels:
             break
-        found = _plane_ransac(q, up, cfg.plane_distance, 200, rng)
+        found = _plane_ransac(q, up, cfg.plane_distance, 200, rng, cfg.plane_score_points)
         if found is None or len(found[2]) < cfg.plane_min_voxels:
             break
         n, d, _ = found
@@ -484,8 +514,13 @@ def _view(frame: Frame, cfg: FeatIntConfig, rng: np.random.Generator) -> _View:
         np.array([0.0, -1.0, 0.0]) if pose is None else np.asarray(pose)[2, :3].copy()
     )  # world z in camera
     depth = np.asarray(frame.depth)
+    # Every 2nd pixel for the support plane and the camera-ICP cloud, both at voxels (2 cm,
+    # 1 cm) coarser than those pixels (≤ 4 mm apart within 1.5 m at 525 px focal length):
+    # nearly the same voxel sets at a quarter of the work.
+    org_s = org[::2, ::2]
+    valid_s = valid[::2, ::2]
     if cfg.remove_support_plane:
-        plane = _support_plane(org[valid], up_cam, cfg, rng)
+        plane = _support_plane(org_s[valid_s], up_cam, cfg, rng)
         if isinstance(plane, SupportPlane):
             h = np.full(depth.shape, -np.inf)
             h[valid] = plane.heights(org[valid])
@@ -510,16 +545,19 @@ def _view(frame: Frame, cfg: FeatIntConfig, rng: np.random.Generator) -> _View:
     )
     ip, inrm = np.zeros((0, 3)), np.zeros((0, 3))
     if cfg.camera_icp:
+        # the front end's normal window (7 px) is about 3 px at half resolution
         nrm = organised_normals(
-            org, window=cfg.front_end.normal_window, max_depth_change=cfg.front_end.max_depth_change
+            org_s,
+            window=max(3, (cfg.front_end.normal_window // 2) | 1),
+            max_depth_change=cfg.front_end.max_depth_change,
         )
         ok = (
-            valid
+            valid_s
             & np.all(np.isfinite(nrm), axis=2)
-            & (np.nan_to_num(org[..., 2], nan=np.inf) <= cfg.camera_icp_max_depth)
+            & (np.nan_to_num(org_s[..., 2], nan=np.inf) <= cfg.camera_icp_max_depth)
         )
         if ok.any():
-            ip, na, _ = voxel_downsample(org[ok], cfg.camera_icp_voxel, colors=nrm[ok])
+            ip, na, _ = voxel_downsample(org_s[ok], cfg.camera_icp_voxel, colors=nrm[ok])
             if na is not None:
                 inrm = na / np.maximum(np.linalg.norm(na, axis=1, keepdims=True), 1e-12)
     return _View(

@@ -136,3 +136,22 @@ def test_bad_input(world: dict) -> None:
         recognize([corr], {"cube": world["model"]}, "scene")  # type: ignore[arg-type]
     with pytest.raises(InputError, match="dedup_distance"):
         LocalRecognitionConfig(dedup_distance=0.0)
+
+
+def test_duplicate_cluster_with_fewer_inliers_skips_icp(world: dict, monkeypatch: pytest.MonkeyPatch) -> None:
+    import mvrec.perception.local_recognition as lr
+
+    corr = _correspondences(world, 20, 0, seed=2)
+    whole, part = np.arange(20), np.arange(10)  # the same object twice: a second, smaller cluster
+    monkeypatch.setattr(lr, "group_correspondences", lambda c, config=None: [part, whole])
+    refined: list[int] = []
+    real = lr._refine
+
+    def counting(model, T0, scene, cfg):  # type: ignore[no-untyped-def]
+        refined.append(1)
+        return real(model, T0, scene, cfg)
+
+    monkeypatch.setattr(lr, "_refine", counting)
+    hyps = hypotheses_from_correspondences([corr], {"cube": world["model"]}, world["scene"], rng=0)
+    assert len(refined) == 1  # the larger cluster first; its duplicate never reaches ICP
+    assert len(hyps) == 1 and hyps[0].n_support == 20

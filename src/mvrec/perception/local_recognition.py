@@ -213,7 +213,7 @@ def hypotheses_from_correspondences(
     Returns
     -------
     list of Hypothesis
-        Not yet verified (``verified`` None), ordered by model then by cluster.  Each carries
+        Not yet verified (``verified`` None), ordered by model, then by cluster size.  Each carries
         its cluster's RANSAC-inlier correspondences.
     """
     cfg = config or LocalRecognitionConfig()
@@ -227,12 +227,19 @@ def hypotheses_from_correspondences(
         corr = Correspondences.concatenate(parts) if len(parts) > 1 else parts[0]
         model = model_clouds[name]
         kept: list[Hypothesis] = []
-        for cluster in group_correspondences(corr, config=cfg.grouping):
+        # largest clusters first: their duplicates (fewer inliers) then skip ICP below
+        for cluster in sorted(group_correspondences(corr, config=cfg.grouping), key=len, reverse=True):
             sub = corr.subset(cluster)
             rs = ransac_pose(sub.model_points, sub.scene_points, config=cfg.ransac, rng=gen)
             if not isinstance(rs, RansacResult):
                 continue
             T = rs.T_target_source
+            # A RANSAC pose that already duplicates a kept hypothesis with at least as many
+            # inliers would be dropped after ICP (ICP only draws it closer): skip its ICP.
+            # A third of the ICP runs at ten views (36 of 115 on a recorded sequence).
+            probe = Hypothesis(model=name, T_cam_obj=T, n_support=len(cluster), n_inliers=rs.n_inliers)
+            if any(_duplicate(h, probe, model.centroid, cfg) and rs.n_inliers <= h.n_inliers for h in kept):
+                continue
             icp = _refine(model, T, scene, cfg)
             if icp is None:
                 continue  # explains too little of the scene to be verified

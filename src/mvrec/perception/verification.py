@@ -224,6 +224,8 @@ class ModelCloud:
     notes: tuple[str, ...] = ()
     _centroid: FloatArray = field(init=False, repr=False)
     _radius: float = field(init=False, repr=False)
+    _lab: FloatArray | None = field(init=False, repr=False)
+    """The colours in normalised LAB, once (verification compares them with every hypothesis)."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -237,6 +239,7 @@ class ModelCloud:
             if c.shape != p.shape or c.dtype != np.uint8:
                 raise InputError(f"colors must be uint8 with shape {p.shape}; got {c.dtype} {c.shape}")
             object.__setattr__(self, "colors", readonly(c))
+        object.__setattr__(self, "_lab", None if self.colors is None else readonly(_lab(self.colors)))
         object.__setattr__(self, "notes", tuple(self.notes))
         c = p.mean(axis=0) if len(p) else np.zeros(3)
         object.__setattr__(self, "_centroid", readonly(c))
@@ -747,8 +750,8 @@ def evaluate_hypothesis(
     w_xyz = np.exp(-(d[hit] ** 2) / (2 * cfg.sigma_xyz**2))
     w_n = np.clip(np.einsum("ij,ij->i", n[hit], scene.normals[hi]), 0.0, 1.0)
     w_c = np.ones(len(hi))
-    if color_used and model.colors is not None and scene._lab is not None:
-        lab_m = _lab(model.colors[vis][hit])
+    if color_used and model._lab is not None and scene._lab is not None:
+        lab_m = model._lab[vis][hit]
         lab_s = scene._lab[hi]
         dl = lab_m[:, 0] - lab_s[:, 0]
         dab2 = np.sum((lab_m[:, 1:] - lab_s[:, 1:]) ** 2, axis=1)
@@ -767,8 +770,8 @@ def evaluate_hypothesis(
         im = im[ok]
         ws = np.exp(-(ds[ok] ** 2) / (2 * cfg.sigma_xyz**2))
         ws *= np.clip(np.einsum("ij,ij->i", n[im], scene.normals[sidx]), 0.0, 1.0)
-        if color_used and model.colors is not None and scene._lab is not None:
-            lab_m = _lab(model.colors[vis][im])
+        if color_used and model._lab is not None and scene._lab is not None:
+            lab_m = model._lab[vis][im]
             lab_s = scene._lab[sidx]
             ws *= np.exp(
                 -((lab_m[:, 0] - lab_s[:, 0]) ** 2) / (2 * cfg.sigma_l**2)

@@ -224,3 +224,35 @@ def test_redundancy_matches_brute_force_on_random_sets():
             ]
         )
         np.testing.assert_array_equal(redundant_mask(a, c), brute)
+
+
+def _sequential_merge(parts, cfg):
+    """Algorithm 1 as written: add the parts one by one, testing each against what was kept."""
+    acc = parts[0]
+    for c in parts[1:]:
+        keep = ~redundant_mask(acc, c, cfg)
+        if keep.any():
+            acc = Correspondences.concatenate([acc, c.subset(keep)])
+    return acc
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_one_tree_merge_equals_adding_views_one_by_one(seed):
+    from mvrec.fusion.correspondence_memory import _merge_in_order
+
+    rng = np.random.default_rng(seed)
+    cfg = MemoryConfig()
+    base = rng.uniform(-0.05, 0.05, (60, 3))  # keypoints seen again and again, a little moved
+    parts = []
+    for view in range(6):
+        take = rng.choice(60, 40, replace=False)
+        scene = base[take] + rng.normal(0.0, 0.003, (40, 3))
+        model = base[take] + rng.normal(0.0, 0.003, (40, 3))
+        normals = np.tile([0.0, 0.0, 1.0], (40, 1)) + rng.normal(0.0, 0.4, (40, 3))
+        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+        parts.append(_corr(scene, model=model, normals=normals, view=view))
+    want = _sequential_merge(parts, cfg)
+    got = _merge_in_order(parts, cfg)
+    assert 40 < len(want) < 240  # some pairs dropped, some kept: the comparison is not trivial
+    for name in ("model_points", "scene_points", "scene_normals", "distances", "views"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(want, name))

@@ -51,7 +51,7 @@ from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
 from mvrec._checks import check_array, check_positive, check_transform, readonly
-from mvrec._typing import BoolArray, FloatArray, Transform
+from mvrec._typing import BoolArray, Transform
 from mvrec.errors import ConfigError, InputError
 from mvrec.geometry import invert
 from mvrec.perception.correspondences import Correspondences
@@ -331,28 +331,53 @@ def memory_merge(state: MemoryState, T_ref_cam: ArrayLike) -> dict[str, Correspo
     """
     T_cam_ref = invert(check_transform(T_ref_cam, "T_ref_cam"))
     cfg = state.config
-    acc: dict[str, Correspondences] = {}
-
-    def merge(c: Correspondences, T_now_then: FloatArray) -> None:
-        if not len(c):
-            return
-        moved = c.transformed(T_now_then)
-        have = acc.get(c.model)
-        if have is None:
-            acc[c.model] = moved
-            return
-        keep = ~redundant_mask(have, moved, cfg)  # eq. 5–7
-        if keep.any():
-            acc[c.model] = Correspondences.concatenate([have, moved.subset(keep)])  # Algorithm 1, line 4
-
+    groups: dict[str, list[Correspondences]] = {}
     for sv in reversed(state.views):  # newest first
         T_now_then = T_cam_ref @ sv.T_ref_cam
         for c in sv.correspondences.values():
-            merge(c, T_now_then)
+            if len(c):
+                groups.setdefault(c.model, []).append(c.transformed(T_now_then))
     if cfg.keep_verified:
         for r in sorted(state.verified, key=lambda r: -r.last_seen):
-            merge(r.correspondences, T_cam_ref)
-    return acc
+            if len(r.correspondences):
+                groups.setdefault(r.correspondences.model, []).append(
+                    r.correspondences.transformed(T_cam_ref)
+                )
+    return {name: _merge_in_order(parts, cfg) for name, parts in groups.items()}
+
+
+def _merge_in_order(parts: SequenceABC[Correspondences], cfg: MemoryConfig) -> Correspondences:
+    """Algorithm 1 for one model: ``parts`` in order, each pair dropped when redundant (eq. 5–7)
+    with a pair kept from an earlier part.
+
+    The same result as adding the parts one by one and testing each against what was kept
+    (:func:`redundant_mask`), from one k-d tree over all parts instead of one per part: the
+    close pairs (eq. 5) are listed once, those between different parts checked by eq. 6–7,
+    and the parts then visited in order, where a pair is dropped when one of its close pairs
+    from an earlier part was kept.
+    """
+    if len(parts) == 1:
+        return parts[0]
+    allc = Correspondences.concatenate(parts)
+    part = np.repeat(np.arange(len(parts)), [len(p) for p in parts])
+    close = cKDTree(allc.scene_points).query_pairs(cfg.scene_radius, output_type="ndarray")  # eq. 5
+    a, b = close[:, 0], close[:, 1]
+    later = part[a] > part[b]  # a: the pair of the earlier part, b: the candidate
+    a, b = np.where(later, b, a), np.where(later, a, b)
+    cross = part[a] < part[b]
+    a, b = a[cross], b[cross]
+    dots = np.einsum("ij,ij->i", allc.scene_normals[a], allc.scene_normals[b])
+    dm = np.linalg.norm(allc.model_points[a] - allc.model_points[b], axis=1)
+    hit = (1.0 - dots <= cfg.normal_threshold) & (dm <= cfg.model_radius)  # eq. 6, eq. 7
+    a, b = a[hit], b[hit]
+    order = np.argsort(part[b], kind="stable")
+    a, b = a[order], b[order]
+    bounds = np.searchsorted(part[b], np.arange(len(parts) + 1))
+    kept = np.ones(len(allc), dtype=bool)
+    for k in range(1, len(parts)):  # the earlier parts' pairs are settled when part k comes
+        sa, sb = a[bounds[k] : bounds[k + 1]], b[bounds[k] : bounds[k + 1]]
+        kept[sb[kept[sa]]] = False
+    return allc if kept.all() else allc.subset(kept)  # Algorithm 1, line 4
 
 
 def memory_update_verified(

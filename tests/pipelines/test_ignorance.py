@@ -227,6 +227,30 @@ def test_misses_accumulate_by_the_chosen_rule(knowledge):
         IgnoranceConfig(miss_accumulation="max")
 
 
+def test_cautious_misses_count_once_like_repeated_finds(knowledge):
+    """Issue 5, across views: with miss_accumulation="cautious" a repeated miss counts once, as a repeated find does."""
+    surface = _clock_depth(knowledge, offset=0.0)  # the place of the clock is seen, a surface there
+
+    def mass(finds: int, misses: int, **kw) -> BinaryMass:
+        rec = IgnoranceRecognizer(knowledge, config=IgnoranceConfig(variant="full", **kw), rng=0)
+        for k in range(finds):
+            rec.integrate([_view([_clock(1 + k, d=surface)], depth=0.5, t=float(k))])
+        for k in range(misses):
+            rec.integrate([_view([], depth=surface, t=10.0 + k)])
+        (tr,) = rec.tracks
+        return rec._part_masses(tr)[0].mass
+
+    assert IgnoranceConfig().miss_accumulation == "dempster"  # the default (see its docstring)
+    found = mass(1, 0)
+    assert mass(3, 0).h == pytest.approx(found.h)  # the same find three times: counted once
+    once, thrice = mass(1, 1, miss_accumulation="cautious"), mass(1, 3, miss_accumulation="cautious")
+    assert once.h < found.h and once.not_h > found.not_h  # a miss in plain view is evidence against
+    assert thrice.as_tuple() == pytest.approx(once.as_tuple())  # … counted once however often repeated
+    # As independent failures (Dempster's rule), the same three misses pile up disbelief.
+    independent = mass(1, 3)
+    assert independent.not_h > thrice.not_h + 0.05 and independent.h < thrice.h
+
+
 def test_null_context_gives_the_null_its_tracks_positive_relations(knowledge):
     """null_context: the unknown object standing where a clock on the table stands is above the table too."""
     models = {m.name: m for m in knowledge.models}

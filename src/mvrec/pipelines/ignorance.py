@@ -29,10 +29,11 @@ extended to many views and observers:
    found part is seen, unoccluded, with a surface there, yet the front end formed no hypothesis
    of the track (a lookalike not met again), that *miss* is disbelief of strength
    ``miss_disbelief`` (:meth:`IgnoranceRecognizer._missed`), combined over views by Dempster's
-   rule.  A track created in a later view is also tested against the earlier views
-   (``retro_views``): a lookalike met only in view 4 was in view, and not recognised, in views
-   1–3.  So a part occluded in view 1 (ignorance) and seen in view 2 — present or absent —
-   changes the belief, and evidence against a hypothesis accumulates as well as evidence for it.
+   rule (``miss_accumulation``).  A track created in a later view is also tested against the
+   earlier views (``retro_views``): a lookalike met only in view 4 was in view, and not
+   recognised, in views 1–3.  So a part occluded in view 1 (ignorance) and seen in view 2 —
+   present or absent — changes the belief, and evidence against a hypothesis accumulates as
+   well as evidence for it.
 6. **High-level inference** (§4.3–4.4, :mod:`mvrec.fusion.scene_theory`): the tracks are the
    object hypotheses of one scene problem (their genes are all the segments they ever explained,
    so two tracks that explained the same segment exclude each other), and every track has a
@@ -307,14 +308,17 @@ class IgnoranceConfig:
         in view and unoccluded: a surface there or empty space — without forming a hypothesis
         of the track (module docstring, step 5), unitless in [0, 1]; scaled by ``clip(2 w, 0,
         1)`` with w the fraction of the part's model points so seen (about half of a part faces
-        the camera).  Not 1 because the front end also misses true parts: 0.5 is about its miss
-        rate — it formed a hypothesis of a true object in about half of the views in which the
-        object was visible (held-out seed 1).  Checked on held-out seeds 1 and 2 against 0.2
-        and 0.35: 0.5 gave the lowest mean multi-view E2 on both.  0 turns misses off.  Only
-        in the absent-aware variants (it is visibility evidence).  Points seen in empty space
-        also count here, so such a part gets both this and eq. 19's disbelief
-        (``miss_includes_empty=False`` separates them).  Applied with
-        ``absent_accumulation="union"`` (the default).
+        the camera), then discounted by α (``accumulation``) like every view's mass.  Not 1
+        because the front end also misses true parts: 0.5 is about its miss rate — it formed a
+        hypothesis of a true object in about half of the views in which the object was visible
+        (held-out seed 1; on held-out seeds 1 and 2, 57 % of the views that saw a true object's
+        place, but also 42 % of those that saw a lookalike's).  Checked on held-out seeds 1 and
+        2 against 0.2 and 0.35: 0.5 gave the lowest mean multi-view E2 on both.  With
+        ``miss_accumulation="cautious"`` a stronger miss is needed (0.7–0.9 best on seeds 1
+        and 2; see there).  0 turns misses off.  Only in the absent-aware variants (it is
+        visibility evidence).  Points seen in empty space also count here, so such a part gets
+        both this and eq. 19's disbelief (``miss_includes_empty=False`` separates them).
+        Applied with ``absent_accumulation="union"`` (the default).  Beyond the paper.
     surface_margin : float, default 0.03
         A model point counts as unoccluded for a miss when the measured depth is not more than
         this in front of it (metres); about the alignment's error (``AlignmentConfig``'s 2 cm
@@ -329,11 +333,28 @@ class IgnoranceConfig:
         only points at a measured surface (False).
     miss_accumulation : {"dempster", "cautious"}, default "dempster"
         The rule that combines the misses (``miss_disbelief``) of successive views: Dempster's
-        rule (each view's miss an independent failure of the front end) or the idempotent
-        cautious rule (:func:`cautious_binary`: a repeated miss counts once).  Checked on held-out
-        seeds 1 and 2 (6 hard scenes, five views, with and without ``null_context``): "cautious"
-        let lookalikes survive — on seed 2 the false positives after five views rose from 6 to 13
-        (mean multi-view E1 0.98 → 1.05) — so Dempster's rule stays.
+        rule (each view's miss an independent failure of the front end, so n full misses give
+        ``1 − (1 − m)^n``) or the idempotent cautious rule (:func:`cautious_binary`: a repeated
+        miss counts once, as a repeated find does with ``present_accumulation="cautious"``;
+        views of one static scene are not independent, the front end fails on an object for
+        the same reason in view after view).  Checked on held-out seeds 1 and 2 (6 hard scenes,
+        five views, with and without ``null_context``): "cautious" with ``miss_disbelief`` 0.5
+        let lookalikes survive — on seed 2 the false positives after five views rose from 6 to
+        13 (mean multi-view E1 0.98 → 1.05).  Checked again for issue 5's target (E1 and E2
+        falling from 1 to 5 views; 12 hard scenes, variant "full"): the rule does not decide
+        whether a true object survives a miss — one full miss (0.5 · 0.9) already puts a found
+        part of belief 0.3–0.45 below its null hypothesis — so "cautious" needs a stronger
+        miss: with 0.8 the held-out seeds gave E1 after 1..5 views seed 1 [0.80, 0.71, 0.70,
+        0.74, 0.71], seed 2 [0.97, 0.85, 0.86, 0.95, 0.95] and E2 [0.22, 0.14, 0.14, 0.18,
+        0.16], [0.30, 0.27, 0.25, 0.34, 0.36] against Dempster's rule with 0.5 E1 [0.80, 0.74,
+        0.67, 0.74, 0.75], [0.97, 0.77, 0.81, 0.95, 1.05], E2 [0.22, 0.17, 0.13, 0.17, 0.17],
+        [0.30, 0.26, 0.24, 0.39, 0.48] (same mean E1, lower five-view E1 and E2), but on seed 0
+        (the final run, not used to choose) it lost true objects found in the first views: E1
+        [0.83, 0.57, 0.56, 0.62, 0.77] against [0.83, 0.43, 0.51, 0.55, 0.67], E2 [0.34, 0.22,
+        0.19, 0.20, 0.30] against [0.34, 0.19, 0.23, 0.20, 0.30].  So Dempster's rule stays;
+        neither rule makes E1 and E2 fall at every view (from 3 to 4 views both rise on seeds
+        1 and 2: objects come into view that the front end does not find, new lookalikes are
+        met).  Beyond the paper.
     null_context : bool, default True
         Give each track's null hypothesis (the unknown object on the same segments) the track's
         positive relation priors as subject (:meth:`IgnoranceRecognizer._null_context`): the
@@ -730,7 +751,8 @@ class ObjectTrack:
         the part was found, by the same rule as the part's own mass.
     misses : mapping of part name to PartTrack
         Disbelief from views that saw the place of a found part but formed no hypothesis of the
-        track (:meth:`IgnoranceRecognizer._missed`), combined over views by Dempster's rule.
+        track (:meth:`IgnoranceRecognizer._missed`), combined over views by the rule
+        ``IgnoranceConfig.miss_accumulation`` (default Dempster's rule).
     """
 
     track_id: int
@@ -1124,7 +1146,7 @@ class IgnoranceRecognizer:
         shows a surface at the point's depth (in view, not occluded, something there); at most
         about half of a part's surface faces the camera (the rest hides behind it), so
         ``m(h_n) = miss_disbelief · clip(2 w, 0, 1)``: full strength when the whole visible half is
-        seen.  Discounted by ``miss_disbelief`` since the front end misses true parts too.
+        seen.  Scaled by ``miss_disbelief`` (< 1) since the front end misses true parts too.
         Only in the absent-aware variants (it is evidence from the part's visibility).
         """
         cfg = self.config
@@ -1163,8 +1185,10 @@ class IgnoranceRecognizer:
         return out, in_view
 
     def _part_masses(self, tr: ObjectTrack) -> tuple[PartMass, ...]:
-        """The track's part masses for the metric stage: found-part masses accumulated by Dempster's
-        rule, combined with the absent-part mass (eq. 18–19) of the pooled visibility."""
+        """The track's part masses for the metric stage: the accumulated found-part mass
+        (``present_accumulation``), combined by Dempster's rule (eq. 6) with the accumulated
+        misses (``miss_accumulation``) and with the absent-part mass (eq. 18–19) of the pooled
+        visibility."""
         out = []
         for part in self._models[tr.model].part_names:
             pt = tr.parts.get(part)
@@ -1265,7 +1289,7 @@ class IgnoranceRecognizer:
             if not in_view:
                 return None
             missed = self._missed(tr, T_cam_obj, ev)
-            if self.config.miss_accumulation == "cautious":
+            if self.config.miss_accumulation == "cautious":  # non-distinct, as the finds
                 misses = self._cautious_parts(tr.misses, {}, missed, ev.observer)
             else:  # misses from different views as independent failures of the front end
                 misses = accumulate_parts(tr.misses, {}, missed, observer=ev.observer, config=acc)

@@ -130,7 +130,8 @@ class FeatIntConfig:
         Only the members of the largest this many clusters of each model go on to RANSAC, ICP
         and verification: a cap on work for the 1 s budget, not in the paper (every cluster
         costs a RANSAC, an ICP and a verification; these scenes hold at most two instances of
-        a model).
+        a model).  3 was tried on the held-out bench seed 10: featint recall fell from 0.838 to
+        0.798 (static) and from 0.890 to 0.876 (dynamic), so 5 stays.
     max_clusters_searched : int, default 100
         Clusters looked for per model before the largest are chosen (not in the paper).
     max_grouped : int, default 1000

@@ -449,7 +449,8 @@ def _plane_ransac(
     candidates (one per iteration, drawn in turn as before) are scored together on every k-th
     point, about ``score_points`` of them (a regular subsample: it consumes no randomness), and
     only the winner's inliers are counted on all points: one (score_points × iterations) product
-    instead of ``iterations`` passes over every point (≈ 100 ms → 10 ms a frame on this machine).
+    instead of ``iterations`` passes over every point (60–120 ms → 6–30 ms on four simulated
+    640 × 480 table views, ≈ 6,500 voxels; same plane to 5e-6 in the normal).
     """
     if len(q) < 3:
         return None

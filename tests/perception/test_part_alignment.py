@@ -156,3 +156,27 @@ def test_bad_inputs_raise(setup) -> None:
 
     with pytest.raises(InputError, match="with a mesh"):
         model_cloud(ObjectModel(name="blob"))
+
+
+def test_pose_prior_drops_inadmissible_poses_before_the_ranking(setup) -> None:
+    """``pose_ok`` (the altitude bounds): a rejected pose does not take an admissible one's place."""
+    library, clouds, frame, _, g, seg = setup
+    hyps = part_hypotheses(seg, library)
+    one = AlignmentConfig(max_per_model=1)
+    (best,) = [
+        o
+        for o in align_objects(hyps, library, clouds, frame.depth, K, g, config=one, rng=0)
+        if o.model == "chair"
+    ]
+    calls: list[str] = []
+
+    def away_from_best(model: str, T_cam_obj: np.ndarray) -> bool:
+        calls.append(model)
+        return model != "chair" or float(np.linalg.norm(T_cam_obj[:3, 3] - best.T_cam_obj[:3, 3])) > 0.2
+
+    objs = align_objects(hyps, library, clouds, frame.depth, K, g, config=one, rng=0, pose_ok=away_from_best)
+    assert "chair" in calls
+    assert all(away_from_best(o.model, o.T_cam_obj) for o in objs)
+    assert not [o for o in objs if o.model == "chair"]  # this view shows one chair: no other pose fits
+    none = align_objects(hyps, library, clouds, frame.depth, K, g, rng=0, pose_ok=lambda m, T: False)
+    assert none == ()

@@ -34,7 +34,9 @@ beyond that; this module does, per model with at least one part hypothesis
    per round — kept when they raise the score, and a last ICP on the final group.
 6. **Distinct hypotheses.**  Trials are ranked by score; one whose object centre lies within
    ``nms_fraction`` of the model's diameter of a better one is dropped; at most
-   ``max_per_model`` remain per model, none scoring under ``min_score``.
+   ``max_per_model`` remain per model, none scoring under ``min_score`` and none failing the
+   caller's pose prior (``pose_ok``: the pipeline's altitude bounds), which is also applied
+   before the refinement, so that inadmissible trials take no place.
 
 Each :class:`ObjectHypothesis` lists the parts it explains — each a :class:`PartEvidence` with
 the per-segment quantities that the present-part masses of eq. 12–16 need (correlation and
@@ -70,7 +72,7 @@ DESIGN §4.4.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -655,6 +657,7 @@ def align_objects(
     *,
     config: AlignmentConfig | None = None,
     rng: RNGLike = None,
+    pose_ok: Callable[[str, Transform], bool] | None = None,
 ) -> tuple[ObjectHypothesis, ...]:
     """Object hypotheses by Monte Carlo alignment of model clouds to groups of segments.
 
@@ -674,6 +677,14 @@ def align_objects(
     config : AlignmentConfig, optional
     rng : Generator, int or None
         Randomness of the trials; the same seed gives the same hypotheses.
+    pose_ok : callable(model, T_cam_obj) -> bool, optional
+        Prior knowledge of where a model can stand (the paper's altitude bounds, §4): a trial
+        whose pose fails it is not refined (step 5) nor kept (step 6), so it cannot take the
+        place of an admissible hypothesis among the ``max_per_model`` best.  Without it, the
+        floor — flat and horizontal like a table top, and larger — won every table's three
+        places, and the pipeline's altitude test then dropped all three (held-out seed 1: no
+        table hypothesis at all in 8 of 23 scenes with a visible table).  Default: every pose
+        is admissible.
 
     Returns
     -------
@@ -715,11 +726,14 @@ def align_objects(
             cands.append(_Candidate(h.label, pts @ R_up, parts, float(h.segment.n_pixels)))
         if not cands:
             continue
-        trials = _trials(cands, cloud, d, intrinsics, R_up, cfg, gen)
+        admissible = None if pose_ok is None else (lambda T, m=model: pose_ok(m, T))
+        trials = _trials(cands, cloud, d, intrinsics, R_up, cfg, gen, admissible)
         kept: list[tuple[float, float, FloatArray, dict[int, tuple[int, float]]]] = []
         for score, viol, T, members in sorted(trials, key=lambda x: -x[0]):
             if score < cfg.min_score or len(kept) >= cfg.max_per_model:
                 break
+            if admissible is not None and not admissible(T):
+                continue
             if any(np.linalg.norm(T[:3, 3] - k[2][:3, 3]) < cfg.nms_fraction * cloud.diameter for k in kept):
                 continue
             kept.append((score, viol, T, members))
@@ -737,8 +751,12 @@ def _trials(
     R_up: FloatArray,
     cfg: AlignmentConfig,
     gen: np.random.Generator,
+    admissible: Callable[[Transform], bool] | None = None,
 ) -> list[tuple[float, float, FloatArray, dict[int, tuple[int, float]]]]:
-    """Steps 1–5 for one model, all trials at once; each gives (score, violation, T_cam_obj, members)."""
+    """Steps 1–5 for one model, all trials at once; each gives (score, violation, T_cam_obj, members).
+
+    Trials whose pose after step 4 fails ``admissible`` are not refined.
+    """
     seeds = [(ci, p) for ci, c in enumerate(cands) for p in c.parts if len(cloud.part_points(p))]
     if not seeds:
         return []
@@ -873,6 +891,9 @@ def _trials(
     better = score2 > score
     yaw, t, score = np.where(better, yaw2, yaw), np.where(better[:, None], t2, t), np.maximum(score, score2)
 
+    if admissible is not None:  # prior knowledge of the pose (align_objects' pose_ok)
+        T4 = poses(yaw, t)
+        score = np.where([admissible(T4[k]) for k in range(n_trials)], score, 0.0)
     # step 5: Monte Carlo refinement of the best trials: random yaw / horizontal shifts, kept if better
     order = np.argsort(-score, kind="stable")[: cfg.refine_trials]
     order = order[score[order] > 0]

@@ -16,7 +16,8 @@ extended to many views and observers:
    model part's points projected with the hypothesis' pose.  The variant (§5's four systems:
    ``none``, ``absent``, ``present``, ``full``) decides which ignorance is modelled.
    Hypotheses whose origin lies outside the class's altitude bounds above the floor (§4;
-   :data:`OFFICE_ALTITUDES`) are not formed.
+   :data:`OFFICE_ALTITUDES`) are not formed: the alignment skips such poses before it ranks
+   its trials (``altitude_in_alignment``).
 5. **Across views** (beyond the paper; issue 5): every object hypothesis joins an *object track*
    (same model, position within ``track_distance`` of the model's size).  The masses of each
    found part of the track accumulate over views and observers (Denœux's cautious rule after a
@@ -367,6 +368,19 @@ class IgnoranceConfig:
         unchanged (0.672, 0.857); multi-view E1 by views seed 1 [0.76, 0.76, 0.82, 0.84, 0.81] →
         [0.76, 0.71, 0.73, 0.72, 0.73], seed 2 [0.89, 1.00, 0.95, 0.90, 1.14] → [0.84, 0.80,
         1.00, 1.00, 1.00] (mean 0.98 → 0.93); False is the paper's behaviour.
+    altitude_in_alignment : bool, default True
+        Apply the altitude bounds (``altitudes``, §4) inside the Monte Carlo alignment
+        (``pose_ok`` of :func:`mvrec.perception.part_alignment.align_objects`): a trial whose
+        pose is out of bounds is neither refined nor ranked among the ``max_per_model`` best.
+        With False (the earlier order) the bounds were applied to the alignment's output: the
+        floor, flat and horizontal like a table top and larger, took all three table places
+        (poses 0.96 m below the floor) and the desk itself got no hypothesis — on held-out seed
+        1 in 8 of the 23 single views with a visible table.  Held-out seeds 1 and 2 (14 easy +
+        12 hard single views, combined TP/FP/FN): "full" 40/6/83 → 47/8/76 and 32/13/87 →
+        39/18/80 (E1 0.724 → 0.683, 0.840 → 0.824; E2 0.184 → 0.189, 0.255 → 0.286), "none"
+        45/52/78 → 51/62/72 and 41/59/78 → 47/64/72; reduction of E1 full vs none 31.5 → 37.3 %
+        and 27.0 → 27.9 %, of E2 66.6 → 69.6 % and 59.2 → 56.6 %.  mvrec's (the paper does not
+        say where its bounds act).
     """
 
     variant: IgnoranceVariant = "full"
@@ -393,6 +407,7 @@ class IgnoranceConfig:
     miss_includes_empty: bool = True
     miss_accumulation: str = "dempster"
     null_context: bool = True
+    altitude_in_alignment: bool = True
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
@@ -1007,6 +1022,12 @@ class IgnoranceRecognizer:
         gravity = gravity_from_pose(T_world_cam)
         seg = segment_cat(depth, K, gravity, config=self.config.segmentation)  # §4
         hyps = part_hypotheses(seg, self.knowledge.library)  # eq. 11
+        altitudes = self.config.altitudes
+
+        def within_altitude(model: str, T_cam_obj: Transform) -> bool:
+            lo, hi = altitudes.get(model, (-math.inf, math.inf))
+            return bool(lo <= float((T_world_cam @ T_cam_obj)[2, 3]) <= hi)
+
         aligned = align_objects(
             hyps,
             self.knowledge.library,
@@ -1016,6 +1037,9 @@ class IgnoranceRecognizer:
             gravity,
             config=self.config.alignment,
             rng=self._rng,
+            # §4's altitude bounds inside the alignment, so that inadmissible poses (a table
+            # top fitted to the floor) do not crowd out the admissible ones
+            pose_ok=within_altitude if self.config.altitude_in_alignment else None,
         )
         out = []
         notes = []

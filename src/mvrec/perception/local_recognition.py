@@ -236,7 +236,7 @@ def hypotheses_from_correspondences(
             T = rs.T_target_source
             # A RANSAC pose that already duplicates a kept hypothesis with at least as many
             # inliers would be dropped after ICP (ICP only draws it closer): skip its ICP.
-            # A third of the ICP runs at ten views (36 of 115 on a recorded sequence).
+            # With the clusters largest first: 115 → 89 ICP runs on three recorded ten-view frames.
             probe = Hypothesis(model=name, T_cam_obj=T, n_support=len(cluster), n_inliers=rs.n_inliers)
             if any(_duplicate(h, probe, model.centroid, cfg) and rs.n_inliers <= h.n_inliers for h in kept):
                 continue

@@ -256,12 +256,18 @@ def redundant_mask(
         return out
     i = np.repeat(np.arange(len(candidates)), counts)  # candidate of each (candidate, neighbour) pair
     k = np.fromiter((j for x in near for j in x), dtype=np.int64, count=int(counts.sum()))
-    dots = np.einsum("ij,ij->i", accumulated.scene_normals[k], candidates.scene_normals[i])
-    aligned = 1.0 - dots <= cfg.normal_threshold  # eq. 6
-    dm = np.linalg.norm(accumulated.model_points[k] - candidates.model_points[i], axis=1)
-    hit = aligned & (dm <= cfg.model_radius)  # eq. 7
-    out[i[hit]] = True
+    out[i[_same_keypoint(accumulated, k, candidates, i, cfg)]] = True
     return out
+
+
+def _same_keypoint(
+    a: Correspondences, ia: np.ndarray, b: Correspondences, ib: np.ndarray, cfg: MemoryConfig
+) -> BoolArray:
+    """Eq. 6 and eq. 7 for the pairs ``(a[ia], b[ib])`` whose scene keypoints are close (eq. 5)."""
+    dots = np.einsum("ij,ij->i", a.scene_normals[ia], b.scene_normals[ib])
+    aligned = 1.0 - dots <= cfg.normal_threshold  # eq. 6
+    dm = np.linalg.norm(a.model_points[ia] - b.model_points[ib], axis=1)
+    return aligned & (dm <= cfg.model_radius)  # eq. 7
 
 
 def _check_view(state: MemoryState, view: int) -> int:
@@ -366,9 +372,7 @@ def _merge_in_order(parts: SequenceABC[Correspondences], cfg: MemoryConfig) -> C
     a, b = np.where(later, b, a), np.where(later, a, b)
     cross = part[a] < part[b]
     a, b = a[cross], b[cross]
-    dots = np.einsum("ij,ij->i", allc.scene_normals[a], allc.scene_normals[b])
-    dm = np.linalg.norm(allc.model_points[a] - allc.model_points[b], axis=1)
-    hit = (1.0 - dots <= cfg.normal_threshold) & (dm <= cfg.model_radius)  # eq. 6, eq. 7
+    hit = _same_keypoint(allc, a, allc, b, cfg)  # eq. 6–7
     a, b = a[hit], b[hit]
     order = np.argsort(part[b], kind="stable")
     a, b = a[order], b[order]

@@ -23,9 +23,9 @@ blocks of 64 rows (SciPy's ``cdist`` for eq. 8; eq. 9 as one 6-D matrix product,
 ``[n_m, −n_s] · [n_m, n_s]ᵀ``).  Blocks that small stay below OpenBLAS's threading threshold:
 on this shared 2-core machine a 512-row block ran the product on two threads 35× slower than
 64-row blocks on one, and the whole matrix of 1,000 correspondences took 15 ms instead of
-58 ms when eq. 9 was evaluated pair by pair on the pairs passing eq. 8 (identical matrices).  The greedy growth runs on the rows of that
-matrix packed into Python integers used as bit sets (AND and ``int.bit_count`` on a seed's few
-candidates instead of numpy calls).  On the 156 groupings of an 11-view featint run (up to
+58 ms when eq. 9 was evaluated pair by pair on the pairs passing eq. 8 (identical matrices).
+The greedy growth runs on the rows of that matrix packed into Python integers used as bit
+sets (AND and ``int.bit_count`` on a seed's few candidates instead of numpy calls).  On the 156 groupings of an 11-view featint run (up to
 1,000 correspondences each) this gave the identical clusters in 40 % of the CPU time of the
 previous numpy loop (k-d tree pair list, then an ``np.ix_`` degree recount at every step).  No
 maintained Python library offers this grouping (PCL's Python bindings are dead,

@@ -204,3 +204,35 @@ def test_bad_input() -> None:
         VerificationScene.from_points(np.zeros((0, 3)), np.zeros((0, 3)))
     with pytest.raises(InputError, match="intrinsics"):
         VerificationScene(points=np.zeros((1, 3)) + 1, normals=np.ones((1, 3)), depth=np.zeros((2, 2)))
+
+
+def test_half_hidden_cube_needs_the_cluttered_scene_floor() -> None:
+    """A cube whose front face is half behind an occluder: 1/12 of its points visible.
+
+    The generic floor (0.15, V4R's code default) rejects it; the multi-view pipelines' floor
+    (0.05, ``featint.VERIFY_MIN_VISIBLE_FRACTION``) accepts the right pose and still rejects a
+    wrong one.
+    """
+    from mvrec.pipelines.featint import FeatIntConfig
+
+    depth = _scene_depth()
+    _v, u = np.mgrid[0 : K.height, 0 : K.width]
+    occluder = (u - K.cx) / K.fx < 0.0  # the left half of the image, a board at 0.8 m
+    depth = np.where(occluder, 0.8, depth).astype(np.float32)
+    pts = points_from_depth(depth, K).reshape(-1, 3)
+    nrm = np.tile([0.0, 0.0, -1.0], (len(pts), 1))
+    on_box = (depth < 1.0) & (depth > 0.9)
+    cols = np.where(on_box.reshape(-1)[:, None], [200, 30, 30], [128, 128, 128]).astype(np.uint8)
+    scene = VerificationScene.from_points(pts, nrm, cols, intrinsics=K, depth=depth)
+    hyps = [
+        Hypothesis(model="cube", T_cam_obj=_at()),
+        Hypothesis(model="cube", T_cam_obj=_at(x=0.06, z=0.97, yaw_deg=35.0)),
+    ]
+    generic, _ = verify_hypotheses(hyps, {"cube": _cube()}, scene, rng=0)
+    assert generic[0].visible_fraction == pytest.approx(1 / 12, abs=0.02)
+    assert not generic[0].verified and "visible fraction" in generic[0].reason
+    cluttered = FeatIntConfig().recognition.verification
+    assert cluttered.min_visible_fraction == pytest.approx(0.05)
+    out, _ = verify_hypotheses(hyps, {"cube": _cube()}, scene, config=cluttered, rng=0)
+    assert [h.verified for h in out] == [True, False]
+    assert out[0].score > 0.85

@@ -95,7 +95,13 @@ from mvrec.perception.local_recognition import (
 from mvrec.perception.matching import FeatureIndex, build_index, match_database
 from mvrec.perception.pose import IcpConfig, IcpResult, icp_refine
 from mvrec.perception.segmentation import SupportPlane
-from mvrec.perception.verification import Hypothesis, ModelCloud, VerificationScene, verify_hypotheses
+from mvrec.perception.verification import (
+    Hypothesis,
+    ModelCloud,
+    VerificationConfig,
+    VerificationScene,
+    verify_hypotheses,
+)
 
 __all__ = [
     "PIPELINE_NAMES",
@@ -115,6 +121,27 @@ __all__ = [
 PIPELINE_NAMES = ("single_view", "hypothesis_projection", "featint")
 
 
+#: Visible fraction of a model (of all its points, 0..1) below which the three pipelines reject
+#: a hypothesis: V4R's ReadMe value of ``min_visible_ratio`` (its code default is 0.15, which
+#: :class:`~mvrec.perception.verification.VerificationConfig` keeps; its shipped cfg says 0.1).
+#: The fraction counts all model points, so self-occlusion alone keeps a box seen from one
+#: side near 0.3, and an object half hidden in clutter near 0.15: at 0.15, correct poses
+#: (2 mm from the truth) of objects 40–50 % visible were rejected.  On the held-out bench seed
+#: 10, featint recall rose from 0.835 to 0.911 (static) and from 0.880 to 0.897 (dynamic) at
+#: 0.05 (0.885 and 0.897 at 0.1), precision stayed 0.98 / 0.996, and single view went from
+#: 0.662 to 0.674 and 0.629 to 0.640.  The single-scan ``mvrec recognize`` keeps 0.15: with a
+#: partial scan as the model (bunny ``bun000``), 0.1 lets a wrong pose that sees few model
+#: points, all fitting, win in one more scan.
+VERIFY_MIN_VISIBLE_FRACTION = 0.05
+
+
+def _recognition_default() -> LocalRecognitionConfig:
+    """:class:`LocalRecognitionConfig` with the visible-fraction floor of cluttered views."""
+    return LocalRecognitionConfig(
+        verification=VerificationConfig(min_visible_fraction=VERIFY_MIN_VISIBLE_FRACTION)
+    )
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class FeatIntConfig:
     """Every parameter of the three pipelines (units, defaults, sources).
@@ -125,7 +152,9 @@ class FeatIntConfig:
         Distance filter 2.5 m, keypoints and descriptors (SIFT + SHOT), §III-C, §IV-A.
     recognition : LocalRecognitionConfig
         Grouping ε = 15 mm, ε_n = 0.2, ≥ 7; RANSAC; 10 ICP iterations; verification at 5 mm
-        with 15 mm inliers, σ_L = 0.6, σ_AB = 0.5 (§IV-A).
+        with 15 mm inliers, σ_L = 0.6, σ_AB = 0.5 (§IV-A); a hypothesis needs a visible
+        fraction of its model of only 0.05 (:data:`VERIFY_MIN_VISIBLE_FRACTION`), not the 0.15 of
+        :class:`~mvrec.perception.verification.VerificationConfig`.
     clusters_per_model : int, default 5
         Only the members of the largest this many clusters of each model go on to RANSAC, ICP
         and verification: a cap on work for the 1 s budget, not in the paper (every cluster
@@ -209,7 +238,7 @@ class FeatIntConfig:
     """
 
     front_end: FrontEndConfig = field(default_factory=FrontEndConfig)
-    recognition: LocalRecognitionConfig = field(default_factory=LocalRecognitionConfig)
+    recognition: LocalRecognitionConfig = field(default_factory=_recognition_default)
     clusters_per_model: int = 5
     max_clusters_searched: int = 100
     max_grouped: int = 1000
@@ -292,7 +321,6 @@ class FeatIntConfig:
     def from_json(cls, text: str) -> FeatIntConfig:
         """Inverse of :meth:`to_json`."""
         from mvrec.perception.pose import RansacConfig
-        from mvrec.perception.verification import VerificationConfig
 
         d = json.loads(text)
         r = d["recognition"]

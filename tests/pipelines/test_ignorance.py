@@ -329,6 +329,21 @@ def test_rendered_scene_end_to_end():
     # The world frame is the odometry frame: the first camera pose there is the frame's own.
     assert np.allclose(invert(seq.frames[0].T_odom_cam) @ seq.frames[0].T_odom_cam, np.eye(4))
 
+    # The search has its own generator: fusing view 1 (which runs the genetic search) leaves
+    # the front end's hypotheses of view 2 as they are without it.
+    (_, f1), (_, f2) = list(seq.steps())[:2]
+    fused = IgnoranceRecognizer(kn, config=cfg, rng=0)
+    ev1 = fused.observe(f1[0])
+    assert ev1.hypotheses  # so the search below draws from its generator
+    fused.integrate([ev1])
+    ev2 = fused.observe(f2[0])
+    alone = IgnoranceRecognizer(kn, config=cfg, rng=0)
+    alone.observe(f1[0])
+    ev2_alone = alone.observe(f2[0])
+    assert [h.model for h in ev2.hypotheses] == [h.model for h in ev2_alone.hypotheses]
+    for a, b in zip(ev2.hypotheses, ev2_alone.hypotheses, strict=True):
+        assert np.array_equal(a.T_world_obj, b.T_world_obj) and a.segments == b.segments
+
 
 def _mass(h: float, n: float) -> BinaryMass:
     return BinaryMass.from_support(h, n)

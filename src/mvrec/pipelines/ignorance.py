@@ -947,7 +947,10 @@ class IgnoranceRecognizer:
         From :func:`train_ignorance`.
     config : IgnoranceConfig, optional
     rng : int or Generator, optional
-        Seeds the Monte Carlo alignment and the genetic search (same seed, same result).
+        Seeds the Monte Carlo alignment and the genetic search (same seed, same result).  Each
+        has its own generator, spawned from this one (``Generator.spawn``), so a change to the
+        fusion or the search leaves the front end's hypotheses of every later view as they
+        were, and two variants compared on one scene differ only where their fusion differs.
 
     Notes
     -----
@@ -982,7 +985,7 @@ class IgnoranceRecognizer:
     # -------------------------------------------------------------------------- state
     def reset(self) -> None:
         """Forget every track and view."""
-        self._rng = np.random.default_rng(self._seed)
+        self._rng_align, self._rng_search = np.random.default_rng(self._seed).spawn(2)
         self._tracks: list[ObjectTrack] = []
         self._past: list[ViewEvidence] = []
         self._next_track = 1
@@ -1036,7 +1039,7 @@ class IgnoranceRecognizer:
             K,
             gravity,
             config=self.config.alignment,
-            rng=self._rng,
+            rng=self._rng_align,
             # §4's altitude bounds inside the alignment, so that inadmissible poses (a table
             # top fitted to the floor) do not crowd out the admissible ones
             pose_ok=within_altitude if self.config.altitude_in_alignment else None,
@@ -1425,7 +1428,7 @@ class IgnoranceRecognizer:
         if self.config.null_context and nulls:
             relations, knowledge = self._null_context(tracks, relations, knowledge)
         problem = prepare_scene([*hyps, *nulls], relations, knowledge, self.config.theory)
-        theory = search_ga(problem, rng=self._rng)
+        theory = search_ga(problem, rng=self._rng_search)
         objects = []
         postponed = 0
         unknown = 0

@@ -135,6 +135,48 @@ def test_a_part_occluded_in_view_one_and_seen_in_view_two_changes_the_belief(kno
     assert b2 == pytest.approx(b1)
 
 
+def test_two_tracks_of_one_model_in_the_same_space_exclude_each_other(knowledge):
+    """same_model_overlap: a second track of an object, formed in a later view, shares a gene with the first.
+
+    Views 1 and 2 each form a chair hypothesis on their own segments, 1.2 times the track
+    distance apart (two tracks), with overlapping boxes: without the shared gene both enter the
+    theory (one of them a false positive); with it the theory keeps one chair (§4.4, one object
+    per segment).
+    """
+    from mvrec.pipelines.ignorance import _box_share
+
+    size = float(np.max(np.ptp(knowledge.model("chair").mesh.vertices, axis=0)))
+    shift = 1.2 * IgnoranceConfig().track_distance * size
+    moved = yaw_transform(0.0, (shift, 0.0, 0.0))
+    assert _box_share(knowledge.model("chair").mesh, CHAIR_POSE, moved) >= 0.1
+    assert _box_share(knowledge.model("chair").mesh, CHAIR_POSE, CHAIR_POSE) == pytest.approx(1.0)
+
+    def chairs(**kw) -> int:
+        rec = IgnoranceRecognizer(knowledge, config=IgnoranceConfig(variant="full", **kw), rng=0)
+        parts = [_present("seat", 1), _present("back", 2), _present("legs", 3, area=0.02)]
+        rec.integrate([_view([_chair(parts, [])], depth=0.5)])
+        later = [_present("seat", 11), _present("back", 12), _present("legs", 13, area=0.02)]
+        second = ViewHypothesis(
+            model="chair",
+            T_world_obj=moved,
+            present=tuple(later),
+            absent=(),
+            segments=frozenset({11, 12, 13}),
+        )
+        est = rec.integrate([_view([second], depth=0.5, t=1.0)])
+        assert len(rec.tracks) == 2  # beyond the track distance: a second track
+        genes = rec._shared_genes(rec.tracks)
+        assert bool(genes) == (kw.get("same_model_overlap", 0.1) > 0)
+        if genes:
+            assert genes[0] == genes[1]  # one place, one gene (held by their nulls too)
+        return sum(o.model == "chair" for o in est.objects)
+
+    assert chairs(same_model_overlap=0.0) == 2  # the old behaviour: a duplicate
+    assert chairs() == 1
+    with pytest.raises(ConfigError):
+        IgnoranceConfig(same_model_overlap=1.5)
+
+
 CLOCK_POSE = yaw_transform(0.0, (0.0, 0.0, 0.5))
 
 

@@ -22,6 +22,7 @@ RANK = {
     "pipelines": 6,
     "eval": 7,
     "cli": 8,
+    "__main__": 9,  # mvrec/__main__.py (python -m mvrec): above the CLI it runs
 }
 BASE_MODULES = {"errors", "_checks", "_typing"}
 
@@ -63,12 +64,13 @@ def test_every_top_level_part_has_a_rank() -> None:
     parts = {p.relative_to(PACKAGE).parts[0] for p in MODULES if len(p.relative_to(PACKAGE).parts) > 1}
     assert parts <= set(RANK), f"give these subpackages a rank in RANK: {sorted(parts - set(RANK))}"
     top = {p.stem for p in MODULES if len(p.relative_to(PACKAGE).parts) == 1}
-    assert top <= BASE_MODULES | {"__init__"}, f"top-level modules need a layer: {sorted(top - BASE_MODULES)}"
+    known = BASE_MODULES | {"__init__", "__main__"}
+    assert top <= known, f"top-level modules need a layer: {sorted(top - known)}"
 
 
 def _upward_imports(path: Path, package: Path) -> list[str]:
     rel = list(path.relative_to(package).with_suffix("").parts)
-    own = _layer_of_module(rel) if len(rel) > 1 else ""
+    own = _layer_of_module(rel) if len(rel) > 1 or rel == ["__main__"] else ""
     bad = []
     for lineno, target in _imports(path, package):
         layer = _layer_of_module(target)

@@ -29,6 +29,13 @@ def test_help_lists_the_commands(capsys):
         assert cmd in out
 
 
+def test_python_dash_m_runs_the_cli():
+    done = subprocess.run(
+        [sys.executable, "-m", "mvrec", "bench", "sim"], capture_output=True, text=True, timeout=600
+    )
+    assert done.returncode == 2 and "--json" in done.stderr and "Traceback" not in done.stderr
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from mvrec.errors import InputError
-from mvrec.geometry import estimate_normals, radius_search, voxel_downsample
+from mvrec.geometry import estimate_normals, even_stride, radius_search, voxel_downsample
 
 
 def test_normals_of_a_plane_point_to_the_viewpoint(rng):
@@ -55,3 +55,12 @@ def test_read_only_arrays_reach_open3d(rng):
     mesh = TriangleMesh(vertices=np.eye(3), triangles=np.array([[0, 1, 2]]))
     assert not mesh.vertices.flags.writeable
     assert len(mesh.to_open3d().triangles) == 1
+
+
+def test_even_stride_keeps_at_most_the_count_evenly():
+    rows = np.arange(3001)
+    out = even_stride(rows, 1000)
+    assert len(out) <= 1000 and out[0] == 0 and np.all(np.diff(out) == 4)  # ceil(3001 / 1000)
+    assert np.array_equal(even_stride(rows, 5000), rows)  # fewer rows than the count: all
+    with pytest.raises(InputError, match="at_most"):
+        even_stride(rows, 0)

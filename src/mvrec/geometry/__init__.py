@@ -9,6 +9,7 @@ from mvrec.geometry.camera import (
 from mvrec.geometry.mesh import PointCloud, TriangleMesh
 from mvrec.geometry.pointcloud import (
     estimate_normals,
+    even_stride,
     orient_normals_towards,
     radius_search,
     voxel_downsample,
@@ -34,6 +35,7 @@ __all__ = [
     "compose",
     "depth_from_points",
     "estimate_normals",
+    "even_stride",
     "invert",
     "orient_normals_towards",
     "points_from_depth",

@@ -1,4 +1,4 @@
-"""Point-cloud helpers: normals, voxel down-sampling, radius search.
+"""Point-cloud helpers: normals, voxel down-sampling, even strides, radius search.
 
 Each helper uses whichever library was faster when measured on this project's 2-core machine
 (200,000 uniform random points in a unit cube, median of 3, 2026-12-12):
@@ -24,7 +24,7 @@ from mvrec._checks import check_array, check_positive
 from mvrec._typing import FloatArray, Points3D
 from mvrec.errors import InputError
 
-__all__ = ["estimate_normals", "orient_normals_towards", "radius_search", "voxel_downsample"]
+__all__ = ["estimate_normals", "even_stride", "orient_normals_towards", "radius_search", "voxel_downsample"]
 
 
 def _finite_points(points: ArrayLike, name: str = "points") -> Points3D:
@@ -141,6 +141,24 @@ def voxel_downsample(
             np.stack([np.bincount(inverse, c[:, i], m) for i in range(c.shape[1])], axis=1) / counts[:, None]
         )
     return cent, avg, inverse.astype(np.int64)
+
+
+def even_stride(rows: np.ndarray, at_most: int) -> np.ndarray:
+    """Every k-th row, k the smallest stride that leaves at most ``at_most`` rows (all if fewer).
+
+    A regular subsample that draws no randomness (a view onto ``rows``, not a copy).
+
+    Examples
+    --------
+    >>> even_stride(np.arange(10), 4).tolist()
+    [0, 3, 6, 9]
+    >>> even_stride(np.arange(3), 4).tolist()
+    [0, 1, 2]
+    """
+    n = int(at_most)
+    if n < 1:
+        raise InputError(f"at_most must be an integer ≥ 1; got {at_most!r}")
+    return rows[:: max(1, -(-len(rows) // n))]
 
 
 def radius_search(points: ArrayLike, queries: ArrayLike, radius: float) -> list[np.ndarray]:

@@ -32,7 +32,7 @@ import numpy as np
 
 from mvrec._checks import check_positive
 from mvrec.errors import ConfigError, Failed, InputError
-from mvrec.geometry import rotation_error
+from mvrec.geometry import even_stride, rotation_error
 from mvrec.perception.correspondences import Correspondences
 from mvrec.perception.geometric_consistency import GroupingConfig, group_correspondences
 from mvrec.perception.pose import IcpConfig, IcpResult, RansacConfig, RansacResult, icp_refine, ransac_pose
@@ -162,8 +162,7 @@ def _refine(
     vis = visible_model_points(model, T0, scene, config=cfg.verification)
     if cfg.icp_visible_only and int(vis.sum()) >= 3:
         src = model.points[vis]
-    if len(src) > cfg.icp_max_points:
-        src = src[:: int(np.ceil(len(src) / cfg.icp_max_points))]
+    src = even_stride(src, cfg.icp_max_points)
     if cfg.min_prefit > 0:
         if not vis.any():
             return None

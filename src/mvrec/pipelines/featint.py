@@ -83,7 +83,14 @@ from mvrec.fusion.correspondence_memory import (
     memory_start,
     memory_update_verified,
 )
-from mvrec.geometry import invert, points_from_depth, rotation_error, transform_points, voxel_downsample
+from mvrec.geometry import (
+    even_stride,
+    invert,
+    points_from_depth,
+    rotation_error,
+    transform_points,
+    voxel_downsample,
+)
 from mvrec.perception.correspondences import Correspondences, FeatureSet
 from mvrec.perception.geometric_consistency import GroupingConfig, group_correspondences
 from mvrec.perception.keypoints import distance_filter, organised_normals
@@ -492,7 +499,7 @@ def _plane_ransac(
     cand = np.flatnonzero(ok)
     if not len(cand):
         return None
-    sub = q[:: max(1, -(-len(q) // int(score_points)))]
+    sub = even_stride(q, score_points)
     offsets = np.einsum("ij,ij->i", a[cand], n[cand])
     counts = (np.abs(sub @ n[cand].T - offsets) <= distance).sum(axis=0)
     j = int(cand[int(np.argmax(counts))])  # the first of the best, as the loop kept it
@@ -625,7 +632,7 @@ def _camera_icp(prev: _View, cur: _View, T_prev_cur0: Transform, cfg: FeatIntCon
         return T_prev_cur0, "camera ICP skipped: too few points; odometry kept"
     res: IcpResult | Failed = Failed("not run")
     T = T_prev_cur0
-    src = cur.icp_points[:: max(1, -(-len(cur.icp_points) // int(cfg.camera_icp_source_points)))]
+    src = even_stride(cur.icp_points, cfg.camera_icp_source_points)
     # coarse to fine: pairs within 3 × then 1 × the correspondence distance
     for dist in (3 * cfg.camera_icp_distance, cfg.camera_icp_distance):
         res = icp_refine(

@@ -139,11 +139,14 @@ def _reference_matrix(c: Correspondences, eps: float, eps_n: float) -> np.ndarra
     return ok
 
 
-def _reference_grouping(C: np.ndarray, distances: np.ndarray, need: int) -> list[list[int]]:
+def _reference_grouping(C: np.ndarray, distances: np.ndarray, need: int, seed_order: str) -> list[list[int]]:
     """The greedy rule of the module docstring, recounting every degree at every step."""
     taken = np.zeros(len(C), dtype=bool)
     out = []
-    for seed in np.argsort(distances, kind="stable"):
+    seeds = sorted(range(len(C)), key=lambda i: distances[i])  # stable: ties by index
+    if seed_order == "degree":
+        seeds = sorted(seeds, key=lambda i: -int(C[i].sum()))  # stable: ties by descriptor order
+    for seed in seeds:
         if taken[seed]:
             continue
         members = [int(seed)]
@@ -176,13 +179,14 @@ def _cluttered(seed: int) -> Correspondences:
     return c.subset(rng.permutation(len(c)))
 
 
+@pytest.mark.parametrize("seed_order", ["degree", "descriptor"])
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_matrix_and_clusters_equal_the_plain_reference(seed: int) -> None:
+def test_matrix_and_clusters_equal_the_plain_reference(seed: int, seed_order: str) -> None:
     c = _cluttered(seed)
     C = consistency_matrix(c)
     np.testing.assert_array_equal(C, _reference_matrix(c, 0.015, 0.2))
-    got = group_correspondences(c, config=GroupingConfig(min_cluster_size=5))
-    want = _reference_grouping(C, c.distances, 5)
+    got = group_correspondences(c, config=GroupingConfig(min_cluster_size=5, seed_order=seed_order))
+    want = _reference_grouping(C, c.distances, 5, seed_order)
     assert [g.tolist() for g in got] == want
     assert len(want) >= 2  # both instances found: the comparison is not between empty lists
 
@@ -195,3 +199,29 @@ def test_block_size_does_not_change_the_matrix(monkeypatch: pytest.MonkeyPatch) 
     monkeypatch.setattr(gc, "_BLOCK_ROWS", 7)  # blocks of 7 rows, the last one short
     assert len(c) % 7
     np.testing.assert_array_equal(consistency_matrix(c), whole)
+
+
+def test_degree_order_keeps_an_object_together_that_descriptor_order_scatters(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The case of the module docstring on a constructed consistency graph: inliers A ∪ B (20,
+    mutually consistent, large descriptor distances) and decoys D (7, the best descriptor
+    distances) consistent with each other and with A only.  Seeded by descriptor distance, a
+    decoy takes A and B is left alone; seeded by degree, A ∪ B is one cluster and D another."""
+    import mvrec.perception.geometric_consistency as gc
+
+    A, B, D = np.arange(0, 10), np.arange(10, 20), np.arange(20, 27)
+    C = np.zeros((27, 27), dtype=bool)
+    for u, v in ((A, A), (A, B), (B, B), (A, D), (D, D)):
+        C[np.ix_(u, v)] = True
+        C[np.ix_(v, u)] = True
+    np.fill_diagonal(C, False)
+    monkeypatch.setattr(gc, "consistency_matrix", lambda c, **kw: C)
+    distances = np.concatenate([np.full(20, 1.0), np.full(7, 0.1)])
+    c = _corr([(np.zeros((27, 3)),) * 4], distances=distances)
+    scattered = gc.group_correspondences(c, config=GroupingConfig(seed_order="descriptor"))
+    assert [sorted(x.tolist()) for x in scattered] == [[*A, *D], [*B]]
+    kept = gc.group_correspondences(c, config=GroupingConfig(seed_order="degree"))
+    assert [sorted(x.tolist()) for x in kept] == [[*A, *B], [*D]]
+    with pytest.raises(ConfigError, match="seed_order"):
+        GroupingConfig(seed_order="random")

@@ -12,13 +12,39 @@ normals (it needs consistently oriented normals: model outward, scene towards th
 DESIGN §4.2).  A cluster is a set of mutually consistent correspondences.
 
 Algorithm (the paper's "extended version" of Chen & Bhanu / PCL's ``GeometricConsistencyGrouping``):
-correspondences are visited by ascending descriptor distance; each unused one seeds a cluster,
-which grows greedily.  PCL adds candidates in descriptor order; here, among the candidates still
-consistent with every member, the one consistent with the most other such candidates is added
-next (a greedy maximum-clique step, close in spirit to V4R's graph-based grouping), which keeps a
-lucky outlier from blocking a large inlier set.  A cluster is kept when it has at least
+correspondences are visited in a seed order; each unused one seeds a cluster, which grows
+greedily.  PCL adds candidates in descriptor order; here, among the candidates still consistent
+with every member, the one consistent with the most other such candidates is added next (a
+greedy maximum-clique step, close in spirit to V4R's graph-based grouping), which keeps a lucky
+outlier from blocking a large inlier set.  A cluster is kept when it has at least
 ``min_cluster_size`` correspondences (the paper's "at least 7"; Willow 5); its members are then
-taken.  The pairwise checks are vectorised into one (N, N) boolean matrix, computed densely in
+taken.
+
+PCL's seed order is ascending descriptor distance (``seed_order="descriptor"``).  The default,
+``seed_order="degree"``, visits first the correspondences consistent with the most others (ties
+by descriptor distance): a cheap stand-in for V4R's graph grouping, which enumerates the maximal
+cliques of the consistency graph (Tomita's algorithm) and takes them largest first.  With the
+correspondences of ten views, outliers with small descriptor distances otherwise seed the first
+clusters and scatter an object's correct correspondences over several small clusters: a mug's
+35 correct correspondences among 527 (bench seed 0, dynamic sequence 52, view 8) ended in
+clusters of 11, 11 and 8 holding 7, 5 and 4 of them in descriptor order, and in one cluster of
+22 holding 18 of them in degree order.  On the held-out bench seeds (featint pipelines, 5
+static and 3 dynamic sequences each), descriptor → degree order:
+
+* featint recall, static / dynamic: seed 10 0.911 → 0.926 / 0.897 → 0.901, seed 11 0.889 →
+  0.895 / 0.932 → 0.925; precision 0.983 → 0.989 / 0.996 → 0.996 and 1.000 → 1.000 / 0.982 →
+  0.975;
+* featint V4R recognition rate (5 cm / 30°, precision / recall) up in all four: seed 10 static
+  0.910 / 0.847 → 0.931 / 0.874, dynamic 0.981 / 0.872 → 0.990 / 0.885; seed 11 static
+  0.961 / 0.854 → 0.983 / 0.881, dynamic 0.958 / 0.908 → 0.961 / 0.912;
+* single-view recall: seed 10 0.674 → 0.674 / 0.640 → 0.651, seed 11 0.719 → 0.714 / 0.730 →
+  0.739;
+* the grouping itself took about 10 % more CPU on ten-view frames.
+
+With scan ``bun000`` as the model (``tests/eval/test_recognize.py``), 6, 4, 4, 4 and 4 of 9
+scans passed for the five motion seeds, against 4, 6, 4, 4 and 4 in descriptor order.
+
+The pairwise checks are vectorised into one (N, N) boolean matrix, computed densely in
 blocks of 64 rows (SciPy's ``cdist`` for eq. 8; eq. 9 as one 6-D matrix product,
 ``[n_m, −n_s] · [n_m, n_s]ᵀ``).  Blocks that small stay below OpenBLAS's threading threshold:
 on this shared 2-core machine a 512-row block ran the product on two threads 35× slower than
@@ -36,6 +62,8 @@ References
 Fäulhammer et al., ICRA 2015, §III-E, eq. 8–9 and §IV-A (ε = 15 mm, ε_n = 0.2, ≥ 7).
 H. Chen and B. Bhanu, "3D free-form object recognition in range images using local surface
 patches", Pattern Recognition Letters 2007 (the paper's [22]).
+V4R's ``GraphGeometricConsistencyGrouping`` (research/anchors.md §1.3, "Graph GC"): maximal
+cliques of the consistency graph, taken largest first.
 """
 
 from __future__ import annotations
@@ -50,7 +78,10 @@ from mvrec._typing import BoolArray, IntArray
 from mvrec.errors import ConfigError
 from mvrec.perception.correspondences import Correspondences
 
-__all__ = ["GroupingConfig", "consistency_matrix", "group_correspondences"]
+__all__ = ["SEED_ORDERS", "GroupingConfig", "consistency_matrix", "group_correspondences"]
+
+SEED_ORDERS = ("descriptor", "degree")
+"""The orders in which :func:`group_correspondences` may visit seeds (:attr:`GroupingConfig.seed_order`)."""
 
 _BLOCK_ROWS = 64
 """Rows of :func:`consistency_matrix` computed at once: small enough that OpenBLAS keeps the
@@ -75,10 +106,17 @@ class GroupingConfig:
     max_correspondences: int = 8000
     """Only the this many correspondences with the smallest descriptor distances are grouped
     (the pairwise matrix takes N² bytes); default 8000 (a cap on memory, not in the paper)."""
+    seed_order: str = "degree"
+    """Order in which correspondences seed clusters: ``"degree"`` (most consistent partners
+    first, ties by descriptor distance; close to V4R's largest-clique-first graph grouping) or
+    ``"descriptor"`` (ascending descriptor distance, PCL); default "degree".  See the module
+    docstring."""
 
     def __post_init__(self) -> None:
         check_positive(self.consensus_distance, "consensus_distance")
         check_positive(self.normal_tolerance, "normal_tolerance")
+        if self.seed_order not in SEED_ORDERS:
+            raise ConfigError(f"seed_order must be one of {SEED_ORDERS}; got {self.seed_order!r}")
         if int(self.min_cluster_size) != self.min_cluster_size or self.min_cluster_size < 3:
             raise ConfigError(
                 f"min_cluster_size must be an integer ≥ 3 (a pose needs three correspondences); "
@@ -168,7 +206,7 @@ def group_correspondences(
     -------
     list of ndarray of int64
         Indices into ``correspondences``, one array per accepted cluster, in the order found
-        (seeds by ascending descriptor distance).  Clusters are disjoint.  An empty list when
+        (the seed order of ``config``).  Clusters are disjoint.  An empty list when
         no cluster reaches ``min_cluster_size`` (a legal outcome, not an error).  Above
         ``max_correspondences`` pairs, only the best by descriptor distance are grouped.
     """
@@ -190,6 +228,10 @@ def group_correspondences(
     packed = np.packbits(C, axis=1, bitorder="little")
     rows = [int.from_bytes(r.tobytes(), "little") for r in packed]
     need = int(cfg.min_cluster_size)
+    if cfg.seed_order == "degree":  # most consistent partners first, ties by descriptor distance
+        rank = np.empty(n, dtype=np.int64)
+        rank[order] = np.arange(n)
+        order = np.lexsort((rank, -C.sum(axis=1)))
     free = (1 << n) - 1  # bit set of correspondences not yet in a cluster
     untaken = np.ones(n, dtype=bool)  # the same, as an array
     clusters: list[IntArray] = []

@@ -158,9 +158,10 @@ class FeatIntConfig:
     front_end : FrontEndConfig
         Distance filter 2.5 m, keypoints and descriptors (SIFT + SHOT), §III-C, §IV-A.
     recognition : LocalRecognitionConfig
-        Grouping ε = 15 mm, ε_n = 0.2, ≥ 7; RANSAC; 10 ICP iterations; verification at 5 mm
-        with 15 mm inliers, σ_L = 0.6, σ_AB = 0.5 (§IV-A); a hypothesis needs a visible
-        fraction of its model of only 0.05 (:data:`VERIFY_MIN_VISIBLE_FRACTION`), not the 0.15 of
+        Grouping ε = 15 mm, ε_n = 0.2, ≥ 7 (seeds by consistency degree); RANSAC; 10 ICP
+        iterations; verification at 5 mm with 15 mm inliers, σ_L = 0.6, σ_AB = 0.5 (§IV-A); a
+        hypothesis needs a visible fraction of its model of only 0.05
+        (:data:`VERIFY_MIN_VISIBLE_FRACTION`), not the 0.15 of
         :class:`~mvrec.perception.verification.VerificationConfig`.
     clusters_per_model : int, default 5
         Only the members of the largest this many clusters of each model go on to RANSAC, ICP
@@ -168,8 +169,12 @@ class FeatIntConfig:
         costs a RANSAC, an ICP and a verification; these scenes hold at most two instances of
         a model).  3 was tried on the held-out bench seed 10: featint recall fell from 0.838 to
         0.798 (static) and from 0.890 to 0.876 (dynamic), so 5 stays.
-    max_clusters_searched : int, default 100
-        Clusters looked for per model before the largest are chosen (not in the paper).
+    max_clusters_searched : int, default 20
+        Clusters looked for per model before the largest are chosen (not in the paper).  With
+        seeds by consistency degree, the largest clusters come first: the fifth largest was
+        among the first 20 found in 48 of 50 ten-view groupings (bench seed 0, dynamic
+        sequences 50 and 52), and 20 instead of 100 left every featint figure of the held-out
+        bench seed 10 unchanged while grouping took 21 % less CPU.
     max_grouped : int, default 1000
         At most this many correspondences of a model, the best by descriptor distance, are
         grouped (grouping is quadratic in them; F2's ``max_correspondences``).  Not in the
@@ -247,7 +252,7 @@ class FeatIntConfig:
     front_end: FrontEndConfig = field(default_factory=FrontEndConfig)
     recognition: LocalRecognitionConfig = field(default_factory=_recognition_default)
     clusters_per_model: int = 5
-    max_clusters_searched: int = 100
+    max_clusters_searched: int = 20
     max_grouped: int = 1000
     current_view_clusters: bool = True
     memory: MemoryConfig = field(default_factory=MemoryConfig)

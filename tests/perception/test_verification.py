@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from mvrec.errors import InputError
-from mvrec.geometry import CameraIntrinsics, points_from_depth
+from mvrec.geometry import CameraIntrinsics, points_from_depth, voxel_downsample
 from mvrec.perception.verification import (
     Hypothesis,
+    HypothesisEvaluation,
     ModelCloud,
     VerificationConfig,
     VerificationScene,
@@ -236,3 +237,85 @@ def test_half_hidden_cube_needs_the_cluttered_scene_floor() -> None:
     out, _ = verify_hypotheses(hyps, {"cube": _cube()}, scene, config=cluttered, rng=0)
     assert [h.verified for h in out] == [True, False]
     assert out[0].score > 0.85
+
+
+def _select_by_scatter(evals: list[HypothesisEvaluation], n_scene: int, rng: int) -> np.ndarray:
+    """The global choice as first written: every move's objective scattered from scratch."""
+    cfg = VerificationConfig()
+
+    def objective(active: np.ndarray) -> float:
+        best = np.zeros(n_scene)
+        count = np.zeros(n_scene, dtype=np.int64)
+        unexplained = 0
+        for k in np.flatnonzero(active):
+            np.maximum.at(best, evals[k].scene_indices, evals[k].scene_weights)
+            count[evals[k].scene_indices] += 1
+            unexplained += evals[k].n_unexplained
+        duplicity = int(np.maximum(count - 1, 0).sum())
+        return float(best.sum() - unexplained - duplicity)
+
+    h = len(evals)
+    active, current, order = np.zeros(h, dtype=bool), 0.0, np.random.default_rng(rng).permutation(h)
+    for _ in range(cfg.max_moves):
+        on = [k for k in order if active[k]]
+        off = [k for k in order if not active[k]]
+        moves = []
+        for k in off + on:
+            s = active.copy()
+            s[k] = not s[k]
+            moves.append(s)
+        for i in on:
+            for j in off:
+                if np.intersect1d(evals[i].scene_indices, evals[j].scene_indices).size:
+                    s = active.copy()
+                    s[i], s[j] = False, True
+                    moves.append(s)
+        best_gain, best_state = 1e-9, None
+        for s in moves:
+            gain = objective(s) - current
+            if gain > best_gain:
+                best_gain, best_state = gain, s
+        if best_state is None:
+            return active
+        active, current = best_state, current + best_gain
+    return active
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_select_makes_the_same_choice_as_scattering_every_move(seed: int) -> None:
+    # overlapping random claims, some with zero weight (a smooth region not counted)
+    gen = np.random.default_rng(seed)
+    n_scene = 400
+    evals = []
+    for _ in range(int(gen.integers(2, 12))):
+        start = int(gen.integers(0, n_scene - 60))
+        idx = np.unique(gen.integers(start, start + 60, size=50))
+        w = gen.random(len(idx)) * (gen.random(len(idx)) > 0.1)
+        n_vis = int(gen.integers(len(idx), 3 * len(idx)))
+        n_expl = int(gen.integers(n_vis // 2, n_vis + 1))
+        evals.append(
+            HypothesisEvaluation(
+                n_model=200,
+                n_visible=n_vis,
+                n_explained=n_expl,
+                fitness=0.5,
+                scene_indices=idx.astype(np.int64),
+                scene_weights=w,
+                color_used=False,
+            )
+        )
+    got = select_hypotheses(evals, n_scene, rng=seed)
+    np.testing.assert_array_equal(got, _select_by_scatter(evals, n_scene, seed))
+
+
+def test_from_points_segments_are_smooth_segments_of_the_downsampled_cloud() -> None:
+    depth = _scene_depth()
+    pts = points_from_depth(depth, K).reshape(-1, 3)
+    nrm = np.tile([0.0, 0.0, -1.0], (len(pts), 1))
+    nrm[pts[:, 0] > 0.2] = [0.0, -0.2, -1.0] / np.linalg.norm([0.0, -0.2, -1.0])  # a second region
+    scene = VerificationScene.from_points(pts, nrm, intrinsics=K, depth=depth)
+    cent, avg, _ = voxel_downsample(pts, 0.005, colors=nrm)
+    assert avg is not None
+    lab = smooth_segments(cent, avg / np.linalg.norm(avg, axis=1, keepdims=True))
+    assert scene.segments is not None and len(np.unique(scene.segments)) > 1
+    np.testing.assert_array_equal(scene.segments, lab)

@@ -54,7 +54,8 @@ verification method for 3D object recognition", ECCV 2012.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from copy import copy
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -352,6 +353,8 @@ class VerificationScene:
     """Smooth-region label of each point (:func:`smooth_segments`), or None (check off)."""
     _tree: cKDTree = field(init=False, repr=False)
     _T_z_scene: Transform = field(init=False, repr=False)
+    _z_is_camera: bool = field(init=False, repr=False)
+    """Whether ``_T_z_scene`` is the identity (the z-buffer is in the camera frame)."""
     _zK: CameraIntrinsics = field(init=False, repr=False)
     _zbuf: np.ndarray = field(init=False, repr=False)
     _lab: FloatArray | None = field(init=False, repr=False)
@@ -383,8 +386,9 @@ class VerificationScene:
             d = np.asarray(self.depth, dtype=np.float32)
             if d.shape != K.shape:
                 raise InputError(f"depth must have shape {K.shape} to match the intrinsics; got {d.shape}")
-            d = np.where(np.isfinite(d) & (d > 0), d, 0.0).astype(np.float32)
-            object.__setattr__(self, "depth", readonly(d))
+            d = np.where(np.isfinite(d) & (d > 0), d, np.float32(0.0))  # a new array: no copy
+            d.setflags(write=False)
+            object.__setattr__(self, "depth", d)
             T = np.eye(4)
             zK, zbuf = K, d
         else:
@@ -413,19 +417,24 @@ class VerificationScene:
             # fill one-pixel holes left by the sampling with the nearest surface around them
             filled = minimum_filter(np.where(zbuf > 0, zbuf, np.inf), size=3)
             zbuf = np.where(zbuf > 0, zbuf, np.where(np.isfinite(filled), filled, 0.0)).astype(np.float32)
-        if self.segments is not None:
-            seg = np.asarray(self.segments, dtype=np.int64)
-            if seg.shape != (len(p),):
+        self._set_segments(self.segments)
+        object.__setattr__(self, "_T_z_scene", T)
+        object.__setattr__(self, "_z_is_camera", bool(np.array_equal(T, np.eye(4))))
+        object.__setattr__(self, "_zK", zK)
+        object.__setattr__(self, "_zbuf", zbuf)
+
+    def _set_segments(self, segments: ArrayLike | None) -> None:
+        """Check and keep the smooth-region labels (None: the check is off)."""
+        if segments is not None:
+            seg = np.asarray(segments, dtype=np.int64)
+            if seg.shape != (len(self.points),):
                 raise InputError(
-                    f"segments must have shape ({len(p)},), one label per point; got {seg.shape}"
+                    f"segments must have shape ({len(self.points)},), one label per point; got {seg.shape}"
                 )
             object.__setattr__(self, "segments", readonly(seg))
             object.__setattr__(self, "_segment_sizes", np.bincount(seg[seg >= 0], minlength=1))
         else:
             object.__setattr__(self, "_segment_sizes", np.zeros(0, dtype=np.int64))
-        object.__setattr__(self, "_T_z_scene", T)
-        object.__setattr__(self, "_zK", zK)
-        object.__setattr__(self, "_zbuf", zbuf)
 
     @classmethod
     def from_points(
@@ -465,13 +474,7 @@ class VerificationScene:
         if len(p) == 0:
             raise InputError("the scene has no points; check the distance filter and the depth data")
         p, n, c = _downsample(p, n, c, cfg.resolution)
-        seg = (
-            smooth_segments(p, n, tolerance=cfg.smooth_cluster_tolerance, angle_deg=cfg.smooth_angle_deg)
-            if cfg.smooth_check
-            else None
-        )
-        return cls(
-            segments=seg,
+        scene = cls(
             points=p,
             normals=n,
             colors=c,
@@ -480,6 +483,11 @@ class VerificationScene:
             depth=None if depth is None else np.asarray(depth),
             zbuffer_pixel=cfg.resolution * cfg.zbuffer_pixel_factor,
         )
+        if cfg.smooth_check:  # on the scene's k-d tree of the same points, not a second one (2.5 ms)
+            cos_max = np.cos(np.radians(check_positive(cfg.smooth_angle_deg, "angle_deg")))
+            tol = check_positive(cfg.smooth_cluster_tolerance, "tolerance")
+            scene._set_segments(_smooth_labels(scene._tree, n, tol, cos_max))
+        return scene
 
     @classmethod
     def from_dense_cloud(
@@ -515,7 +523,8 @@ class VerificationScene:
 
     def crop(self, center: FloatArray, radius: float) -> IntArray:
         """Indices of scene points within ``radius`` of ``center``."""
-        return np.asarray(sorted(self._tree.query_ball_point(center, radius)), dtype=np.int64)
+        # a numpy sort of the index list, not Python's (0.21 → 0.12 ms for ~1000 points)
+        return np.sort(np.asarray(self._tree.query_ball_point(center, radius), dtype=np.int64))
 
 
 def smooth_segments(
@@ -532,20 +541,25 @@ def smooth_segments(
     ndarray (n,), int64
         A region label per point.
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     p = check_array(points, "points", shape=(None, 3), finite=True)
     n = check_array(normals, "normals", shape=p.shape, finite=True)
     tol = check_positive(tolerance, "tolerance")
     cos_max = np.cos(np.radians(check_positive(angle_deg, "angle_deg")))
     if len(p) == 0:
         return np.zeros(0, dtype=np.int64)
-    pairs = cKDTree(p).query_pairs(tol, output_type="ndarray")
-    keep = np.einsum("ij,ij->i", n[pairs[:, 0]], n[pairs[:, 1]]) > cos_max
-    pairs = pairs[keep]
+    return _smooth_labels(cKDTree(p), n, tol, cos_max)
+
+
+def _smooth_labels(tree: cKDTree, normals: FloatArray, tolerance: float, cos_max: float) -> IntArray:
+    """:func:`smooth_segments` of the points of ``tree``."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    n = len(normals)
+    pairs = tree.query_pairs(tolerance, output_type="ndarray")
+    keep = np.einsum("ij,ij->i", normals[pairs[:, 0]], normals[pairs[:, 1]]) > cos_max
     graph = coo_matrix(
-        (np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])), shape=(len(p), len(p))
+        (np.ones(int(keep.sum()), dtype=np.int8), (pairs[keep, 0], pairs[keep, 1])), shape=(n, n)
     )
     _, labels = connected_components(graph, directed=False)
     return np.asarray(labels, dtype=np.int64)
@@ -659,7 +673,11 @@ def visible_model_points(
         One flag per ``model.points``.
     """
     cfg = config or VerificationConfig()
-    T = check_transform(T_cam_obj, "T_cam_obj")
+    return _visible(model, check_transform(T_cam_obj, "T_cam_obj"), scene, cfg)
+
+
+def _visible(model: ModelCloud, T: Transform, scene: VerificationScene, cfg: VerificationConfig) -> BoolArray:
+    """:func:`visible_model_points` of a checked pose."""
     if len(model) == 0:
         return np.zeros(0, dtype=bool)
     p = model.points @ T[:3, :3].T + T[:3, 3]
@@ -667,35 +685,38 @@ def visible_model_points(
     view = scene.viewpoint - p
     dist = np.linalg.norm(view, axis=1)
     facing = np.einsum("ij,ij->i", n, view) > cfg.min_normal_view_dot * np.maximum(dist, 1e-12)
-    Tz = scene._T_z_scene
-    q = p @ Tz[:3, :3].T + Tz[:3, 3]
+    # project only the facing points in front of the z-buffer camera (the others cannot be
+    # visible); a camera-frame z-buffer (the depth map) needs no second transform
+    q = p if scene._z_is_camera else p @ scene._T_z_scene[:3, :3].T + scene._T_z_scene[:3, 3]
     K = scene._zK
-    z = q[:, 2]
-    front = z > 1e-6
-    u = np.full(len(q), -1, dtype=np.int64)
-    v = np.full(len(q), -1, dtype=np.int64)
-    u[front] = np.rint(K.fx * q[front, 0] / z[front] + K.cx).astype(np.int64)
-    v[front] = np.rint(K.fy * q[front, 1] / z[front] + K.cy).astype(np.int64)
-    inside = front & (u >= 0) & (u < K.width) & (v >= 0) & (v < K.height)
-    cand = facing & inside
-    out = np.zeros(len(q), dtype=bool)
-    if not cand.any():
+    ci = np.flatnonzero(facing & (q[:, 2] > 1e-6))
+    qc = q[ci]
+    z = qc[:, 2]
+    u = np.rint(K.fx * qc[:, 0] / z + K.cx).astype(np.int64)
+    v = np.rint(K.fy * qc[:, 1] / z + K.cy).astype(np.int64)
+    inside = (u >= 0) & (u < K.width) & (v >= 0) & (v < K.height)
+    out = np.zeros(len(p), dtype=bool)
+    if not inside.any():
         return out
+    ci, u, v, zc = ci[inside], u[inside], v[inside], z[inside]
     # self-occlusion: z-buffer of the model's own facing points on a grid of the same kind
     # (coarse enough for the model sampling: ~1.5 × resolution per pixel)
-    ci = np.flatnonzero(cand)
-    zc = z[ci]
     scale = min(1.0, float(np.median(zc)) / (cfg.zbuffer_pixel_factor * cfg.resolution) / K.fx)
-    su = np.floor(u[ci] * scale).astype(np.int64)
-    sv = np.floor(v[ci] * scale).astype(np.int64)
+    su = np.floor(u * scale).astype(np.int64)
+    sv = np.floor(v * scale).astype(np.int64)
     key = sv * (int(K.width * scale) + 2) + su
-    order = np.argsort(key, kind="stable")
-    uniq, start = np.unique(key[order], return_index=True)
-    zmin_sorted = np.minimum.reduceat(zc[order], start)
-    zmin = zmin_sorted[np.searchsorted(uniq, key)]
+    # the nearest depth of each cell by one sort and a reduction over its runs (was a sort, a
+    # np.unique and a search: 0.31 → 0.09 ms for 1500 points)
+    order = np.argsort(key)
+    ks = key[order]
+    first = np.empty(len(ks), dtype=bool)
+    first[0] = True
+    np.not_equal(ks[1:], ks[:-1], out=first[1:])
+    zmin = np.empty_like(zc)
+    zmin[order] = np.minimum.reduceat(zc[order], np.flatnonzero(first))[np.cumsum(first) - 1]
     self_ok = zc <= zmin + cfg.occlusion_threshold
     # scene occlusion
-    zs = scene._zbuf[v[ci], u[ci]]
+    zs = scene._zbuf[v, u]
     scene_ok = (zs > 0) & (zc <= zs + cfg.occlusion_threshold)
     out[ci] = self_ok & scene_ok
     return out
@@ -726,8 +747,14 @@ def evaluate_hypothesis(
     HypothesisEvaluation
     """
     cfg = config or VerificationConfig()
-    T = check_transform(T_cam_obj, "T_cam_obj")
-    vis = visible_model_points(model, T, scene, config=cfg)
+    return _evaluate(model, check_transform(T_cam_obj, "T_cam_obj"), scene, cfg)
+
+
+def _evaluate(
+    model: ModelCloud, T: Transform, scene: VerificationScene, cfg: VerificationConfig
+) -> HypothesisEvaluation:
+    """:func:`evaluate_hypothesis` of a checked pose."""
+    vis = _visible(model, T, scene, cfg)
     color_used = bool(cfg.use_color and model.colors is not None and scene._lab is not None)
     n_vis = int(vis.sum())
     empty = np.zeros(0, dtype=np.int64)
@@ -743,20 +770,21 @@ def evaluate_hypothesis(
         )
     p = model.points[vis] @ T[:3, :3].T + T[:3, 3]
     n = model.normals[vis] @ T[:3, :3].T
-    d, idx = scene.nearest(p, cfg.inlier_threshold)
+    d, idx = scene._tree.query(p, distance_upper_bound=cfg.inlier_threshold)
     hit = np.isfinite(d) & (d <= cfg.inlier_threshold)
     w = np.zeros(n_vis)
     hi = idx[hit]
-    w_xyz = np.exp(-(d[hit] ** 2) / (2 * cfg.sigma_xyz**2))
-    w_n = np.clip(np.einsum("ij,ij->i", n[hit], scene.normals[hi]), 0.0, 1.0)
-    w_c = np.ones(len(hi))
+    w_hit = np.exp(-(d[hit] ** 2) / (2 * cfg.sigma_xyz**2))
+    w_hit *= np.clip(np.einsum("ij,ij->i", n[hit], scene.normals[hi]), 0.0, 1.0)
+    lab_vis = None
     if color_used and model._lab is not None and scene._lab is not None:
-        lab_m = model._lab[vis][hit]
+        lab_vis = model._lab[vis]
+        lab_m = lab_vis[hit]
         lab_s = scene._lab[hi]
         dl = lab_m[:, 0] - lab_s[:, 0]
         dab2 = np.sum((lab_m[:, 1:] - lab_s[:, 1:]) ** 2, axis=1)
-        w_c = np.exp(-(dl**2) / (2 * cfg.sigma_l**2) - dab2 / (2 * cfg.sigma_ab**2))
-    w[hit] = w_xyz * w_n * w_c
+        w_hit *= np.exp(-(dl**2) / (2 * cfg.sigma_l**2) - dab2 / (2 * cfg.sigma_ab**2))
+    w[hit] = w_hit
     partial = np.zeros(len(scene._segment_sizes), dtype=bool)
     # scene points claimed: each scene point within the inlier threshold of a visible model point,
     # weighted by the best model point near it
@@ -770,8 +798,8 @@ def evaluate_hypothesis(
         im = im[ok]
         ws = np.exp(-(ds[ok] ** 2) / (2 * cfg.sigma_xyz**2))
         ws *= np.clip(np.einsum("ij,ij->i", n[im], scene.normals[sidx]), 0.0, 1.0)
-        if color_used and model._lab is not None and scene._lab is not None:
-            lab_m = model._lab[vis][im]
+        if lab_vis is not None and scene._lab is not None:
+            lab_m = lab_vis[im]
             lab_s = scene._lab[sidx]
             ws *= np.exp(
                 -((lab_m[:, 0] - lab_s[:, 0]) ** 2) / (2 * cfg.sigma_l**2)
@@ -802,21 +830,8 @@ def evaluate_hypothesis(
 
 
 # ============================================================================ global choice
-def _objective(
-    active: BoolArray,
-    evals: Sequence[HypothesisEvaluation],
-    n_scene: int,
-    cfg: VerificationConfig,
-) -> float:
-    best = np.zeros(n_scene)
-    count = np.zeros(n_scene, dtype=np.int64)
-    unexplained = 0
-    for k in np.flatnonzero(active):
-        e = evals[int(k)]
-        np.maximum.at(best, e.scene_indices, e.scene_weights)
-        count[e.scene_indices] += 1
-        unexplained += e.n_unexplained
-    duplicity = int(np.maximum(count - 1, 0).sum())
+def _objective(best: FloatArray, unexplained: int, duplicity: int, cfg: VerificationConfig) -> float:
+    """The objective of a set of hypotheses: ``best`` is the best weight of each scene point."""
     return float(best.sum() - cfg.unexplained_weight * unexplained - cfg.duplicity_weight * duplicity)
 
 
@@ -853,38 +868,60 @@ def select_hypotheses(
     allowed = np.ones(h, dtype=bool) if candidates is None else np.asarray(candidates, dtype=bool)
     if allowed.shape != (h,):
         raise InputError(f"candidates must have shape ({h},); got {allowed.shape}")
-    # replace moves only between hypotheses that compete for scene points (GHV)
-    overlap = np.zeros((h, h), dtype=bool)
-    for i in range(h):
-        for j in range(i + 1, h):
-            if np.intersect1d(evals[i].scene_indices, evals[j].scene_indices, assume_unique=True).size:
-                overlap[i, j] = overlap[j, i] = True
+    # Dense rows over the scene of each allowed hypothesis (its weights, 0 where it claims
+    # nothing, and its claims), so that a move's objective is a few array operations on rows
+    # instead of a scatter of every active hypothesis; the best-weight array and its sum are the
+    # same as scattering, so are the objectives (19 → 7 ms per frame at ~25 hypotheses).
+    cand = np.flatnonzero(allowed)
+    row = np.full(h, -1, dtype=np.int64)
+    row[cand] = np.arange(len(cand))
+    weight = np.zeros((len(cand), n_scene))
+    claim = np.zeros((len(cand), n_scene), dtype=bool)
+    for r, k in enumerate(cand):
+        e = evals[int(k)]
+        np.maximum.at(weight[r], e.scene_indices, e.scene_weights)
+        claim[r, e.scene_indices] = True
+    claimed = [np.flatnonzero(c) for c in claim]
+    unexpl = [e.n_unexplained for e in evals]
+    # replace moves only between hypotheses that compete for scene points (GHV); counting common
+    # claims with a product of the claim rows (exact: small integers)
+    claim_f = claim.astype(np.float64)
+    overlap = (claim_f @ claim_f.T) > 0
     active = np.zeros(h, dtype=bool)
     current = 0.0
     order = gen.permutation(h)
     for _ in range(int(cfg.max_moves)):
-        best_gain, best_state = 1e-9, None
-        on = [k for k in order if active[k]]
-        off = [k for k in order if allowed[k] and not active[k]]
-        moves: list[BoolArray] = []
-        for k in off + on:  # add / remove
-            s = active.copy()
-            s[k] = not s[k]
-            moves.append(s)
-        for i in on:  # replace an active hypothesis by an inactive rival
-            for j in off:
-                if not overlap[i, j]:
-                    continue
-                s = active.copy()
-                s[i], s[j] = False, True
-                moves.append(s)
-        for s in moves:
-            gain = _objective(s, evals, n_scene, cfg) - current
+        best_gain, best_move = 1e-9, None
+        on = [int(k) for k in order if active[k]]
+        off = [int(k) for k in order if allowed[k] and not active[k]]
+        best = weight[row[on]].max(axis=0, initial=0.0)
+        claims = claim[row[on]].sum(axis=0)
+        unexplained = sum(unexpl[k] for k in on)
+        duplicity = int(np.maximum(claims - 1, 0).sum())
+        # best weights without each active hypothesis
+        without = {i: weight[row[[k for k in on if k != i]]].max(axis=0, initial=0.0) for i in on}
+        moves: list[tuple[int, int]] = [(-1, k) for k in off] + [(k, -1) for k in on]  # add / remove
+        # replace an active hypothesis by an inactive rival
+        moves += [(i, j) for i in on for j in off if overlap[row[i], row[j]]]
+        for i, j in moves:  # (removed, added), -1 for none
+            b, u, dup = best, unexplained, duplicity
+            if i >= 0:  # its claims on points claimed more than once were extra ones
+                b, u = without[i], u - unexpl[i]
+                dup -= int(np.count_nonzero(claims[claimed[row[i]]] >= 2))
+            if j >= 0:  # its claims on points already claimed are extra ones
+                c = claims[claimed[row[j]]]
+                if i >= 0:
+                    c = c - claim[row[i], claimed[row[j]]]
+                b, u = np.maximum(b, weight[row[j]]), u + unexpl[j]
+                dup += int(np.count_nonzero(c))
+            gain = _objective(b, u, dup, cfg) - current
             if gain > best_gain:
-                best_gain, best_state = gain, s
-        if best_state is None:
+                best_gain, best_move = gain, (i, j)
+        if best_move is None:
             break
-        active = best_state
+        for m, flag in zip(best_move, (False, True), strict=True):
+            if m >= 0:
+                active[m] = flag
         current += best_gain
     return active
 
@@ -932,7 +969,8 @@ def verify_hypotheses(
                 f"hypotheses[{i}] is of model {hyp.model!r}, which is not among the models given "
                 f"({sorted(models)}); pass its ModelCloud"
             )
-        evals.append(evaluate_hypothesis(models[hyp.model], hyp.T_cam_obj, scene, config=cfg))
+        # a Hypothesis's pose was checked when it was made (0.15 ms a check)
+        evals.append(_evaluate(models[hyp.model], hyp.T_cam_obj, scene, cfg))
     reasons = []
     for e in evals:
         if e.n_visible < cfg.min_visible_points:
@@ -954,15 +992,17 @@ def verify_hypotheses(
         reason = r or (
             "" if c else "not in the best consistent subset (explains too little or duplicates another)"
         )
-        out.append(
-            replace(
-                hyp,
-                score=e.fitness,
-                visible_fraction=e.visible_fraction,
-                verified=bool(c),
-                reason=reason,
-            )
-        )
+        # a copy with the verification filled in, without checking its pose again as
+        # dataclasses.replace would (the score is a fitness, in [0, 1])
+        v = copy(hyp)
+        for name, value in (
+            ("score", e.fitness),
+            ("visible_fraction", e.visible_fraction),
+            ("verified", bool(c)),
+            ("reason", reason),
+        ):
+            object.__setattr__(v, name, value)
+        out.append(v)
     notes: list[str] = []
     if not cfg.use_color:
         notes.append("colour term of verification switched off by the configuration")

@@ -428,7 +428,7 @@ def segment_cat(
     n_dropped = int(np.count_nonzero(~keep[1:]))
     new_label = np.zeros(n, dtype=np.int32)
     new_label[keep] = np.arange(1, int(keep.sum()) + 1, dtype=np.int32)
-    labels = new_label[comp]
+    labels = new_label[np.asarray(comp, dtype=np.intp)]
     segs = segments_from_labels(labels, features, fmap, intrinsics, config=cfg)
     return CatSegmentation(
         labels=readonly(labels),

@@ -103,6 +103,21 @@ def test_match_database_keeps_the_nearest_over_all_models(rng: np.random.Generat
         match_features("a", index, scene)
 
 
+def test_match_database_takes_k_per_descriptor_kind(rng: np.random.Generator) -> None:
+    sift = rng.random((10, 128)).astype(np.float32)
+    shot = rng.random((10, 32)).astype(np.float32)
+    index = build_index({"a": _fs(rng, 10, {"sift": sift, "shot": shot})})
+    scene = _fs(rng, 4, {"sift": sift[:4], "shot": shot[:4]})
+    # V4R's multi-view app: 3 SIFT neighbours, 1 SHOT neighbour per scene keypoint
+    res = match_database(index, scene, k={"sift": 3, "shot": 1})["a"]
+    assert len(res) == 4 * 3 + 4
+    # kinds the mapping leaves out get one neighbour
+    assert len(match_database(index, scene, k={"sift": 2})["a"]) == 4 * 2 + 4
+    assert len(match_database(index, scene, k=2)["a"]) == 4 * 2 * 2
+    with pytest.raises(InputError, match=r"k\['shot'\] must be an integer ≥ 1"):
+        match_database(index, scene, k={"sift": 3, "shot": 0})
+
+
 def test_empty_and_bad_inputs(rng: np.random.Generator) -> None:
     model = _fs(rng, 4, {"shot": rng.random((4, 8)).astype(np.float32)})
     empty = FeatureSet(

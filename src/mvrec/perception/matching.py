@@ -55,7 +55,7 @@ with automatic algorithm configuration", VISAPP 2009 (FLANN).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -246,12 +246,24 @@ def _distance_limit(max_distance: float | Mapping[str, float] | None, kind: str)
     return check_positive(max_distance, "max_distance")
 
 
+def _k_per_kind(k: int | Mapping[str, int]) -> Callable[[str], int]:
+    """``kind -> k`` after checking every value is an integer ≥ 1 (kinds not in a mapping: 1)."""
+    values = dict(k) if isinstance(k, Mapping) else {"": k}
+    for kind, v in values.items():
+        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
+            where = f"k[{kind!r}]" if kind else "k"
+            raise InputError(f"{where} must be an integer ≥ 1 (nearest neighbours); got {v!r}")
+    if isinstance(k, Mapping):
+        return lambda kind: int(values.get(kind, 1))
+    return lambda kind: int(values[""])
+
+
 def match_database(
     index: FeatureIndex,
     scene: FeatureSet,
     *,
     kinds: Sequence[str] | None = None,
-    k: int = 1,
+    k: int | Mapping[str, int] = 1,
     view: int = 0,
     max_distance: float | Mapping[str, float] | None = None,
 ) -> dict[str, Correspondences]:
@@ -265,8 +277,9 @@ def match_database(
         Scene keypoints (camera frame).
     kinds : sequence of str, optional
         Kinds to match; default the index's kinds that the scene has too.
-    k : int, default 1
-        Nearest neighbours per scene keypoint and kind (paper: 1).
+    k : int or mapping of kind to int, default 1
+        Nearest neighbours per scene keypoint and kind (paper: 1; V4R's multi-view app: 3 for
+        SIFT, 1 for SHOT); a mapping gives each kind its own, kinds it lacks get 1.
     view : int, default 0
         View index stored in the correspondences (for the memory's window, §III-D).
     max_distance : float or mapping of kind to float, optional
@@ -281,8 +294,7 @@ def match_database(
     if not isinstance(index, FeatureIndex):
         raise InputError(f"index must be a FeatureIndex (build_index); got {type(index).__name__}")
     _check_features(scene, "scene")
-    if isinstance(k, bool) or int(k) != k or k < 1:
-        raise InputError(f"k must be an integer ≥ 1 (nearest neighbours); got {k!r}")
+    k_of = _k_per_kind(k)
     if isinstance(view, bool) or int(view) != view:
         raise InputError(f"view must be an integer view index; got {view!r}")
     use = index.kinds if kinds is None else tuple(str(x) for x in kinds)
@@ -312,9 +324,9 @@ def match_database(
     # 2-core machine; the answers are the same.
     if len(queries) > 1:
         with ThreadPoolExecutor(max_workers=len(queries)) as pool:
-            found = list(pool.map(lambda q: q[1].query(q[2][q[3]], int(k)), queries))
+            found = list(pool.map(lambda q: q[1].query(q[2][q[3]], k_of(q[0])), queries))
     else:
-        found = [ki.query(sd[srows], int(k)) for _, ki, sd, srows in queries]
+        found = [ki.query(sd[srows], k_of(kind)) for kind, ki, sd, srows in queries]
     for (kind, ki, _, srows), (j, d) in zip(queries, found, strict=True):
         d = d / DISTANCE_SCALE.get(kind, 1.0)
         s_of = np.repeat(srows, j.shape[1])
@@ -370,8 +382,9 @@ def match_features(
         The view's features (camera frame).
     kinds : sequence of str, optional
         Kinds to match; default all kinds both sides have.
-    k : int, default 1
-        Nearest neighbours per scene keypoint and kind (paper: 1).
+    k : int or mapping of kind to int, default 1
+        Nearest neighbours per scene keypoint and kind (paper: 1; V4R's multi-view app: 3 for
+        SIFT, 1 for SHOT); a mapping gives each kind its own, kinds it lacks get 1.
     view : int, default 0
         View index stored in the correspondences.
     method : {"auto", "flann", "exact"}, default "auto"

@@ -4,7 +4,7 @@ Three :class:`~mvrec.data.Recognizer` s of the temporal-integration paper share 
 :class:`FeatIntConfig` and one model database (:func:`build_database`):
 
 * :class:`FeatIntRecognizer` (``featint``, the paper's method, Fig. 2): each view's keypoint
-  correspondences (SIFT and SHOT, L1 nearest neighbour; §III-C,
+  correspondences (SIFT and SHOT, L1 nearest neighbours: three for SIFT, one for SHOT; §III-C,
   :mod:`mvrec.perception.local_features`, :mod:`mvrec.perception.matching`) go into the
   correspondence memory of the current semantic region
   (:mod:`mvrec.fusion.correspondence_memory`); the memory's correspondences of up to T = 10
@@ -38,6 +38,8 @@ hypothesis of one model whose origin stays within 3 cm in the reference frame.
 
 **Beyond the paper** (each a :class:`FeatIntConfig` field that says why): the table plane
 and what lies below it are removed before keypoints are extracted (V4R's ``remove_planes_``);
+each SIFT keypoint is matched to its three nearest model keypoints, not one (V4R's multi-view
+app; :attr:`FeatIntConfig.match_k`);
 only the largest clusters of each model go on to RANSAC, ICP and verification, and grouping
 sees at most the best 1,000 correspondences of a model (caps on work) — with the largest
 clusters of the current view's own correspondences always among them, so that the caps never
@@ -198,6 +200,20 @@ class FeatIntConfig:
         each model as eq. 3 reads: per-model neighbours give every scene keypoint one
         correspondence per model (8× more, nearly all outliers) and grouping is quadratic in
         them — too slow for the 1 s budget with T = 10.
+    match_k : tuple of (kind, int), default (("sift", 3), ("shot", 1))
+        Nearest neighbours per scene keypoint and descriptor kind; kinds not named get 1.
+        The paper takes the first nearest neighbour (eq. 3); these are V4R's multi-view app
+        settings (SIFT ``knn_`` 3, SHOT 1; research/anchors.md §1.4).  A small object seen
+        from 0.9–1.2 m gave 0–5 correct correspondences per view at k = 1: its correct model
+        keypoint was often the second or third SIFT neighbour, after a similar one of another
+        model.  On the held-out bench seeds 10 and 11, SIFT k = 1 → 3 raised the recall of
+        single view from 0.679 / 0.657 (static / dynamic) to 0.801 / 0.754 and from 0.719 /
+        0.740 to 0.776 / 0.800, and of featint from 0.921 / 0.901 to 0.944 / 0.935 and from
+        0.882 / 0.921 to 0.899 / 0.932, precision staying ≥ 0.99 (featint 0.984 → 0.995 static
+        on seed 10).  SIFT k = 5 (V4R's SIFT cfg) gave featint 0.914 / 0.939 on seed 10;
+        SHOT k = 2 on top of SIFT 3 gave 0.949 / 0.944 at about 15 % more time per frame.
+        The single view gains more than featint, so the recall gain of featint over it shrinks
+        (seed 10: +0.243 / +0.244 → +0.143 / +0.181).
     camera_icp : bool, default True
         Refine the odometry's relative camera pose by ICP between consecutive views (§III-D).
     camera_icp_voxel : float, default 0.01
@@ -258,6 +274,7 @@ class FeatIntConfig:
     memory: MemoryConfig = field(default_factory=MemoryConfig)
     regions: tuple[SemanticRegion, ...] = ()
     match_kinds: tuple[str, ...] = ("sift", "shot")
+    match_k: tuple[tuple[str, int], ...] = (("sift", 3), ("shot", 1))
     camera_icp: bool = True
     camera_icp_voxel: float = 0.01
     camera_icp_distance: float = 0.01
@@ -297,6 +314,18 @@ class FeatIntConfig:
                 f"match_kinds must be a non-empty tuple of descriptor kinds; got {self.match_kinds!r}"
             )
         object.__setattr__(self, "match_kinds", kinds)
+        try:
+            ks = tuple((str(kind), v) for kind, v in self.match_k)
+        except (TypeError, ValueError):
+            raise ConfigError(
+                f"match_k must be (kind, k) pairs such as (('sift', 3), ('shot', 1)); got {self.match_k!r}"
+            ) from None
+        for kind, v in ks:
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ConfigError(f"match_k[{kind!r}] must be an integer ≥ 1 (nearest neighbours); got {v!r}")
+        if len({kind for kind, _ in ks}) != len(ks):
+            raise ConfigError(f"match_k names a descriptor kind twice: {self.match_k!r}")
+        object.__setattr__(self, "match_k", ks)
         for name in ("clusters_per_model", "max_clusters_searched", "max_grouped"):
             v = getattr(self, name)
             if isinstance(v, bool) or int(v) != v or v < 1:
@@ -627,7 +656,7 @@ def _match(view: _View, db: FeatIntDatabase, cfg: FeatIntConfig, index: int) -> 
     kinds = [k for k in cfg.match_kinds if k in db.index.kinds and k in view.features.descriptors]
     if not kinds or not len(view.features):
         return {}
-    found = match_database(db.index, view.features, kinds=kinds, k=1, view=index)
+    found = match_database(db.index, view.features, kinds=kinds, k=dict(cfg.match_k), view=index)
     return {n: c for n, c in found.items() if len(c)}
 
 

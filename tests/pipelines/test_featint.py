@@ -118,6 +118,12 @@ def test_bad_input(database, sequence):
     r = SemanticRegion(name="table", centre=(0.0, 0.0, 0.8))
     with pytest.raises(ConfigError, match="unique"):
         FeatIntConfig(regions=(r, r))
+    with pytest.raises(ConfigError, match=r"match_k\['sift'\] must be an integer ≥ 1"):
+        FeatIntConfig(match_k=(("sift", 0),))
+    with pytest.raises(ConfigError, match="twice"):
+        FeatIntConfig(match_k=(("sift", 3), ("sift", 1)))
+    with pytest.raises(ConfigError, match="pairs"):
+        FeatIntConfig(match_k=("sift",))  # type: ignore[arg-type]
 
 
 def test_one_memory_per_region(database, sequence):
@@ -131,7 +137,11 @@ def test_one_memory_per_region(database, sequence):
 
 
 def test_config_round_trips_through_json():
-    cfg = FeatIntConfig(regions=(SemanticRegion(name="table", centre=(1.0, 2.0, 0.8)),), min_confidence=0.6)
+    cfg = FeatIntConfig(
+        regions=(SemanticRegion(name="table", centre=(1.0, 2.0, 0.8)),),
+        min_confidence=0.6,
+        match_k=(("sift", 2), ("shot", 4)),
+    )
     back = FeatIntConfig.from_json(cfg.to_json())
     assert back == cfg
 

@@ -10,7 +10,14 @@ import pytest
 
 from mvrec.data.frame import FrameGroundTruth, ObjectGroundTruth
 from mvrec.data.v4r import AnnoEntry, write_anno
-from mvrec.eval.featint import recognition_rate_v4r, score_frame, summarise
+from mvrec.eval.featint import (
+    multiview_recall_bound,
+    recall_by_views_at_place,
+    recognition_rate_v4r,
+    score_frame,
+    summarise,
+    views_at_place,
+)
 from mvrec.geometry import transform_from_rotvec
 
 
@@ -66,6 +73,47 @@ def test_summary_averages_intermediate_results():
     assert s["f_score"] == pytest.approx(2 * P * R / (P + R))
     assert s["tp"] == 3 and s["fp"] == 1 and s["fn"] == 3
     assert summarise([])["rot_err_deg_mean"] is None
+
+
+def _world_gt(*objs):
+    """Ground truth with world poses: (instance id, model, x of the world pose, visible fraction)."""
+    return FrameGroundTruth(
+        objects=tuple(
+            ObjectGroundTruth(instance_id=i, model=m, T_cam_obj=_T(x), T_world_obj=_T(x), visible_fraction=v)
+            for i, m, x, v in objs
+        )
+    )
+
+
+def test_views_at_place_restarts_when_an_object_moves():
+    frames = [
+        _world_gt((1, "box", 0.0, 1.0), (2, "can", 0.3, 1.0), (3, "mug", 0.6, 0.01)),
+        _world_gt((1, "box", 0.0, 1.0), (2, "can", 0.3, 1.0), (3, "mug", 0.6, 0.5)),
+        _world_gt((1, "box", 0.0, 0.02), (2, "can", 0.5, 1.0), (3, "mug", 0.6, 0.5)),  # can moved
+        _world_gt((1, "box", 0.0, 1.0), (2, "can", 0.5, 1.0), (3, "mug", 0.6, 0.5)),
+    ]
+    # a view counts only where the object is visible (≥ 5 %); a move starts the count again
+    assert views_at_place(frames) == [
+        {1: 1, 2: 1, 3: 0},
+        {1: 2, 2: 2, 3: 1},
+        {1: 2, 2: 1, 3: 2},
+        {1: 3, 2: 2, 3: 3},
+    ]
+    assert views_at_place([_gt(("box", _T(0.0), 1.0, True))]) is None  # no world poses
+
+
+def test_recall_by_place_and_the_multiview_bound():
+    gt = _world_gt((1, "box", 0.0, 1.0), (2, "can", 0.3, 1.0))
+    first = score_frame([("box", _T(0.0))], gt, C)  # box found, can missed
+    second = score_frame([], gt, C)  # both missed
+    places = [{1: 1, 2: 1}, {1: 2, 2: 3}]
+    by = recall_by_views_at_place([([first, second], places)])
+    assert by["1"] == {"recall": 0.5, "n": 2}
+    assert by["2"] == {"recall": 0.0, "n": 1} and by["3+"] == {"recall": 0.0, "n": 1}
+    # first view: only what was found counts (nothing knew the can there); second view: both
+    # objects had been seen at their place, so a multi-view method could find both
+    assert multiview_recall_bound([([first, second], places)]) == pytest.approx((0.5 + 1.0) / 2)
+    assert multiview_recall_bound([]) is None
 
 
 def test_v4r_recognition_rate_from_anno(tmp_path: Path):
@@ -129,6 +177,17 @@ def test_quick_bench_writes_every_key_and_the_plots(tmp_path: Path):
         for s in ("static", "dynamic"):
             r = data["v4r_recognition_rate"][p][s]
             assert r["views"] == 3 and r["tp"] + r["fn"] > 0
+    for p in PIPELINES:
+        for s in ("static", "dynamic"):
+            by = data["recall_by_views_at_place"][p][s]
+            assert list(by) == ["1", "2", "3+"] and sum(b["n"] for b in by.values()) > 0
+    for s in ("static", "dynamic"):
+        bound = data["multiview_recall_bound"][s]
+        assert data["single_view"][s]["recall"] <= bound["recall"] <= 1.0
+        assert bound["gain_over_single_view"] == pytest.approx(
+            bound["recall"] - data["single_view"][s]["recall"]
+        )
+    assert len(report["plots"]) == 3
     for png in report["plots"]:
         assert Path(png).is_file() and Path(png).parent == tmp_path
     assert (tmp_path / "featint_anno" / "ground_truth").is_dir()

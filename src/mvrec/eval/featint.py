@@ -32,8 +32,16 @@
 * **Files**: ``<stem>_anno/<pipeline>/<sequence>/view_NNN.anno`` (results, model-to-camera
   poses and confidences), ``.times`` beside them (ms per stage, V4R's format) and
   ``<stem>_anno/ground_truth/…`` (visible fractions).
-* **Plots** beside the JSON: f-score against the number of views (static, dynamic) and time
-  against the number of views.
+* **Where the multi-view gain can come from** (beyond the paper): every object view is put in
+  a bucket by the number of views in which the object was visible at its current place
+  (:func:`views_at_place`; 1 = first seen there: just moved or added, or the first view of the
+  sequence), and recall is pooled per bucket (``recall_by_views_at_place``).  At a bucket-1
+  view no earlier view knows the object there, so no multi-view method can beat the single
+  view on it; ``multiview_recall_bound`` is the averaged recall if every object of the other
+  buckets were found on top of what the single view finds, and its gain over the single view
+  — the most any multi-view pipeline could add to this single view.
+* **Plots** beside the JSON: f-score against the number of views (static, dynamic), time
+  against the number of views, and recall by views at the object's place.
 
 References
 ----------
@@ -48,7 +56,7 @@ import os
 import time
 from collections.abc import Callable
 from collections.abc import Sequence as SequenceABC
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -65,13 +73,17 @@ from mvrec.geometry import invert
 __all__ = [
     "MIN_VISIBLE_FRACTION",
     "PIPELINES",
+    "PLACE_BUCKETS",
     "TP_DISTANCE",
     "FrameScore",
     "bench_featint",
+    "multiview_recall_bound",
+    "recall_by_views_at_place",
     "recognition_rate_v4r",
     "run_featint_demo",
     "score_frame",
     "summarise",
+    "views_at_place",
 ]
 
 Progress = Callable[[int, int], None]
@@ -116,6 +128,10 @@ class FrameScore:
     tp, fp, fn : int
     rot_err_deg, trans_err_mm : tuple of float
         Errors of the true positives.
+    found : frozenset of int
+        Instance ids of the ground-truth objects found (the TPs).
+    counted : frozenset of int
+        Instance ids of the objects to find (visible fraction ≥ :data:`MIN_VISIBLE_FRACTION`).
     """
 
     tp: int
@@ -123,6 +139,8 @@ class FrameScore:
     fn: int
     rot_err_deg: tuple[float, ...]
     trans_err_mm: tuple[float, ...]
+    found: frozenset[int] = frozenset()
+    counted: frozenset[int] = frozenset()
 
     @property
     def precision(self) -> float | None:
@@ -188,12 +206,90 @@ def score_frame(
             rot.append(_rot_deg(np.asarray(dets[i]), np.asarray(g.T_cam_obj)))
             trans.append(1e3 * float(D[i, j]))
         fp += len(dets) - len(paired)
-    fn = sum(
-        1
-        for g in gt.objects
-        if g.in_database and g.visible_fraction >= MIN_VISIBLE_FRACTION and g.instance_id not in found
+    counted = {
+        g.instance_id for g in gt.objects if g.in_database and g.visible_fraction >= MIN_VISIBLE_FRACTION
+    }
+    return FrameScore(
+        tp=tp,
+        fp=fp,
+        fn=len(counted - found),
+        rot_err_deg=tuple(rot),
+        trans_err_mm=tuple(trans),
+        found=frozenset(found),
+        counted=frozenset(counted),
     )
-    return FrameScore(tp=tp, fp=fp, fn=fn, rot_err_deg=tuple(rot), trans_err_mm=tuple(trans))
+
+
+def views_at_place(gts: SequenceABC[FrameGroundTruth]) -> list[dict[int, int]] | None:
+    """Per frame, for every database object: in how many views so far it was visible where it is now.
+
+    An object counts a view when its visible fraction is ≥ :data:`MIN_VISIBLE_FRACTION`; the
+    count starts again when its world pose changes (moved or added; poses equal to 1e-6).  1
+    means the object is seen at its place for the first time: the correspondence memory holds
+    nothing of it there, so a multi-view method cannot do better than the single view.  None
+    when a frame's ground truth has no world poses.
+    """
+    last: dict[int, np.ndarray] = {}
+    seen: dict[int, int] = {}
+    out: list[dict[int, int]] = []
+    for gt in gts:
+        row: dict[int, int] = {}
+        for g in gt.objects:
+            if not g.in_database:
+                continue
+            if g.T_world_obj is None:
+                return None
+            T = np.asarray(g.T_world_obj)
+            iid = g.instance_id
+            if iid not in last or not np.allclose(last[iid], T, atol=1e-6):
+                seen[iid] = 0
+            last[iid] = T
+            if g.visible_fraction >= MIN_VISIBLE_FRACTION:
+                seen[iid] += 1
+            row[iid] = seen[iid]
+        out.append(row)
+    return out
+
+
+#: Buckets of :func:`recall_by_views_at_place`.
+PLACE_BUCKETS = ("1", "2", "3+")
+
+
+def recall_by_views_at_place(
+    runs: SequenceABC[tuple[SequenceABC[FrameScore], SequenceABC[dict[int, int]]]],
+) -> dict[str, dict[str, float | int | None]]:
+    """Recall pooled over object views, by :func:`views_at_place` (``"1"``, ``"2"``, ``"3+"``).
+
+    ``runs`` holds, per sequence, the frame scores of one pipeline and the views-at-place table.
+    Returns per bucket ``{"recall": found / n or None, "n": object views}``.
+    """
+    hit = dict.fromkeys(PLACE_BUCKETS, 0)
+    n = dict.fromkeys(PLACE_BUCKETS, 0)
+    for scores, places in runs:
+        for sc, place in zip(scores, places, strict=True):
+            for iid in sc.counted:
+                b = PLACE_BUCKETS[min(place.get(iid, 1), 3) - 1]
+                n[b] += 1
+                hit[b] += iid in sc.found
+    return {b: {"recall": hit[b] / n[b] if n[b] else None, "n": n[b]} for b in PLACE_BUCKETS}
+
+
+def multiview_recall_bound(
+    runs: SequenceABC[tuple[SequenceABC[FrameScore], SequenceABC[dict[int, int]]]],
+) -> float | None:
+    """Recall (averaged over results, as :func:`summarise`) if every object seen at its place before were found.
+
+    The objects seen at their place for the first time keep the pipeline's own outcome; fed the
+    single view's scores, this is the most any multi-view method can reach over that single
+    view, since at such a view no earlier view knows the object there.
+    """
+    rec = []
+    for scores, places in runs:
+        for sc, place in zip(scores, places, strict=True):
+            if sc.counted:
+                ok = {i for i in sc.counted if i in sc.found or place.get(i, 1) >= 2}
+                rec.append(len(ok) / len(sc.counted))
+    return float(np.mean(rec)) if rec else None
 
 
 def _mean(values: SequenceABC[float | None]) -> float | None:
@@ -406,6 +502,7 @@ class _Record:
     scores: dict[str, list[list[FrameScore]]]
     ms: dict[str, list[list[float]]]
     cpu_ms: dict[str, list[list[float]]]
+    places: dict[str, list[list[dict[int, int]] | None]] = field(default_factory=dict)
 
 
 def _run_sequence(
@@ -420,6 +517,7 @@ def _run_sequence(
 
     gts = seq.ground_truth or ()
     steps = list(seq.steps())
+    places = views_at_place(gts)
     for view, gt in enumerate(gts):
         _write_gt_annos(anno_root / "ground_truth", seq.name, view, gt)
     for name, rec in recognizers.items():
@@ -442,6 +540,7 @@ def _run_sequence(
                     [(1e3 * sec, stage) for stage, sec in stages[-1].items()],
                 )
         records[name].scores.setdefault(set_name, []).append(scores)
+        records[name].places.setdefault(set_name, []).append(places)
         records[name].ms.setdefault(set_name, []).append(times)
         records[name].cpu_ms.setdefault(set_name, []).append(cpu)
 
@@ -511,7 +610,32 @@ def _plots(out_dir: Path, stem: str, report: dict[str, Any]) -> list[str]:
     p2 = out_dir / f"{stem}_time_by_views.png"
     fig.savefig(p2, dpi=100)
     plt.close(fig)
-    return [str(p1), str(p2)]
+    out = [str(p1), str(p2)]
+    by_place = report.get("recall_by_views_at_place", {})
+    if sets and by_place:
+        fig, axes = plt.subplots(1, len(sets), figsize=(5 * len(sets), 3.8), squeeze=False)
+        width = 0.8 / len(PIPELINES)
+        for ax, s in zip(axes[0], sets, strict=False):
+            for k, p in enumerate(PIPELINES):
+                vals = [by_place[p][s][b]["recall"] for b in PLACE_BUCKETS]
+                _, c, lab = styles[p]
+                xb = [i + (k - 1) * width for i in range(len(PLACE_BUCKETS))]
+                ax.bar(xb, [v if v is not None else 0.0 for v in vals], width, color=c, label=lab)
+            ns = [by_place["featint"][s][b]["n"] for b in PLACE_BUCKETS]
+            ax.set_xticks(range(len(PLACE_BUCKETS)))
+            ax.set_xticklabels([f"{b}\n({n} object views)" for b, n in zip(PLACE_BUCKETS, ns, strict=True)])
+            ax.set_xlabel("views in which the object was visible at its current place")
+            ax.set_ylabel("recall")
+            ax.set_ylim(0, 1.02)
+            ax.grid(alpha=0.3, axis="y")
+            ax.set_title(f"{s} tabletops: recall by views at the object's place", fontsize=10)
+            ax.legend(loc="upper left", fontsize=8)
+        fig.tight_layout()
+        p3 = out_dir / f"{stem}_recall_by_place.png"
+        fig.savefig(p3, dpi=100)
+        plt.close(fig)
+        out.append(str(p3))
+    return out
 
 
 def _load_models(models_dir: str | None, quick: bool) -> list[ObjectModel]:
@@ -565,7 +689,9 @@ def bench_featint(
         (``static``, ``dynamic``): ``precision``, ``recall``, ``f_score``,
         ``rot_err_deg_mean``, ``trans_err_mm_mean``; ``featint.ms_per_frame_by_views`` (median wall ms)
         (``"1"`` … ``"10"``); ``v4r_recognition_rate`` per pipeline and set;
-        ``f_score_by_views``; ``totals``; ``ms_by_views_all`` and ``cpu_ms_per_frame_by_views``
+        ``f_score_by_views``; ``recall_by_views_at_place`` (per pipeline and set, buckets
+        ``"1"``, ``"2"``, ``"3+"`` of ``{"recall", "n"}``); ``multiview_recall_bound`` (per set,
+        ``{"recall", "gain_over_single_view"}``); ``totals``; ``ms_by_views_all`` and ``cpu_ms_per_frame_by_views``
         (process CPU time, all threads) for every pipeline; ``plots``; ``settings``.  Also
         written to ``json_path``.
 
@@ -657,6 +783,7 @@ def bench_featint(
     }
     report["cpu_ms_per_frame_by_views"] = {name: _ms_by_views(all_cpu[name]) for name in PIPELINES}
     report["v4r_recognition_rate"] = v4r
+    report["recall_by_views_at_place"], report["multiview_recall_bound"] = _by_place(records, report)
     report["totals"] = totals
     report["f_score_by_views"] = {
         name: {s: _f_by_views(records[name].scores.get(s, [])) for s in ("static", "dynamic")}
@@ -685,6 +812,32 @@ def bench_featint(
     except OSError as exc:
         raise InputError(f"cannot write the JSON ({exc})", source=str(json_path)) from None
     return report
+
+
+def _by_place(records: dict[str, _Record], report: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``recall_by_views_at_place`` per pipeline and set, and the multi-view bound per set."""
+    by_place: dict[str, Any] = {}
+    bound: dict[str, Any] = {}
+    for s in ("static", "dynamic"):
+        runs = {
+            name: [
+                (sc, pl)
+                for sc, pl in zip(
+                    records[name].scores.get(s, []), records[name].places.get(s, []), strict=True
+                )
+                if pl is not None
+            ]
+            for name in PIPELINES
+        }
+        for name in PIPELINES:
+            by_place.setdefault(name, {})[s] = recall_by_views_at_place(runs[name])
+        R = multiview_recall_bound(runs["single_view"])
+        sv = report["single_view"][s]["recall"]
+        bound[s] = {
+            "recall": R,
+            "gain_over_single_view": R - sv if R is not None and sv is not None else None,
+        }
+    return by_place, bound
 
 
 def _link_set(src_root: Path, dst_root: Path, set_name: str) -> None:

@@ -562,6 +562,16 @@ def _f_by_views(runs: list[list[FrameScore]]) -> list[float | None]:
     return [summarise([r[k] for r in runs if len(r) > k])["f_score"] for k in range(n)]
 
 
+def _save(fig: Any, path: Path) -> str:
+    """Lay out, write (100 dpi) and close a matplotlib figure; return its path."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return str(path)
+
+
 def _plots(out_dir: Path, stem: str, report: dict[str, Any]) -> list[str]:
     import matplotlib
 
@@ -590,10 +600,7 @@ def _plots(out_dir: Path, stem: str, report: dict[str, Any]) -> list[str]:
         ax.grid(alpha=0.3)
         ax.set_title(f"{s} tabletops (cf. paper Fig. 4)", fontsize=10)
         ax.legend(loc="lower right", fontsize=8)
-    fig.tight_layout()
-    p1 = out_dir / f"{stem}_fscore_by_views.png"
-    fig.savefig(p1, dpi=100)
-    plt.close(fig)
+    p1 = _save(fig, out_dir / f"{stem}_fscore_by_views.png")
     fig, ax = plt.subplots(figsize=(5, 3.8))
     for p in PIPELINES:
         d = report["ms_by_views_all"][p]
@@ -606,11 +613,7 @@ def _plots(out_dir: Path, stem: str, report: dict[str, Any]) -> list[str]:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title("computation time (cf. paper Fig. 4d, Table III)", fontsize=10)
-    fig.tight_layout()
-    p2 = out_dir / f"{stem}_time_by_views.png"
-    fig.savefig(p2, dpi=100)
-    plt.close(fig)
-    out = [str(p1), str(p2)]
+    out = [p1, _save(fig, out_dir / f"{stem}_time_by_views.png")]
     by_place = report.get("recall_by_views_at_place", {})
     if sets and by_place:
         fig, axes = plt.subplots(1, len(sets), figsize=(5 * len(sets), 3.8), squeeze=False)
@@ -630,11 +633,7 @@ def _plots(out_dir: Path, stem: str, report: dict[str, Any]) -> list[str]:
             ax.grid(alpha=0.3, axis="y")
             ax.set_title(f"{s} tabletops: recall by views at the object's place", fontsize=10)
             ax.legend(loc="upper left", fontsize=8)
-        fig.tight_layout()
-        p3 = out_dir / f"{stem}_recall_by_place.png"
-        fig.savefig(p3, dpi=100)
-        plt.close(fig)
-        out.append(str(p3))
+        out.append(_save(fig, out_dir / f"{stem}_recall_by_place.png"))
     return out
 
 

@@ -248,14 +248,12 @@ def _distance_limit(max_distance: float | Mapping[str, float] | None, kind: str)
 
 def _k_per_kind(k: int | Mapping[str, int]) -> Callable[[str], int]:
     """``kind -> k`` after checking every value is an integer ≥ 1 (kinds not in a mapping: 1)."""
-    values = dict(k) if isinstance(k, Mapping) else {"": k}
-    for kind, v in values.items():
+    per_kind, default = (dict(k), 1) if isinstance(k, Mapping) else ({}, k)
+    named = [("k", default)] + [(f"k[{kind!r}]", v) for kind, v in per_kind.items()]
+    for where, v in named:
         if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
-            where = f"k[{kind!r}]" if kind else "k"
             raise InputError(f"{where} must be an integer ≥ 1 (nearest neighbours); got {v!r}")
-    if isinstance(k, Mapping):
-        return lambda kind: int(values.get(kind, 1))
-    return lambda kind: int(values[""])
+    return lambda kind: int(per_kind.get(kind, default))
 
 
 def match_database(
@@ -364,7 +362,7 @@ def match_features(
     scene: FeatureSet,
     *,
     kinds: Sequence[str] | None = None,
-    k: int = 1,
+    k: int | Mapping[str, int] = 1,
     view: int = 0,
     method: str = "auto",
     max_distance: float | Mapping[str, float] | None = None,

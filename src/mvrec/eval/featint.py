@@ -56,7 +56,7 @@ import os
 import time
 from collections.abc import Callable
 from collections.abc import Sequence as SequenceABC
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -502,7 +502,6 @@ class _Record:
     scores: dict[str, list[list[FrameScore]]]
     ms: dict[str, list[list[float]]]
     cpu_ms: dict[str, list[list[float]]]
-    places: dict[str, list[list[dict[int, int]] | None]] = field(default_factory=dict)
 
 
 def _run_sequence(
@@ -512,7 +511,8 @@ def _run_sequence(
     set_name: str,
     centroids: dict[str, FloatArray],
     anno_root: Path,
-) -> None:
+) -> list[dict[int, int]] | None:
+    """Run every recogniser over ``seq``; return its :func:`views_at_place` table."""
     from mvrec.pipelines.featint import camera_pose_of
 
     gts = seq.ground_truth or ()
@@ -540,9 +540,9 @@ def _run_sequence(
                     [(1e3 * sec, stage) for stage, sec in stages[-1].items()],
                 )
         records[name].scores.setdefault(set_name, []).append(scores)
-        records[name].places.setdefault(set_name, []).append(places)
         records[name].ms.setdefault(set_name, []).append(times)
         records[name].cpu_ms.setdefault(set_name, []).append(cpu)
+    return places
 
 
 def _ms_by_views(runs: list[list[float]], window: int = TIME_VIEWS) -> dict[str, float | None]:
@@ -726,6 +726,7 @@ def bench_featint(
 
         shutil.rmtree(anno_root)
     plan = _plan(quick, int(seed))
+    places: dict[str, list[list[dict[int, int]] | None]] = {"static": [], "dynamic": []}
     seq_info = []
     for i, p in enumerate(plan):
         sc = featint_tabletop_run(
@@ -739,7 +740,7 @@ def bench_featint(
             models=seq.models,
             name=f"{p.set_name}_{i:02d}",
         )
-        _run_sequence(seq, recognizers, records, p.set_name, centroids, anno_root)
+        places[p.set_name].append(_run_sequence(seq, recognizers, records, p.set_name, centroids, anno_root))
         seq_info.append(
             {
                 "name": seq.name,
@@ -782,7 +783,7 @@ def bench_featint(
     }
     report["cpu_ms_per_frame_by_views"] = {name: _ms_by_views(all_cpu[name]) for name in PIPELINES}
     report["v4r_recognition_rate"] = v4r
-    report["recall_by_views_at_place"], report["multiview_recall_bound"] = _by_place(records, report)
+    report["recall_by_views_at_place"], report["multiview_recall_bound"] = _by_place(records, places, report)
     report["totals"] = totals
     report["f_score_by_views"] = {
         name: {s: _f_by_views(records[name].scores.get(s, [])) for s in ("static", "dynamic")}
@@ -813,17 +814,22 @@ def bench_featint(
     return report
 
 
-def _by_place(records: dict[str, _Record], report: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
-    """``recall_by_views_at_place`` per pipeline and set, and the multi-view bound per set."""
+def _by_place(
+    records: dict[str, _Record],
+    places: dict[str, list[list[dict[int, int]] | None]],
+    report: dict[str, Any],
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``recall_by_views_at_place`` per pipeline and set, and the multi-view bound per set.
+
+    ``places`` holds per set one :func:`views_at_place` table per sequence (None: no world poses).
+    """
     by_place: dict[str, Any] = {}
     bound: dict[str, Any] = {}
     for s in ("static", "dynamic"):
         runs = {
             name: [
                 (sc, pl)
-                for sc, pl in zip(
-                    records[name].scores.get(s, []), records[name].places.get(s, []), strict=True
-                )
+                for sc, pl in zip(records[name].scores.get(s, []), places[s], strict=True)
                 if pl is not None
             ]
             for name in PIPELINES

@@ -16,6 +16,7 @@ from mvrec.pipelines.featint import (
     FeatIntConfig,
     HypothesisProjectionRecognizer,
     _largest_clusters,
+    _same_place,
     build_database,
     camera_pose_of,
     make_recognizer,
@@ -172,6 +173,48 @@ def test_current_view_cluster_survives_the_cluster_cap(on):
     (out,) = _largest_clusters(merged, cfg, current_view=1)
     assert int(np.sum(out.views == 1)) == (8 if on else 0)
     assert int(np.sum(out.views == 0)) == 5 * 20
+
+
+def _turned(angle_deg, shift=(0.0, 0.0, 0.0)):
+    """A pose at 1 m turned about the camera's y axis (a can's axis, upright in the view)."""
+    a = np.radians(angle_deg)
+    T = np.eye(4)
+    T[:3, :3] = [[np.cos(a), 0.0, np.sin(a)], [0.0, 1.0, 0.0], [-np.sin(a), 0.0, np.cos(a)]]
+    T[:3, 3] = np.array([0.0, 0.0, 1.0]) + np.asarray(shift)
+    return T
+
+
+def test_same_place_drops_an_orientation_with_far_less_support(database, models):
+    from mvrec.perception.verification import Hypothesis
+
+    a, b = models[0].name, models[1].name
+    c = database.clouds[a].centroid
+    # the same centroid at two orientations: rotate about an axis through the centroid
+    T0 = _turned(0.0)
+    T1 = _turned(135.0)
+    T1[:3, 3] = T0[:3, :3] @ c + T0[:3, 3] - T1[:3, :3] @ c
+    hyps = [
+        Hypothesis(model=a, T_cam_obj=T1, n_inliers=10),  # turned, less than half the support
+        Hypothesis(model=a, T_cam_obj=T0, n_inliers=23),
+        Hypothesis(model=a, T_cam_obj=_turned(0.0, (0.05, 0.0, 0.0)), n_inliers=5),  # 5 cm away
+        Hypothesis(model=b, T_cam_obj=T1, n_inliers=3),  # another model
+    ]
+    kept = _same_place(hyps, database, 0.01, 2.0)
+    assert [(h.model, h.n_inliers) for h in kept] == [(a, 23), (a, 5), (b, 3)]
+    # support within the ratio: both go on to verification, in their order
+    close = [dataclasses.replace(hyps[0], n_inliers=12), hyps[1]]
+    assert _same_place(close, database, 0.01, 2.0) == close
+    assert _same_place(close, database, 0.01, 1.0) == [hyps[1]]
+
+
+def test_same_place_parameters_are_checked():
+    assert FeatIntConfig(same_place_distance=0.0).same_place_distance == 0.0
+    for bad in (-0.01, float("nan"), "1 cm", True):
+        with pytest.raises(ConfigError, match="same_place_distance"):
+            FeatIntConfig(same_place_distance=bad)
+    for bad in (0.5, float("inf"), None):
+        with pytest.raises(ConfigError, match="same_place_ratio"):
+            FeatIntConfig(same_place_ratio=bad)
 
 
 def _table_and_wall(rng):

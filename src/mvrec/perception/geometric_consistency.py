@@ -53,7 +53,20 @@ on this shared 2-core machine a 512-row block ran the product on two threads 35�
 The greedy growth runs on the rows of that matrix packed into Python integers used as bit
 sets (AND and ``int.bit_count`` on a seed's few candidates instead of numpy calls).  On the 156 groupings of an 11-view featint run (up to
 1,000 correspondences each) this gave the identical clusters in 40 % of the CPU time of the
-previous numpy loop (k-d tree pair list, then an ``np.ix_`` degree recount at every step).  No
+previous numpy loop (k-d tree pair list, then an ``np.ix_`` degree recount at every step).
+Degrees are recounted only when more than two candidates leave a growing cluster at once: when
+only the joining one leaves (51 % of the recounting after a seed's first count was in such
+steps), every remaining degree drops by one, kept as an offset; one or two leavers' matrix rows,
+read as bytes, are subtracted.  On the 620 groupings recorded from a featint run over two
+dynamic bench sequences (seed 10, 14 and 13 views, up to 1,000 correspondences each; 2026-12-22,
+2-core shared VM, CPU time, best of 5) this gave the identical clusters in 2.12 s instead of
+2.89 s (median call 1.20 ms instead of 1.92 ms; the unchanged matrix took about 0.8 s of it),
+and on 481 groupings of two more sequences (one static) 1.77 s instead of 2.33 s; in featint
+runs over the first two (27 frames; two pairs of runs, old and new alternating) the grouping
+took 2.5 and 2.6 s of CPU instead of 4.0 and 4.0 s, and the same objects were recognised at
+poses equal to 5e-12 (ICP's run-to-run round-off).  Relabelling each seed's candidates 0…k−1
+(smaller integers; an ``np.ix_`` gather per seed) was slower in an earlier form of this loop:
+2.48 s instead of 2.34 s (best of 3).  No
 maintained Python library offers this grouping (PCL's Python bindings are dead,
 research/anchors.md §2), so it is written here with numpy and the standard library.
 
@@ -227,63 +240,98 @@ def group_correspondences(
     # seed's few candidates, and int AND / bit_count on them costs far less than numpy calls.
     packed = np.packbits(C, axis=1, bitorder="little")
     rows = [int.from_bytes(r.tobytes(), "little") for r in packed]
+    flat = C.data.cast("B")  # C[a, b] as flat[a * n + b], read without a numpy call
     need = int(cfg.min_cluster_size)
     if cfg.seed_order == "degree":  # most consistent partners first, ties by descriptor distance
         rank = np.empty(n, dtype=np.int64)
         rank[order] = np.arange(n)
         order = np.lexsort((rank, -C.sum(axis=1)))
     free = (1 << n) - 1  # bit set of correspondences not yet in a cluster
-    untaken = np.ones(n, dtype=bool)  # the same, as an array
+    untaken = bytearray(b"\x01") * n  # the same, as bytes
+    untaken_arr = np.frombuffer(untaken, dtype=bool)  # and as an array (a view)
     clusters: list[IntArray] = []
     for seed in order.tolist():
         if not untaken[seed]:
             continue
-        idx = np.flatnonzero(C[seed] & untaken)
-        if len(idx) + 1 < need:
+        cand = rows[seed] & free
+        if cand.bit_count() + 1 < need:
             continue  # the cluster can never be large enough
-        members = _grow(seed, idx.tolist(), rows[seed] & free, rows, need)
+        members = _grow(seed, np.flatnonzero(C[seed] & untaken_arr).tolist(), cand, rows, flat, need)
         if members is None:
             continue
-        cluster = np.array(members, dtype=np.int64)
-        untaken[cluster] = False
         for m in members:
             free &= ~(1 << m)
-        clusters.append(cluster)
+            untaken[m] = 0
+        clusters.append(np.array(members, dtype=np.int64))
         if len(clusters) >= cfg.max_clusters:
             break
     return clusters
 
 
-def _grow(seed: int, idx: list[int], cand: int, rows: list[int], need: int) -> list[int] | None:
+_FEW_LEFT = 2
+"""When at most this many candidates besides the one that joins leave a cluster, :func:`_grow`
+updates the others' degrees from the leavers' matrix rows instead of recounting them all."""
+
+
+def _grow(
+    seed: int, idx: list[int], cand: int, rows: list[int], flat: memoryview, need: int
+) -> list[int] | None:
     """Greedy maximum-clique growth of one seed's cluster (bit sets of correspondence indices).
 
     ``cand`` holds the candidates (consistent with the seed, not yet in a cluster) as a bit set
     and ``idx`` the same in ascending order; ``rows[j]`` the correspondences consistent with
-    ``j``.  At each step the candidate consistent with the most other candidates joins (the
-    lowest index on ties) and the candidates not consistent with it leave.  Returns the members, seed first, in the order they joined, or None when the
-    cluster cannot reach ``need``.
+    ``j``, and ``flat[j * N + k]`` is ``C[j, k]``.  At each step the candidate consistent with
+    the most other candidates joins (the lowest index on ties) and the candidates not
+    consistent with it leave.  Returns the members, seed first, in the order they joined, or
+    None when the cluster cannot reach ``need``.
 
     Two shortcuts that leave the result unchanged: when the remaining candidates are all
     mutually consistent they join at once, in ascending order (what the step-by-step rule
     does: equal degrees, lowest index first); a cluster that can no longer reach ``need``
     (members + the best candidate + its consistent candidates) is abandoned early — it would
     be rejected anyway and leaves nothing behind.
+
+    The degrees are recounted (AND, ``int.bit_count``) only when many candidates leave at once.
+    When none leaves but the one that joins, every remaining candidate (all consistent with
+    it) loses exactly one: ``shift`` records that instead of rewriting the list; when one or
+    two leave, the degrees drop by their rows of the matrix, read as bytes.
     """
+    stride = len(rows)
     members = [seed]
     count = len(idx)
-    while cand:
-        idx = [j for j in idx if (cand >> j) & 1]
-        degs = [(rows[j] & cand).bit_count() for j in idx]
-        top = max(degs)
-        if min(degs) == count - 1:  # the rest is a clique: all join, ascending
+    degs = [(rows[j] & cand).bit_count() for j in idx]
+    shift = 0  # idx[i] is consistent with degs[i] - shift candidates
+    while True:
+        top = max(degs) - shift
+        if top == count - 1 and min(degs) - shift == top:  # the rest is a clique: all join, ascending
             members.extend(idx)
             break
         if len(members) + 1 + top < need:
             return None
-        best = idx[degs.index(top)]  # the first (lowest index) of the largest degree
+        pos = degs.index(top + shift)  # the first (lowest index) of the largest degree
+        best = idx[pos]
         members.append(best)
-        cand &= rows[best]
-        count = cand.bit_count()
-        if len(members) + count < need:
+        left = cand & rows[best]
+        n_left = left.bit_count()
+        if len(members) + n_left < need:
             return None
+        if not left:
+            break
+        if count - 1 - n_left <= _FEW_LEFT:
+            del idx[pos], degs[pos]
+            shift += 1  # best has left
+            gone = cand ^ left ^ (1 << best)
+            while gone:
+                r = gone.bit_length() - 1
+                gone ^= 1 << r
+                k = idx.index(r)
+                del idx[k], degs[k]
+                row = flat[r * stride : (r + 1) * stride]
+                degs = [d - row[j] for d, j in zip(degs, idx, strict=True)]
+        else:
+            row = flat[best * stride : (best + 1) * stride]
+            idx = [j for j in idx if row[j]]
+            degs = [(rows[j] & left).bit_count() for j in idx]
+            shift = 0
+        cand, count = left, n_left
     return members if len(members) >= need else None

@@ -43,8 +43,10 @@ app; :attr:`FeatIntConfig.match_k`);
 only the largest clusters of each model go on to RANSAC, ICP and verification, and grouping
 sees at most the best 1,000 correspondences of a model (caps on work) — with the largest
 clusters of the current view's own correspondences always among them, so that the caps never
-hide an object the single view finds (one just moved or added); accepted hypotheses
-need a verification fitness of 0.75 and one model at one place is reported once.
+hide an object the single view finds (one just moved or added); of two hypotheses of one model
+at the same place (a can turned about its axis fits the same points), one with twice the other's
+RANSAC inliers removes it before verification (:attr:`FeatIntConfig.same_place_ratio`); accepted
+hypotheses need a verification fitness of 0.75 and one model at one place is reported once.
 
 Written here: the pipelines' glue and a small seeded RANSAC for the table plane (Open3D's
 ``segment_plane`` is not reproducible run to run; research/anchors.md §4).  Everything else is

@@ -212,7 +212,7 @@ def test_same_place_parameters_are_checked():
     for bad in (-0.01, float("nan"), "1 cm", True):
         with pytest.raises(ConfigError, match="same_place_distance"):
             FeatIntConfig(same_place_distance=bad)
-    for bad in (0.5, float("inf"), None):
+    for bad in (0.5, float("inf"), None, True):
         with pytest.raises(ConfigError, match="same_place_ratio"):
             FeatIntConfig(same_place_ratio=bad)
 

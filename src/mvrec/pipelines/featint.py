@@ -377,7 +377,11 @@ class FeatIntConfig:
             raise ConfigError(
                 f"same_place_distance must be a distance ≥ 0 in metres (0 turns it off); got {self.same_place_distance!r}"
             )
-        if not (isinstance(self.same_place_ratio, (int, float)) and 1.0 <= self.same_place_ratio < math.inf):
+        if not (
+            isinstance(self.same_place_ratio, (int, float))
+            and not isinstance(self.same_place_ratio, bool)
+            and 1.0 <= self.same_place_ratio < math.inf
+        ):
             raise ConfigError(
                 f"same_place_ratio must be a number ≥ 1 (unitless); got {self.same_place_ratio!r}"
             )

@@ -369,22 +369,13 @@ class FeatIntConfig:
             raise ConfigError(
                 f"camera_icp_iterations must be an integer ≥ 1; got {self.camera_icp_iterations!r}"
             )
-        if not (
-            isinstance(self.same_place_distance, (int, float))
-            and not isinstance(self.same_place_distance, bool)
-            and 0.0 <= self.same_place_distance < math.inf
+        for name, lo, what in (
+            ("same_place_distance", 0.0, "a distance ≥ 0 in metres (0 turns it off)"),
+            ("same_place_ratio", 1.0, "a number ≥ 1 (unitless)"),
         ):
-            raise ConfigError(
-                f"same_place_distance must be a distance ≥ 0 in metres (0 turns it off); got {self.same_place_distance!r}"
-            )
-        if not (
-            isinstance(self.same_place_ratio, (int, float))
-            and not isinstance(self.same_place_ratio, bool)
-            and 1.0 <= self.same_place_ratio < math.inf
-        ):
-            raise ConfigError(
-                f"same_place_ratio must be a number ≥ 1 (unitless); got {self.same_place_ratio!r}"
-            )
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v < math.inf:
+                raise ConfigError(f"{name} must be {what}; got {v!r}")
         if not 0.0 <= self.min_confidence <= 1.0:
             raise ConfigError(f"min_confidence must lie in [0, 1]; got {self.min_confidence}")
         if not 0.0 <= self.camera_icp_min_fitness <= 1.0:

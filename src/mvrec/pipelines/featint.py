@@ -1051,6 +1051,11 @@ class HypothesisProjectionRecognizer(_Base):
         return self._estimate(frame, accepted, [*notes, *view.notes, *vnotes])
 
 
+def _placed_centroid(h: Hypothesis, db: FeatIntDatabase) -> FloatArray:
+    """The centroid of ``h``'s model under its pose, camera frame (metres)."""
+    return np.asarray(h.T_cam_obj[:3, :3] @ db.clouds[h.model].centroid + h.T_cam_obj[:3, 3])
+
+
 def _suppress(hyps: SequenceABC[Hypothesis], db: FeatIntDatabase, fraction: float) -> list[Hypothesis]:
     """Non-maximum suppression of verified hypotheses of one model at one place.
 
@@ -1058,20 +1063,13 @@ def _suppress(hyps: SequenceABC[Hypothesis], db: FeatIntDatabase, fraction: floa
     model's radius (centroid to farthest point) would interpenetrate: only the one with the
     higher verification score is kept.
     """
-    out: list[Hypothesis] = []
+    out: list[tuple[Hypothesis, FloatArray]] = []
     for h in sorted(hyps, key=lambda h: -h.score):
-        m = db.clouds[h.model]
-        c = m.centroid
-        r = float(np.max(np.linalg.norm(m.points - c, axis=1))) if len(m) else 0.0
-        ch = h.T_cam_obj[:3, :3] @ c + h.T_cam_obj[:3, 3]
-        if any(
-            k.model == h.model
-            and np.linalg.norm(k.T_cam_obj[:3, :3] @ c + k.T_cam_obj[:3, 3] - ch) < fraction * r
-            for k in out
-        ):
-            continue
-        out.append(h)
-    return out
+        ch = _placed_centroid(h, db)
+        limit = fraction * db.clouds[h.model].radius
+        if not any(k.model == h.model and np.linalg.norm(ck - ch) < limit for k, ck in out):
+            out.append((h, ch))
+    return [h for h, _ in out]
 
 
 def _same_place(
@@ -1087,7 +1085,7 @@ def _same_place(
     that to the same place at any orientation.  The survivors keep their input order.
     """
     support = [h.n_inliers for h in hyps]
-    centres = [h.T_cam_obj[:3, :3] @ db.clouds[h.model].centroid + h.T_cam_obj[:3, 3] for h in hyps]
+    centres = [_placed_centroid(h, db) for h in hyps]
     kept: list[int] = []
     for i in sorted(range(len(hyps)), key=lambda i: -support[i]):
         if not any(
@@ -1104,24 +1102,17 @@ def _dedup(
     hyps: SequenceABC[Hypothesis], db: FeatIntDatabase, distance: float = 0.02, angle_deg: float = 10.0
 ) -> list[Hypothesis]:
     """Hypotheses of one model at the same pose (2 cm, 10°, V4R) kept once, the newest first."""
-    out: list[Hypothesis] = []
+    out: list[tuple[Hypothesis, FloatArray]] = []
     for h in hyps:
-        c = db.clouds[h.model].centroid
-        ch = h.T_cam_obj[:3, :3] @ c + h.T_cam_obj[:3, 3]
-        dup = False
-        for k in out:
-            if k.model != h.model:
-                continue
-            ck = k.T_cam_obj[:3, :3] @ c + k.T_cam_obj[:3, 3]
-            if (
-                np.linalg.norm(ck - ch) < distance
-                and np.degrees(rotation_error(k.T_cam_obj, h.T_cam_obj)) < angle_deg
-            ):
-                dup = True
-                break
-        if not dup:
-            out.append(h)
-    return out
+        ch = _placed_centroid(h, db)
+        if not any(
+            k.model == h.model
+            and np.linalg.norm(ck - ch) < distance
+            and np.degrees(rotation_error(k.T_cam_obj, h.T_cam_obj)) < angle_deg
+            for k, ck in out
+        ):
+            out.append((h, ch))
+    return [h for h, _ in out]
 
 
 def make_recognizer(

@@ -248,6 +248,96 @@ def test_a_lookalike_not_met_again_in_later_views_loses_belief(knowledge):
     assert no_retro._part_masses(no_retro.tracks[0])[0].mass.h == pytest.approx(b1)
 
 
+def test_a_track_that_changes_pose_recomputes_its_seen_empty_points(knowledge):
+    """empty_repool: the pooled seen-empty points of a track refer to its current pose.
+
+    View 1 sees empty space on the left of the image (a wall 5 m away) and an occluder on the
+    right; its chair hypothesis (seat found, back missing) stands where the back falls on the
+    left.  View 2 finds the seat and the back, with a higher belief, further right, where view 1
+    saw the occluder: the track takes that pose, and view 1's test of the back is redone under
+    it.
+    """
+    from mvrec.pipelines.ignorance import _seen_empty
+
+    size = float(np.max(np.ptp(knowledge.model("chair").mesh.vertices, axis=0)))
+    half = 0.45 * IgnoranceConfig().track_distance * size  # both poses within one track
+    left, right = yaw_transform(0.0, (-half, 0.0, 0.0)), yaw_transform(0.0, (half, 0.0, 0.0))
+    back = knowledge.part_points[("chair", "back")]
+
+    def columns(T_world_obj: np.ndarray) -> np.ndarray:
+        T = invert(CAMERA) @ T_world_obj
+        p = back @ T[:3, :3].T + T[:3, 3]
+        return K.fx * p[:, 0] / p[:, 2] + K.cx
+
+    assert columns(left).max() < columns(right).min()  # the back moves across the image
+    split = int(np.rint((columns(left).max() + columns(right).min()) / 2))
+    depth1 = np.full((K.height, K.width), 0.5, dtype=np.float32)
+    depth1[:, :split] = 5.0
+    first = ViewHypothesis(
+        model="chair",
+        T_world_obj=left,
+        present=(_present("seat", 1, q=0.6),),
+        absent=(AbsentPart(part="back", visibility=0.5),),
+        segments=frozenset({1}),
+    )
+    second = ViewHypothesis(
+        model="chair",
+        T_world_obj=right,
+        present=(_present("seat", 11), _present("back", 12)),
+        absent=(),
+        segments=frozenset({11, 12}),
+    )
+    eps = IgnoranceConfig().masses.epsilon
+    under_left = _seen_empty(back, invert(CAMERA) @ left, depth1, K, eps)[0]
+    under_right = _seen_empty(back, invert(CAMERA) @ right, depth1, K, eps)[0]
+    assert under_left.mean() > under_right.mean() + 0.3  # the two poses disagree about view 1
+
+    def back_mask(**kw) -> np.ndarray:
+        rec = IgnoranceRecognizer(knowledge, config=IgnoranceConfig(variant="full", **kw), rng=0)
+        ev1 = ViewEvidence(
+            t=0.0, observer="robot1", T_world_cam=CAMERA, depth=depth1, intrinsics=K,
+            hypotheses=(first,), n_segments=1,
+        )  # fmt: skip
+        rec.integrate([ev1])
+        rec.integrate([_view([second], depth=2.0, t=1.0)])
+        (tr,) = rec.tracks
+        assert np.allclose(tr.T_world_obj, right)  # the better hypothesis' pose
+        assert tr.found_in == {0: frozenset({"seat"}), 1: frozenset({"seat", "back"})}
+        return tr.empty["back"]
+
+    assert IgnoranceConfig().empty_repool
+    assert np.array_equal(back_mask(), under_right)
+    assert np.array_equal(back_mask(empty_repool=False), under_left)  # the earlier, mixed-pose union
+    # Without the kept views there is nothing to redo: the earlier masks stay.
+    assert np.array_equal(back_mask(retro_views=False), under_left)
+
+
+def test_untrained_parts_are_not_tested_for_empty_space_in_later_views(knowledge):
+    """untrained_empty: a part the library never learned gets no eq. 17 evidence, in one view as across views."""
+    library = PartLibrary(parts=(), part_names=knowledge.library.part_names, untrained=(("chair", "legs"),))
+    untrained = IgnoranceKnowledge(
+        models=knowledge.models,
+        library=library,
+        part_points=knowledge.part_points,
+        clouds=knowledge.clouds,
+        knowledge=knowledge.knowledge,
+    )
+
+    def empty_parts(**kw) -> dict[str, float]:
+        rec = IgnoranceRecognizer(untrained, config=IgnoranceConfig(variant="full", **kw), rng=0)
+        rec.integrate([_view([_chair([_present("seat", 1), _present("back", 2)], [])], depth=0.5)])
+        rec.integrate([_view([], depth=5.0, t=1.0)])  # the chair's place seen empty
+        (tr,) = rec.tracks
+        return {p: float(m.mean()) for p, m in tr.empty.items()}
+
+    assert not IgnoranceConfig().untrained_empty
+    tested = empty_parts()
+    assert set(tested) == {"seat", "back"} and min(tested.values()) > 0.5
+    assert empty_parts(untrained_empty=True)["legs"] > 0.5  # the earlier behaviour
+    with pytest.raises(ConfigError, match="untrained_empty must be True or False"):
+        IgnoranceConfig(untrained_empty="no")
+
+
 def test_misses_accumulate_by_the_chosen_rule(knowledge):
     """miss_accumulation: the same miss seen twice counts once (cautious) or twice (Dempster)."""
     surface = _clock_depth(knowledge, offset=0.0)

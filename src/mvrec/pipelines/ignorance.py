@@ -23,9 +23,11 @@ extended to many views and observers:
    found part of the track accumulate over views and observers (Denœux's cautious rule after a
    discount, :func:`cautious_binary`), and so do the masses of the track's null hypothesis.  For
    a missing part, the model points seen in empty space (eq. 17) are pooled over the views
-   (``absent_accumulation``) and eq. 18–19 applied to the pooled visibility.  In a view where a
-   track is in the field of view but no hypothesis of it was formed, all its parts are tested
-   as missing at the track's pose: where they are hidden they carry ignorance and change
+   (``absent_accumulation``) and eq. 18–19 applied to the pooled visibility; when the track
+   takes a better hypothesis' pose, the pooled points are recomputed under it from the kept
+   views (``empty_repool``).  In a view where a track is in the field of view but no hypothesis
+   of it was formed, all its trained parts (``untrained_empty``) are tested as missing at the
+   track's pose: where they are hidden they carry ignorance and change
    nothing, where the space is seen to be empty they carry disbelief; and where the place of a
    found part is seen, unoccluded, with a surface there, yet the front end formed no hypothesis
    of the track (a lookalike not met again), that *miss* is disbelief of strength
@@ -406,6 +408,32 @@ class IgnoranceConfig:
         and lookalikes met in later views enter.  Giving each track only the other's null as a
         rival (two compatible nulls) counts one unknown place twice and did worse on seed 1.
         mvrec's extension (the paper has one view).
+    empty_repool : bool, default True
+        With ``absent_accumulation="union"``: when a track takes the pose of a better hypothesis
+        (higher per-view belief), the seen-empty points pooled so far are recomputed under the
+        new pose from the kept views (:meth:`IgnoranceRecognizer._repooled`; each view tests
+        the parts it did not find), so that the pooled visibility of eq. 18 refers to one pose.
+        With False the masks pooled under the earlier poses are kept and the new view's are
+        added, and a union of points of different poses can show a true object's part in empty
+        space that no single pose puts there.  Needs ``retro_views`` (the kept depth maps);
+        identical for a single view.  mvrec's (the paper has one view).
+    untrained_empty : bool, default False
+        Whether parts that the library could not learn (:attr:`PartLibrary.untrained`: no
+        training segment, such as thin arms, legs and the laptop's flat base) are tested for
+        empty space (eq. 17) in the views that formed no hypothesis of a track.  A single view's
+        hypothesis never tests them (:attr:`mvrec.perception.part_alignment.ObjectHypothesis.missing`
+        lists trained parts only), so False is the same rule across views.  With True (the
+        earlier behaviour) such a part could only ever collect disbelief: the pose errors of
+        the alignment put a thin part's points into empty space (held-out seed 1: a true lamp's
+        arm 0.82 of its points "seen empty", a true laptop's base 0.88).
+        Held-out seeds 1 and 2 (12 hard scenes, five views, variant "full"; single views are not
+        affected): multi-view E1 after 1..5 views, both rules off (the earlier behaviour) [0.825,
+        0.762, 0.698, 0.717, 0.750] and [1.027, 0.923, 0.837, 0.795, 0.818]; ``empty_repool``
+        alone [0.825, 0.762, 0.674, 0.717, 0.771] and [1.027, 0.897, 0.791, 0.750, 0.773];
+        ``untrained_empty=False`` alone [0.825, 0.738, 0.698, 0.717, 0.750] and [1.027, 0.897,
+        0.814, 0.773, 0.818]; both [0.825, 0.738, 0.651, 0.717, 0.750] and [1.027, 0.897, 0.791,
+        0.727, 0.773], no worse than the earlier behaviour after any number of views on either
+        seed, E2 likewise (five views: 0.167 and 0.245 against 0.167 and 0.273).  mvrec's.
     """
 
     variant: IgnoranceVariant = "full"
@@ -434,6 +462,8 @@ class IgnoranceConfig:
     null_context: bool = True
     altitude_in_alignment: bool = True
     same_model_overlap: float = 0.1
+    empty_repool: bool = True
+    untrained_empty: bool = False
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
@@ -461,6 +491,18 @@ class IgnoranceConfig:
             v = getattr(self, name)
             if not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
                 raise ConfigError(f"IgnoranceConfig.{name} must be a positive number; got {v!r}")
+        for name in (
+            "retro_views",
+            "miss_includes_empty",
+            "null_context",
+            "altitude_in_alignment",
+            "empty_repool",
+            "untrained_empty",
+        ):
+            if not isinstance(getattr(self, name), bool | np.bool_):
+                raise ConfigError(
+                    f"IgnoranceConfig.{name} must be True or False; got {getattr(self, name)!r}"
+                )
         if self.present_accumulation not in ("cautious", "dempster"):
             raise ConfigError(
                 f"present_accumulation must be 'cautious' or 'dempster'; got {self.present_accumulation!r}"
@@ -799,6 +841,11 @@ class ObjectTrack:
         Disbelief from views that saw the place of a found part but formed no hypothesis of the
         track (:meth:`IgnoranceRecognizer._missed`), combined over views by the rule
         ``IgnoranceConfig.miss_accumulation`` (default Dempster's rule).
+    found_in : mapping of int to frozenset of str
+        For each view that formed a hypothesis of the track (its index among the views the
+        recogniser integrated since :meth:`~IgnoranceRecognizer.reset`), the parts it found;
+        the other parts are the ones that view tests for empty space
+        (``IgnoranceConfig.empty_repool``).
     """
 
     track_id: int
@@ -812,6 +859,7 @@ class ObjectTrack:
     empty: Mapping[str, np.ndarray] = field(default_factory=dict)
     nulls: Mapping[str, PartTrack] = field(default_factory=dict)
     misses: Mapping[str, PartTrack] = field(default_factory=dict)
+    found_in: Mapping[int, frozenset[str]] = field(default_factory=dict)
 
 
 # -------------------------------------------------------------------------------- relations
@@ -1037,6 +1085,7 @@ class IgnoranceRecognizer:
         self._rng_align, self._rng_search = np.random.default_rng(self._seed).spawn(2)
         self._tracks: list[ObjectTrack] = []
         self._past: list[ViewEvidence] = []
+        self._n_fused = 0  # views integrated (the index of ObjectTrack.found_in)
         self._next_track = 1
         self._n_views = 0
 
@@ -1174,12 +1223,20 @@ class IgnoranceRecognizer:
                 best, best_d = tr, d
         return best
 
+    def _tested_parts(self, model: str) -> tuple[str, ...]:
+        """The parts of ``model`` whose place is tested for empty space (eq. 17)."""
+        names = self._models[model].part_names
+        if self.config.untrained_empty:
+            return names
+        untrained = set(self.knowledge.library.untrained)
+        return tuple(n for n in names if (model, n) not in untrained)
+
     def _absent_all(self, tr: ObjectTrack, ev: ViewEvidence) -> dict[str, BinaryMass] | None:
         """Every part of a track not hypothesised in this view, tested as absent (eq. 17–19); None if out of view."""
         T_cam_obj = invert(ev.T_world_cam) @ tr.T_world_obj
         out: dict[str, BinaryMass] = {}
         in_view = 0
-        for part in self._models[tr.model].part_names:
+        for part in self._tested_parts(tr.model):
             vis = part_visibility(
                 self.knowledge.part_points[(tr.model, part)],
                 T_cam_obj,
@@ -1260,6 +1317,21 @@ class IgnoranceRecognizer:
             out[part] = mask if prev is None else (prev | mask)
         return out, in_view
 
+    def _repooled(self, tr: ObjectTrack, T_world_obj: Transform) -> ObjectTrack:
+        """The track with its seen-empty points recomputed from the kept views under a new pose.
+
+        In each earlier view, the parts that view did not find (:attr:`ObjectTrack.found_in`)
+        are tested, as they were under the old pose (``IgnoranceConfig.empty_repool``).
+        """
+        tr = replace(tr, empty={})
+        for i, past in enumerate(self._past):
+            found = tr.found_in.get(i, frozenset())
+            parts = [p for p in self._tested_parts(tr.model) if p not in found]
+            tr = replace(
+                tr, empty=self._pool_empty(tr, parts, invert(past.T_world_cam) @ T_world_obj, past)[0]
+            )
+        return tr
+
     def _part_masses(self, tr: ObjectTrack) -> tuple[PartMass, ...]:
         """The track's part masses for the metric stage: the accumulated found-part mass
         (``present_accumulation``), combined by Dempster's rule (eq. 6) with the accumulated
@@ -1318,7 +1390,10 @@ class IgnoranceRecognizer:
                 created.add(tr.track_id)
             taken.add(tr.track_id)
             empty = tr.empty
+            better = belief > tr.best_belief
             if union:
+                if better and tr.empty and self.config.empty_repool and self.config.retro_views:
+                    tr = self._repooled(tr, h.T_world_obj)  # the track's pose changes
                 T_cam_obj = invert(ev.T_world_cam) @ h.T_world_obj
                 empty = self._pool_empty(tr, [a.part for a in h.absent], T_cam_obj, ev)[0]
                 absent = {}
@@ -1328,7 +1403,6 @@ class IgnoranceRecognizer:
             else:
                 parts = accumulate_parts(tr.parts, present, absent, observer=ev.observer, config=acc)
                 nulls = accumulate_parts(tr.nulls, null_masses, {}, observer=ev.observer, config=acc)
-            better = belief > tr.best_belief
             updates[tr.track_id] = replace(
                 tr,
                 parts=parts,
@@ -1339,6 +1413,7 @@ class IgnoranceRecognizer:
                 segments=tr.segments | h.segments,
                 views=tr.views + 1,
                 observers=tr.observers if ev.observer in tr.observers else (*tr.observers, ev.observer),
+                found_in={**tr.found_in, self._n_fused: frozenset(p.part for p in h.present)},
             )
         for tr in self._tracks:
             if tr.track_id in taken:
@@ -1354,14 +1429,15 @@ class IgnoranceRecognizer:
                 updates[tr.track_id] = new_tr
         self._tracks = [updates.get(tr.track_id, tr) for tr in self._tracks]
         if self.config.retro_views:
-            self._past.append(ev)
+            self._past.append(ev)  # so self._past[i] is the view of found_in's key i
+        self._n_fused += 1
 
     def _unseen(self, tr: ObjectTrack, ev: ViewEvidence) -> ObjectTrack | None:
         """A track updated with a view that formed no hypothesis of it; None if it was out of view."""
         acc = self.config.accumulation
         T_cam_obj = invert(ev.T_world_cam) @ tr.T_world_obj
         if self.config.absent_accumulation == "union":
-            empty, in_view = self._pool_empty(tr, self._models[tr.model].part_names, T_cam_obj, ev)
+            empty, in_view = self._pool_empty(tr, self._tested_parts(tr.model), T_cam_obj, ev)
             if not in_view:
                 return None
             missed = self._missed(tr, T_cam_obj, ev)

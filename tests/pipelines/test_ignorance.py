@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from hypothesis import given
@@ -255,7 +257,7 @@ def test_a_track_that_changes_pose_recomputes_its_seen_empty_points(knowledge):
     right; its chair hypothesis (seat found, back missing) stands where the back falls on the
     left.  View 2 finds the seat and the back, with a higher belief, further right, where view 1
     saw the occluder: the track takes that pose, and view 1's test of the back is redone under
-    it.
+    it.  View 3, a repeat of view 1, tests the back under the track's pose too.
     """
     from mvrec.pipelines.ignorance import _seen_empty
 
@@ -300,9 +302,12 @@ def test_a_track_that_changes_pose_recomputes_its_seen_empty_points(knowledge):
         )  # fmt: skip
         rec.integrate([ev1])
         rec.integrate([_view([second], depth=2.0, t=1.0)])
+        # View 3 sees what view 1 saw and forms view 1's weaker hypothesis again: it joins the
+        # track, whose pose stays; its missing back is tested under the track's pose.
+        rec.integrate([replace(ev1, t=2.0)])
         (tr,) = rec.tracks
         assert np.allclose(tr.T_world_obj, right)  # the better hypothesis' pose
-        assert tr.found_in == {0: frozenset({"seat"}), 1: frozenset({"seat", "back"})}
+        assert tr.found_in == {0: frozenset({"seat"}), 1: frozenset({"seat", "back"}), 2: frozenset({"seat"})}
         return tr.empty["back"]
 
     assert IgnoranceConfig().empty_repool

@@ -409,14 +409,18 @@ class IgnoranceConfig:
         rival (two compatible nulls) counts one unknown place twice and did worse on seed 1.
         mvrec's extension (the paper has one view).
     empty_repool : bool, default True
-        With ``absent_accumulation="union"``: when a track takes the pose of a better hypothesis
-        (higher per-view belief), the seen-empty points pooled so far are recomputed under the
-        new pose from the kept views (:meth:`IgnoranceRecognizer._repooled`; each view tests
-        the parts it did not find), so that the pooled visibility of eq. 18 refers to one pose.
-        With False the masks pooled under the earlier poses are kept and the new view's are
-        added, and a union of points of different poses can show a true object's part in empty
-        space that no single pose puts there.  Needs ``retro_views`` (the kept depth maps);
-        identical for a single view.  mvrec's (the paper has one view).
+        With ``absent_accumulation="union"``, the pooled visibility of eq. 18 refers to one
+        pose, the track's: when a track takes the pose of a better hypothesis (higher per-view
+        belief), the seen-empty points pooled so far are recomputed under the new pose from the
+        kept views (:meth:`IgnoranceRecognizer._repooled`; each view tests the parts it did not
+        find), and a view whose hypothesis joins the track without changing its pose tests its
+        missing parts under the track's pose, not under its own hypothesis' pose.  With False
+        each view's masks are pooled under that view's hypothesis' pose and kept, and a union
+        of points of different poses can show a true object's part in empty space that no single
+        pose puts there (held-out seed 1: a chair whose back was found in view 1 had 0.78 of the
+        back's points "seen empty" after view 2, whose hypothesis of it was turned).  The
+        recomputation needs ``retro_views`` (the kept depth maps); identical for a single view.
+        mvrec's (the paper has one view).
     untrained_empty : bool, default False
         Whether parts that the library could not learn (:attr:`PartLibrary.untrained`: no
         training segment, such as thin arms, legs and the laptop's flat base) are tested for
@@ -429,11 +433,14 @@ class IgnoranceConfig:
         Held-out seeds 1 and 2 (12 hard scenes, five views, variant "full"; single views are not
         affected): multi-view E1 after 1..5 views, both rules off (the earlier behaviour) [0.825,
         0.762, 0.698, 0.717, 0.750] and [1.027, 0.923, 0.837, 0.795, 0.818]; ``empty_repool``
-        alone [0.825, 0.762, 0.674, 0.717, 0.771] and [1.027, 0.897, 0.791, 0.750, 0.773];
-        ``untrained_empty=False`` alone [0.825, 0.738, 0.698, 0.717, 0.750] and [1.027, 0.897,
-        0.814, 0.773, 0.818]; both [0.825, 0.738, 0.651, 0.717, 0.750] and [1.027, 0.897, 0.791,
-        0.727, 0.773], no worse than the earlier behaviour after any number of views on either
-        seed, E2 likewise (five views: 0.167 and 0.245 against 0.167 and 0.273).  mvrec's.
+        alone, recomputing on a pose change only [0.825, 0.762, 0.674, 0.717, 0.771] and [1.027,
+        0.897, 0.791, 0.750, 0.773]; ``untrained_empty=False`` alone [0.825, 0.738, 0.698, 0.717,
+        0.750] and [1.027, 0.897, 0.814, 0.773, 0.818]; both [0.825, 0.738, 0.651, 0.717, 0.750]
+        and [1.027, 0.897, 0.791, 0.727, 0.773]; both, with the track's pose for the views that
+        do not change it (the defaults) [0.825, 0.714, 0.628, 0.696, 0.729] and [1.027, 0.897,
+        0.791, 0.705, 0.773] — lower than the earlier behaviour after two to five views on seed
+        1 and after two to four on seed 2, and E2 likewise (five views: 0.163 and 0.245 against
+        0.167 and 0.273).  mvrec's.
     """
 
     variant: IgnoranceVariant = "full"
@@ -1394,7 +1401,9 @@ class IgnoranceRecognizer:
             if union:
                 if better and tr.empty and self.config.empty_repool and self.config.retro_views:
                     tr = self._repooled(tr, h.T_world_obj)  # the track's pose changes
-                T_cam_obj = invert(ev.T_world_cam) @ h.T_world_obj
+                # with empty_repool, every pooled point refers to the track's (new) pose
+                T_pool = h.T_world_obj if (better or not self.config.empty_repool) else tr.T_world_obj
+                T_cam_obj = invert(ev.T_world_cam) @ T_pool
                 empty = self._pool_empty(tr, [a.part for a in h.absent], T_cam_obj, ev)[0]
                 absent = {}
             if self.config.present_accumulation == "cautious":

@@ -438,9 +438,9 @@ class IgnoranceConfig:
         0.750] and [1.027, 0.897, 0.814, 0.773, 0.818]; both [0.825, 0.738, 0.651, 0.717, 0.750]
         and [1.027, 0.897, 0.791, 0.727, 0.773]; both, with the track's pose for the views that
         do not change it (the defaults) [0.825, 0.714, 0.628, 0.696, 0.729] and [1.027, 0.897,
-        0.791, 0.705, 0.773] — lower than the earlier behaviour after two to five views on seed
-        1 and after two to four on seed 2, and E2 likewise (five views: 0.163 and 0.245 against
-        0.167 and 0.273).  mvrec's.
+        0.791, 0.705, 0.773] — lower than the earlier behaviour after two to five views on both
+        seeds, and E2 no higher at any view (five views: 0.163 and 0.245 against 0.167 and
+        0.273).  mvrec's.
     """
 
     variant: IgnoranceVariant = "full"

@@ -418,7 +418,7 @@ class IgnoranceConfig:
         each view's masks are pooled under that view's hypothesis' pose and kept, and a union
         of points of different poses can show a true object's part in empty space that no single
         pose puts there (held-out seed 1: a chair whose back was found in view 1 had 0.78 of the
-        back's points "seen empty" after view 2, whose hypothesis of it was turned).  The
+        back's points "seen empty" after view 2, whose hypothesis of it had another pose).  The
         recomputation needs ``retro_views`` (the kept depth maps); identical for a single view.
         mvrec's (the paper has one view).
     untrained_empty : bool, default False

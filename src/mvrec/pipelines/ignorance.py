@@ -1084,6 +1084,10 @@ class IgnoranceRecognizer:
             m.name: float(np.max(np.ptp(m.mesh.vertices, axis=0))) if m.mesh is not None else 0.1
             for m in knowledge.models
         }
+        untrained = () if self.config.untrained_empty else set(knowledge.library.untrained)
+        self._tested = {  # per model: the parts whose place eq. 17 tests (untrained_empty)
+            m.name: tuple(n for n in m.part_names if (m.name, n) not in untrained) for m in knowledge.models
+        }
         self.reset()
 
     # -------------------------------------------------------------------------- state
@@ -1232,11 +1236,7 @@ class IgnoranceRecognizer:
 
     def _tested_parts(self, model: str) -> tuple[str, ...]:
         """The parts of ``model`` whose place is tested for empty space (eq. 17)."""
-        names = self._models[model].part_names
-        if self.config.untrained_empty:
-            return names
-        untrained = set(self.knowledge.library.untrained)
-        return tuple(n for n in names if (model, n) not in untrained)
+        return self._tested[model]
 
     def _absent_all(self, tr: ObjectTrack, ev: ViewEvidence) -> dict[str, BinaryMass] | None:
         """Every part of a track not hypothesised in this view, tested as absent (eq. 17–19); None if out of view."""

@@ -165,3 +165,20 @@ def test_icp_far_away_is_failed_and_needs_points() -> None:
     assert isinstance(icp_refine(pts[:2], pts, np.eye(4)), Failed)
     with pytest.raises(InputError, match="T_init"):
         icp_refine(pts, pts, np.ones((4, 4)))
+
+
+@settings(max_examples=50, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(3, 60), mirror=st.booleans())
+def test_the_unweighted_kabsch_is_the_weighted_one_with_unit_weights_bit_for_bit(
+    seed: int, n: int, mirror: bool
+) -> None:
+    from mvrec.perception.pose import _kabsch
+
+    rng = np.random.default_rng(seed)
+    src = rng.uniform(-0.2, 0.2, (n, 3))
+    dst = _apply(_T(rng.uniform(-3, 3, 3), rng.uniform(-2, 2, 3)), src) + rng.normal(0, 0.005, (n, 3))
+    if mirror:  # the best rotation needs the reflection fix
+        dst = dst * [1.0, 1.0, -1.0]
+    a, b = _kabsch(src, dst), _kabsch(src, dst, np.ones(n))
+    assert a is not None and b is not None
+    np.testing.assert_array_equal(a, b)

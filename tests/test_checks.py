@@ -1,0 +1,71 @@
+"""The validation helpers of the public boundary (``mvrec._checks``)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
+
+from mvrec._checks import check_transform
+from mvrec.errors import InputError
+
+
+def _reference_accepts(T: np.ndarray, tol: float = 1e-6) -> bool:
+    """The rule ``check_transform`` states, written with NumPy's own allclose and det."""
+    R = T[:3, :3]
+    return bool(
+        np.allclose(T[3], [0.0, 0.0, 0.0, 1.0], atol=tol)
+        and np.max(np.abs(R @ R.T - np.eye(3))) <= tol
+        and abs(np.linalg.det(R) - 1.0) <= tol
+    )
+
+
+_OFFSETS = (0.0, 2.5e-7, 4e-7, -4e-7, 5e-7, -5e-7, 2e-6, -2e-6, 1.05e-5, -1.05e-5, 1.2e-5, -1.2e-5)
+"""Offsets on both sides of the tolerances (1e-6, and 1e-6 + 1e-5 for the last row's 1).  A
+rotation scaled by 1 + 4e-7 is within 1e-6 of orthonormal, but its determinant is not within
+1e-6 of 1."""
+
+
+def _perturbed(seed: int, where: str, offset: float) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = Rotation.random(random_state=seed).as_matrix()
+    T[:3, 3] = [0.3, -1.0, 2.0]
+    if where == "rotation":  # off orthonormal (and det off 1) by about |offset|
+        T[0, :3] *= 1.0 + offset
+    elif where == "scale":  # R Rᵀ − I about 2 · offset, det − 1 about 3 · offset
+        T[:3, :3] *= 1.0 + offset
+    elif where == "mirror":
+        T[2, :3] *= -1.0
+    else:  # one entry of the last row off [0, 0, 0, 1]
+        T[3, int(where)] += offset
+    return T
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**31))
+def test_check_transform_accepts_exactly_what_the_allclose_rule_accepts(seed: int) -> None:
+    verdicts = set()
+    for where in ("0", "1", "2", "3", "rotation", "scale", "mirror"):
+        for offset in _OFFSETS:
+            T = _perturbed(seed, where, offset)
+            try:
+                check_transform(T, "T")
+                accepted = True
+            except InputError:
+                accepted = False
+            assert accepted == _reference_accepts(T), (where, offset)
+            verdicts.add(accepted)
+    assert verdicts == {True, False}  # the offsets lie on both sides of the rule
+
+
+def test_check_transform_names_what_is_wrong() -> None:
+    with pytest.raises(InputError, match=r"T_x must have last row \[0, 0, 0, 1\]"):
+        check_transform(np.diag([1.0, 1.0, 1.0, 2.0]), "T_x")
+    with pytest.raises(InputError, match=r"orthonormal with det \+1.*det = -1\.000000"):
+        check_transform(np.diag([1.0, 1.0, -1.0, 1.0]), "T_x")
+    with pytest.raises(InputError, match=r"shape \(4, 4\)"):
+        check_transform(np.eye(3), "T_x")
+    with pytest.raises(InputError, match="finite"):
+        check_transform(np.full((4, 4), np.nan), "T_x")

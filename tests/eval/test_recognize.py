@@ -244,10 +244,11 @@ def test_bunny_reconstruction_found_in_every_scan(bunny: dict, seed: int) -> Non
 
 
 BUN000_PASSES = 4
-"""Scans (of 9) in which scan bun000 as the model is found within 5° / 1 cm: measured 6 / 4 / 4
-/ 4 / 4 for motion seeds 21–25 (the test uses 21; grouping seeds by degree; 4 / 6 / 4 / 4 / 4 by
-descriptor distance), so the floor is 4.  bun180, top2 and
-ear_back, which see little of what bun000 sees, failed for every seed."""
+"""Scans (of 9) in which scan bun000 as the model is found within 5° / 1 cm: measured 5 / 5 / 4
+/ 4 / 5 for motion seeds 21–25 (the test uses 21) since ICP is registered about where the model
+starts (6 / 4 / 4 / 4 / 4 before; grouping seeds by degree; 4 / 6 / 4 / 4 / 4 by descriptor
+distance), so the floor is 4.  bun180, top2 and ear_back, which see little of what bun000
+sees, failed for every seed."""
 
 
 @pytest.mark.data

@@ -182,3 +182,24 @@ def test_the_unweighted_kabsch_is_the_weighted_one_with_unit_weights_bit_for_bit
     a, b = _kabsch(src, dst), _kabsch(src, dst, np.ones(n))
     assert a is not None and b is not None
     np.testing.assert_array_equal(a, b)
+
+
+def test_icp_on_a_flat_face_a_metre_away_does_not_diverge() -> None:
+    """A face seen alone constrains only its plane; point-to-plane ICP linearised about the
+    camera (about a metre away) jumped by up to a metre on such views, and stays on the plane
+    when registered about where the face starts (module docstring)."""
+    rng = np.random.default_rng(0)
+    g = np.linspace(-0.05, 0.05, 21)
+    face = np.c_[np.meshgrid(g, g)[0].ravel(), np.meshgrid(g, g)[1].ravel(), np.zeros(21 * 21)]
+    gd = np.linspace(-0.07, 0.07, 71)
+    wide = np.c_[np.meshgrid(gd, gd)[0].ravel(), np.meshgrid(gd, gd)[1].ravel(), np.zeros(71 * 71)]
+    for _ in range(8):
+        T = _T(rng.uniform(-0.5, 0.5, 3), np.array([0.3, -0.2, 0.9]))
+        T0 = T @ _T(rng.normal(0, 0.03, 3), rng.normal(0, 0.004, 3))  # a few mm and degrees off
+        scene = _apply(T, wide)
+        res = icp_refine(face, scene, T0, target_normals=np.tile(T[:3, 2], (len(scene), 1)))
+        assert isinstance(res, IcpResult), res
+        assert res.fitness > 0.5  # it may slide and turn within the plane, which the face leaves free
+        n = T[:3, 2]  # the face's normal: the direction the view constrains
+        assert abs(float(n @ (res.T_target_source[:3, 3] - T[:3, 3]))) < 0.002
+        assert float(res.T_target_source[:3, 2] @ n) > np.cos(np.radians(1.0))

@@ -11,6 +11,22 @@
   are given, point-to-point otherwise.  Open3D sums over points in parallel threads, so
   repeated runs agree to round-off (~1e-16), not bit for bit.
 
+  The registration runs in a frame whose origin is where the source's centroid starts (the
+  target shifted, the result shifted back).  Open3D linearises the rotation about the origin
+  of the frame it is given; about the camera, about a metre from the object, a small rotation
+  moves the object by a large translation, and point-to-plane steps on a partial view (a box
+  seen on one or two faces) diverged.  On the 718 ICP runs of hypothesis generation in 27
+  recorded featint frames (bench seed 10, two dynamic sequences), 247 ended with no model
+  point within the correspondence distance in the camera frame, 80 of them from a start
+  where more than half of the points had one; centred, 71 and 12 did, and the mean final
+  fitness rose from 0.61 to 0.78 at the same cost.  On the held-out featint bench seeds 10
+  and 11 (5 static and 3 dynamic sequences each), single-view recall rose by 0.007 to 0.022
+  and featint's changed by −0.004 to +0.012, precision by −0.004 to +0.004.  Rotation errors
+  of the objects found before and after are unchanged (means 4.51 → 4.47° and 3.43 → 3.70°
+  on seed 10); the objects found only now are mostly cans and bottles at the right place but
+  turned about their axis of symmetry (mean error 40–80°), so V4R's 5 cm / 30° rate counts
+  one or two more false positives per set.
+
 Fewer than three correspondences (or a degenerate, collinear sample) is a :class:`Failed`
 result, not an exception (DESIGN §6).
 
@@ -336,9 +352,13 @@ def icp_refine(
     T0 = check_transform(T_init, "T_init")
     if len(src) < 3 or len(dst) < 3:
         return Failed(f"ICP needs ≥ 3 points in each cloud; got {len(src)} source and {len(dst)} target")
-    # Open3D needs writeable arrays: pass copies
+    # Registered in a frame centred where the source starts (see the module docstring): the
+    # target moved by −c and the initial pose with it; fitness and RMSE are unchanged by this.
+    c = T0[:3, :3] @ src.mean(axis=0) + T0[:3, 3]
+    T0c = T0.copy()
+    T0c[:3, 3] -= c
     s = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.array(src, dtype=np.float64)))
-    t = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.array(dst, dtype=np.float64)))
+    t = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(dst - c))  # a new (writeable) array
     method = cfg.method
     estimation: Any
     if method == "point_to_plane" and target_normals is not None:
@@ -351,13 +371,14 @@ def icp_refine(
         estimation = o3d.pipelines.registration.TransformationEstimationPointToPoint()
     criteria = o3d.pipelines.registration.ICPConvergenceCriteria(max_iteration=int(cfg.iterations))
     reg = o3d.pipelines.registration.registration_icp(
-        s, t, cfg.max_correspondence_distance, T0, estimation, criteria
+        s, t, cfg.max_correspondence_distance, T0c, estimation, criteria
     )
     if reg.fitness <= 0:
         return Failed(
             f"ICP found no scene point within {cfg.max_correspondence_distance * 1000:.0f} mm of the model"
         )
     T = np.asarray(reg.transformation, dtype=np.float64).copy()
+    T[:3, 3] += c  # back into the target's frame
     # re-orthonormalise the rotation against round-off
     U, _, Vt = np.linalg.svd(T[:3, :3])
     T[:3, :3] = U @ np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))]) @ Vt

@@ -51,3 +51,37 @@ def test_a_subset_equals_the_correspondences_built_from_the_selected_rows(kind: 
 def test_a_subset_with_a_bad_index_raises() -> None:
     with pytest.raises(IndexError):
         _pairs(10).subset(np.array([10]))
+
+
+def test_transferred_and_concatenated_sets_equal_those_built_and_checked() -> None:
+    from scipy.spatial.transform import Rotation
+
+    c = _pairs(30)
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_rotvec([0.3, -0.2, 0.9]).as_matrix()
+    T[:3, 3] = [0.1, -0.4, 1.2]
+    moved = c.transformed(T)
+    np.testing.assert_array_equal(moved.scene_points, c.scene_points @ T[:3, :3].T + T[:3, 3])
+    np.testing.assert_array_equal(moved.scene_normals, c.scene_normals @ T[:3, :3].T)
+    np.testing.assert_array_equal(moved.model_points, c.model_points)
+    both = Correspondences.concatenate([c, moved])
+    assert len(both) == 60 and both.model == "mug"
+    np.testing.assert_array_equal(both.scene_points[30:], moved.scene_points)
+    np.testing.assert_array_equal(both.views, np.r_[c.views, c.views])
+    for x in (moved, both):
+        assert all(not getattr(x, k).flags.writeable for k in ("scene_points", "views", "distances"))
+
+
+def test_a_transfer_by_a_non_rigid_transform_or_a_mixed_concatenation_raises() -> None:
+    from mvrec.errors import InputError
+
+    c = _pairs(5)
+    with pytest.raises(InputError, match="T_new_old rotation part must be orthonormal"):
+        c.transformed(np.diag([2.0, 1.0, 1.0, 1.0]))
+    with pytest.raises(InputError, match="T_new_old must be finite"):
+        c.transformed(np.full((4, 4), np.nan))
+    other = Correspondences.empty("bowl")
+    with pytest.raises(InputError, match="different models"):
+        Correspondences.concatenate([c, other])
+    with pytest.raises(InputError, match=r"parts\[1\] must be a Correspondences"):
+        Correspondences.concatenate([c, "mug"])  # type: ignore[list-item]

@@ -19,13 +19,13 @@
   recorded featint frames (bench seed 10, two dynamic sequences), 247 ended with no model
   point within the correspondence distance in the camera frame, 80 of them from a start
   where more than half of the points had one; centred, 71 and 12 did, and the mean final
-  fitness rose from 0.61 to 0.78 at the same cost.  On the held-out featint bench seeds 10
+  fitness rose from 0.61 to 0.78, with no extra ICP run.  On the held-out featint bench seeds 10
   and 11 (5 static and 3 dynamic sequences each), single-view recall rose by 0.007 to 0.022
-  and featint's changed by −0.004 to +0.012, precision by −0.004 to +0.004.  Rotation errors
-  of the objects found before and after are unchanged (means 4.51 → 4.47° and 3.43 → 3.70°
-  on seed 10); the objects found only now are mostly cans and bottles at the right place but
-  turned about their axis of symmetry (mean error 40–80°), so V4R's 5 cm / 30° rate counts
-  one or two more false positives per set.
+  and featint's changed by −0.004 to +0.012, precision by −0.004 to +0.004.  The mean rotation
+  errors of the objects found both before and after barely moved (single view 4.51 → 4.47°,
+  featint 3.43 → 3.70° on seed 10); the objects found only now are mostly cans and bottles at
+  the right place but turned about their axis of symmetry (mean error 40–80°), so V4R's
+  5 cm / 30° rate counts one or two more false positives per set.
 
 Fewer than three correspondences (or a degenerate, collinear sample) is a :class:`Failed`
 result, not an exception (DESIGN §6).

@@ -505,3 +505,26 @@ def test_cautious_rule_is_idempotent_commutative_associative(a, b, c, d, e, f):
     # Without evidence against, the belief is the more committed source's (not their Dempster sum).
     p1, p2 = _mass(a, 0.0), _mass(c, 0.0)
     assert cautious_binary(p1, p2).h == pytest.approx(max(a, c), abs=1e-9)
+
+
+def test_the_misses_of_the_views_before_a_track_existed_count_once(knowledge):
+    """retro_miss_accumulation: a track first formed in view 3 was missed in views 1 and 2 for
+    one reason; by default those misses combine cautiously (as one), by Dempster's rule on request."""
+    surface = _clock_depth(knowledge, offset=0.0)  # the clock's place seen, unoccluded
+
+    def miss(**kw) -> float:
+        rec = IgnoranceRecognizer(knowledge, config=IgnoranceConfig(variant="full", **kw), rng=0)
+        for t in range(n_before):
+            rec.integrate([_view([], depth=surface, t=float(t))])
+        rec.integrate([_view([_clock(2, d=surface)], depth=0.5, t=float(n_before))])
+        (tr,) = rec.tracks
+        return tr.misses["body"].mass.not_h
+
+    n_before = 1
+    one = miss()
+    assert 0 < one < 1
+    n_before = 2
+    assert miss() == pytest.approx(one)  # the second retro miss adds nothing
+    assert miss(retro_miss_accumulation="dempster") == pytest.approx(1 - (1 - one) ** 2)
+    with pytest.raises(ConfigError, match="retro_miss_accumulation"):
+        IgnoranceConfig(retro_miss_accumulation="max")

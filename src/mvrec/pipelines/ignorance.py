@@ -34,9 +34,9 @@ extended to many views and observers:
    ``miss_disbelief`` (:meth:`IgnoranceRecognizer._missed`), combined over views by Dempster's
    rule (``miss_accumulation``).  A track created in a later view is also tested against the
    earlier views (``retro_views``): a lookalike met only in view 4 was in view, and not
-   recognised, in views 1–3.  So a part occluded in view 1 (ignorance) and seen in view 2 —
-   present or absent — changes the belief, and evidence against a hypothesis accumulates as
-   well as evidence for it.
+   recognised, in views 1–3 (those misses count once, ``retro_miss_accumulation``).  So a part
+   occluded in view 1 (ignorance) and seen in view 2 — present or absent — changes the belief,
+   and evidence against a hypothesis accumulates as well as evidence for it.
 6. **High-level inference** (§4.3–4.4, :mod:`mvrec.fusion.scene_theory`): the tracks are the
    object hypotheses of one scene problem (their genes are all the segments they ever explained,
    so two tracks that explained the same segment exclude each other), and every track has a
@@ -358,6 +358,21 @@ class IgnoranceConfig:
         neither rule makes E1 and E2 fall at every view (from 3 to 4 views both rise on seeds
         1 and 2: objects come into view that the front end does not find, new lookalikes are
         met).  Beyond the paper.
+    retro_miss_accumulation : {"cautious", "dempster"}, default "cautious"
+        The rule that combines the misses a new track gets from the views before it existed
+        (``retro_views``).  Those views all missed the object before the front end first formed
+        it, the same failure repeated, so by default they count once (the cautious rule, as
+        repeated finds do); the misses of later views still follow ``miss_accumulation``.  With
+        Dempster's rule a true object the front end found only from view 3 on (the laptop of
+        the demo's hard scene, missed in views 1 and 2) carried 1 − 0.5² = 0.75 disbelief from
+        them, which its finds, combined cautiously, never outweighed.  Held-out seeds 1 and 2
+        (12 hard scenes of five views, "full"), multi-view E1 after 1..5 views, Dempster →
+        cautious: seed 1 [0.825, 0.714, 0.628, 0.696, 0.729] → [0.825, 0.714, 0.628, 0.696,
+        0.708], seed 2 [1.027, 0.897, 0.791, 0.705, 0.773] → [1.027, 0.897, 0.767, 0.705,
+        0.750]; E2 seed 1 [0.225, 0.181, 0.144, 0.139, 0.163] → [0.225, 0.181, 0.144, 0.139,
+        0.158], seed 2 [0.422, 0.323, 0.288, 0.214, 0.245] → [0.422, 0.323, 0.265, 0.232,
+        0.241] (worse at four views only); single views are unchanged.  Turning ``retro_views`` off instead let
+        lookalikes through: seed 2 E1 [1.027, 0.949, 1.047, 1.227, 1.159].  Beyond the paper.
     null_context : bool, default True
         Give each track's null hypothesis (the unknown object on the same segments) the track's
         positive relation priors as subject (:meth:`IgnoranceRecognizer._null_context`): the
@@ -466,6 +481,7 @@ class IgnoranceConfig:
     retro_views: bool = True
     miss_includes_empty: bool = True
     miss_accumulation: str = "dempster"
+    retro_miss_accumulation: str = "cautious"
     null_context: bool = True
     altitude_in_alignment: bool = True
     same_model_overlap: float = 0.1
@@ -521,6 +537,11 @@ class IgnoranceConfig:
         if self.miss_accumulation not in ("cautious", "dempster"):
             raise ConfigError(
                 f"miss_accumulation must be 'cautious' or 'dempster'; got {self.miss_accumulation!r}"
+            )
+        if self.retro_miss_accumulation not in ("cautious", "dempster"):
+            raise ConfigError(
+                "retro_miss_accumulation must be 'cautious' or 'dempster'; "
+                f"got {self.retro_miss_accumulation!r}"
             )
         if self.decision not in ("theory", "belief_over_ignorance", "belief"):
             raise ConfigError(
@@ -1430,7 +1451,7 @@ class IgnoranceRecognizer:
                     # A new track: the earlier views saw (or not) the place where it stands.
                     cur = updates[tr.track_id]
                     for past in self._past:
-                        cur = self._unseen(cur, past) or cur
+                        cur = self._unseen(cur, past, retro=True) or cur
                     updates[tr.track_id] = cur
                 continue
             new_tr = self._unseen(tr, ev)
@@ -1441,8 +1462,12 @@ class IgnoranceRecognizer:
             self._past.append(ev)  # so self._past[i] is the view of found_in's key i
         self._n_fused += 1
 
-    def _unseen(self, tr: ObjectTrack, ev: ViewEvidence) -> ObjectTrack | None:
-        """A track updated with a view that formed no hypothesis of it; None if it was out of view."""
+    def _unseen(self, tr: ObjectTrack, ev: ViewEvidence, retro: bool = False) -> ObjectTrack | None:
+        """A track updated with a view that formed no hypothesis of it; None if it was out of view.
+
+        ``retro``: ``ev`` is a view from before the track existed (``retro_views``), whose miss
+        is combined by ``retro_miss_accumulation`` instead of ``miss_accumulation``.
+        """
         acc = self.config.accumulation
         T_cam_obj = invert(ev.T_world_cam) @ tr.T_world_obj
         if self.config.absent_accumulation == "union":
@@ -1450,7 +1475,8 @@ class IgnoranceRecognizer:
             if not in_view:
                 return None
             missed = self._missed(tr, T_cam_obj, ev)
-            if self.config.miss_accumulation == "cautious":  # non-distinct, as the finds
+            rule = self.config.retro_miss_accumulation if retro else self.config.miss_accumulation
+            if rule == "cautious":  # non-distinct, as the finds
                 misses = self._cautious_parts(tr.misses, {}, missed, ev.observer)
             else:  # misses from different views as independent failures of the front end
                 misses = accumulate_parts(tr.misses, {}, missed, observer=ev.observer, config=acc)

@@ -21,6 +21,7 @@ __all__ = [
     "check_positive",
     "check_probabilities",
     "check_transform",
+    "det3",
     "readonly",
 ]
 
@@ -99,6 +100,20 @@ def check_positive(value: float, name: str, *, strict: bool = True, source: str 
     return v
 
 
+_EYE3 = np.eye(3)
+_EYE3.setflags(write=False)
+
+
+def det3(m: Sequence[Sequence[float]]) -> float:
+    """Determinant of a 3×3 matrix given as nested Python floats (``R.tolist()``), by Sarrus' rule.
+
+    For the hot paths that test one small matrix at a time (pose checks, Kabsch's reflection
+    test), where ``np.linalg.det`` costs more than the arithmetic.
+    """
+    (a, b, c), (d, e, f), (g, h, i) = m
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+
+
 def check_transform(
     value: ArrayLike, name: str, *, tol: float = 1e-6, source: str | None = None
 ) -> NDArray[np.float64]:
@@ -118,7 +133,7 @@ def check_transform(
     accept/reject rule.
     """
     T = check_array(value, name, shape=(4, 4), finite=True, source=source)
-    (a, b, c, _), (d, e, f, _), (g, h, i, _), last = T.tolist()
+    *rows, last = T.tolist()
     if not (
         abs(last[0]) <= tol
         and abs(last[1]) <= tol
@@ -128,7 +143,7 @@ def check_transform(
         raise InputError(f"{name} must have last row [0, 0, 0, 1]; got {last}", source=source)
     R = T[:3, :3]
     err = float(np.abs(R @ R.T - _EYE3).max())
-    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    det = det3([r[:3] for r in rows])
     if err > tol or abs(det - 1.0) > tol:
         raise InputError(
             f"{name} rotation part must be orthonormal with det +1 (tolerance {tol}); "
@@ -137,10 +152,6 @@ def check_transform(
             source=source,
         )
     return T
-
-
-_EYE3 = np.eye(3)
-_EYE3.setflags(write=False)
 
 
 def check_image(

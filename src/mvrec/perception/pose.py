@@ -44,7 +44,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, check_positive, check_transform
+from mvrec._checks import check_array, check_positive, check_transform, det3
 from mvrec._typing import BoolArray, FloatArray, Transform
 from mvrec.errors import ConfigError, Failed, InputError
 
@@ -95,8 +95,7 @@ def _kabsch(src: FloatArray, dst: FloatArray, w: FloatArray | None = None) -> Tr
     if S[1] < _DEGENERATE * max(1.0, wsum):
         return None
     R = Vt.T @ U.T
-    (a, b, c), (d, e, f), (g, h, i) = R.tolist()
-    if a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) < 0:  # a reflection
+    if det3(R.tolist()) < 0:  # a reflection
         Vt[2] = -Vt[2]
         R = Vt.T @ U.T
     T = np.eye(4)

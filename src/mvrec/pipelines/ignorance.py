@@ -371,8 +371,9 @@ class IgnoranceConfig:
         0.708], seed 2 [1.027, 0.897, 0.791, 0.705, 0.773] → [1.027, 0.897, 0.767, 0.705,
         0.750]; E2 seed 1 [0.225, 0.181, 0.144, 0.139, 0.163] → [0.225, 0.181, 0.144, 0.139,
         0.158], seed 2 [0.422, 0.323, 0.288, 0.214, 0.245] → [0.422, 0.323, 0.265, 0.232,
-        0.241] (worse at four views only); single views are unchanged.  Turning ``retro_views`` off instead let
-        lookalikes through: seed 2 E1 [1.027, 0.949, 1.047, 1.227, 1.159].  Beyond the paper.
+        0.241] (worse at four views only); single views are unchanged.  Turning ``retro_views``
+        off instead let lookalikes through: seed 2 E1 [1.027, 0.949, 1.047, 1.227, 1.159].
+        Beyond the paper.
     null_context : bool, default True
         Give each track's null hypothesis (the unknown object on the same segments) the track's
         positive relation priors as subject (:meth:`IgnoranceRecognizer._null_context`): the

@@ -528,3 +528,26 @@ def test_the_misses_of_the_views_before_a_track_existed_count_once(knowledge):
     assert miss(retro_miss_accumulation="dempster") == pytest.approx(1 - (1 - one) ** 2)
     with pytest.raises(ConfigError, match="retro_miss_accumulation"):
         IgnoranceConfig(retro_miss_accumulation="max")
+
+
+def test_desk_objects_are_bounded_to_desk_heights_of_the_simulator_office() -> None:
+    """``OFFICE_ALTITUDES``: a desk object may stand on every desk top of the office libraries,
+    not on the floor nor on a chair seat (where the front end fitted lamp bases and clocks)."""
+    from mvrec.pipelines.ignorance import OFFICE_ALTITUDES
+
+    desk = ("clock", "cup", "lamp", "laptop", "monitor", "mouse", "pencil_case")
+    for seed in range(12):
+        by_name = {m.name: m.mesh for m in office_models(seed)}
+        table, chair = by_name["table"], by_name["chair"]
+        assert table is not None and chair is not None
+        top = float(np.asarray(table.vertices)[:, 2].max())
+        seat_tris = np.asarray(chair.triangles)[np.asarray(chair.triangle_parts) == chair.part_names.index("seat")]
+        seat = float(np.asarray(chair.vertices)[seat_tris.ravel(), 2].max())
+        for name in desk:
+            lo, hi = OFFICE_ALTITUDES[name]
+            assert lo <= top <= hi, (seed, name, top)
+            assert not lo <= seat <= hi, (seed, name, seat)
+            assert not lo <= 0.0 <= hi, name
+    for name in ("chair", "table"):
+        lo, hi = OFFICE_ALTITUDES[name]
+        assert lo <= 0.0 <= hi

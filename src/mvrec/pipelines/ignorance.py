@@ -129,6 +129,7 @@ from mvrec.perception.part_hypotheses import (
 )
 
 __all__ = [
+    "DESK_ALTITUDE",
     "OFFICE_ALTITUDES",
     "OFFICE_PART_WEIGHTS",
     "OFFICE_RELATION_PRIORS",
@@ -170,25 +171,34 @@ OFFICE_PART_WEIGHTS: Mapping[tuple[str, str], PartWeight] = MappingProxyType(
     }
 )
 
+_DESK = ("clock", "cup", "lamp", "laptop", "monitor", "mouse", "pencil_case")
+
+#: Altitude of a desk object (its bottom above the floor, metres): from 0.58, between the
+#: highest chair seat (0.57 m) and the lowest desk top (0.60 m) of :func:`mvrec.sim.office.office_models`
+#: (seeds 0–199; seats 0.40–0.57 m, desk tops 0.60–1.01 m), up to 1.4 m for a shelf.  Until
+#: 2026-12-22 it was (−0.08, 1.4), "on a desk or the floor"; but no scene puts a desk object on
+#: the floor, and that lower bound let lamp bases, clocks and monitors be fitted to the floor.
+#: Held-out seeds 1 and 2 (combined single views, variant "full", TP / FP / FN): 45 / 7 / 78 →
+#: 44 / 6 / 79 (E1 0.691 → 0.691, E2 0.184 → 0.177) and 37 / 20 / 82 → 41 / 12 / 78 (E1 0.857 →
+#: 0.756, E2 0.306 → 0.232).  "none" lost more false positives (55 → 38, 58 → 28), so the
+#: reduction of E1 full against none fell (33 → 23 %, 23 → 11 %).  Multi-view E1 after 1..5
+#: views, seed 1 [0.825, 0.714, 0.628, 0.696, 0.708] → [0.800, 0.690, 0.581, 0.652, 0.667],
+#: seed 2 [1.027, 0.897, 0.767, 0.705, 0.750] → [0.892, 0.795, 0.860, 0.750, 0.682].
+DESK_ALTITUDE: tuple[float, float] = (0.58, 1.4)
+
 #: Altitude bounds of each class (§4: "boundaries for altitude above the ground level"): the
 #: height of the object frame's origin (the bottom of the object) above the floor, metres, in
-#: the world frame (z up, floor at z = 0).  mvrec's values: furniture stands on the floor, desk
-#: objects on a desk or the floor.  Hypotheses outside are not formed.
+#: the world frame (z up, floor at z = 0).  Hypotheses outside are not formed.  mvrec's values,
+#: for the office of :mod:`mvrec.sim.office` (the paper publishes none): furniture stands on the
+#: floor (±8 cm for the alignment's error), desk objects on a desk, :data:`DESK_ALTITUDE`.
+#: A user whose cups may lie on the floor or on a chair widens these (``IgnoranceConfig.altitudes``).
 OFFICE_ALTITUDES: Mapping[str, tuple[float, float]] = MappingProxyType(
     {
         "chair": (-0.08, 0.08),
         "table": (-0.08, 0.08),
-        "clock": (-0.08, 1.4),
-        "cup": (-0.08, 1.4),
-        "lamp": (-0.08, 1.4),
-        "laptop": (-0.08, 1.4),
-        "monitor": (-0.08, 1.4),
-        "mouse": (-0.08, 1.4),
-        "pencil_case": (-0.08, 1.4),
+        **dict.fromkeys(_DESK, DESK_ALTITUDE),
     }
 )
-
-_DESK = ("clock", "cup", "lamp", "laptop", "monitor", "mouse", "pencil_case")
 
 
 def _relation_priors() -> dict[tuple[str, str, str], BinaryMass]:

@@ -21,6 +21,7 @@ from mvrec.eval.ignorance import (
     SceneCount,
     bench_ignorance,
     count_scene,
+    count_scene_by_class,
     e1,
     e2,
     error_rates,
@@ -107,6 +108,37 @@ def test_count_scene_hand_case():
     assert c2 == SceneCount(tp=3, fp=2, fn=1, no=4)
 
 
+def test_count_scene_by_class_attributes_each_outcome_and_adds_up():
+    gt = FrameGroundTruth(
+        objects=(
+            _gt(1, "table", 0.0, 0.0),
+            _gt(2, "cup", 0.3, 0.1),
+            _gt(3, "monitor", -0.3, 0.0),
+            _gt(4, "cup", -0.5, 0.4),
+        )
+    )
+    est = SceneEstimate(
+        t=0.0,
+        objects=(
+            _est(1, "table", 0.2, 0.1),  # table: TP
+            _est(2, "monitor", 0.3, 0.1),  # the cup called a monitor: monitor FP, cup FN
+            _est(3, "cup", -0.5, 0.42),  # cup: TP
+            _est(4, "lamp", 2.0, 2.0),  # a class outside the database: FP under its name
+        ),
+    )
+    by = count_scene_by_class(est, [gt], MODELS)
+    assert by == {
+        "cup": SceneCount(tp=1, fp=0, fn=1, no=2),
+        "table": SceneCount(tp=1, fp=0, fn=0, no=1),
+        "monitor": SceneCount(tp=0, fp=1, fn=1, no=1),
+        "lamp": SceneCount(tp=0, fp=1, fn=0, no=0),
+    }
+    total = SceneCount(0, 0, 0, 0)
+    for c in by.values():
+        total = total + c
+    assert total == count_scene(est, [gt], MODELS) == SceneCount(tp=2, fp=2, fn=2, no=4)
+
+
 def test_count_scene_wrong_class_is_false_positive_and_miss():
     gt = FrameGroundTruth(objects=(_gt(1, "monitor", 0.0, 0.0),))
     est = SceneEstimate(t=0.0, objects=(_est(1, "cup", 0.0, 0.0),))
@@ -131,6 +163,15 @@ def test_bench_quick_writes_every_key_and_the_plots(tmp_path):
     assert set(data["reduction_full_vs_none"]) == {"E1", "E2"}
     assert len(data["multiview"]["E1_by_views"]) == 5 and len(data["multiview"]["E2_by_views"]) == 5
     assert data["s_per_scene_median"] > 0
+    for v in VARIANTS:  # per class, adding up to the combined counts
+        by = data["by_class"][v]
+        for key in ("TP", "FP", "FN", "NO"):
+            assert sum(c[key] for c in by.values()) == data["counts"]["combined"][v][key]
+    assert set(data["training"]) == {"untrained_parts", "unrecognisable_models"}
+    for model, part in data["training"]["untrained_parts"]:
+        assert model in data["by_class"]["full"] and isinstance(part, str)
+    for model in data["training"]["unrecognisable_models"]:  # no trained part: never found
+        assert all(data["by_class"][v][model]["TP"] == 0 for v in VARIANTS)
     for p in report["plots"]:
         assert (tmp_path / p.split("/")[-1]).stat().st_size > 1000
     assert {p.split("/")[-1] for p in report["plots"]} == {"ignorance_fig5.png", "ignorance_multiview.png"}

@@ -14,7 +14,7 @@ from mvrec.errors import ConfigError, InputError
 from mvrec.fusion.dempster_shafer import BinaryMass
 from mvrec.fusion.part_masses import AbsentPart, PresentPart
 from mvrec.geometry import CameraIntrinsics, invert, yaw_transform
-from mvrec.perception.part_hypotheses import PartLibrary
+from mvrec.perception.part_hypotheses import PartLibrary, PartModel
 from mvrec.pipelines.ignorance import (
     IgnoranceConfig,
     IgnoranceKnowledge,
@@ -541,7 +541,9 @@ def test_desk_objects_are_bounded_to_desk_heights_of_the_simulator_office() -> N
         table, chair = by_name["table"], by_name["chair"]
         assert table is not None and chair is not None
         top = float(np.asarray(table.vertices)[:, 2].max())
-        seat_tris = np.asarray(chair.triangles)[np.asarray(chair.triangle_parts) == chair.part_names.index("seat")]
+        seat_tris = np.asarray(chair.triangles)[
+            np.asarray(chair.triangle_parts) == chair.part_names.index("seat")
+        ]
         seat = float(np.asarray(chair.vertices)[seat_tris.ravel(), 2].max())
         for name in desk:
             lo, hi = OFFICE_ALTITUDES[name]
@@ -551,3 +553,23 @@ def test_desk_objects_are_bounded_to_desk_heights_of_the_simulator_office() -> N
     for name in ("chair", "table"):
         lo, hi = OFFICE_ALTITUDES[name]
         assert lo <= 0.0 <= hi
+
+
+def test_classes_without_a_trained_part_are_named_in_every_estimate(knowledge):
+    """A class the training gave no part model can never be recognised: the estimate says so."""
+    names = tuple(sorted(m.name for m in knowledge.models))
+    assert knowledge.library.unrecognisable == names  # the fixture trains no part
+    rec = IgnoranceRecognizer(knowledge, config=IgnoranceConfig(variant="full"), rng=0)
+    for ev in ([_view([], depth=2.0)], [_view([_chair([_present("seat", 1)], [])], depth=2.0)]):
+        notes = rec.integrate(ev).notes
+        assert any("never recognised" in n and ", ".join(names) in n for n in notes), notes
+    seat = PartModel(
+        model="chair", part="seat", histogram=np.full(48, 1 / 48), corr_min=0.5, area_m2=0.2,
+        max_area_m2=0.25, area_px=900.0, n_training=3,
+    )  # fmt: skip
+    lib = replace(knowledge.library, parts=(seat,))
+    assert lib.unrecognisable == tuple(n for n in names if n != "chair")
+    rec2 = IgnoranceRecognizer(replace(knowledge, library=lib), config=IgnoranceConfig(), rng=0)
+    notes = rec2.integrate([_view([], depth=2.0)]).notes
+    assert not any("chair" in n for n in notes if "never recognised" in n)
+    assert any("never recognised" in n and "cup" in n for n in notes)

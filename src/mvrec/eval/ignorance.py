@@ -23,6 +23,9 @@
 * **Across views** (beyond the paper): each hard scene seen in 5 views along an arc; after
   n = 1..5 views, the full system's accumulated estimate is counted against the objects
   visible in views 1..n (``multiview.E1_by_views``, ``E2_by_views``).
+* **Per class** (``by_class``, :func:`count_scene_by_class`): the same counts for each class,
+  and the classes the training left without any part model (``training``), so that a class
+  the front end never finds is named rather than hidden in the totals.
 * **Timing**: median seconds per scene of the full system (front end + fusion of one view;
   rendering excluded): wall-clock ``s_per_scene_median`` and CPU ``cpu_s_per_scene_median``
   (the process's CPU time; on a shared machine the wall clock also counts other jobs).
@@ -59,6 +62,7 @@ __all__ = [
     "SceneCount",
     "bench_ignorance",
     "count_scene",
+    "count_scene_by_class",
     "e1",
     "e2",
     "error_rates",
@@ -164,7 +168,7 @@ def count_scene(
     min_fraction: float = MIN_VISIBLE_FRACTION,
     min_px: int = MIN_VISIBLE_PX,
 ) -> SceneCount:
-    """Count one scene as §5 does (module docstring).
+    """Count one scene as §5 does (module docstring): the sum of :func:`count_scene_by_class`.
 
     Parameters
     ----------
@@ -182,6 +186,30 @@ def count_scene(
     -------
     SceneCount
     """
+    total = SceneCount(0, 0, 0, 0)
+    for c in count_scene_by_class(
+        estimate, ground_truth, models, min_fraction=min_fraction, min_px=min_px
+    ).values():
+        total = total + c
+    return total
+
+
+def count_scene_by_class(
+    estimate: SceneEstimate,
+    ground_truth: SequenceABC[FrameGroundTruth],
+    models: Mapping[str, ObjectModel],
+    *,
+    min_fraction: float = MIN_VISIBLE_FRACTION,
+    min_px: int = MIN_VISIBLE_PX,
+) -> dict[str, SceneCount]:
+    """:func:`count_scene` per class: every model of ``models`` (and any other model an estimate
+    names) → its :class:`SceneCount`.
+
+    A true positive and a false negative belong to the class of the visible object, a false
+    positive to the class the estimate names; the matching only pairs an estimate with an object
+    of its own class, so the counts of all classes add up to :func:`count_scene`'s.  Parameters
+    as :func:`count_scene`.
+    """
     if not isinstance(estimate, SceneEstimate):
         raise InputError(
             f"estimate must be a SceneEstimate; got {type(estimate).__name__}", source="estimate"
@@ -198,7 +226,8 @@ def count_scene(
             present[g.instance_id] = (g.model, np.asarray(g.T_world_obj)[:3, 3].copy())
     claims = [o for o in estimate.objects if o.model != UNKNOWN and o.T_world_obj is not None]
     vis_ids = sorted(visible)
-    tp = 0
+    tp = dict.fromkeys(models, 0)
+    fp = dict.fromkeys(models, 0)
     matched: set[int] = set()
     if claims and vis_ids:
         C = np.full((len(claims), len(vis_ids)), 1e6)
@@ -211,9 +240,8 @@ def count_scene(
                     C[i, j] = d
         for i, j in zip(*linear_sum_assignment(C), strict=True):
             if C[i, j] < 1e6:
-                tp += 1
+                tp[claims[int(i)].model] += 1
                 matched.add(int(i))
-    fp = 0
     for i, o in enumerate(claims):
         if i in matched:
             continue
@@ -225,11 +253,19 @@ def count_scene(
             and float(np.linalg.norm(p - q)) <= match_distance(models[name])
             for iid, (name, q) in present.items()
         )
-        if not hidden_ok:
-            fp += 1
-    no = len(vis_ids)
-    fn = no - tp
-    return SceneCount(tp=tp, fp=fp, fn=fn, no=no)
+        if not hidden_ok:  # a model outside the database is a false positive too, under its name
+            fp[o.model] = fp.get(o.model, 0) + 1
+    no = dict.fromkeys(models, 0)
+    for name, _ in visible.values():
+        no[name] += 1
+    return {
+        m: SceneCount(tp=tp.get(m, 0), fp=n_fp, fn=no.get(m, 0) - tp.get(m, 0), no=no.get(m, 0))
+        for m, n_fp in fp.items()
+    }
+
+
+def _count_json(count: SceneCount) -> dict[str, int]:
+    return {"TP": count.tp, "FP": count.fp, "FN": count.fn, "NO": count.no}
 
 
 def _rates_json(count: SceneCount) -> dict[str, float | None]:
@@ -306,9 +342,9 @@ def _run_sets(
     models: Mapping[str, ObjectModel],
     times: list[tuple[float, float]],
     tick: Callable[[], None],
-) -> dict[IgnoranceVariant, SceneCount]:
-    """Single-view experiment on ``scenarios``: one count per variant, summed over scenes."""
-    totals = {v: SceneCount(0, 0, 0, 0) for v in recognizers}
+) -> dict[IgnoranceVariant, dict[str, SceneCount]]:
+    """Single-view experiment on ``scenarios``: per variant, per class, counts summed over scenes."""
+    totals: dict[IgnoranceVariant, dict[str, SceneCount]] = {v: {} for v in recognizers}
     for sc in scenarios:
         seq = sc.simulate()
         gts = list(seq.ground_truth or ())
@@ -322,9 +358,17 @@ def _run_sets(
             est = rec.integrate([evidence], t=frame.t)
             if v == "full":
                 times.append((t_front + time.perf_counter() - t1, c_front + time.process_time() - c1))
-            totals[v] = totals[v] + count_scene(est, gts[:1], models)
+            for m, c in count_scene_by_class(est, gts[:1], models).items():
+                totals[v][m] = totals[v].get(m, SceneCount(0, 0, 0, 0)) + c
         tick()
     return totals
+
+
+def _summed(by_class: Mapping[str, SceneCount]) -> SceneCount:
+    total = SceneCount(0, 0, 0, 0)
+    for c in by_class.values():
+        total = total + c
+    return total
 
 
 def bench_ignorance(
@@ -357,8 +401,11 @@ def bench_ignorance(
         ``easy`` / ``hard`` / ``combined`` → variant → ``{"correct", "incorrect", "E1", "E2"}``;
         ``reduction_full_vs_none`` → ``{"E1", "E2"}`` (relative, on combined);
         ``multiview`` → ``{"E1_by_views", "E2_by_views"}`` (1..5 views of the hard scenes, and the
-        same counted on the last view alone, ``single_*``); ``s_per_scene_median``; plus
-        ``counts``, ``plots``, ``settings``.
+        same counted on the last view alone, ``single_*``); ``s_per_scene_median``;
+        ``by_class`` → variant → class → ``{"TP", "FP", "FN", "NO"}`` (combined single views);
+        ``training`` → ``{"untrained_parts", "unrecognisable_models"}`` (the parts the training
+        scenes gave no segment of, and the classes left with no trained part, which no variant
+        can recognise); plus ``counts``, ``plots``, ``settings``.
     """
     from mvrec.pipelines.ignorance import IgnoranceConfig, IgnoranceRecognizer, train_ignorance
     from mvrec.sim.office import (
@@ -398,8 +445,10 @@ def bench_ignorance(
     times: list[tuple[float, float]] = []
     easy = office_set("easy", seed=s, n_scenes=n_easy, width=width, height=height, models=db)
     hard = office_set("hard", seed=s, n_scenes=n_hard, width=width, height=height, models=db)
-    c_easy = _run_sets(easy, recs, observer, models, times, tick)
-    c_hard = _run_sets(hard, recs, observer, models, times, tick)
+    k_easy = _run_sets(easy, recs, observer, models, times, tick)
+    k_hard = _run_sets(hard, recs, observer, models, times, tick)
+    c_easy = {v: _summed(k_easy[v]) for v in VARIANTS}
+    c_hard = {v: _summed(k_hard[v]) for v in VARIANTS}
     report: dict[str, Any] = {}
     counts: dict[str, dict[str, dict[str, int]]] = {}
     for name, cnt in (
@@ -408,7 +457,22 @@ def bench_ignorance(
         ("combined", {v: c_easy[v] + c_hard[v] for v in VARIANTS}),
     ):
         report[name] = {v: _rates_json(cnt[v]) for v in VARIANTS}
-        counts[name] = {v: {"TP": c.tp, "FP": c.fp, "FN": c.fn, "NO": c.no} for v, c in cnt.items()}
+        counts[name] = {v: _count_json(c) for v, c in cnt.items()}
+    # Per class on combined: which classes the front end and the fusion find (and never find).
+    report["by_class"] = {
+        v: {
+            m: _count_json(
+                k_easy[v].get(m, SceneCount(0, 0, 0, 0)) + k_hard[v].get(m, SceneCount(0, 0, 0, 0))
+            )
+            for m in sorted(set(k_easy[v]) | set(k_hard[v]))
+        }
+        for v in VARIANTS
+    }
+    library = trained.library
+    report["training"] = {
+        "untrained_parts": [list(mp) for mp in library.untrained],
+        "unrecognisable_models": list(library.unrecognisable),
+    }
     red: dict[str, float | None] = {}
     for k in ("E1", "E2"):
         a, b = report["combined"]["none"][k], report["combined"]["full"][k]
@@ -445,7 +509,7 @@ def bench_ignorance(
             r = _rates_json(c_n)
             mv[f"{key}E1_by_views"].append(r["E1"])
             mv[f"{key}E2_by_views"].append(r["E2"])
-    mv_counts = [{"TP": c.tp, "FP": c.fp, "FN": c.fn, "NO": c.no} for c in acc]
+    mv_counts = [_count_json(c) for c in acc]
     report["multiview"] = mv
     report["s_per_scene_median"] = float(np.median([w for w, _ in times])) if times else None
     report["cpu_s_per_scene_median"] = float(np.median([c for _, c in times])) if times else None

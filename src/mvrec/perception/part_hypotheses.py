@@ -186,6 +186,12 @@ class PartLibrary:
         return tuple(sorted(self.part_names))
 
     @property
+    def unrecognisable(self) -> tuple[str, ...]:
+        """Known models none of whose parts was trained (sorted): they can never be recognised."""
+        trained = {p.model for p in self.parts}
+        return tuple(m for m in self.models if m not in trained)
+
+    @property
     def histograms(self) -> FloatArray:
         """(n_parts, 3 · bins) stacked part histograms."""
         return np.stack([p.histogram for p in self.parts]) if self.parts else np.zeros((0, 0))

@@ -1120,6 +1120,13 @@ class IgnoranceRecognizer:
         self._tested = {  # per model: the parts whose place eq. 17 tests (untrained_empty)
             m.name: tuple(n for n in m.part_names if (m.name, n) not in untrained) for m in knowledge.models
         }
+        lost = knowledge.library.unrecognisable
+        self._untrained_note = (
+            f"{', '.join(lost)}: no part could be learned from the training scenes (too few training "
+            "segments; PartLibrary.untrained), so never recognised"
+            if lost
+            else None
+        )
         self.reset()
 
     # -------------------------------------------------------------------------- state
@@ -1586,7 +1593,7 @@ class IgnoranceRecognizer:
                 )
             self._integrate_view(ev)
         t_out = float(t) if t is not None else (max(e.t for e in evs) if evs else 0.0)
-        notes: list[str] = []
+        notes: list[str] = [] if self._untrained_note is None else [self._untrained_note]
         tracks = [tr for tr in self._tracks if tr.segments]
         if not tracks:
             if evs and not any(e.hypotheses for e in evs):

@@ -49,6 +49,22 @@ def test_frame_gives_sift_rows_then_shot_rows(frame: Frame) -> None:
     assert np.array_equal(frame_features(frame).points, f.points)
 
 
+def test_given_points_are_the_ones_it_would_back_project(frame: Frame) -> None:
+    """``points=`` (featint passes the cloud it already has) gives the same view, bit for bit."""
+    from mvrec.geometry.camera import points_from_depth
+    from mvrec.perception.keypoints import distance_filter
+
+    view = analyse_frame(frame)
+    pts = distance_filter(points_from_depth(frame.depth, frame.intrinsics), 2.5)
+    given = analyse_frame(frame, points=pts)
+    assert np.array_equal(given.features.points, view.features.points)
+    for k, d in view.features.descriptors.items():
+        assert np.array_equal(given.features.descriptors[k], d)
+    assert np.array_equal(given.cloud.points, view.cloud.points)
+    with pytest.raises(InputError, match="points"):
+        analyse_frame(frame, points=pts[1:])
+
+
 def test_iss_keypoints_carry_shot_and_fpfh(frame: Frame) -> None:
     cfg = FrontEndConfig(descriptors=("shot", "fpfh"), keypoints="iss")
     f = frame_features(frame, config=cfg)

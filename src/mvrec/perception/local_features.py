@@ -411,7 +411,9 @@ def _assemble(
     )
 
 
-def analyse_frame(frame: Frame, *, config: FrontEndConfig | None = None) -> LocalView:
+def analyse_frame(
+    frame: Frame, *, config: FrontEndConfig | None = None, points: ArrayLike | None = None
+) -> LocalView:
     """Front end of one RGB-D frame: keypoint features and dense cloud, camera frame.
 
     Parameters
@@ -421,6 +423,11 @@ def analyse_frame(frame: Frame, *, config: FrontEndConfig | None = None) -> Loca
     config : FrontEndConfig, optional
         Default :class:`FrontEndConfig` (SIFT + SHOT, uniform 2 cm keypoints, 4 cm support,
         2.5 m distance filter).
+    points : array-like, shape (H, W, 3), optional
+        The frame's organised camera-frame cloud after the distance filter, as
+        ``distance_filter(points_from_depth(frame.depth, frame.intrinsics), config.max_depth)``
+        gives it (metres, NaN where there is no point), for a caller that has computed it
+        already (featint's support-plane removal); by default computed here.
 
     Returns
     -------
@@ -431,7 +438,8 @@ def analyse_frame(frame: Frame, *, config: FrontEndConfig | None = None) -> Loca
     Raises
     ------
     InputError
-        If ``frame`` is not a :class:`Frame` or has no depth image.
+        If ``frame`` is not a :class:`Frame` or has no depth image, or ``points`` does not have
+        the depth image's shape.
     """
     import time
 
@@ -446,7 +454,10 @@ def analyse_frame(frame: Frame, *, config: FrontEndConfig | None = None) -> Loca
     timings: dict[str, float] = {}
     notes: list[str] = []
     t0 = time.perf_counter()
-    pts = distance_filter(points_from_depth(frame.depth, frame.intrinsics), cfg.max_depth)  # §III-C
+    if points is None:
+        pts = distance_filter(points_from_depth(frame.depth, frame.intrinsics), cfg.max_depth)  # §III-C
+    else:
+        pts = check_array(points, "points", shape=(*frame.depth.shape, 3))
     nrm = organised_normals(pts, window=cfg.normal_window, max_depth_change=cfg.max_depth_change)
     timings["normals"] = time.perf_counter() - t0
     valid = np.all(np.isfinite(nrm), axis=2)

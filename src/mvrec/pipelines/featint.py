@@ -619,6 +619,7 @@ def _view(frame: Frame, cfg: FeatIntConfig, rng: np.random.Generator) -> _View:
         np.array([0.0, -1.0, 0.0]) if pose is None else np.asarray(pose)[2, :3].copy()
     )  # world z in camera
     depth = np.asarray(frame.depth)
+    obj_pts = org  # the object points: all of them, or those above the support plane
     # Every 2nd pixel for the support plane and the camera-ICP cloud, both at voxels (2 cm,
     # 1 cm) coarser than those pixels (≤ 4 mm apart within 1.5 m at 525 px focal length):
     # nearly the same voxel sets at a quarter of the work.
@@ -631,9 +632,12 @@ def _view(frame: Frame, cfg: FeatIntConfig, rng: np.random.Generator) -> _View:
             h[valid] = plane.heights(org[valid])
             keep = h > cfg.plane_distance
             depth = np.where(keep, depth, 0.0).astype(np.float32)
+            obj_pts = np.where(keep[..., None], org, np.nan)  # = the back-projection of ``depth``
         else:
             notes.append(f"no support plane found ({plane.reason}); nothing removed")
-    local = analyse_frame(dataclasses.replace(frame, depth=depth), config=cfg.front_end)  # §III-C
+    local = analyse_frame(
+        dataclasses.replace(frame, depth=depth), config=cfg.front_end, points=obj_pts
+    )  # §III-C
     cloud = local.cloud
     if len(cloud) == 0:
         cp, cn, cc = np.array([[0.0, 0.0, 1.0]]), np.array([[0.0, 0.0, -1.0]]), None

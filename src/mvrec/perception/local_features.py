@@ -424,10 +424,11 @@ def analyse_frame(
         Default :class:`FrontEndConfig` (SIFT + SHOT, uniform 2 cm keypoints, 4 cm support,
         2.5 m distance filter).
     points : array-like, shape (H, W, 3), optional
-        The frame's organised camera-frame cloud after the distance filter, as
-        ``distance_filter(points_from_depth(frame.depth, frame.intrinsics), config.max_depth)``
-        gives it (metres, NaN where there is no point), for a caller that has computed it
-        already (featint's support-plane removal); by default computed here.
+        The organised camera-frame cloud to analyse instead of the back-projection of
+        ``frame.depth`` (metres, NaN where there is no point), for a caller that has it already:
+        ``distance_filter(points_from_depth(frame.depth, frame.intrinsics), config.max_depth)``,
+        possibly with points removed (featint passes it without the support plane).  By default
+        computed here.
 
     Returns
     -------

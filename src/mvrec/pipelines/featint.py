@@ -618,7 +618,6 @@ def _view(frame: Frame, cfg: FeatIntConfig, rng: np.random.Generator) -> _View:
     up_cam = (
         np.array([0.0, -1.0, 0.0]) if pose is None else np.asarray(pose)[2, :3].copy()
     )  # world z in camera
-    depth = np.asarray(frame.depth)
     obj_pts = org  # the object points: all of them, or those above the support plane
     # Every 2nd pixel for the support plane and the camera-ICP cloud, both at voxels (2 cm,
     # 1 cm) coarser than those pixels (≤ 4 mm apart within 1.5 m at 525 px focal length):
@@ -628,16 +627,12 @@ def _view(frame: Frame, cfg: FeatIntConfig, rng: np.random.Generator) -> _View:
     if cfg.remove_support_plane:
         plane = _support_plane(org_s[valid_s], up_cam, cfg, rng)
         if isinstance(plane, SupportPlane):
-            h = np.full(depth.shape, -np.inf)
+            h = np.full(valid.shape, -np.inf)
             h[valid] = plane.heights(org[valid])
-            keep = h > cfg.plane_distance
-            depth = np.where(keep, depth, 0.0).astype(np.float32)
-            obj_pts = np.where(keep[..., None], org, np.nan)  # = the back-projection of ``depth``
+            obj_pts = np.where((h > cfg.plane_distance)[..., None], org, np.nan)
         else:
             notes.append(f"no support plane found ({plane.reason}); nothing removed")
-    local = analyse_frame(
-        dataclasses.replace(frame, depth=depth), config=cfg.front_end, points=obj_pts
-    )  # §III-C
+    local = analyse_frame(frame, config=cfg.front_end, points=obj_pts)  # §III-C
     cloud = local.cloud
     if len(cloud) == 0:
         cp, cn, cc = np.array([[0.0, 0.0, 1.0]]), np.array([[0.0, 0.0, -1.0]]), None

@@ -160,6 +160,13 @@ def visible_known(
     return out
 
 
+def _summed(by_class: Mapping[str, SceneCount]) -> SceneCount:
+    total = SceneCount(0, 0, 0, 0)
+    for c in by_class.values():
+        total = total + c
+    return total
+
+
 def count_scene(
     estimate: SceneEstimate,
     ground_truth: SequenceABC[FrameGroundTruth],
@@ -186,12 +193,9 @@ def count_scene(
     -------
     SceneCount
     """
-    total = SceneCount(0, 0, 0, 0)
-    for c in count_scene_by_class(
-        estimate, ground_truth, models, min_fraction=min_fraction, min_px=min_px
-    ).values():
-        total = total + c
-    return total
+    return _summed(
+        count_scene_by_class(estimate, ground_truth, models, min_fraction=min_fraction, min_px=min_px)
+    )
 
 
 def count_scene_by_class(
@@ -362,13 +366,6 @@ def _run_sets(
                 totals[v][m] = totals[v].get(m, SceneCount(0, 0, 0, 0)) + c
         tick()
     return totals
-
-
-def _summed(by_class: Mapping[str, SceneCount]) -> SceneCount:
-    total = SceneCount(0, 0, 0, 0)
-    for c in by_class.values():
-        total = total + c
-    return total
 
 
 def bench_ignorance(

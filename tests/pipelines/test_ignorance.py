@@ -573,3 +573,25 @@ def test_classes_without_a_trained_part_are_named_in_every_estimate(knowledge):
     notes = rec2.integrate([_view([], depth=2.0)]).notes
     assert not any("chair" in n for n in notes if "never recognised" in n)
     assert any("never recognised" in n and "cup" in n for n in notes)
+
+
+def test_a_track_whose_twin_was_found_in_a_view_is_not_missed_in_it(knowledge):
+    """twin_not_missed: two tracks of one model on one place (their boxes share space) are one
+    object seen twice; when a view finds it as the one, the other is not charged a miss."""
+    # 0.1 m along the clock's face: beyond the track distance (0.35 × its 0.23 m), inside its box
+    twin = replace(_clock(2), T_world_obj=CLOCK_POSE @ yaw_transform(0.0, (0.0, 0.1, 0.0)))
+    surface = _clock_depth(knowledge, offset=0.0)  # the place seen, unoccluded
+
+    def twin_miss(**kw) -> float:
+        rec = IgnoranceRecognizer(knowledge, config=IgnoranceConfig(variant="full", **kw), rng=0)
+        rec.integrate([_view([_clock(1), twin], depth=surface, t=0.0)])
+        assert len(rec.tracks) == 2  # two tracks, not one
+        rec.integrate([_view([_clock(3)], depth=surface, t=1.0)])
+        (b,) = [tr for tr in rec.tracks if not np.allclose(tr.T_world_obj, CLOCK_POSE)]
+        miss = b.misses.get("body")
+        return 0.0 if miss is None else miss.mass.not_h
+
+    assert twin_miss() == 0.0
+    assert twin_miss(twin_not_missed=False) > 0.0
+    # without the shared box (rule off), the twin is missed as any unseen track
+    assert twin_miss(same_model_overlap=0.0) > 0.0

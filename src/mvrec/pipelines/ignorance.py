@@ -32,9 +32,11 @@ extended to many views and observers:
    found part is seen, unoccluded, with a surface there, yet the front end formed no hypothesis
    of the track (a lookalike not met again), that *miss* is disbelief of strength
    ``miss_disbelief`` (:meth:`IgnoranceRecognizer._missed`), combined over views by Dempster's
-   rule (``miss_accumulation``).  A track created in a later view is also tested against the
-   earlier views (``retro_views``): a lookalike met only in view 4 was in view, and not
-   recognised, in views 1–3 (those misses count once, ``retro_miss_accumulation``).  So a part
+   rule (``miss_accumulation``); a track is not missed in a view that found its twin, a track
+   of the same model on the same place (``twin_not_missed``).  A track created in a later view
+   is also tested against the earlier views (``retro_views``): a lookalike met only in view 4
+   was in view, and not recognised, in views 1–3 (those misses count once,
+   ``retro_miss_accumulation``).  So a part
    occluded in view 1 (ignorance) and seen in view 2 — present or absent — changes the belief,
    and evidence against a hypothesis accumulates as well as evidence for it.
 6. **High-level inference** (§4.3–4.4, :mod:`mvrec.fusion.scene_theory`): the tracks are the
@@ -434,6 +436,20 @@ class IgnoranceConfig:
         and lookalikes met in later views enter.  Giving each track only the other's null as a
         rival (two compatible nulls) counts one unknown place twice and did worse on seed 1.
         mvrec's extension (the paper has one view).
+    twin_not_missed : bool, default True
+        Across views: a track is not charged a miss (``miss_disbelief``) in a view that found
+        its twin, a track of the same model whose bounding box shares at least
+        ``same_model_overlap`` of its volume (:meth:`IgnoranceRecognizer._has_found_twin`).
+        Such a pair is one object seen twice (two tracks formed from different views' segments);
+        the front end found it in this view, only under the other track's id, so the miss is
+        not evidence that it is gone.  Before, a true object whose finds alternated between two
+        tracks was charged a miss in every view on one of them.  mvrec's (the paper has one
+        view).  Held-out seeds 1 and 2 (``mvrec bench ignorance``, variant "full"; single views
+        unchanged), accumulated TP after 1..5 views of the 12 hard scenes: [11, 14, 18, 16, 16]
+        → [11, 14, 18, 18, 18] and [14, 14, 13, 16, 16] → [14, 14, 13, 17, 16], false positives
+        unchanged; multi-view E1 [0.800, 0.690, 0.581, 0.652, 0.667] → [0.800, 0.690, 0.581,
+        0.609, 0.625] and [0.892, 0.795, 0.860, 0.750, 0.682] → [0.892, 0.795, 0.860, 0.727,
+        0.682].
     empty_repool : bool, default True
         With ``absent_accumulation="union"``, the pooled visibility of eq. 18 refers to one
         pose, the track's: when a track takes the pose of a better hypothesis (higher per-view
@@ -496,6 +512,7 @@ class IgnoranceConfig:
     null_context: bool = True
     altitude_in_alignment: bool = True
     same_model_overlap: float = 0.1
+    twin_not_missed: bool = True
     empty_repool: bool = True
     untrained_empty: bool = False
 
@@ -532,6 +549,7 @@ class IgnoranceConfig:
             "altitude_in_alignment",
             "empty_repool",
             "untrained_empty",
+            "twin_not_missed",
         ):
             if not isinstance(getattr(self, name), bool | np.bool_):
                 raise ConfigError(
@@ -1472,6 +1490,8 @@ class IgnoranceRecognizer:
                         cur = self._unseen(cur, past, retro=True) or cur
                     updates[tr.track_id] = cur
                 continue
+            if self.config.twin_not_missed and self._has_found_twin(tr, taken, updates):
+                continue
             new_tr = self._unseen(tr, ev)
             if new_tr is not None:
                 updates[tr.track_id] = new_tr
@@ -1479,6 +1499,21 @@ class IgnoranceRecognizer:
         if self.config.retro_views:
             self._past.append(ev)  # so self._past[i] is the view of found_in's key i
         self._n_fused += 1
+
+    def _has_found_twin(self, tr: ObjectTrack, taken: set[int], updates: Mapping[int, ObjectTrack]) -> bool:
+        """Whether a track found in this view (``taken``) is ``tr``'s twin (``twin_not_missed``).
+
+        A twin has ``tr``'s model and a bounding box sharing at least ``same_model_overlap`` of
+        the volume with ``tr``'s, at the poses after this view's update (:func:`_box_share`).
+        """
+        limit = float(self.config.same_model_overlap)
+        mesh = self._models[tr.model].mesh
+        if limit <= 0.0 or mesh is None:
+            return False
+        return any(
+            updates[k].model == tr.model and _box_share(mesh, tr.T_world_obj, updates[k].T_world_obj) >= limit
+            for k in taken
+        )
 
     def _unseen(self, tr: ObjectTrack, ev: ViewEvidence, retro: bool = False) -> ObjectTrack | None:
         """A track updated with a view that formed no hypothesis of it; None if it was out of view.

@@ -449,7 +449,10 @@ class IgnoranceConfig:
         → [11, 14, 18, 18, 18] and [14, 14, 13, 16, 16] → [14, 14, 13, 17, 16], false positives
         unchanged; multi-view E1 [0.800, 0.690, 0.581, 0.652, 0.667] → [0.800, 0.690, 0.581,
         0.609, 0.625] and [0.892, 0.795, 0.860, 0.750, 0.682] → [0.892, 0.795, 0.860, 0.727,
-        0.682].
+        0.682].  The rule also spares a lookalike's twin: on seeds 0 and 4 it kept one or two
+        more true objects and one more false positive from view 3 or 4 on (seed 4: TP [16, 15,
+        18, 18, 17] → [16, 16, 19, 18, 19], FP [6, 7, 5, 5, 6] → [6, 7, 5, 6, 7]; E1 summed
+        over the five views lower, E2 higher); seed 3 formed no twins.
     empty_repool : bool, default True
         With ``absent_accumulation="union"``, the pooled visibility of eq. 18 refers to one
         pose, the track's: when a track takes the pose of a better hypothesis (higher per-view

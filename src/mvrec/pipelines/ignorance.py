@@ -36,9 +36,9 @@ extended to many views and observers:
    of the same model on the same place (``twin_not_missed``).  A track created in a later view
    is also tested against the earlier views (``retro_views``): a lookalike met only in view 4
    was in view, and not recognised, in views 1–3 (those misses count once,
-   ``retro_miss_accumulation``).  So a part
-   occluded in view 1 (ignorance) and seen in view 2 — present or absent — changes the belief,
-   and evidence against a hypothesis accumulates as well as evidence for it.
+   ``retro_miss_accumulation``).  So a part occluded in view 1 (ignorance) and seen in view 2 —
+   present or absent — changes the belief, and evidence against a hypothesis accumulates as
+   well as evidence for it.
 6. **High-level inference** (§4.3–4.4, :mod:`mvrec.fusion.scene_theory`): the tracks are the
    object hypotheses of one scene problem (their genes are all the segments they ever explained,
    so two tracks that explained the same segment exclude each other), and every track has a
@@ -439,7 +439,7 @@ class IgnoranceConfig:
     twin_not_missed : bool, default True
         Across views: a track is not charged a miss (``miss_disbelief``) in a view that found
         its twin, a track of the same model whose bounding box shares at least
-        ``same_model_overlap`` of its volume (:meth:`IgnoranceRecognizer._has_found_twin`).
+        ``same_model_overlap`` of its volume (:meth:`IgnoranceRecognizer._share_space`).
         Such a pair is one object seen twice (two tracks formed from different views' segments);
         the front end found it in this view, only under the other track's id, so the miss is
         not evidence that it is gone.  Before, a true object whose finds alternated between two
@@ -1493,8 +1493,8 @@ class IgnoranceRecognizer:
                         cur = self._unseen(cur, past, retro=True) or cur
                     updates[tr.track_id] = cur
                 continue
-            if self.config.twin_not_missed and self._has_found_twin(tr, taken, updates):
-                continue
+            if self.config.twin_not_missed and any(self._share_space(tr, updates[k]) for k in taken):
+                continue  # its twin was found in this view: not a miss
             new_tr = self._unseen(tr, ev)
             if new_tr is not None:
                 updates[tr.track_id] = new_tr
@@ -1503,19 +1503,17 @@ class IgnoranceRecognizer:
             self._past.append(ev)  # so self._past[i] is the view of found_in's key i
         self._n_fused += 1
 
-    def _has_found_twin(self, tr: ObjectTrack, taken: set[int], updates: Mapping[int, ObjectTrack]) -> bool:
-        """Whether a track found in this view (``taken``) is ``tr``'s twin (``twin_not_missed``).
-
-        A twin has ``tr``'s model and a bounding box sharing at least ``same_model_overlap`` of
-        the volume with ``tr``'s, at the poses after this view's update (:func:`_box_share`).
-        """
+    def _share_space(self, a: ObjectTrack, b: ObjectTrack) -> bool:
+        """Whether two tracks are of one model and their bounding boxes, at the tracks' poses,
+        share at least ``same_model_overlap`` of the volume (:func:`_box_share`; never with the
+        rule off or a model without a mesh): one object, tracked twice."""
         limit = float(self.config.same_model_overlap)
-        mesh = self._models[tr.model].mesh
-        if limit <= 0.0 or mesh is None:
-            return False
-        return any(
-            updates[k].model == tr.model and _box_share(mesh, tr.T_world_obj, updates[k].T_world_obj) >= limit
-            for k in taken
+        mesh = self._models[a.model].mesh
+        return (
+            limit > 0.0
+            and mesh is not None
+            and a.model == b.model
+            and _box_share(mesh, a.T_world_obj, b.T_world_obj) >= limit
         )
 
     def _unseen(self, tr: ObjectTrack, ev: ViewEvidence, retro: bool = False) -> ObjectTrack | None:
@@ -1584,18 +1582,11 @@ class IgnoranceRecognizer:
         one of the two tracks or one of their null hypotheses (which carry the same genes), and
         the one object there is counted once, not once per track.
         """
-        limit = float(self.config.same_model_overlap)
         out: dict[int, set[int]] = {}
-        if limit <= 0.0:
-            return {}
         gene = -1
         for a, ta in enumerate(tracks):
-            mesh = self._models[ta.model].mesh
-            if mesh is None:
-                continue
             for b in range(a + 1, len(tracks)):
-                tb = tracks[b]
-                if tb.model != ta.model or _box_share(mesh, ta.T_world_obj, tb.T_world_obj) < limit:
+                if not self._share_space(ta, tracks[b]):
                     continue
                 out.setdefault(a, set()).add(gene)
                 out.setdefault(b, set()).add(gene)

@@ -50,6 +50,10 @@ def test_python_dash_m_runs_the_cli():
         (["recognize", "--models", "/nonexistent/models", "--scene", "s.pcd"], "/nonexistent/models"),
         (["recognize", "--models", ".", "--scene", "/nonexistent/scene.pcd"], "/nonexistent/scene.pcd"),
         (["recognize", "--models", ".", "--scene", "README.md", "--units", "km"], "invalid choice: 'km'"),
+        (
+            ["recognize", "--models", ".", "--scene", "README.md", "--min-confidence", "1.5"],
+            "--min-confidence",
+        ),
     ],
 )
 def test_bad_input_exits_2_without_traceback(args, message):

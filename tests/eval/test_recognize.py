@@ -6,6 +6,7 @@ works because the stored model sits near the scene's frame fails here (issue 6, 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -18,7 +19,7 @@ from mvrec.data import read_pcd, write_pcd
 from mvrec.data.ply import read_ply_cloud, read_ply_mesh
 from mvrec.data.scan_conf import read_scan_conf
 from mvrec.data.v4r import read_anno
-from mvrec.errors import InputError
+from mvrec.errors import ConfigError, InputError
 from mvrec.eval.recognize import (
     RecognizeConfig,
     analyse_scene,
@@ -88,6 +89,29 @@ def test_milk_found_once_under_random_motion(milk: dict, seed: int) -> None:
     assert 0.0 < found[0].score <= 1.0
     # the painted (uniform blue) model colour says nothing: the colour term must be off, and said
     assert any("uniform colour" in n for n in result.notes)
+
+
+@pytest.mark.data
+def test_min_confidence_rejects_detections_and_says_why(milk: dict) -> None:
+    M = _motion(1)
+    pts = _moved(milk["model"].points, M)
+    model = CloudModel(name="milk", cloud=PointCloud(points=pts, colors=milk["model"].colors))
+    db = build_feature_database([model], config=milk["config"].front_end)
+    found = recognize_scene(db, milk["analysis"], config=milk["config"], rng=1).accepted
+    assert len(found) == 1 and found[0].score < 1.0
+    strict = dataclasses.replace(milk["config"], min_confidence=found[0].score + 1e-6)
+    result = recognize_scene(db, milk["analysis"], config=strict, rng=1)
+    assert result.accepted == ()
+    (rejected,) = [h for h in result.hypotheses if "min_confidence" in h.reason]
+    assert rejected.verified is False and rejected.score == pytest.approx(found[0].score)
+    assert detections_from_result(result) == []
+
+
+def test_recognize_config_checks_its_thresholds() -> None:
+    with pytest.raises(ConfigError, match="min_confidence"):
+        RecognizeConfig(min_confidence=1.5)
+    with pytest.raises(ConfigError, match="nms_fraction"):
+        RecognizeConfig(nms_fraction=0.0)
 
 
 @pytest.mark.data
@@ -244,10 +268,11 @@ def test_bunny_reconstruction_found_in_every_scan(bunny: dict, seed: int) -> Non
 
 
 BUN000_PASSES = 4
-"""Scans (of 9) in which scan bun000 as the model is found within 5° / 1 cm: measured 5 / 5 / 4
-/ 4 / 5 for motion seeds 21–25 (the test uses 21) since ICP is registered about where the model
-starts (6 / 4 / 4 / 4 / 4 before; grouping seeds by degree; 4 / 6 / 4 / 4 / 4 by descriptor
-distance), so the floor is 4.  bun180, top2 and ear_back, which see little of what bun000
+"""Scans (of 9) in which scan bun000 as the model is found within 5° / 1 cm: measured 5 / 6 / 4
+/ 4 / 5 for motion seeds 21–25 (the test uses 21) since ``RecognizeConfig.nms_fraction`` drops a
+second, flipped instance 4 cm from the right one in bun090 (seed 22); 5 / 5 / 4 / 4 / 5 before,
+since ICP is registered about where the model starts (6 / 4 / 4 / 4 / 4 before that; grouping
+seeds by degree; 4 / 6 / 4 / 4 / 4 by descriptor distance), so the floor is 4.  bun180, top2 and ear_back, which see little of what bun000
 sees, failed for every seed."""
 
 

@@ -12,8 +12,9 @@ from mvrec.perception.local_recognition import (
     LocalRecognitionConfig,
     hypotheses_from_correspondences,
     recognize,
+    suppress_interpenetrating,
 )
-from mvrec.perception.verification import ModelCloud, VerificationScene
+from mvrec.perception.verification import Hypothesis, ModelCloud, VerificationScene
 
 K = CameraIntrinsics(fx=300.0, fy=300.0, cx=79.5, cy=59.5, width=160, height=120)
 HALF = 0.05
@@ -155,3 +156,25 @@ def test_duplicate_cluster_with_fewer_inliers_skips_icp(world: dict, monkeypatch
     hyps = hypotheses_from_correspondences([corr], {"cube": world["model"]}, world["scene"], rng=0)
     assert len(refined) == 1  # the larger cluster first; its duplicate never reaches ICP
     assert len(hyps) == 1 and hyps[0].n_support == 20
+
+
+def _placed(model: str, x: float, score: float) -> Hypothesis:
+    T = np.eye(4)
+    T[:3, 3] = (x, 0.0, 1.0)
+    return Hypothesis(model=model, T_cam_obj=T, n_support=10, n_inliers=10, score=score, verified=True)
+
+
+def test_suppress_interpenetrating_keeps_the_better_of_one_model_at_one_place(world: dict) -> None:
+    cube = world["model"]  # centred at its origin
+    r = cube.radius  # about half the space diagonal
+    clouds = {"cube": cube, "other": cube}
+    weak, strong = _placed("cube", 0.0, 0.6), _placed("cube", 0.3 * r, 0.9)
+    apart = _placed("cube", 0.3 * r + 0.7 * r, 0.5)  # 0.7 r from the strong one: both stay
+    twin = _placed("other", 0.0, 0.95)  # another model at the same place never suppresses
+    kept = suppress_interpenetrating([weak, strong, apart, twin], clouds, 0.5)
+    assert kept == [twin, strong, apart]  # highest score first; the weak cube is gone
+    assert suppress_interpenetrating([weak, strong], clouds, 0.2) == [strong, weak]  # 0.3 r > 0.2 r
+    with pytest.raises(InputError, match="no model cloud"):
+        suppress_interpenetrating([_placed("mug", 0.0, 0.5)], clouds, 0.5)
+    with pytest.raises(InputError, match="fraction"):
+        suppress_interpenetrating([weak], clouds, 0.0)

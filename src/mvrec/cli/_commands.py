@@ -116,6 +116,14 @@ def register(sub: Any) -> None:
         help="sensor position in the scene's frame (scene units), towards which scene normals are "
         "turned; default: the PCD file's VIEWPOINT, else the origin (wrong for registered laser scans)",
     )
+    p.add_argument(
+        "--min-confidence",
+        type=float,
+        default=0.0,
+        metavar="C",
+        help="report only detections whose confidence (verification fitness, 0..1) is at least C "
+        "(default 0: all that verification accepts)",
+    )
     p.add_argument("--json", help="write the detections as JSON here (a V4R .anno file goes beside it)")
     p.set_defaults(handler=_recognize)
 
@@ -222,8 +230,12 @@ def _bench_ignorance(args: argparse.Namespace) -> int:
 
 
 def _recognize(args: argparse.Namespace) -> int:
-    from mvrec.eval.recognize import run_recognize
+    from mvrec.eval.recognize import RecognizeConfig, run_recognize
 
+    if not 0.0 <= args.min_confidence <= 1.0:
+        raise InputError(
+            f"--min-confidence must lie in [0, 1] (a verification fitness); got {args.min_confidence}"
+        )
     for flag, path, kind in (("--models", args.models, "folder"), ("--scene", args.scene, "file")):
         p = Path(path)
         if not p.exists() or (kind == "folder") != p.is_dir():
@@ -242,6 +254,7 @@ def _recognize(args: argparse.Namespace) -> int:
         anno_out=anno,
         progress=_progress("recognize"),
         viewpoint=viewpoint,
+        config=RecognizeConfig(min_confidence=args.min_confidence),
     )
     for note in result.get("notes", ()):
         print(f"note: {note}")

@@ -12,7 +12,9 @@ scene (``.pcd`` or ``.ply``).  :func:`run_recognize`
 3. extracts the scene's geometric features (a file has no image: SIFT is off and the result's
    notes say so), matches them to every model (L1 nearest neighbour), and runs the single-view
    recognition core (:func:`mvrec.perception.local_recognition.recognize`: grouping, RANSAC,
-   ICP, verification against this view, global choice);
+   ICP, verification against this view, global choice); of two accepted instances of one model
+   closer than ``nms_fraction`` × its radius only the higher-scored is kept, and those below
+   ``min_confidence`` are dropped (both marked rejected, with the reason, in the result);
 4. returns and writes the detections: JSON
    ``{"detections": [{"model": <file stem>, "pose": <4×4 model-to-scene, row-major, metres>,
    "confidence": <0..1>}, ...]}`` (an empty list when nothing is found) and a V4R ``.anno``
@@ -32,7 +34,7 @@ import json
 import os
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -45,9 +47,14 @@ from mvrec.data.v4r import AnnoEntry, write_anno
 from mvrec.errors import ConfigError, InputError
 from mvrec.geometry import PointCloud, TriangleMesh
 from mvrec.perception.local_features import FrontEndConfig, LocalView, analyse_cloud
-from mvrec.perception.local_recognition import LocalRecognitionConfig, RecognitionResult, recognize
+from mvrec.perception.local_recognition import (
+    LocalRecognitionConfig,
+    RecognitionResult,
+    recognize,
+    suppress_interpenetrating,
+)
 from mvrec.perception.matching import build_index, match_database
-from mvrec.perception.verification import ModelCloud, VerificationScene
+from mvrec.perception.verification import Hypothesis, ModelCloud, VerificationScene
 from mvrec.pipelines.feature_database import FeatureDatabase, build_feature_database, models_from_folder
 
 __all__ = [
@@ -79,6 +86,16 @@ class RecognizeConfig:
     """Nearest model keypoints per scene keypoint; default 1 (paper eq. 3)."""
     seed: int = 0
     """Seed of RANSAC and of the global choice (same seed, same result)."""
+    min_confidence: float = 0.0
+    """Accepted hypotheses scoring below this (verification fitness, 0..1) are not reported;
+    default 0: every hypothesis the global choice keeps (``mvrec recognize --min-confidence``;
+    featint's multi-view pipelines use 0.75)."""
+    nms_fraction: float = 0.5
+    """Of two accepted instances of one model whose centroids are closer than this × the
+    model's radius, only the higher-scored is reported (unitless; featint's value,
+    :func:`~mvrec.perception.local_recognition.suppress_interpenetrating`).  Scan ``bun000`` of
+    the Stanford bunny as the model, found in scan ``bun090`` 0.2° off, came with a second,
+    flipped instance 4 cm away that this removes (motion seed 22)."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.front_end, FrontEndConfig):
@@ -89,6 +106,10 @@ class RecognizeConfig:
             )
         if isinstance(self.k, bool) or int(self.k) != self.k or self.k < 1:
             raise ConfigError(f"k must be an integer ≥ 1; got {self.k!r}")
+        if not 0.0 <= float(self.min_confidence) <= 1.0:
+            raise ConfigError(f"min_confidence must lie in [0, 1]; got {self.min_confidence!r}")
+        if not float(self.nms_fraction) > 0.0:
+            raise ConfigError(f"nms_fraction must be > 0; got {self.nms_fraction!r}")
 
 
 def load_scene_cloud(scene_file: str | os.PathLike[str], *, units: str = "m") -> PointCloud:
@@ -233,7 +254,31 @@ def recognize_scene(
     if not sets:
         return RecognitionResult(notes=(*notes, "no correspondences"))
     result = recognize(sets, models, analysis.scene, config=cfg.recognition, rng=gen)
-    return RecognitionResult(hypotheses=result.hypotheses, notes=(*notes, *result.notes))
+    return RecognitionResult(
+        hypotheses=_reported(result.hypotheses, models, cfg), notes=(*notes, *result.notes)
+    )
+
+
+def _reported(
+    hypotheses: tuple[Hypothesis, ...], models: dict[str, ModelCloud], cfg: RecognizeConfig
+) -> tuple[Hypothesis, ...]:
+    """The hypotheses with the accepted ones below ``min_confidence``, or that interpenetrate a
+    higher-scored instance of their model (``nms_fraction``), turned into rejected ones, with
+    the reason."""
+    accepted = [h for h in hypotheses if h.verified]
+    confident = [h for h in accepted if h.score >= cfg.min_confidence]
+    kept = {id(h) for h in suppress_interpenetrating(confident, models, cfg.nms_fraction)}
+    out = []
+    for h in hypotheses:
+        if h.verified and id(h) not in kept:
+            why = (
+                f"confidence {h.score:.3f} < min_confidence {cfg.min_confidence}"
+                if h.score < cfg.min_confidence
+                else f"interpenetrates a higher-scored {h.model} (centroids < {cfg.nms_fraction} × radius apart)"
+            )
+            h = replace(h, verified=False, reason=why)
+        out.append(h)
+    return tuple(out)
 
 
 def recognize_cloud(

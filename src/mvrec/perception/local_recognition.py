@@ -17,6 +17,8 @@ by the correspondence memory (§III-D), already in the current camera frame:
    (:mod:`mvrec.perception.verification`).
 
 :func:`hypotheses_from_correspondences` does 1–4, :func:`recognize` all five.
+:func:`suppress_interpenetrating` is a last step for the callers that report objects (not in
+the paper): of two accepted instances of one model at one place, only the higher-scored stays.
 
 References
 ----------
@@ -50,6 +52,7 @@ __all__ = [
     "RecognitionResult",
     "hypotheses_from_correspondences",
     "recognize",
+    "suppress_interpenetrating",
 ]
 
 
@@ -260,6 +263,44 @@ def hypotheses_from_correspondences(
                 kept[dup] = hyp
         out.extend(kept)
     return out
+
+
+def suppress_interpenetrating(
+    hypotheses: Sequence[Hypothesis], model_clouds: Mapping[str, ModelCloud], fraction: float
+) -> list[Hypothesis]:
+    """The hypotheses without those that would interpenetrate a higher-scored one of their model.
+
+    Two instances of one model whose centroids, under their poses, are closer than ``fraction``
+    × the model's radius (centroid to its farthest point, :attr:`ModelCloud.radius`) cannot both
+    be there: only the one with the higher verification ``score`` is kept (non-maximum
+    suppression; not in the paper, whose global choice keeps both when they explain different
+    scene points).  Different models never suppress each other.
+
+    Parameters
+    ----------
+    hypotheses : sequence of Hypothesis
+        Usually the accepted ones.
+    model_clouds : mapping of str to ModelCloud
+        Every model named by a hypothesis.
+    fraction : float
+        Unitless, > 0; featint and ``mvrec recognize`` use 0.5.
+
+    Returns
+    -------
+    list of Hypothesis
+        The survivors, highest score first.
+    """
+    check_positive(fraction, "fraction")
+    kept: list[tuple[Hypothesis, np.ndarray]] = []
+    for h in sorted(hypotheses, key=lambda h: -h.score):
+        model = model_clouds.get(h.model)
+        if model is None:
+            raise InputError(f"no model cloud for hypothesis model {h.model!r}; have {sorted(model_clouds)}")
+        centre = h.T_cam_obj[:3, :3] @ model.centroid + h.T_cam_obj[:3, 3]
+        limit = fraction * model.radius
+        if not any(k.model == h.model and np.linalg.norm(c - centre) < limit for k, c in kept):
+            kept.append((h, centre))
+    return [h for h, _ in kept]
 
 
 def recognize(

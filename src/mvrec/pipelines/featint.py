@@ -103,6 +103,7 @@ from mvrec.perception.local_features import FrontEndConfig, analyse_frame
 from mvrec.perception.local_recognition import (
     LocalRecognitionConfig,
     hypotheses_from_correspondences,
+    suppress_interpenetrating,
 )
 from mvrec.perception.matching import FeatureIndex, build_index, match_database
 from mvrec.perception.pose import IcpConfig, IcpResult, icp_refine
@@ -252,7 +253,9 @@ class FeatIntConfig:
         frame) keeps its track id (metres; the paper's TP distance).
     nms_fraction : float, default 0.5
         Two verified instances of one model whose centroids are closer than this × the model's
-        radius would interpenetrate: only the higher-scored is kept (unitless; not in the paper).
+        radius would interpenetrate: only the higher-scored is kept (unitless; not in the paper;
+        :func:`~mvrec.perception.local_recognition.suppress_interpenetrating`, which ``mvrec
+        recognize`` uses too).
     same_place_distance : float, default 0.01
         Hypotheses of one model whose centroids lie within this distance (metres) explain the
         same points and may differ only in orientation: a can or bottle turned about its axis
@@ -862,7 +865,7 @@ class _Base:
             hyps, dict(self.database.clouds), scene, config=cfg.recognition.verification, rng=self.rng
         )
         ok = [h for h in verified if h.verified and h.score >= cfg.min_confidence]
-        return _suppress(ok, self.database, cfg.nms_fraction), list(notes)
+        return suppress_interpenetrating(ok, self.database.clouds, cfg.nms_fraction), list(notes)
 
     def _estimate(
         self, frame: Frame, accepted: SequenceABC[Hypothesis], notes: SequenceABC[str]
@@ -1053,22 +1056,6 @@ class HypothesisProjectionRecognizer(_Base):
 def _placed_centroid(h: Hypothesis, db: FeatIntDatabase) -> FloatArray:
     """The centroid of ``h``'s model under its pose, camera frame (metres)."""
     return np.asarray(h.T_cam_obj[:3, :3] @ db.clouds[h.model].centroid + h.T_cam_obj[:3, 3])
-
-
-def _suppress(hyps: SequenceABC[Hypothesis], db: FeatIntDatabase, fraction: float) -> list[Hypothesis]:
-    """Non-maximum suppression of verified hypotheses of one model at one place.
-
-    Two accepted instances of a model whose centroids are closer than ``fraction`` × the
-    model's radius (centroid to farthest point) would interpenetrate: only the one with the
-    higher verification score is kept.
-    """
-    out: list[tuple[Hypothesis, FloatArray]] = []
-    for h in sorted(hyps, key=lambda h: -h.score):
-        ch = _placed_centroid(h, db)
-        limit = fraction * db.clouds[h.model].radius
-        if not any(k.model == h.model and np.linalg.norm(ck - ch) < limit for k, ck in out):
-            out.append((h, ch))
-    return [h for h, _ in out]
 
 
 def _same_place(

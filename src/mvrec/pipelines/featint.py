@@ -272,7 +272,14 @@ class FeatIntConfig:
         to a wrong one with 9 that verification ranked lower (held-out seed 10, static
         sequence 0, a mug), and featint's static recall on that seed fell from 0.944 to 0.930.
     min_confidence : float, default 0.75
-        Verification fitness an accepted hypothesis needs (0..1; not in the paper).
+        Verification fitness an accepted hypothesis needs (0..1; not in the paper).  Checked
+        against 0.6 on the held-out bench seeds 10 and 11 (2026-12-22): featint's recall rose
+        by at most 0.024 (static 0.944 → 0.948 and 0.919 → 0.943, dynamic 0.947 → 0.951 and
+        0.932 → 0.935), its precision fell to 0.974 and 0.947 (static) and 0.980 and 0.924
+        (dynamic), below the issue's 0.95.  0.5 only for hypotheses at the place of one of the
+        memory's verified records (a lower floor for objects already found) changed seed 10's
+        and 11's static recall by +0.004 and +0.009, dynamic recall not at all, and precision by
+        −0.000 to −0.005, so one floor stays.
     remove_support_plane : bool, default True
         Remove the table plane and what lies below it before keypoints are extracted (V4R's
         ``remove_planes_``; not in the paper).

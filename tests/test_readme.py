@@ -22,3 +22,24 @@ def test_first_python_example_runs(capsys):
     exec(compile(code.group(1), str(README), "exec"), {})
     out = capsys.readouterr().out
     assert "of pixels have depth" in out and "visible at" in out
+
+
+def test_own_data_example_runs_on_a_simulated_bop_folder(tmp_path, monkeypatch, capsys):
+    """The second example, on the folder its text says ``mvrec simulate`` writes."""
+    from mvrec.cli import main
+
+    text = README.read_text()
+    command = re.search(r"`(mvrec simulate --scenario tabletop_static [^`]*)`", text)
+    assert command is not None
+    monkeypatch.chdir(tmp_path)
+    assert main(command.group(1).split()[1:]) == 0
+    capsys.readouterr()
+    code = re.findall(r"```python\n(.*?)```", text, re.S)[2]
+    assert "make_recognizer" in code
+    exec(compile(code, str(README), "exec"), {})
+    lines = capsys.readouterr().out.splitlines()
+    # four views of a table with the eight database objects: each view reports some, all known
+    assert {line.split()[0] for line in lines} == {"t=0", "t=1", "t=2", "t=3"}
+    database = {"box_00", "box_01", "box_02", "can_00", "can_01", "bottle_00", "mug_00", "pencil_case_00"}
+    assert {line.split()[2] for line in lines} <= database
+    assert len(lines) >= 8

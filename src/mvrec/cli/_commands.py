@@ -9,7 +9,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from mvrec.errors import InputError
+from mvrec.errors import ConfigError, InputError
 
 ProgressFn = Callable[[int, int], None]
 
@@ -232,10 +232,10 @@ def _bench_ignorance(args: argparse.Namespace) -> int:
 def _recognize(args: argparse.Namespace) -> int:
     from mvrec.eval.recognize import RecognizeConfig, run_recognize
 
-    if not 0.0 <= args.min_confidence <= 1.0:
-        raise InputError(
-            f"--min-confidence must lie in [0, 1] (a verification fitness); got {args.min_confidence}"
-        )
+    try:
+        config = RecognizeConfig(min_confidence=args.min_confidence)
+    except ConfigError as exc:  # the config owns the bound; the user gave it as a flag
+        raise InputError(f"--min-confidence (a verification fitness): {exc}") from None
     for flag, path, kind in (("--models", args.models, "folder"), ("--scene", args.scene, "file")):
         p = Path(path)
         if not p.exists() or (kind == "folder") != p.is_dir():
@@ -254,7 +254,7 @@ def _recognize(args: argparse.Namespace) -> int:
         anno_out=anno,
         progress=_progress("recognize"),
         viewpoint=viewpoint,
-        config=RecognizeConfig(min_confidence=args.min_confidence),
+        config=config,
     )
     for note in result.get("notes", ()):
         print(f"note: {note}")

@@ -87,7 +87,16 @@ class CatConfig:
         R of eq. 8–10, metres: the distance at which the normals are compared.  The paper gives
         none; 2.5 cm is a quarter of a mouse or a cup and 6–13 px at 1–2 m.  The noise of C
         falls as 1/R and the signal of A grows with R (on simulated Kinect depth at 1.5–2.5 m,
-        R = 2 cm gave C ± 3.6 m⁻¹ on the floor, 3 cm ± 2.4).
+        R = 2 cm gave C ± 3.6 m⁻¹ on the floor, 3 cm ± 2.4).  End to end (``mvrec bench
+        ignorance``, held-out seeds 1–4, 2026-12-22), R = 1.5 cm against 2.5 cm gave the
+        ``full`` system's combined E1 0.659 / 0.689 / 0.709 / 0.717 against 0.691 / 0.756 /
+        0.735 / 0.646 (mean 0.693 against 0.707) and E2 0.185 against 0.193 on average: within
+        the spread between seeds, so 2.5 cm stays.  R = 2 cm (seeds 1, 2): E1 0.667 / 0.748.
+        Sensor noise is not what keeps the small classes out: in the training scenes of seed
+        1 at 320×240, no cup (0 of 7, 0.8–2.2 m away) lies ≥ 60 % in one segment of ≥ 100 px,
+        with the Kinect-like sensor and with the noise-free one
+        (:meth:`mvrec.sim.sensor.SensorModel.ideal`) alike: its rim, its inside and the band
+        where Q falls onto the table split it into pieces under 100 px (R = 1.5 cm: 2 of 7).
     n_directions : int, default 6
         K, direction pairs (φ, φ + π) over [0, π) in the rectangle rule of eq. 8 and the max/min
         of eq. 10 (30° apart: a cylinder's anisotropy is found within cos²(15°) = 93 %).

@@ -145,3 +145,69 @@ def test_segments_from_ground_truth_labels(chair_scene) -> None:
     assert labels <= {2001, 2002, 2003} and {2001, 2002} <= labels
     with pytest.raises(InputError, match="image shape"):
         segments_from_labels(np.zeros((3, 3)), f, cat_feature_map(f), K)
+
+
+#: The organised mOSD scenes (test43 and test58 are unorganised), 31 objects in all.
+OSD_ORGANISED = (0, 16, 24, 31, 50, 55)
+#: Measured at 320×240 with the defaults (2026-12-22): 29 of the 31 objects have a segment that
+#: is ≥ 60 % that object, and on average 0.301 of an object's pixels lie in such segments
+#: (0.43, 31 of 31, at 640×480).  Asserted with a margin.
+OSD_MIN_FOUND, OSD_MIN_COVERAGE = 27, 0.25
+
+
+@pytest.fixture(scope="module")
+def osd_scenes(data_dir):
+    """The organised mOSD scenes at 320×240: (name, depth, intrinsics, gravity, ground truth)."""
+    from mvrec.data import read_pcd
+    from mvrec.perception.local_features import frame_from_organised_cloud
+    from mvrec.perception.segmentation import SegmentationConfig, estimate_support_plane
+
+    table = SegmentationConfig(voxel_size=0.005, plane_distance=0.01, min_points=200, max_points=200_000)
+    out = []
+    for n in OSD_ORGANISED:
+        pc = read_pcd(data_dir / "osd_mosd_subset" / "test" / f"test{n}.pcd")
+        labels = pc.fields["label"].astype(np.int64).reshape(pc.points.shape[:2])
+        # PROVENANCE.md: 0 no point, 1–9 the table, then one object per decade
+        gt = np.where(labels < 10, np.minimum(labels, 1), labels // 10)[::2, ::2]
+        frame = frame_from_organised_cloud(pc.points[::2, ::2])
+        assert frame, frame
+        # the robot would know gravity; here it is the table's normal (the camera looks down)
+        plane = estimate_support_plane(
+            pc.points.reshape(-1, 3), up_hint=(0.0, -1.0, -1.0), config=table, rng=0
+        )
+        out.append((f"test{n}", frame.depth, frame.intrinsics, -np.asarray(plane.normal), gt))
+    return out
+
+
+@pytest.mark.data
+def test_cat_features_on_real_kinect_table_tops(osd_scenes) -> None:
+    """A real table is flat and faces up; real objects on it are convex."""
+    object_c = []
+    for name, depth, intrinsics, gravity, gt in osd_scenes:
+        f = cat_features(depth, intrinsics, gravity)
+        table, objects = f.valid & (gt == 1), f.valid & (gt >= 2)
+        assert abs(np.median(f.convexity[table])) < 1.0, name  # m⁻¹; measured ≤ 0.1
+        assert np.degrees(np.median(f.inclination[table])) < 10.0, name  # measured 2–4°
+        object_c.append(np.median(f.convexity[objects]))
+    assert min(object_c) > 0.5 and np.median(object_c) > 3.0, object_c  # measured 1.1 … 9.2
+
+
+@pytest.mark.data
+def test_cat_segmentation_finds_real_kinect_objects(osd_scenes) -> None:
+    found, coverage = 0, []
+    for _, depth, intrinsics, gravity, gt in osd_scenes:
+        seg = segment_cat(depth, intrinsics, gravity)
+        flat = gt.reshape(-1)
+        owner = []  # per segment: the object it is ≥ 60 % of (0 if none), and those pixels
+        for s in seg.segments:
+            values, counts = np.unique(flat[s.pixels], return_counts=True)
+            j = int(np.argmax(counts))
+            pure = values[j] >= 2 and counts[j] >= 0.6 * s.n_pixels
+            owner.append((int(values[j]) if pure else 0, int(counts[j])))
+        for obj in np.unique(flat[flat >= 2]):
+            covered = sum(c for o, c in owner if o == obj)
+            found += covered > 0
+            coverage.append(covered / np.count_nonzero(flat == obj))
+    assert len(coverage) == 31
+    assert found >= OSD_MIN_FOUND, (found, coverage)
+    assert np.mean(coverage) >= OSD_MIN_COVERAGE, coverage

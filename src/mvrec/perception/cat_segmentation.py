@@ -40,6 +40,15 @@ parts under 100 px (a mouse or pencil case 2–3 m away covers 30–280 px at 32
 paper does not give its image size (Kinect, so presumably 640×480); on images sub-sampled
 by s, ``min_pixels = 100/s²`` keeps the same physical size.
 
+On real Kinect frames (the six organised mOSD table tops in ``../shared/data/osd_mosd_subset``,
+31 boxes, cylinders and household objects 0.5–1.7 m away, gravity from the table's normal,
+defaults, 2026-12-22; ``tests/perception/test_cat_segmentation.py``): at 320×240, 29 of the 31
+objects have a segment that is ≥ 60 % that object, and such segments hold on average 30 % of an
+object's pixels (at 640×480: 31 of 31, 43 %).  Small objects fare worst, as the small office
+objects do in the simulator: of the 7 under 1300 px at 320×240, 4 have at most 10 % of their
+pixels in such segments.  The table has median C within ±0.11 m⁻¹ and median θ of 2–4° in
+every scene.
+
 References
 ----------
 ``papers/ignorance_dempster_shafer_scene_understanding``, §4 (segmentation paragraph);

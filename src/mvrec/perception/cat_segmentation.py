@@ -47,7 +47,9 @@ objects have a segment that is ≥ 60 % that object, and such segments hold on a
 object's pixels (at 640×480: 31 of 31, 43 %).  Small objects fare worst, as the small office
 objects do in the simulator: of the 7 under 1300 px at 320×240, 4 have at most 10 % of their
 pixels in such segments.  The table has median C within ±0.11 m⁻¹ and median θ of 2–4° in
-every scene.
+every scene.  A real mug is split as the simulated cups are (PCL's
+``table_scene_mug_stereo_textured.pcd``, 0.73 m away, f = 482 px at 320×240, no ground truth, by
+eye): three segments of 142–244 px on it, the rest of its body edges.
 
 References
 ----------

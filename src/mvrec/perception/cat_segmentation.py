@@ -49,7 +49,7 @@ objects do in the simulator: of the 7 under 1300 px at 320×240, 4 have at most 
 pixels in such segments.  The table has median C within ±0.11 m⁻¹ and median θ of 2–4° in
 every scene.  A real mug is split as the simulated cups are (PCL's
 ``table_scene_mug_stereo_textured.pcd``, 0.73 m away, f = 482 px at 320×240, no ground truth, by
-eye): three segments of 142–244 px on it, the rest of its body edges.
+eye): three segments of 142–244 px on it, the rest edges or pieces under 100 px.
 
 References
 ----------

@@ -63,6 +63,51 @@ def test_bad_input_exits_2_without_traceback(args, message):
     assert "Traceback" not in r.stderr
 
 
+@pytest.mark.parametrize(
+    ("command", "flag"),
+    [
+        (["bench", "ignorance", "--quick", "--json", "{f}/figures.json"], "--json"),
+        (["bench", "sim", "--quick", "--json", "{f}/figures.json"], "--json"),
+        (["demo", "--out", "{f}/demo"], "--out"),
+        (["simulate", "--scenario", "tabletop", "--frames", "1", "--out", "{f}/sim"], "--out"),
+        (["show", "{d}", "--out", "{f}/sheet.png"], "--out"),
+    ],
+)
+def test_an_unwritable_output_fails_before_the_work(tmp_path, capsys, command, flag):
+    """An output under a file cannot be created: exit 2 at once, before any progress is shown."""
+    a_file = tmp_path / "a_file"
+    a_file.write_text("mine")
+    args = [c.format(f=a_file, d=tmp_path) for c in command]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert flag in err and "a_file" in err and "is a file, not a folder" in err
+    assert "/" not in err.split("error:")[0]  # no progress line ("bench ignorance: 1/40") before it
+    assert a_file.read_text() == "mine"
+
+
+def test_an_output_file_that_is_a_folder_is_refused(tmp_path, capsys):
+    assert main(["bench", "sim", "--quick", "--json", str(tmp_path)]) == 2
+    assert "is a folder; give a file name" in capsys.readouterr().err
+    (tmp_path / "x.json").write_text("{}")
+    assert main(["demo", "--out", str(tmp_path / "x.json")]) == 2
+    assert "is a file; give a folder" in capsys.readouterr().err
+
+
+def test_a_late_file_system_error_is_one_line(tmp_path, capsys, monkeypatch):
+    """A write that fails after the checks (here a full disk) ends with one line and status 2."""
+    import mvrec.sim.bench
+
+    def full_disk(**_: object) -> None:
+        raise OSError(28, "No space left on device", str(tmp_path / "figures.json"))
+
+    monkeypatch.setattr(mvrec.sim.bench, "bench_render", full_disk)
+    assert main(["bench", "sim", "--quick", "--json", str(tmp_path / "figures.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "figures.json: No space left on device" in err
+    with pytest.raises(OSError):
+        main(["--debug", "bench", "sim", "--quick", "--json", str(tmp_path / "figures.json")])
+
+
 def test_simulate_refuses_a_non_empty_folder(tmp_path, capsys):
     (tmp_path / "keep.txt").write_text("mine")
     assert main(["simulate", "--scenario", "tabletop", "--frames", "1", "--out", str(tmp_path)]) == 2

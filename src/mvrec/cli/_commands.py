@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -49,6 +50,31 @@ def _write_json(path: str, payload: dict[str, Any]) -> None:
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(payload, indent=2) + "\n")
+
+
+def _writable_folder(flag: str, folder: Path) -> None:
+    """Create ``folder`` (and its parents) now, so a bad place fails before the work, not after."""
+    existing = next((p for p in (folder, *folder.parents) if p.exists()), None)
+    if existing is not None and not existing.is_dir():
+        raise InputError(f"{flag}: {existing} is a file, not a folder, so it cannot hold the output")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(
+            f"{flag}: cannot create the folder {folder} ({exc.strerror or exc}); choose a writable place"
+        ) from None
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise InputError(f"{flag}: the folder {folder} is not writable; choose a writable place")
+
+
+def _output_file(flag: str, path: str | None) -> None:
+    """Check an output file argument before any work: not a folder, and its folder writable."""
+    if path is None:
+        return
+    p = Path(path)
+    if p.is_dir():
+        raise InputError(f"{flag} {path} is a folder; give a file name such as {p / 'out.json'}")
+    _writable_folder(flag, p.parent)
 
 
 def register(sub: Any) -> None:
@@ -134,7 +160,12 @@ def _add_bench(bench: Any, name: str, help_text: str, handler: Callable[[argpars
     b.add_argument("--quick", action="store_true", help="a small, fast run (what the tests use)")
     b.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     b.add_argument("--json", required=True, help="where to write the figures; plots go beside it")
-    b.set_defaults(handler=handler)
+
+    def checked(args: argparse.Namespace) -> int:
+        _output_file("--json", args.json)
+        return handler(args)
+
+    b.set_defaults(handler=checked)
     return b
 
 
@@ -146,6 +177,7 @@ def _simulate(args: argparse.Namespace) -> int:
         raise InputError(
             f"--out {out} exists and is not an empty folder; choose a new folder or delete it first"
         )
+    _writable_folder("--out", out)
     path = run_simulate(
         args.scenario, frames=args.frames, seed=args.seed, out=out, progress=_progress("simulate")
     )
@@ -156,6 +188,7 @@ def _simulate(args: argparse.Namespace) -> int:
 def _show(args: argparse.Namespace) -> int:
     from mvrec.eval.demo import show_folder
 
+    _output_file("--out", args.out)
     path = show_folder(args.dir, out=args.out, max_frames=args.max_frames)
     print(f"wrote {path}")
     return 0
@@ -164,6 +197,9 @@ def _show(args: argparse.Namespace) -> int:
 def _demo(args: argparse.Namespace) -> int:
     from mvrec.eval.demo import run_demo
 
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        raise InputError(f"--out {args.out} is a file; give a folder (default out/demo)")
+    _writable_folder("--out", Path(args.out))
     report = run_demo(args.out, seed=args.seed, progress=_progress("demo"))
     print(report)
     return 0
@@ -240,9 +276,8 @@ def _recognize(args: argparse.Namespace) -> int:
         p = Path(path)
         if not p.exists() or (kind == "folder") != p.is_dir():
             raise InputError(f"{flag} {path} is not an existing {kind}")
+    _output_file("--json", args.json)
     anno = None if args.json is None else str(Path(args.json).with_suffix(".anno"))
-    if args.json is not None:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     viewpoint = None
     if args.viewpoint is not None:
         viewpoint = tuple(v / 1000.0 if args.units == "mm" else v for v in args.viewpoint)

@@ -47,6 +47,12 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"mvrec: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a file that could not be read or written after the checks (disk full, ...)
+        if args.debug:
+            raise
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"mvrec: error: {where}{exc.strerror or exc} (--debug shows the traceback)", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("mvrec: interrupted", file=sys.stderr)
         return 130

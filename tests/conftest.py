@@ -35,3 +35,33 @@ def rng():
     import numpy as np
 
     return np.random.default_rng(12345)
+
+
+#: The organised mOSD scenes (test43 and test58 are unorganised), 31 objects in all.
+OSD_ORGANISED = (0, 16, 24, 31, 50, 55)
+
+
+@pytest.fixture(scope="session")
+def osd_table_tops(data_dir):
+    """The organised real mOSD table tops: (name, points (H, W, 3), labels (H, W), up (3,)).
+
+    Labels: 0 no point, 1 the table, ≥ 2 one object each (PROVENANCE.md: 1–9 the table, then one
+    object per decade).  ``up`` is the table's normal in the camera frame (what a robot would know
+    as gravity; the camera looks down at the table).
+    """
+    import numpy as np
+
+    from mvrec.data import read_pcd
+    from mvrec.perception.segmentation import SegmentationConfig, estimate_support_plane
+
+    table = SegmentationConfig(voxel_size=0.005, plane_distance=0.01, min_points=200, max_points=200_000)
+    out = []
+    for n in OSD_ORGANISED:
+        pc = read_pcd(data_dir / "osd_mosd_subset" / "test" / f"test{n}.pcd")
+        raw = pc.fields["label"].astype(np.int64).reshape(pc.points.shape[:2])
+        labels = np.where(raw < 10, np.minimum(raw, 1), raw // 10)
+        plane = estimate_support_plane(
+            pc.points.reshape(-1, 3), up_hint=(0.0, -1.0, -1.0), config=table, rng=0
+        )
+        out.append((f"test{n}", pc.points, labels, np.asarray(plane.normal)))
+    return out

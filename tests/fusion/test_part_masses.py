@@ -113,6 +113,44 @@ def test_visibility_uses_the_pose() -> None:
     assert part_visibility(pts_obj, T, depth, K).v == pytest.approx(0.5)
 
 
+@pytest.mark.data
+def test_absent_part_evidence_on_real_kinect_depth(osd_table_tops) -> None:
+    """Eq. 17–19 on real depth maps (mOSD): each object's own measured points stand in for a
+    missing part, in place, lifted 10 cm into the air, and sunk 10 cm into the table.
+
+    In place the surface is measured there (v = 0, m(h_u) = 1: no evidence); lifted, the space is
+    seen empty, unless another object hides it or the sensor has no depth there; sunk, the table
+    hides it, except off the table's edge.  Measured (2026-12-22, 500 points per object, 31
+    objects): lifted v ≥ 0.5 for 24 and median 0.77 (median disbelief 0.54); sunk v ≤ 0.05 for 28
+    and median 0.00.
+    """
+    from mvrec.perception.local_features import frame_from_organised_cloud
+
+    rng = np.random.default_rng(0)
+    lifted, sunk = [], []
+    for name, points, labels, up in osd_table_tops:
+        frame = frame_from_organised_cloud(points)
+        assert frame, frame
+        for obj in np.unique(labels[labels >= 2]):
+            pts = points[labels == obj]
+            pts = pts[rng.choice(len(pts), 500, replace=False)]
+            v = {}
+            for key, shift in (("in place", 0.0), ("lifted", 0.10), ("sunk", -0.10)):
+                T = np.eye(4)
+                T[:3, 3] = shift * up
+                v[key] = part_visibility(pts, T, frame.depth, frame.intrinsics).v
+            assert v["in place"] == 0.0, (name, obj)
+            assert absent_part_mass(v["in place"]).ignorance == 1.0
+            lifted.append(v["lifted"])
+            sunk.append(v["sunk"])
+    lifted_a, sunk_a = np.array(lifted), np.array(sunk)
+    assert len(lifted) == 31
+    assert np.count_nonzero(lifted_a >= 0.5) >= 22 and np.median(lifted_a) >= 0.65, lifted
+    assert np.count_nonzero(sunk_a <= 0.05) >= 26 and np.median(sunk_a) <= 0.02, sunk
+    # the paper's rule (eq. 19): where the space is seen empty, the missing part is disbelieved
+    assert np.median([absent_part_mass(x).not_h for x in lifted]) >= 0.4
+
+
 def test_visibility_bad_input() -> None:
     with pytest.raises(InputError, match="at least one model point"):
         part_visibility(np.zeros((0, 3)), np.eye(4), _wall(), K)

@@ -147,8 +147,6 @@ def test_segments_from_ground_truth_labels(chair_scene) -> None:
         segments_from_labels(np.zeros((3, 3)), f, cat_feature_map(f), K)
 
 
-#: The organised mOSD scenes (test43 and test58 are unorganised), 31 objects in all.
-OSD_ORGANISED = (0, 16, 24, 31, 50, 55)
 #: Measured at 320×240 with the defaults (2026-12-22): 29 of the 31 objects have a segment that
 #: is ≥ 60 % that object, and on average 0.301 of an object's pixels lie in such segments
 #: (0.43, 31 of 31, at 640×480).  Asserted with a margin.
@@ -156,26 +154,15 @@ OSD_MIN_FOUND, OSD_MIN_COVERAGE = 27, 0.25
 
 
 @pytest.fixture(scope="module")
-def osd_scenes(data_dir):
-    """The organised mOSD scenes at 320×240: (name, depth, intrinsics, gravity, ground truth)."""
-    from mvrec.data import read_pcd
+def osd_scenes(osd_table_tops):
+    """The organised mOSD scenes at 320×240: (name, depth, intrinsics, gravity, labels)."""
     from mvrec.perception.local_features import frame_from_organised_cloud
-    from mvrec.perception.segmentation import SegmentationConfig, estimate_support_plane
 
-    table = SegmentationConfig(voxel_size=0.005, plane_distance=0.01, min_points=200, max_points=200_000)
     out = []
-    for n in OSD_ORGANISED:
-        pc = read_pcd(data_dir / "osd_mosd_subset" / "test" / f"test{n}.pcd")
-        labels = pc.fields["label"].astype(np.int64).reshape(pc.points.shape[:2])
-        # PROVENANCE.md: 0 no point, 1–9 the table, then one object per decade
-        gt = np.where(labels < 10, np.minimum(labels, 1), labels // 10)[::2, ::2]
-        frame = frame_from_organised_cloud(pc.points[::2, ::2])
+    for name, points, labels, up in osd_table_tops:
+        frame = frame_from_organised_cloud(points[::2, ::2])
         assert frame, frame
-        # the robot would know gravity; here it is the table's normal (the camera looks down)
-        plane = estimate_support_plane(
-            pc.points.reshape(-1, 3), up_hint=(0.0, -1.0, -1.0), config=table, rng=0
-        )
-        out.append((f"test{n}", frame.depth, frame.intrinsics, -np.asarray(plane.normal), gt))
+        out.append((name, frame.depth, frame.intrinsics, -up, labels[::2, ::2]))
     return out
 
 

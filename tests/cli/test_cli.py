@@ -49,6 +49,9 @@ def test_python_dash_m_runs_the_cli():
         (["bench", "featint", "--models", "/nonexistent/models", "--json", "x.json"], "/nonexistent/models"),
         (["recognize", "--models", "/nonexistent/models", "--scene", "s.pcd"], "/nonexistent/models"),
         (["recognize", "--models", ".", "--scene", "/nonexistent/scene.pcd"], "/nonexistent/scene.pcd"),
+        (["recognize", "--models", ".", "--scene", "."], "--scene . is a folder; give a file"),
+        (["recognize", "--models", "README.md", "--scene", "README.md"], "--models README.md is a file"),
+        (["show", "README.md"], "README.md: is a file; expected a BOP dataset folder"),
         (["recognize", "--models", ".", "--scene", "README.md", "--units", "km"], "invalid choice: 'km'"),
         (
             ["recognize", "--models", ".", "--scene", "README.md", "--min-confidence", "1.5"],

@@ -468,6 +468,14 @@ def test_extension_out_of_step(scene):
 def test_missing_scene_folder_and_split(tmp_path):
     with pytest.raises(InputError, match="scene folder not found"):
         read_bop_scene(tmp_path / "nothing")
+    with pytest.raises(InputError, match="not a BOP dataset folder: it has neither models/ nor test/"):
+        read_bop_dataset(tmp_path)
+    with pytest.raises(InputError, match="nothing: does not exist; expected a BOP dataset folder"):
+        read_bop_dataset(tmp_path / "nothing")
+    (tmp_path / "a_file").write_text("x")
+    with pytest.raises(InputError, match="a_file: is a file; expected a BOP dataset folder"):
+        read_bop_dataset(tmp_path / "a_file")
+    (tmp_path / "test").mkdir()  # a split but no models: the models folder is named
     with pytest.raises(InputError, match=r"models_info\.json"):
         read_bop_dataset(tmp_path)
 

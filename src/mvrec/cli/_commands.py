@@ -274,8 +274,11 @@ def _recognize(args: argparse.Namespace) -> int:
         raise InputError(f"--min-confidence (a verification fitness): {exc}") from None
     for flag, path, kind in (("--models", args.models, "folder"), ("--scene", args.scene, "file")):
         p = Path(path)
-        if not p.exists() or (kind == "folder") != p.is_dir():
+        if not p.exists():
             raise InputError(f"{flag} {path} is not an existing {kind}")
+        if (kind == "folder") != p.is_dir():
+            other = "folder" if p.is_dir() else "file"
+            raise InputError(f"{flag} {path} is a {other}; give a {kind}")
     _output_file("--json", args.json)
     anno = None if args.json is None else str(Path(args.json).with_suffix(".anno"))
     viewpoint = None

@@ -1245,6 +1245,18 @@ def read_bop_dataset(
         split folder or a listed scene is missing.
     """
     base = Path(root)
+    if not base.is_dir():
+        what = "is a file" if base.exists() else "does not exist"
+        raise InputError(
+            f"{what}; expected a BOP dataset folder (models/, {split}/, as `mvrec simulate` writes)",
+            source=str(base),
+        )
+    if not (base / "models").is_dir() and not (base / split).is_dir():
+        raise InputError(
+            f"not a BOP dataset folder: it has neither models/ nor {split}/ "
+            "(as `mvrec simulate` or write_bop_dataset writes)",
+            source=str(base),
+        )
     models = read_bop_models(base / "models")
     split_dir = base / split
     if not split_dir.is_dir():

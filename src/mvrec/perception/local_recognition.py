@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mvrec._checks import check_positive
+from mvrec._typing import FloatArray
 from mvrec.errors import ConfigError, Failed, InputError
 from mvrec.geometry import even_stride, rotation_error
 from mvrec.perception.correspondences import Correspondences
@@ -51,6 +52,7 @@ __all__ = [
     "LocalRecognitionConfig",
     "RecognitionResult",
     "hypotheses_from_correspondences",
+    "placed_centroid",
     "recognize",
     "suppress_interpenetrating",
 ]
@@ -265,6 +267,12 @@ def hypotheses_from_correspondences(
     return out
 
 
+def placed_centroid(hypothesis: Hypothesis, model: ModelCloud) -> FloatArray:
+    """The centroid of ``model`` under the hypothesis' pose, in the camera frame (metres)."""
+    T = hypothesis.T_cam_obj
+    return np.asarray(T[:3, :3] @ model.centroid + T[:3, 3])
+
+
 def suppress_interpenetrating(
     hypotheses: Sequence[Hypothesis], model_clouds: Mapping[str, ModelCloud], fraction: float
 ) -> list[Hypothesis]:
@@ -291,12 +299,12 @@ def suppress_interpenetrating(
         The survivors, highest score first.
     """
     check_positive(fraction, "fraction")
-    kept: list[tuple[Hypothesis, np.ndarray]] = []
+    kept: list[tuple[Hypothesis, FloatArray]] = []
     for h in sorted(hypotheses, key=lambda h: -h.score):
         model = model_clouds.get(h.model)
         if model is None:
             raise InputError(f"no model cloud for hypothesis model {h.model!r}; have {sorted(model_clouds)}")
-        centre = h.T_cam_obj[:3, :3] @ model.centroid + h.T_cam_obj[:3, 3]
+        centre = placed_centroid(h, model)
         limit = fraction * model.radius
         if not any(k.model == h.model and np.linalg.norm(c - centre) < limit for k, c in kept):
             kept.append((h, centre))

@@ -103,6 +103,7 @@ from mvrec.perception.local_features import FrontEndConfig, analyse_frame
 from mvrec.perception.local_recognition import (
     LocalRecognitionConfig,
     hypotheses_from_correspondences,
+    placed_centroid,
     suppress_interpenetrating,
 )
 from mvrec.perception.matching import FeatureIndex, build_index, match_database
@@ -1060,11 +1061,6 @@ class HypothesisProjectionRecognizer(_Base):
         return self._estimate(frame, accepted, [*notes, *view.notes, *vnotes])
 
 
-def _placed_centroid(h: Hypothesis, db: FeatIntDatabase) -> FloatArray:
-    """The centroid of ``h``'s model under its pose, camera frame (metres)."""
-    return np.asarray(h.T_cam_obj[:3, :3] @ db.clouds[h.model].centroid + h.T_cam_obj[:3, 3])
-
-
 def _same_place(
     hyps: SequenceABC[Hypothesis], db: FeatIntDatabase, distance: float, ratio: float = 2.0
 ) -> list[Hypothesis]:
@@ -1078,7 +1074,7 @@ def _same_place(
     that to the same place at any orientation.  The survivors keep their input order.
     """
     support = [h.n_inliers for h in hyps]
-    centres = [_placed_centroid(h, db) for h in hyps]
+    centres = [placed_centroid(h, db.clouds[h.model]) for h in hyps]
     kept: list[int] = []
     for i in sorted(range(len(hyps)), key=lambda i: -support[i]):
         if not any(
@@ -1097,7 +1093,7 @@ def _dedup(
     """Hypotheses of one model at the same pose (2 cm, 10°, V4R) kept once, the newest first."""
     out: list[tuple[Hypothesis, FloatArray]] = []
     for h in hyps:
-        ch = _placed_centroid(h, db)
+        ch = placed_centroid(h, db.clouds[h.model])
         if not any(
             k.model == h.model
             and np.linalg.norm(ck - ch) < distance

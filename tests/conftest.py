@@ -37,31 +37,43 @@ def rng():
     return np.random.default_rng(12345)
 
 
-#: The organised mOSD scenes (test43 and test58 are unorganised), 31 objects in all.
-OSD_ORGANISED = (0, 16, 24, 31, 50, 55)
+#: The mOSD subset's scenes, 54 objects; test43 and test58 are unorganised (HEIGHT 1).
+OSD_SCENES = (0, 16, 24, 31, 43, 50, 55, 58)
 
 
 @pytest.fixture(scope="session")
-def osd_table_tops(data_dir):
-    """The organised real mOSD table tops: (name, points (H, W, 3), labels (H, W), up (3,)).
+def osd_config():
+    """Table-top segmentation of the mOSD scenes: 5 mm voxels, the table tilted ~35–45° towards a
+    camera looking down."""
+    from mvrec.perception.segmentation import SegmentationConfig
 
-    Labels: 0 no point, 1 the table, ≥ 2 one object each (PROVENANCE.md: 1–9 the table, then one
-    object per decade).  ``up`` is the table's normal in the camera frame (what a robot would know
-    as gravity; the camera looks down at the table).
+    return SegmentationConfig(voxel_size=0.005, plane_distance=0.01, min_points=200, max_points=200_000)
+
+
+@pytest.fixture(scope="session")
+def osd_table_tops(data_dir, osd_config):
+    """The real mOSD table tops, read once: (name, points, labels, plane) per scene.
+
+    ``points`` is (H, W, 3) for an organised scene and (n, 3) otherwise, NaN where there is no
+    point; ``labels`` has the same shape without the last axis: 0 no point, 1 the table, ≥ 2 one
+    object each (PROVENANCE.md: 1–9 the table, then one object per decade).  ``plane`` is the
+    table's :class:`~mvrec.perception.segmentation.SupportPlane` in the camera frame; its normal
+    is what a robot would know as up.
     """
     import numpy as np
 
     from mvrec.data import read_pcd
-    from mvrec.perception.segmentation import SegmentationConfig, estimate_support_plane
+    from mvrec.perception.segmentation import SupportPlane, estimate_support_plane
 
-    table = SegmentationConfig(voxel_size=0.005, plane_distance=0.01, min_points=200, max_points=200_000)
     out = []
-    for n in OSD_ORGANISED:
+    for n in OSD_SCENES:
         pc = read_pcd(data_dir / "osd_mosd_subset" / "test" / f"test{n}.pcd")
-        raw = pc.fields["label"].astype(np.int64).reshape(pc.points.shape[:2])
+        raw = pc.fields["label"].astype(np.int64).reshape(pc.points.shape[:-1])
         labels = np.where(raw < 10, np.minimum(raw, 1), raw // 10)
+        # the camera looks down at the table: "up" is roughly −y−z in the camera frame
         plane = estimate_support_plane(
-            pc.points.reshape(-1, 3), up_hint=(0.0, -1.0, -1.0), config=table, rng=0
+            pc.points.reshape(-1, 3), up_hint=(0.0, -1.0, -1.0), config=osd_config, rng=0
         )
-        out.append((f"test{n}", pc.points, labels, np.asarray(plane.normal)))
+        assert isinstance(plane, SupportPlane), (n, plane)
+        out.append((f"test{n}", pc.points, labels, plane))
     return out

@@ -128,7 +128,10 @@ def test_absent_part_evidence_on_real_kinect_depth(osd_table_tops) -> None:
 
     rng = np.random.default_rng(0)
     lifted, sunk = [], []
-    for name, points, labels, up in osd_table_tops:
+    for name, points, labels, plane in osd_table_tops:
+        if points.ndim != 3:  # test43 and test58 are unorganised: no depth map
+            continue
+        up = np.asarray(plane.normal)
         frame = frame_from_organised_cloud(points)
         assert frame, frame
         for obj in np.unique(labels[labels >= 2]):

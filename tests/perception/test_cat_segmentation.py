@@ -159,10 +159,12 @@ def osd_scenes(osd_table_tops):
     from mvrec.perception.local_features import frame_from_organised_cloud
 
     out = []
-    for name, points, labels, up in osd_table_tops:
+    for name, points, labels, plane in osd_table_tops:
+        if points.ndim != 3:  # test43 and test58 are unorganised: no depth image
+            continue
         frame = frame_from_organised_cloud(points[::2, ::2])
         assert frame, frame
-        out.append((name, frame.depth, frame.intrinsics, -up, labels[::2, ::2]))
+        out.append((name, frame.depth, frame.intrinsics, -np.asarray(plane.normal), labels[::2, ::2]))
     return out
 
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mvrec.data import read_pcd
 from mvrec.errors import Failed, InputError
 from mvrec.geometry import transform_points
 from mvrec.perception.segmentation import (
@@ -15,10 +14,7 @@ from mvrec.perception.segmentation import (
     segment_clusters,
 )
 
-OSD_SCENES = (0, 16, 24, 31, 43, 50, 55, 58)
-#: mOSD table tops: 5 mm voxels, the table tilted ~35–45° towards a camera looking down.
-OSD_CONFIG = SegmentationConfig(voxel_size=0.005, plane_distance=0.01, min_points=200, max_points=200_000)
-#: Measured with OSD_CONFIG (2026-12-12): mean per-object IoU 0.635 over the 54 objects, 0.655 as
+#: Measured with the ``osd_config`` fixture (tests/conftest.py; 2026-12-12): mean per-object IoU 0.635 over the 54 objects, 0.655 as
 #: the mean of the scene means (test0 0.977, test16 0.330, test24 0.849, test31 0.654, test43 0.517,
 #: test50 0.562, test55 0.744, test58 0.608).  Asserted with a margin of about 0.05.
 OSD_MIN_MEAN_IOU = 0.58
@@ -100,20 +96,15 @@ def test_bad_input():
         SegmentationConfig(connectivity=8)
 
 
-def _osd_ious(path):
-    pc = read_pcd(path)
-    p = pc.points.reshape(-1, 3)
-    lab = pc.fields["label"].reshape(-1).astype(np.int64)
-    gt = np.where(lab < 10, 0, lab // 10)  # PROVENANCE.md: 1–9 table, objects label // 10
-    # The camera looks down at the table: "up" is roughly −y−z in the camera frame.
-    plane = estimate_support_plane(p, up_hint=(0.0, -1.0, -1.0), config=OSD_CONFIG, rng=0)
-    assert isinstance(plane, SupportPlane)
-    clusters = segment_clusters(p, plane, config=OSD_CONFIG, rng=0)
+def _osd_ious(points, labels, plane, config):
+    p = points.reshape(-1, 3)
+    gt = labels.reshape(-1)  # 0 no point, 1 the table, ≥ 2 one object each
+    clusters = segment_clusters(p, plane, config=config, rng=0)
     pred = np.full(len(p), -1)
     for i, c in enumerate(clusters):
         pred[c.source_indices] = i
     ious = []
-    for g in np.unique(gt[gt > 0]):
+    for g in np.unique(gt[gt >= 2]):
         G = gt == g
         best = 0.0
         for i in np.unique(pred[G]):
@@ -125,11 +116,13 @@ def _osd_ious(path):
 
 
 @pytest.mark.data
-def test_osd_mean_object_iou(data_dir):
-    per_scene = {n: _osd_ious(data_dir / "osd_mosd_subset" / "test" / f"test{n}.pcd") for n in OSD_SCENES}
+def test_osd_mean_object_iou(osd_table_tops, osd_config):
+    per_scene = {
+        name: _osd_ious(points, labels, plane, osd_config) for name, points, labels, plane in osd_table_tops
+    }
     all_ious = [v for ious in per_scene.values() for v in ious]
     # Separate boxes (test0) are found almost exactly; stacked boxes (test16) merge: Euclidean.
-    assert np.mean(per_scene[0]) > 0.95
+    assert np.mean(per_scene["test0"]) > 0.95
     assert len(all_ious) == 2 + 3 + 2 + 3 + 7 + 7 + 14 + 16
     assert np.mean(all_ious) >= OSD_MIN_MEAN_IOU, per_scene
     assert np.mean([np.mean(v) for v in per_scene.values()]) >= OSD_MIN_MEAN_SCENE_IOU, per_scene

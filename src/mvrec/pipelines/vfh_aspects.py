@@ -251,8 +251,10 @@ def learn_aspects(
             h_i = _largest_cluster_vfh(np.asarray(depth), K, T, seg, gen, int(pixel_stride))
             if h_i is None:
                 raise InputError(
-                    f"view {i} of model {model.name!r} shows no cluster above the floor from "
-                    f"{distance} m; is the object out of the camera's view?"
+                    f"view {i} of model {model.name!r} (azimuth {math.degrees(angles[i]):.0f}°) shows no "
+                    f"cluster of {seg.min_points} voxels of {100 * seg.voxel_size:g} cm above the floor from "
+                    f"{distance} m, the camera {h:.2f} m high, tilted {math.degrees(tilt):.1f}° down: the "
+                    "object is too small from there for the segmentation, or out of the camera's view"
                 )
             out[i] = h_i
         return {"descriptors": out, "angles": angles}

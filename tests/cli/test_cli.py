@@ -411,6 +411,75 @@ def test_run_reports_world_poses_of_the_simulated_objects(tmp_path, capsys):
         assert f"{name}: " in printed and f"recall {run['score']['recall']:.3f}" in printed
 
 
+def test_run_odometry_hmm_on_a_simulated_floor_run(tmp_path, capsys):
+    # `mvrec run --pipeline odometry_hmm --compare` on the BOP folder of `mvrec simulate
+    # --scenario floor_multi`: the aspect database is learnt from the camera mount measured on
+    # the first frame's floor (the simulated robot's: 0.6 m, 0.21 rad), every estimate stands
+    # at a true object (within the 0.5 m the scoring pairs at), and the printed scores are the
+    # JSON's.
+    import math
+
+    from mvrec.data import read_bop_dataset
+    from mvrec.sim.odometry_runs import CAMERA_HEIGHT, CAMERA_TILT
+
+    sim = tmp_path / "sim"
+    assert (
+        main(["simulate", "--scenario", "floor_multi", "--frames", "6", "--seed", "1", "--out", str(sim)])
+        == 0
+    )
+    out = tmp_path / "run.json"
+    assert (
+        main(["run", "--sequence", str(sim), "--pipeline", "odometry_hmm", "--compare", "--json", str(out)])
+        == 0
+    )
+    printed = capsys.readouterr().out
+    result = json.loads(out.read_text())
+    assert list(result["runs"]) == ["odometry_hmm", "single_view_vfh"] and "database" not in result
+    mount = result["aspect_database"]
+    assert abs(mount["camera_height"] - CAMERA_HEIGHT) < 0.01
+    assert abs(mount["camera_tilt_deg"] - math.degrees(CAMERA_TILT)) < 1.0
+    assert mount["views"] == 8 * len(mount["models"])
+    sequence, _ = read_bop_dataset(sim)
+    for frame, step in zip(sequence.frames, result["runs"]["odometry_hmm"]["steps"], strict=True):
+        truth = [(frame.T_world_cam @ g.T_cam_obj)[:3, 3] for g in sequence.ground_truth_of(frame).objects]
+        assert step["objects"], step
+        for o in step["objects"]:  # the odometry frame drifts by centimetres over six frames
+            p = np.array(o["pose"])[:3, 3]
+            assert min(np.linalg.norm(p[:2] - q[:2]) for q in truth) <= 0.5, o
+            assert -180.0 <= o["aspect_deg"] <= 180.0
+    assert printed.count("t=") == 6 and "aspect " in printed
+    for name, run in result["runs"].items():
+        s = run["score"]
+        assert s["tp"] == sum(step["tp"] for step in run["steps"]) > 0
+        assert f"{name}: " in printed and f"recall {s['recall']:.3f}" in printed
+        assert f"aspect within 22.5° {s['orientation_recall']:.3f}" in printed
+
+
+def test_run_odometry_hmm_refuses_clouds_and_a_first_frame_without_floor(tmp_path):
+    # The VFH views are rendered from meshes; the camera mount is measured on the first
+    # frame's floor.  Both are said before anything is trained.
+    from mvrec.data import CameraIntrinsics, Frame, ObjectModel, Sequence
+    from mvrec.errors import InputError
+    from mvrec.eval.run_sequence import run_sequence
+    from mvrec.geometry import PointCloud
+    from mvrec.pipelines.feature_database import CloudModel
+    from mvrec.sim.objects import make_object
+
+    K = CameraIntrinsics(fx=50.0, fy=50.0, cx=31.5, cy=23.5, width=64, height=48)
+    wall = Frame(
+        t=0.0, observer="r", intrinsics=K, depth=np.full((48, 64), 1.5, np.float32), T_world_cam=np.eye(4)
+    )
+    seq = Sequence(frames=(wall,))
+    box = make_object("box", name="box", rng=0, size=0.3)
+    cloud = CloudModel(name="scan", cloud=PointCloud(points=np.asarray(box.mesh.vertices)))
+    with pytest.raises(InputError, match="models without a mesh: scan"):
+        run_sequence(seq, [box, cloud], pipelines=("odometry_hmm",))
+    with pytest.raises(InputError, match=r"first frame \(t=0 s\) shows no floor"):
+        run_sequence(seq, [box], pipelines=("odometry_hmm", "single_view_vfh"))
+    with pytest.raises(InputError, match="pipelines must be distinct names among"):
+        run_sequence(seq, [ObjectModel(name="x")], pipelines=("odometry",))
+
+
 @pytest.mark.data
 def test_run_reads_an_open3d_recording(tmp_path, data_dir, capsys):
     # Open3D's living-room sample (no known object in it) through the Redwood reader, the

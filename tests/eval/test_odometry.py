@@ -10,7 +10,8 @@ import pytest
 
 from mvrec.cli import main
 from mvrec.data import ContinuousSymmetry, ObjectModel
-from mvrec.eval.odometry import aspect_error, true_aspect
+from mvrec.data.frame import FrameGroundTruth, ObjectGroundTruth
+from mvrec.eval.odometry import aspect_error, score_aspect_frame, true_aspect
 from mvrec.geometry import yaw_transform
 
 
@@ -24,6 +25,45 @@ def test_true_aspect_and_symmetric_error():
     assert aspect_error(math.pi + 0.1, 0.0, box) == pytest.approx(0.1)
     can = ObjectModel(name="c", symmetries_continuous=(ContinuousSymmetry(axis=(0.0, 0.0, 1.0)),))
     assert aspect_error(2.0, 0.0, can) == 0.0
+
+
+def test_score_aspect_frame_pairs_by_position_then_checks_model_and_aspect():
+    # Camera frame; objects 2 m in front, 1 m apart, their x axes pointing back at the camera
+    # plane, y along the camera's x; so the object at x = −1 m sees the camera at azimuth
+    # atan2(1, 2) = 26.57°.  Models without a mesh: the centroid is the object's origin.
+    def at(x: float) -> np.ndarray:
+        T = np.eye(4)
+        T[:3, :3] = [[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 0.0, 0.0]]  # object x → camera −z
+        T[:3, 3] = (x, 0.0, 2.0)
+        return T
+
+    gt = FrameGroundTruth(
+        objects=(
+            ObjectGroundTruth(instance_id=1, model="a", T_cam_obj=at(-1.0)),
+            ObjectGroundTruth(instance_id=2, model="b", T_cam_obj=at(0.0)),
+            ObjectGroundTruth(instance_id=3, model="a", T_cam_obj=at(1.0), visible_fraction=0.02),
+            ObjectGroundTruth(instance_id=4, model="d", T_cam_obj=at(3.0), in_database=False),
+        )
+    )
+    models = {n: ObjectModel(name=n) for n in "abd"}
+    assert true_aspect(at(0.0), np.eye(4)) == pytest.approx(0.0, abs=1e-12)
+    dets = [
+        ("a", at(-0.8), math.radians(30.0)),  # 0.2 m off: TP, aspect 30° − 26.57° off
+        ("a", at(0.1), 0.0),  # at b: wrong model, so FP, and b is missed
+        ("a", at(1.0), 0.0),  # at the 2 %-visible a: neither
+        ("d", at(3.0), 0.0),  # at the distractor (not in the database): FP
+        ("a", at(-1.3), None),  # a second estimate of a, 0.3 m off: the nearer one pairs; FP
+    ]
+    s = score_aspect_frame(dets, gt, models)
+    assert (s.tp, s.fp, s.fn) == (1, 3, 1)
+    assert s.found == {1} and s.counted == {1, 2}
+    assert s.rot_err_deg == pytest.approx((30.0 - math.degrees(math.atan2(1.0, 2.0)),))
+    assert s.trans_err_mm == pytest.approx((200.0,))
+    # Beyond 0.5 m nothing pairs; no detections: every counted object is missed.
+    s = score_aspect_frame([("a", at(-1.6), 0.0)], gt, models)
+    assert (s.tp, s.fp, s.fn) == (0, 1, 2)
+    assert score_aspect_frame([], gt, models).fn == 2
+    assert score_aspect_frame([], FrameGroundTruth(), models).fn == 0
 
 
 @pytest.mark.slow

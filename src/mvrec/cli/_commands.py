@@ -159,10 +159,11 @@ def register(sub: Any) -> None:
     p = sub.add_parser(
         "run",
         help="run a multi-view pipeline on a recorded RGB-D sequence (BOP, Open3D or TUM layout)",
-        description="Run a feature-correspondence pipeline of issue 6 over a recorded sequence and "
-        "print, after each step, the objects found with their world poses. Multi-view pipelines need a "
-        "camera pose per frame (BOP: scene_mvrec.json or scene_camera.json; Open3D: odometry.log or "
-        "trajectory.log; TUM: --odometry or groundtruth.txt).",
+        description="Run a multi-view pipeline over a recorded sequence and print, after each step, the "
+        "objects found with their world poses: issue 6's feature-correspondence pipelines (6-DoF poses of "
+        "table-top objects) or issue 4's odometry HMM (objects on a floor, their aspect). Every pipeline "
+        "but single_view needs a camera pose per frame (BOP: scene_mvrec.json or scene_camera.json; "
+        "Open3D: odometry.log or trajectory.log; TUM: --odometry or groundtruth.txt).",
     )
     p.add_argument("--sequence", required=True, help="the sequence folder")
     p.add_argument(
@@ -172,10 +173,12 @@ def register(sub: Any) -> None:
     )
     p.add_argument(
         "--pipeline",
-        choices=("featint", "single_view", "hypothesis_projection"),
+        choices=("featint", "single_view", "hypothesis_projection", "odometry_hmm", "single_view_vfh"),
         default="featint",
         help="featint: correspondences accumulated over views (the paper's, default); single_view: each "
-        "frame alone; hypothesis_projection: earlier hypotheses projected",
+        "frame alone; hypothesis_projection: earlier hypotheses projected; odometry_hmm: VFH aspects of "
+        "objects on the floor, an HMM over the robot's odometry (meshes standing on z = 0, z up; the "
+        "first frame must show the floor); single_view_vfh: its single-view baseline",
     )
     p.add_argument(
         "--layout", choices=("auto", "bop", "redwood", "tum"), default="auto", help="default: from the files"
@@ -190,8 +193,8 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--compare",
         action="store_true",
-        help="also run the single_view baseline on the same database and print both (scored, if the "
-        "sequence has ground truth)",
+        help="also run the pipeline's single-view baseline (single_view, or single_view_vfh for "
+        "odometry_hmm) on the same database and print both (scored, if the sequence has ground truth)",
     )
     p.add_argument("--units", choices=("m", "mm"), default="m", help="units of the model files (default m)")
     p.add_argument("--cache", metavar="DIR", help="keep the models' features here for the next run")
@@ -385,7 +388,7 @@ def _bench_ignorance(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from mvrec.eval.run_sequence import detect_layout, read_sequence, run_sequence
+    from mvrec.eval.run_sequence import BASELINES, detect_layout, read_sequence, run_sequence
     from mvrec.pipelines.feature_database import models_from_folder
 
     _input_path("--sequence", args.sequence, "folder", must_exist=False)  # detect_layout names it
@@ -411,7 +414,9 @@ def _run(args: argparse.Namespace) -> int:
     sequence, shipped = read_sequence(
         args.sequence, layout=layout, camera=args.camera, odometry=args.odometry
     )
-    names = [args.pipeline] + (["single_view"] if args.compare and args.pipeline != "single_view" else [])
+    names = [args.pipeline] + (
+        [BASELINES[args.pipeline]] if args.compare and args.pipeline in BASELINES else []
+    )
     no_pose = [f for f in sequence.frames if f.T_odom_cam is None and f.T_world_cam is None]
     if no_pose and args.pipeline != "single_view":  # fail before the database is trained
         how = {
@@ -430,16 +435,26 @@ def _run(args: argparse.Namespace) -> int:
     else:
         raise InputError("--models is needed: this sequence ships no models (only a BOP dataset does)")
     result = run_sequence(sequence, models, pipelines=names, cache_dir=args.cache, progress=_progress("run"))
-    print(f"{len(sequence)} frames, database: {', '.join(result['database']['models'])}")
-    if result["database"]["no_keypoints"]:
+    if "database" in result:
+        print(f"{len(sequence)} frames, database: {', '.join(result['database']['models'])}")
+        if result["database"]["no_keypoints"]:
+            print(
+                "note: models without keypoints (not recognised): "
+                + ", ".join(result["database"]["no_keypoints"])
+            )
+    if "aspect_database" in result:
+        a = result["aspect_database"]
         print(
-            f"note: models without keypoints (not recognised): {', '.join(result['database']['no_keypoints'])}"
+            f"{len(sequence)} frames, aspect database: {', '.join(a['models'])} ({a['views']} views, "
+            f"rendered from {a['camera_height']:.2f} m, tilted {a['camera_tilt_deg']:.1f}° down: the "
+            "first frame's floor)"
         )
     main = result["runs"][args.pipeline]
     for step in main["steps"]:
         where = "; ".join(
             f"{o['model']} #{o['track_id']} {o['confidence']:.2f} at "
             + " ".join(f"{row[3]:.3f}" for row in o["pose"][:3])
+            + ("" if o.get("aspect_deg") is None else f", aspect {o['aspect_deg']:.0f}°")
             for o in step["objects"]
         )
         print(f"t={step['t']:.3f} s: {where or 'no known object'}")
@@ -452,7 +467,13 @@ def _run(args: argparse.Namespace) -> int:
         if s is not None:  # ground truth: the featint bench's scores, averaged over steps
             line += "; " + ", ".join(
                 f"{label} {'n/a' if s[key] is None else f'{s[key]:.3f}'}"
-                for label, key in (("precision", "precision"), ("recall", "recall"), ("f-score", "f_score"))
+                for label, key in (
+                    ("precision", "precision"),
+                    ("recall", "recall"),
+                    ("f-score", "f_score"),
+                    ("aspect within 22.5°", "orientation_recall"),
+                )
+                if key in s
             )
         print(line)
     if args.json is not None:

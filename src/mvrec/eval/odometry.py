@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Callable
+from collections.abc import Sequence as SequenceABC
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,8 +37,11 @@ from typing import Any
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from mvrec._typing import Transform
 from mvrec.data import ModelDatabase, ObjectModel, Sequence
+from mvrec.data.frame import FrameGroundTruth
 from mvrec.errors import InputError
+from mvrec.eval.featint import MIN_VISIBLE_FRACTION, FrameScore, model_centroid
 from mvrec.geometry import CameraIntrinsics
 from mvrec.pipelines.odometry_hmm import OdometryHmmConfig, OdometryHmmRecognizer, SingleViewVfhRecognizer
 from mvrec.pipelines.vfh_aspects import AspectDatabase, learn_aspects
@@ -50,11 +54,13 @@ from mvrec.sim.odometry_runs import (
 )
 
 __all__ = [
+    "MATCH_DISTANCE",
     "ORIENTATION_TOLERANCE",
     "OdometryRun",
     "aspect_error",
     "bench_odometry",
     "run_odometry_demo",
+    "score_aspect_frame",
     "true_aspect",
 ]
 
@@ -62,6 +68,9 @@ Progress = Callable[[int, int], None]
 
 #: Half the spacing of the 8-view database (radians, 22.5°).
 ORIENTATION_TOLERANCE = math.pi / 8
+#: Largest distance between an estimate and the true object it stands for (metres): the bench's
+#: rule, the estimate being a cluster's centroid, not a registered pose.
+MATCH_DISTANCE = 0.5
 #: Frames of a full-circle run: 31 frames 12° apart span 360°.
 FULL_CIRCLE_FRAMES = 31
 
@@ -89,6 +98,80 @@ def aspect_error(estimated: float, true: float, model: ObjectModel | None = None
     if cont:
         return 0.0
     return min(abs(math.remainder(estimated - (true + y), 2 * math.pi)) for y in yaws)
+
+
+def score_aspect_frame(
+    detections: SequenceABC[tuple[str, Transform, float | None]],
+    gt: FrameGroundTruth,
+    models: dict[str, ObjectModel],
+) -> FrameScore:
+    """Score one step of a VFH pipeline against the ground truth of its frame.
+
+    Parameters
+    ----------
+    detections : sequence of (model, T_cam_obj, aspect angle)
+        The estimates, in the frame's camera (aspect in radians, the database's convention;
+        None when unknown).
+    gt : FrameGroundTruth
+    models : dict of model name to ObjectModel
+        For the true objects' centroids and their vertical symmetries.
+
+    Returns
+    -------
+    FrameScore
+        Estimates and true database objects are paired one to one (Hungarian) by the distance
+        between the estimate's position and the object's model centroid, at most
+        :data:`MATCH_DISTANCE`, whatever their models.  TP: paired with an object of its model
+        that is at least :data:`~mvrec.eval.featint.MIN_VISIBLE_FRACTION` visible (one that is
+        less visible: neither TP nor FP); every other estimate is an FP; FN: the counted objects
+        without a TP.  ``rot_err_deg`` holds the TPs' aspect errors (:func:`aspect_error`, modulo
+        the model's vertical symmetries, degrees; NaN without an aspect), ``trans_err_mm`` their
+        distances.
+    """
+    objs = [g for g in gt.objects if g.in_database]
+    counted = {g.instance_id for g in objs if g.visible_fraction >= MIN_VISIBLE_FRACTION}
+    tp = fp = 0
+    rot: list[float] = []
+    trans: list[float] = []
+    found: set[int] = set()
+    if detections and objs:
+        P = np.array([np.asarray(T)[:3, 3] for _, T, _ in detections])
+        Q = np.array(
+            [
+                np.asarray(g.T_cam_obj)[:3, :3] @ model_centroid(models.get(g.model))
+                + np.asarray(g.T_cam_obj)[:3, 3]
+                for g in objs
+            ]
+        )
+        D = np.linalg.norm(P[:, None] - Q[None], axis=2)
+        rows, cols = linear_sum_assignment(np.where(D <= MATCH_DISTANCE, D, 1e6))
+        pairs = {int(i): int(j) for i, j in zip(rows, cols, strict=True) if D[i, j] <= MATCH_DISTANCE}
+    else:
+        pairs = {}
+    for i, (name, _, aspect) in enumerate(detections):
+        j = pairs.get(i)
+        if j is None or objs[j].model != name:
+            fp += 1
+            continue
+        g = objs[j]
+        if g.instance_id not in counted:
+            continue
+        tp += 1
+        found.add(g.instance_id)
+        true = true_aspect(np.asarray(g.T_cam_obj), np.eye(4))
+        rot.append(
+            float("nan") if aspect is None else math.degrees(aspect_error(aspect, true, models.get(name)))
+        )
+        trans.append(1e3 * float(D[i, j]))
+    return FrameScore(
+        tp=tp,
+        fp=fp,
+        fn=len(counted - found),
+        rot_err_deg=tuple(rot),
+        trans_err_mm=tuple(trans),
+        found=frozenset(found),
+        counted=frozenset(counted),
+    )
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -1,19 +1,27 @@
-"""A feature-correspondence pipeline on a user's recorded sequence: the logic of ``mvrec run``.
+"""Multi-view pipelines on a user's recorded sequence: the logic of ``mvrec run``.
 
 Reads a sequence in one of three layouts (:func:`read_sequence`): a BOP dataset (as ``mvrec
 simulate`` and the BOP toolkit write it), Open3D's Redwood layout
 (:func:`mvrec.data.read_redwood_sequence`) or the TUM RGB-D benchmark's
 (:func:`mvrec.data.read_tum_sequence`).  Then it trains the model database once (cached by
-content hash with ``cache_dir``) and runs pipelines of issue 6 — ``featint`` (the paper's
-accumulated correspondences), ``single_view``, ``hypothesis_projection`` — step by step
-(:func:`run_sequence`), reporting after each step the objects with their world poses.  A
-sequence with ground truth (a BOP dataset) is scored as ``mvrec bench featint`` scores the
-simulator's, so running ``("featint", "single_view")`` shows whether the views help on the
-user's own data.
+content hash with ``cache_dir``) and runs pipelines step by step (:func:`run_sequence`),
+reporting after each step the objects with their world poses:
+
+* issue 6's — ``featint`` (the paper's accumulated correspondences), ``single_view``,
+  ``hypothesis_projection`` — for 6-DoF poses of textured objects;
+* issue 4's — ``odometry_hmm`` (VFH aspects, an HMM over the robot's odometry) and its
+  baseline ``single_view_vfh`` — for objects standing on a floor.  Their aspect database is
+  rendered at the camera height and tilt measured on the first frame's floor
+  (:func:`aspect_database`), so the views are learnt as the user's robot sees the objects.
+
+A sequence with ground truth (a BOP dataset) is scored as the benchmarks score the
+simulator's, so running a pipeline beside its baseline (:data:`BASELINES`) shows whether the
+views help on the user's own data.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from collections.abc import Callable
@@ -23,13 +31,34 @@ from typing import Any
 
 import numpy as np
 
-from mvrec.data import CameraIntrinsics, Sequence
+from mvrec.data import CameraIntrinsics, Frame, Sequence
 from mvrec.errors import InputError
 
-__all__ = ["LAYOUTS", "detect_layout", "read_sequence", "run_sequence"]
+__all__ = [
+    "BASELINES",
+    "LAYOUTS",
+    "PIPELINES",
+    "aspect_database",
+    "detect_layout",
+    "read_sequence",
+    "run_sequence",
+]
 
 LAYOUTS = ("bop", "redwood", "tum")
 """Sequence layouts :func:`read_sequence` reads."""
+
+FEATINT_PIPELINES = ("featint", "single_view", "hypothesis_projection")
+"""Issue 6's pipelines (:mod:`mvrec.pipelines.featint`): keypoint correspondences, 6-DoF poses."""
+VFH_PIPELINES = ("odometry_hmm", "single_view_vfh")
+"""Issue 4's (:mod:`mvrec.pipelines.odometry_hmm`): object clusters on a floor, VFH aspects."""
+PIPELINES = FEATINT_PIPELINES + VFH_PIPELINES
+"""Every pipeline :func:`run_sequence` runs."""
+BASELINES = {
+    "featint": "single_view",
+    "hypothesis_projection": "single_view",
+    "odometry_hmm": "single_view_vfh",
+}
+"""The single-view baseline of each multi-view pipeline (its paper's)."""
 
 
 def detect_layout(folder: str | os.PathLike[str]) -> str:
@@ -114,6 +143,71 @@ def read_sequence(
     return read_tum_sequence(folder, camera=camera, odometry=odometry), ()
 
 
+def aspect_database(
+    models: SequenceABC[Any],
+    first: Frame,
+    *,
+    config: Any = None,
+    cache_dir: str | os.PathLike[str] | None = None,
+    seed: int = 0,
+) -> tuple[Any, Any]:
+    """The VFH aspect database of the odometry HMM pipelines, learnt for the camera of ``first``.
+
+    The database views are rendered as the robot will see the objects
+    (:func:`mvrec.pipelines.vfh_aspects.learn_aspects`): from the height and tilt of the
+    camera above the floor, which are measured on ``first`` (the floor plane, found by
+    :func:`mvrec.perception.segmentation.estimate_support_plane`; the mount is fixed, §II-B), with its
+    intrinsics.  The models must stand on their ``z = 0`` plane with ``z`` up, as the simulator's.
+
+    Returns
+    -------
+    (AspectDatabase, SupportPlane)
+        The database and the floor in ``first``'s camera, which the recognisers then reuse.
+
+    Raises
+    ------
+    InputError
+        If a model has no mesh (the views are rendered from it), or ``first`` shows no floor.
+    """
+    from mvrec.data import ModelDatabase
+    from mvrec.errors import Failed
+    from mvrec.perception.segmentation import estimate_support_plane, points_from_depth_pixels
+    from mvrec.pipelines.odometry_hmm import OdometryHmmConfig
+    from mvrec.pipelines.vfh_aspects import learn_aspects
+
+    cfg = OdometryHmmConfig() if config is None else config
+    no_mesh = [getattr(m, "name", "?") for m in models if getattr(m, "mesh", None) is None]
+    if no_mesh:
+        raise InputError(
+            f"models without a mesh: {', '.join(no_mesh)}; the odometry HMM pipelines render their views "
+            "from meshes (PLY or OBJ with faces); give meshes, or use the featint pipelines, which take clouds",
+            source="models",
+        )
+    if first.depth is None:
+        raise InputError(f"the first frame (t={first.t:g} s) has no depth image", source="sequence")
+    pts = points_from_depth_pixels(np.asarray(first.depth), first.intrinsics, stride=cfg.pixel_stride)
+    plane = estimate_support_plane(pts, up_hint=cfg.up_hint, config=cfg.segmentation, rng=seed)
+    if isinstance(plane, Failed):
+        raise InputError(
+            f"the first frame (t={first.t:g} s) shows no floor ({plane.reason}); the odometry HMM "
+            "pipelines measure the camera's height and tilt on it, to learn the views as the robot sees "
+            "them: start the sequence with a frame that shows the floor",
+            source="sequence",
+        )
+    tilt = -math.asin(float(np.clip(plane.normal[2], -1.0, 1.0)))  # radians down from level
+    db = learn_aspects(
+        list(models),
+        camera_height=plane.camera_height,
+        camera_tilt=tilt,
+        intrinsics=first.intrinsics,
+        segmentation=cfg.segmentation,
+        pixel_stride=cfg.pixel_stride,
+        database=ModelDatabase(models=tuple(models), cache_dir=None if cache_dir is None else str(cache_dir)),
+        rng=seed,
+    )
+    return db, plane
+
+
 def run_sequence(
     sequence: Sequence,
     models: SequenceABC[Any],
@@ -123,44 +217,53 @@ def run_sequence(
     seed: int = 0,
     progress: Callable[[int, int], None] | None = None,
 ) -> dict[str, Any]:
-    """Run feature-correspondence pipelines over a sequence, step by step, and score them if it has ground truth.
+    """Run pipelines over a sequence, step by step, and score them if it has ground truth.
 
     Parameters
     ----------
     sequence : Sequence
-        Frames with depth (and, for ``featint`` and ``hypothesis_projection``, a camera pose).
+        Frames with depth (and, for every pipeline but ``single_view``, a camera pose: the
+        odometry's, else the true one).
     models : sequence of ObjectModel or CloudModel
-        The database, metres.
-    pipelines : sequence of {"featint", "single_view", "hypothesis_projection"}, default ("featint",)
-        Run one after the other on the same database (so ``("featint", "single_view")`` compares
-        the multi-view pipeline with its single-view baseline on the user's data).
+        The database, metres.  The VFH pipelines need meshes standing on ``z = 0``, ``z`` up
+        (:func:`aspect_database`).
+    pipelines : sequence of :data:`PIPELINES`, default ("featint",)
+        Run one after the other, each family's database trained once (so ``("featint",
+        "single_view")`` compares the multi-view pipeline with its single-view baseline on the
+        user's data, and ``("odometry_hmm", "single_view_vfh")`` the HMM with its baseline).
     cache_dir : path-like, optional
-        Descriptor cache of the database (trained once per model content and settings).
+        Descriptor cache of the databases (trained once per model content and settings).
     seed : int, default 0
         RANSAC's seed.
     progress : callable(done, total), optional
-        After the database and after each step of each pipeline.
+        After each database and after each step of each pipeline.
 
     Returns
     -------
     dict
-        ``{"database": {"models", "no_keypoints"}, "runs": {pipeline: {"steps": [{"t",
-        "objects": [{"model", "track_id", "pose", "confidence"}], "notes"}], "score", "seconds"}},
-        "seconds_database"}``.  Poses are 4 × 4 world (odometry-frame) transforms, row-major,
-        metres.  ``score`` is None without ground truth, else the featint bench's
-        (:func:`mvrec.eval.featint.summarise` of :func:`~mvrec.eval.featint.score_frame` per step:
-        a TP within 3 cm of a true object of its model, objects ≤ 95 % occluded count) plus the
-        per-step ``tp``, ``fp``, ``fn``.
+        ``{"database": {"models", "no_keypoints"}, "aspect_database": {"models", "views",
+        "camera_height", "camera_tilt_deg"}, "runs": {pipeline: {"steps": [{"t", "objects":
+        [{"model", "track_id", "pose", "confidence", "aspect_deg"}], "notes"}], "score",
+        "seconds"}}, "seconds_database"}`` (a database's key only when one of its pipelines ran;
+        ``aspect_deg`` only for the VFH pipelines).  Poses are 4 × 4 world (odometry-frame)
+        transforms, row-major, metres.  ``score`` is None without ground truth, else:
+        featint pipelines as the featint bench scores (:func:`mvrec.eval.featint.summarise` of
+        :func:`~mvrec.eval.featint.score_frame` per step: a TP within 3 cm of a true object of its
+        model, objects ≤ 95 % occluded count); VFH pipelines by
+        :func:`mvrec.eval.odometry.score_aspect_frame` (paired within 0.5 m, the right model),
+        with ``orientation_recall``, the mean per step of the objects found with their aspect
+        within ±22.5° (the odometry bench's tolerance); both with the per-step ``tp``, ``fp``, ``fn``.
     """
     from mvrec.eval.featint import camera_detections, model_centroid, score_frame, summarise
-    from mvrec.pipelines.featint import PIPELINE_NAMES, build_database, camera_pose_of, make_recognizer
+    from mvrec.eval.odometry import ORIENTATION_TOLERANCE, score_aspect_frame
+    from mvrec.pipelines.featint import build_database, camera_pose_of, make_recognizer
+    from mvrec.pipelines.odometry_hmm import OdometryHmmRecognizer, SingleViewVfhRecognizer
 
     names = list(pipelines)
-    bad = [n for n in names if n not in PIPELINE_NAMES]
+    bad = [n for n in names if n not in PIPELINES]
     if bad or not names or len(set(names)) != len(names):
         raise InputError(
-            f"pipelines must be distinct names among {list(PIPELINE_NAMES)}; got {names!r}",
-            source="pipelines",
+            f"pipelines must be distinct names among {list(PIPELINES)}; got {names!r}", source="pipelines"
         )
     if not models:
         raise InputError(
@@ -169,58 +272,93 @@ def run_sequence(
     if not len(sequence):
         raise InputError("the sequence has no frame", source="sequence")
     steps = list(sequence.steps())
-    total = 1 + len(names) * len(steps)
-    done = 1
+    families = [f for f in (FEATINT_PIPELINES, VFH_PIPELINES) if any(n in f for n in names)]
+    total = len(families) + len(names) * len(steps)
+    done = 0
     t0 = time.perf_counter()
-    db = build_database(list(models), cache_dir=None if cache_dir is None else str(cache_dir))
-    if progress is not None:
-        progress(done, total)
-    if not db.names:
-        raise InputError(
-            f"no model has keypoints ({', '.join(db.summary.no_keypoints)}); they cannot be recognised",
-            source="models",
-        )
-    centroids = {m.name: model_centroid(m) for m in models if m.name in db.names}
+    out: dict[str, Any] = {}
+    featint_db: Any = None
+    aspects: Any = None
+    plane: Any = None
+    if FEATINT_PIPELINES in families:
+        featint_db = build_database(list(models), cache_dir=None if cache_dir is None else str(cache_dir))
+        done += 1
+        if progress is not None:
+            progress(done, total)
+        if not featint_db.names:
+            raise InputError(
+                f"no model has keypoints ({', '.join(featint_db.summary.no_keypoints)}); they cannot be "
+                "recognised",
+                source="models",
+            )
+        out["database"] = {
+            "models": list(featint_db.names),
+            "no_keypoints": list(featint_db.summary.no_keypoints),
+        }
+    if VFH_PIPELINES in families:
+        aspects, plane = aspect_database(models, sequence.frames[0], cache_dir=cache_dir, seed=seed)
+        done += 1
+        if progress is not None:
+            progress(done, total)
+        out["aspect_database"] = {
+            "models": list(aspects.names),
+            "views": len(aspects),
+            "camera_height": plane.camera_height,
+            "camera_tilt_deg": math.degrees(-math.asin(float(np.clip(plane.normal[2], -1.0, 1.0)))),
+        }
+    by_name = {m.name: m for m in models}
+    centroids = {name: model_centroid(m) for name, m in by_name.items()}
     t_db = time.perf_counter() - t0
     runs: dict[str, Any] = {}
     for name in names:
-        rec = make_recognizer(name, db, rng=seed)
+        vfh = name in VFH_PIPELINES
+        rec: Any
+        if vfh:
+            cls = OdometryHmmRecognizer if name == "odometry_hmm" else SingleViewVfhRecognizer
+            rec = cls(aspects, plane=plane, rng=seed)
+        else:
+            rec = make_recognizer(name, featint_db, rng=seed)
         t1 = time.perf_counter()
         out_steps = []
         scores = []
+        oriented = []
         for t, frames in steps:
             est = rec.step(frames)
             objects = [o for o in est.objects if o.T_world_obj is not None]
-            out_steps.append(
-                {
-                    "t": float(t),
-                    "objects": [
-                        {
-                            "model": o.model,
-                            "track_id": int(o.track_id),
-                            "pose": np.asarray(o.T_world_obj, dtype=np.float64).tolist(),
-                            "confidence": float(o.confidence),
-                        }
-                        for o in objects
-                    ],
-                    "notes": list(est.notes),
+            listed = []
+            for o in objects:
+                row: dict[str, Any] = {
+                    "model": o.model,
+                    "track_id": int(o.track_id),
+                    "pose": np.asarray(o.T_world_obj, dtype=np.float64).tolist(),
+                    "confidence": float(o.confidence),
                 }
-            )
-            if sequence.ground_truth is not None:  # scored in the first observer's camera, as the bench
-                dets = camera_detections(est, camera_pose_of(frames[0]))
-                s = score_frame([(m, T) for m, T, _ in dets], sequence.ground_truth_of(frames[0]), centroids)
+                if vfh:
+                    row["aspect_deg"] = None if o.aspect_angle is None else math.degrees(o.aspect_angle)
+                listed.append(row)
+            out_steps.append({"t": float(t), "objects": listed, "notes": list(est.notes)})
+            if sequence.ground_truth is not None:  # scored in the first observer's camera, as the benches
+                gt = sequence.ground_truth_of(frames[0])
+                T = camera_pose_of(frames[0])
+                if vfh:
+                    aspect = {o.track_id: o.aspect_angle for o in objects}
+                    dets = [
+                        (m, T_cam, aspect[o.track_id])
+                        for (m, T_cam, _), o in zip(camera_detections(est, T), objects, strict=True)
+                    ]
+                    s = score_aspect_frame(dets, gt, by_name)
+                    good = sum(1 for e in s.rot_err_deg if e <= math.degrees(ORIENTATION_TOLERANCE) + 1e-9)
+                    if s.counted:
+                        oriented.append(good / len(s.counted))
+                else:
+                    s = score_frame([(m, T_cam) for m, T_cam, _ in camera_detections(est, T)], gt, centroids)
                 scores.append(s)
                 out_steps[-1].update(tp=s.tp, fp=s.fp, fn=s.fn)
             done += 1
             if progress is not None:
                 progress(done, total)
-        runs[name] = {
-            "steps": out_steps,
-            "score": summarise(scores) if scores else None,
-            "seconds": time.perf_counter() - t1,
-        }
-    return {
-        "database": {"models": list(db.names), "no_keypoints": list(db.summary.no_keypoints)},
-        "runs": runs,
-        "seconds_database": t_db,
-    }
+        score = summarise(scores) if scores else None
+        if score is not None and vfh:
+            score["orientation_recall"] = float(np.mean(oriented)) if oriented else None
+        runs[name] = {"steps": out_steps, "score": score, "seconds": time.perf_counter() - t1}
+    return {**out, "runs": runs, "seconds_database": t_db}

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from mvrec.errors import InputError
-from mvrec.geometry import estimate_normals, even_stride, radius_search, voxel_downsample
+from mvrec.geometry import estimate_normals, even_stride, plane_ransac, radius_search, voxel_downsample
 
 
 def test_normals_of_a_plane_point_to_the_viewpoint(rng):
@@ -64,3 +64,27 @@ def test_even_stride_keeps_at_most_the_count_evenly():
     assert np.array_equal(even_stride(rows, 5000), rows)  # fewer rows than the count: all
     with pytest.raises(InputError, match="at_most"):
         even_stride(rows, 0)
+
+
+def test_plane_ransac_finds_the_largest_plane_and_repeats_itself(rng):
+    # A floor (z = 0.1, 3,000 points, ±2 mm), a smaller wall (x = 1, 1,000 points) and
+    # 1,000 uniform outliers: the floor wins, with its inliers and a least-squares normal.
+    floor = np.column_stack([rng.uniform(-1, 1, (3000, 2)), 0.1 + rng.uniform(-0.002, 0.002, 3000)])
+    wall = np.column_stack([np.ones(1000), rng.uniform(-1, 1, (1000, 2))])
+    pts = np.vstack([floor, wall, rng.uniform(-1, 1, (1000, 3))])
+    n, d, inl = plane_ransac(pts, 0.01, iterations=300, rng=7, up=(0.0, 0.0, 1.0))
+    assert n @ [0.0, 0.0, 1.0] > 0.9999 and d == pytest.approx(-0.1, abs=1e-3)
+    assert set(range(3000)) <= set(inl.tolist()) and len(inl) < 3000 + 40  # the outliers near it
+    # Same seed, same result, call after call; the triples given are the candidates tried.
+    for _ in range(5):
+        again = plane_ransac(pts, 0.01, iterations=300, rng=7, up=(0.0, 0.0, 1.0))
+        assert np.array_equal(again[0], n) and again[1] == d and np.array_equal(again[2], inl)
+    on_wall = plane_ransac(pts, 0.01, triples=[[3000, 3001, 3002]])
+    assert abs(on_wall[0][0]) > 0.9999 and set(range(3000, 4000)) <= set(on_wall[2].tolist())
+    # Only candidates within max_angle of up: the wall is never one of them.
+    assert plane_ransac(pts, 0.01, up=(0.0, 0.0, 1.0), max_angle=0.3, triples=[[3000, 3001, 3002]]) is None
+    # Repeated or collinear triples are no candidates.
+    line = np.column_stack([np.linspace(0, 1, 10), np.zeros(10), np.zeros(10)])
+    assert plane_ransac(line, 0.01, iterations=50, rng=0) is None
+    with pytest.raises(InputError, match="distance"):
+        plane_ransac(pts, -1.0)

@@ -11,6 +11,7 @@ from mvrec.geometry.pointcloud import (
     estimate_normals,
     even_stride,
     orient_normals_towards,
+    plane_ransac,
     radius_search,
     voxel_downsample,
 )
@@ -38,6 +39,7 @@ __all__ = [
     "even_stride",
     "invert",
     "orient_normals_towards",
+    "plane_ransac",
     "points_from_depth",
     "project_points",
     "quaternion_from_transform",

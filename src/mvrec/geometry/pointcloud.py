@@ -1,4 +1,4 @@
-"""Point-cloud helpers: normals, voxel down-sampling, even strides, radius search.
+"""Point-cloud helpers: normals, voxel down-sampling, even strides, radius search, plane RANSAC.
 
 Each helper uses whichever library was faster when measured on this project's 2-core machine
 (200,000 uniform random points in a unit cube, median of 3, 2026-12-12):
@@ -12,6 +12,11 @@ radius 2 cm, 2,000 queries  140 ms incl. tree                      104 ms incl. 
 ==========================  =====================================  ===================================
 
 So normals come from Open3D and the other two are numpy/scipy.
+
+:func:`plane_ransac` is written here although Open3D has ``segment_plane``: seeded with
+``o3d.utility.random.seed``, that gave two different floors in 60 calls on one simulated
+320 × 240 frame (2026-12-22; isl-org/Open3D#7475 reports the same), so a pipeline using it
+could not repeat its own results.
 """
 
 from __future__ import annotations
@@ -21,10 +26,17 @@ from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
 from mvrec._checks import check_array, check_positive
-from mvrec._typing import FloatArray, Points3D
+from mvrec._typing import FloatArray, IntArray, Points3D
 from mvrec.errors import InputError
 
-__all__ = ["estimate_normals", "even_stride", "orient_normals_towards", "radius_search", "voxel_downsample"]
+__all__ = [
+    "estimate_normals",
+    "even_stride",
+    "orient_normals_towards",
+    "plane_ransac",
+    "radius_search",
+    "voxel_downsample",
+]
 
 
 def _finite_points(points: ArrayLike, name: str = "points") -> Points3D:
@@ -159,6 +171,92 @@ def even_stride(rows: np.ndarray, at_most: int) -> np.ndarray:
     if n < 1:
         raise InputError(f"at_most must be an integer ≥ 1; got {at_most!r}")
     return rows[:: max(1, -(-len(rows) // n))]
+
+
+def plane_ransac(
+    points: ArrayLike,
+    distance: float,
+    *,
+    iterations: int = 500,
+    rng: np.random.Generator | int | None = None,
+    up: ArrayLike | None = None,
+    max_angle: float = float(np.pi / 2),
+    score_points: int = 2000,
+    triples: ArrayLike | None = None,
+) -> tuple[FloatArray, float, IntArray] | None:
+    """The plane with the most points within ``distance`` of it, by seeded RANSAC.
+
+    Each candidate is the plane through three points; the candidates are scored together on
+    an even subsample of about ``score_points`` points (:func:`even_stride`, no randomness),
+    and only the winner's inliers are counted on all points.  They are refitted by SVD (least
+    squares).  One (score_points × candidates) product replaces a pass over every point per
+    candidate.
+
+    Parameters
+    ----------
+    points : array-like, shape (n, 3)
+        Finite points (metres).
+    distance : float
+        Inlier distance to the plane (metres).
+    iterations : int, default 500
+        Candidates drawn (``rng.integers``; a triple with a repeated or collinear point is
+        dropped).
+    rng : Generator or int, optional
+        Seed of the draws.
+    up : array-like, shape (3,), optional
+        Keep only candidates whose normal is within ``max_angle`` of ``±up``, and turn the
+        result's normal to ``up``'s side.
+    max_angle : float, default π/2
+        Radians; used with ``up``.
+    score_points : int, default 2000
+        Points the candidates are scored on.
+    triples : array-like of int, shape (k, 3), optional
+        The candidates' point indices, instead of drawing ``iterations`` of them.
+
+    Returns
+    -------
+    (normal, offset, inliers) or None
+        Unit normal ``n`` and offset ``d`` of ``n · p + d = 0`` after the refit, and the indices
+        of the winner's inliers; None when no candidate is left, or it has fewer than 3 inliers.
+        Of equally good candidates, the first drawn wins.
+    """
+    q = _finite_points(points)
+    eps = check_positive(distance, "distance")
+    if len(q) < 3:
+        return None
+    if triples is None:
+        k = int(iterations)
+        if k < 1:
+            raise InputError(f"iterations must be an integer ≥ 1; got {iterations!r}")
+        draws = np.random.default_rng(rng).integers(0, len(q), size=(k, 3))
+    else:
+        draws = check_array(triples, "triples", shape=(None, 3)).astype(np.int64)
+    a, b, c = q[draws[:, 0]], q[draws[:, 1]], q[draws[:, 2]]
+    n = np.cross(b - a, c - a)
+    ln = np.linalg.norm(n, axis=1)
+    ok = ln >= 1e-9
+    n[ok] /= ln[ok, None]
+    u = None
+    if up is not None:
+        u = check_array(up, "up", shape=(3,), finite=True)
+        u = u / max(float(np.linalg.norm(u)), 1e-12)
+        ok &= np.abs(n @ u) >= np.cos(max_angle)
+    cand = np.flatnonzero(ok)
+    if not len(cand):
+        return None
+    sub = even_stride(q, score_points)
+    offsets = np.einsum("ij,ij->i", a[cand], n[cand])
+    counts = (np.abs(sub @ n[cand].T - offsets) <= eps).sum(axis=0)
+    j = int(cand[int(np.argmax(counts))])
+    best = np.flatnonzero(np.abs((q - a[j]) @ n[j]) <= eps)
+    if len(best) < 3:
+        return None
+    p = q[best]
+    centre = p.mean(axis=0)
+    normal = np.linalg.svd(p - centre, full_matrices=False)[2][2]
+    if u is not None and normal @ u < 0:
+        normal = -normal
+    return normal, float(-normal @ centre), best
 
 
 def radius_search(points: ArrayLike, queries: ArrayLike, radius: float) -> list[np.ndarray]:

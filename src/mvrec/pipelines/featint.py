@@ -48,9 +48,10 @@ at the same place (a can turned about its axis fits the same points), one with t
 RANSAC inliers removes it before verification (:attr:`FeatIntConfig.same_place_ratio`); accepted
 hypotheses need a verification fitness of 0.75 and one model at one place is reported once.
 
-Written here: the pipelines' glue and a small seeded RANSAC for the table plane (Open3D's
-``segment_plane`` is not reproducible run to run; research/anchors.md §4).  Everything else is
-the front end (F1: Open3D, OpenCV), the recognition core (F2) and the memory.
+Written here: the pipelines' glue.  The table plane comes from the seeded
+:func:`mvrec.geometry.plane_ransac` (Open3D's ``segment_plane`` is not reproducible run to run;
+research/anchors.md §4).  Everything else is the front end (F1: Open3D, OpenCV), the
+recognition core (F2) and the memory.
 
 With several frames per step (several observers) each frame is processed in turn, in the
 given order, through the same memory; the estimate is that of the last frame.
@@ -91,6 +92,7 @@ from mvrec.fusion.correspondence_memory import (
 from mvrec.geometry import (
     even_stride,
     invert,
+    plane_ransac,
     points_from_depth,
     rotation_error,
     transform_points,
@@ -551,39 +553,19 @@ def _plane_ransac(
 ) -> tuple[FloatArray, float, IntArray] | None:
     """The largest plane facing ``up`` (within 30°): unit normal n (n · up > 0), offset d, inliers.
 
-    A small seeded RANSAC (Open3D's ``segment_plane`` draws from a global seed and is not
-    reproducible across runs, research/anchors.md §4); the inliers are refitted by SVD.  The
-    candidates (one per iteration, drawn in turn as before) are scored together on every k-th
-    point, about ``score_points`` of them (a regular subsample: it consumes no randomness), and
-    only the winner's inliers are counted on all points: one (score_points × iterations) product
-    instead of ``iterations`` passes over every point (60–120 ms → 6–30 ms on four simulated
-    640 × 480 table views, ≈ 6,500 voxels; same plane to 5e-6 in the normal).
+    :func:`mvrec.geometry.plane_ransac` (seeded; Open3D's ``segment_plane`` is not
+    reproducible across runs, research/anchors.md §4) on candidates drawn one per iteration
+    with ``rng.choice`` — the draws this pipeline has always made, so its random stream and
+    results stay as they were.  Scoring on about ``score_points`` points took the plane from
+    60–120 ms to 6–30 ms on four simulated 640 × 480 table views (≈ 6,500 voxels; same plane to
+    5e-6 in the normal).
     """
     if len(q) < 3:
         return None
     draws = np.array([rng.choice(len(q), 3, replace=False) for _ in range(iterations)])
-    a, b, c = q[draws[:, 0]], q[draws[:, 1]], q[draws[:, 2]]
-    n = np.cross(b - a, c - a)
-    ln = np.linalg.norm(n, axis=1)
-    ok = ln >= 1e-9
-    n[ok] /= ln[ok, None]
-    ok &= np.abs(n @ up) >= np.cos(np.radians(30.0))
-    cand = np.flatnonzero(ok)
-    if not len(cand):
-        return None
-    sub = even_stride(q, score_points)
-    offsets = np.einsum("ij,ij->i", a[cand], n[cand])
-    counts = (np.abs(sub @ n[cand].T - offsets) <= distance).sum(axis=0)
-    j = int(cand[int(np.argmax(counts))])  # the first of the best, as the loop kept it
-    best = np.flatnonzero(np.abs((q - a[j]) @ n[j]) <= distance)
-    if len(best) < 3:
-        return None
-    p = q[best]
-    centre = p.mean(axis=0)
-    normal = np.linalg.svd(p - centre, full_matrices=False)[2][2]
-    if normal @ up < 0:
-        normal = -normal
-    return normal, float(-normal @ centre), best
+    return plane_ransac(
+        q, distance, up=up, max_angle=float(np.radians(30.0)), score_points=score_points, triples=draws
+    )
 
 
 def _support_plane(

@@ -11,6 +11,7 @@ from mvrec.perception.segmentation import (
     SegmentationConfig,
     SupportPlane,
     estimate_support_plane,
+    points_from_depth_pixels,
     segment_clusters,
 )
 
@@ -67,6 +68,28 @@ def test_plane_then_two_clusters_wall_removed(rng):
         # Normals face the camera (origin of the camera frame).
         assert np.all(np.einsum("ij,ij->i", cl.normals_cam, -cl.points_cam) >= -1e-9)
     assert clusters[0].centroid_world[0] == pytest.approx(1.5, abs=0.1)
+
+
+def test_same_seed_same_plane_and_clusters(rng):
+    # Open3D's segment_plane, used here before, gave two different floors in 60 calls on this
+    # simulated frame (52 and 8), its seed fixed; the numpy RANSAC repeats itself exactly.
+    from mvrec.pipelines.odometry_hmm import OdometryHmmConfig
+    from mvrec.sim.odometry_runs import scenario_floor_multi
+
+    frame = scenario_floor_multi(frames=1, seed=1, width=320, height=240).simulate().frames[0]
+    cfg = OdometryHmmConfig()
+    pts = points_from_depth_pixels(frame.depth, frame.intrinsics, stride=cfg.pixel_stride)
+    first = estimate_support_plane(pts, config=cfg.segmentation, rng=0)
+    assert first.camera_height == pytest.approx(0.6, abs=0.005)
+    for _ in range(30):
+        again = estimate_support_plane(pts, config=cfg.segmentation, rng=0)
+        assert (again.normal, again.offset, again.n_inliers) == (first.normal, first.offset, first.n_inliers)
+    pts, _, T = _scene(rng)
+    plane = estimate_support_plane(pts, rng=3)
+    clusters = segment_clusters(pts, plane, T_world_cam=T, rng=3)
+    for _ in range(5):
+        other = segment_clusters(pts, plane, T_world_cam=T, rng=3)
+        assert [c.source_indices.tolist() for c in other] == [c.source_indices.tolist() for c in clusters]
 
 
 def test_wall_kept_as_cluster_when_wall_removal_is_off(rng):

@@ -5,7 +5,8 @@ tilt on the robot are fixed, so the plane is constant in the camera frame) and r
 frame; planes orthogonal to it are removed as walls; what remains above the floor and within
 3 m of the camera is split into Euclidean clusters with size limits.
 
-* :func:`estimate_support_plane` — Open3D's RANSAC ``segment_plane`` on a voxel-down-sampled
+* :func:`estimate_support_plane` — RANSAC (:func:`mvrec.geometry.plane_ransac`, seeded, not
+  Open3D's ``segment_plane``, which does not repeat its results) on a voxel-down-sampled
   cloud, keeping the largest plane whose normal is within ``max_tilt`` of an "up" hint (so a
   wall seen head-on is not taken for the floor), then a least-squares refit on its inliers.
 * :func:`segment_clusters` — removes the plane's points, everything beyond ``max_range`` and
@@ -46,7 +47,13 @@ from numpy.typing import ArrayLike
 from mvrec._checks import check_array, check_positive, check_transform, readonly
 from mvrec._typing import FloatArray, IntArray, Points3D
 from mvrec.errors import Failed, InputError
-from mvrec.geometry import CameraIntrinsics, estimate_normals, transform_points, voxel_downsample
+from mvrec.geometry import (
+    CameraIntrinsics,
+    estimate_normals,
+    plane_ransac,
+    transform_points,
+    voxel_downsample,
+)
 
 __all__ = [
     "Cluster",
@@ -89,7 +96,7 @@ class SegmentationConfig:
     max_walls : int, default 4
         At most this many wall planes are removed per frame.
     ransac_iterations : int, default 500
-        Open3D ``segment_plane`` iterations.
+        Candidate planes per RANSAC (:func:`mvrec.geometry.plane_ransac`; Open3D's default: 100).
     max_tilt : float, default 1.05
         The support plane's normal must be within this angle of the up hint (radians, 60°).
     connectivity : {26, 6}, default 26
@@ -240,24 +247,6 @@ def _flat_points(points_cam: ArrayLike) -> tuple[Points3D, np.ndarray]:
     return p, ok
 
 
-def _o3d_seed(rng: np.random.Generator) -> None:
-    import open3d as o3d
-
-    # Open3D's RANSAC draws from its own global generator; seed it from ours so that the same
-    # rng gives the same plane (isl-org/Open3D#7475: still not bit-exact on every build).
-    o3d.utility.random.seed(int(rng.integers(0, 2**31 - 1)))
-
-
-def _segment_plane(points: Points3D, distance: float, iterations: int) -> tuple[FloatArray, np.ndarray]:
-    import open3d as o3d
-
-    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
-    model, inliers = pc.segment_plane(
-        distance_threshold=float(distance), ransac_n=3, num_iterations=int(iterations)
-    )
-    return np.asarray(model, dtype=np.float64), np.asarray(inliers, dtype=np.int64)
-
-
 def _refit(points: Points3D, up: FloatArray) -> tuple[FloatArray, float]:
     """Least-squares plane through ``points``: (unit normal on the side of ``up``, offset)."""
     c = points.mean(axis=0)
@@ -288,7 +277,7 @@ def estimate_support_plane(
     config : SegmentationConfig, optional
         ``voxel_size``, ``plane_distance``, ``ransac_iterations``, ``max_range``, ``max_tilt``.
     rng : Generator or int, optional
-        Seeds Open3D's RANSAC (STYLE §8).
+        Seeds the plane RANSAC (STYLE §8): the same generator state gives the same plane.
     max_planes : int, default 4
         Planes tried, largest first, before giving up.
 
@@ -309,12 +298,13 @@ def estimate_support_plane(
     if len(p) < 3:
         return Failed(f"no plane: only {len(p)} valid points within {cfg.max_range} m")
     q, _, _ = voxel_downsample(p, cfg.voxel_size)
-    _o3d_seed(gen)
     for _ in range(int(max_planes)):
         if len(q) < max(3, cfg.min_points):
             break
-        model, inl = _segment_plane(q, cfg.plane_distance, cfg.ransac_iterations)
-        n = model[:3] / np.linalg.norm(model[:3])
+        found = plane_ransac(q, cfg.plane_distance, iterations=cfg.ransac_iterations, rng=gen)
+        if found is None:
+            break
+        n, _, inl = found
         if len(inl) >= cfg.min_points and abs(float(n @ up)) >= np.cos(cfg.max_tilt):
             normal, offset = _refit(q[inl], up)
             # The camera is above the plane: keep the normal pointing towards the camera side.
@@ -333,13 +323,14 @@ def _remove_walls(
     up = np.asarray(plane.normal)
     if cfg.max_walls == 0:
         return keep
-    _o3d_seed(gen)
     for _ in range(int(cfg.max_walls)):
         idx = np.flatnonzero(keep)
         if len(idx) < 3 * cfg.min_points:
             break
-        model, inl = _segment_plane(q[idx], cfg.plane_distance, cfg.ransac_iterations)
-        n = model[:3] / np.linalg.norm(model[:3])
+        found = plane_ransac(q[idx], cfg.plane_distance, iterations=cfg.ransac_iterations, rng=gen)
+        if found is None:
+            break
+        n, _, inl = found
         if abs(float(n @ up)) > np.sin(cfg.wall_angle) or len(inl) < cfg.min_points:
             break  # the largest remaining plane is not vertical: no more walls
         w = q[idx[inl]]

@@ -31,8 +31,10 @@ from typing import Any
 
 import numpy as np
 
+from mvrec._typing import FloatArray
 from mvrec.data import CameraIntrinsics, Frame, Sequence
 from mvrec.errors import InputError
+from mvrec.geometry import invert
 
 __all__ = [
     "BASELINES",
@@ -40,6 +42,7 @@ __all__ = [
     "PIPELINES",
     "aspect_database",
     "detect_layout",
+    "levelling",
     "read_sequence",
     "run_sequence",
 ]
@@ -208,6 +211,39 @@ def aspect_database(
     return db, plane
 
 
+def levelling(first: Frame, plane: Any) -> FloatArray:
+    """The rotation (4 × 4) that turns the floor's up, in the pose frame, to that frame's ``+z``.
+
+    The odometry HMM (its tracks, eq. 1's motion around an object, the objects' yaw) works in
+    the horizontal plane of its pose frame, ``x``–``y``, ``z`` up: a robot's odometry frame.
+    Recorded sequences often have other frames: Open3D's and TUM's trajectories start from the
+    first camera, whose ``y`` points down.  The floor's normal measured in ``first``'s camera
+    (``plane``), turned into the pose frame by ``first``'s pose, gives that frame's up; the
+    smallest rotation taking it to ``+z`` (SciPy's ``Rotation.align_vectors``) levels every
+    pose without changing the robot's path.  The identity, to rounding, for a level frame.
+    """
+    from scipy.spatial.transform import Rotation
+
+    from mvrec.pipelines.featint import camera_pose_of
+
+    up = np.asarray(camera_pose_of(first))[:3, :3] @ np.asarray(plane.normal, dtype=np.float64)
+    rot, _ = Rotation.align_vectors([[0.0, 0.0, 1.0]], [up / np.linalg.norm(up)])
+    T = np.eye(4)
+    T[:3, :3] = rot.as_matrix()
+    return T
+
+
+def _levelled(frame: Frame, level: FloatArray) -> Frame:
+    """``frame`` with its poses premultiplied by ``level``."""
+    from dataclasses import replace
+
+    return replace(
+        frame,
+        T_odom_cam=None if frame.T_odom_cam is None else level @ np.asarray(frame.T_odom_cam),
+        T_world_cam=None if frame.T_world_cam is None else level @ np.asarray(frame.T_world_cam),
+    )
+
+
 def run_sequence(
     sequence: Sequence,
     models: SequenceABC[Any],
@@ -280,6 +316,8 @@ def run_sequence(
     featint_db: Any = None
     aspects: Any = None
     plane: Any = None
+    level = level_inv = np.eye(4)
+    level_steps = steps
     if FEATINT_PIPELINES in families:
         featint_db = build_database(list(models), cache_dir=None if cache_dir is None else str(cache_dir))
         done += 1
@@ -300,12 +338,18 @@ def run_sequence(
         done += 1
         if progress is not None:
             progress(done, total)
+        level = levelling(sequence.frames[0], plane)
         out["aspect_database"] = {
             "models": list(aspects.names),
             "views": len(aspects),
             "camera_height": plane.camera_height,
             "camera_tilt_deg": math.degrees(-math.asin(float(np.clip(plane.normal[2], -1.0, 1.0)))),
+            "frame_tilt_deg": math.degrees(
+                math.acos(float(np.clip(level[2, :3] @ [0.0, 0.0, 1.0], -1.0, 1.0)))
+            ),
         }
+        level_inv = invert(level)
+        level_steps = [(t, tuple(_levelled(f, level) for f in frames)) for t, frames in steps]
     by_name = {m.name: m for m in models}
     centroids = {name: model_centroid(m) for name, m in by_name.items()}
     t_db = time.perf_counter() - t0
@@ -322,15 +366,16 @@ def run_sequence(
         out_steps = []
         scores = []
         oriented = []
-        for t, frames in steps:
-            est = rec.step(frames)
+        for (t, frames), (_, seen) in zip(steps, level_steps if vfh else steps, strict=True):
+            est = rec.step(seen)
             objects = [o for o in est.objects if o.T_world_obj is not None]
             listed = []
             for o in objects:
+                T_obj = np.asarray(o.T_world_obj, dtype=np.float64)
                 row: dict[str, Any] = {
                     "model": o.model,
                     "track_id": int(o.track_id),
-                    "pose": np.asarray(o.T_world_obj, dtype=np.float64).tolist(),
+                    "pose": (level_inv @ T_obj if vfh else T_obj).tolist(),
                     "confidence": float(o.confidence),
                 }
                 if vfh:
@@ -339,7 +384,7 @@ def run_sequence(
             out_steps.append({"t": float(t), "objects": listed, "notes": list(est.notes)})
             if sequence.ground_truth is not None:  # scored in the first observer's camera, as the benches
                 gt = sequence.ground_truth_of(frames[0])
-                T = camera_pose_of(frames[0])
+                T = camera_pose_of(seen[0])
                 if vfh:
                     aspect = {o.track_id: o.aspect_angle for o in objects}
                     dets = [

@@ -1,0 +1,47 @@
+"""``mvrec.eval.run_sequence`` beyond the CLI: the VFH pipelines' levelling of the pose frame."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from mvrec.data import Sequence
+from mvrec.eval.run_sequence import run_sequence
+from mvrec.sim.odometry_runs import odometry_models, scenario_floor_multi
+
+
+@pytest.fixture(scope="module")
+def floor_run():
+    seq = scenario_floor_multi(frames=5, seed=1, width=320, height=240).simulate()
+    return seq, [m for m in odometry_models(0) if m.name in seq.models]
+
+
+def test_vfh_pipelines_level_a_pose_frame_whose_z_is_not_up(floor_run):
+    # The same run with every pose given in a frame whose y points down (as Open3D's and
+    # TUM's trajectories, which start at the first camera) and moved by 1 m: the odometry HMM
+    # works in the levelled frame, so each step finds the same objects (same TP, FP, FN and
+    # models), and reports them in the user's frame (the same poses, turned and moved).
+    seq, models = floor_run
+    M = np.eye(4)
+    M[:3, :3] = [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]  # z up → y down
+    M[:3, 3] = (1.0, -0.5, 2.0)
+
+    def moved(f):
+        return replace(f, T_odom_cam=M @ f.T_odom_cam, T_world_cam=M @ f.T_world_cam)
+
+    turned = replace(seq, frames=tuple(moved(f) for f in seq.frames))
+    assert isinstance(turned, Sequence)
+    a = run_sequence(seq, models, pipelines=("odometry_hmm",))
+    b = run_sequence(turned, models, pipelines=("odometry_hmm",))
+    assert a["aspect_database"]["frame_tilt_deg"] < 0.5
+    assert b["aspect_database"]["frame_tilt_deg"] == pytest.approx(90.0, abs=0.5)
+    steps_a, steps_b = a["runs"]["odometry_hmm"]["steps"], b["runs"]["odometry_hmm"]["steps"]
+    assert sum(st["tp"] for st in steps_a) > 0
+    for sa, sb in zip(steps_a, steps_b, strict=True):
+        assert (sa["tp"], sa["fp"], sa["fn"]) == (sb["tp"], sb["fp"], sb["fn"])
+        assert [o["model"] for o in sa["objects"]] == [o["model"] for o in sb["objects"]]
+        for oa, ob in zip(sa["objects"], sb["objects"], strict=True):
+            assert np.allclose(M @ np.array(oa["pose"]), ob["pose"], atol=1e-3)
+            assert oa["aspect_deg"] == pytest.approx(ob["aspect_deg"], abs=1e-6)

@@ -449,6 +449,11 @@ def _run(args: argparse.Namespace) -> int:
             f"rendered from {a['camera_height']:.2f} m, tilted {a['camera_tilt_deg']:.1f}° down: the "
             "first frame's floor)"
         )
+        if a["frame_tilt_deg"] > 5.0:
+            print(
+                f"note: the poses' z is {a['frame_tilt_deg']:.0f}° from the floor's up; the VFH pipelines ran "
+                "in the levelled frame, and the poses below are in the sequence's own"
+            )
     main = result["runs"][args.pipeline]
     for step in main["steps"]:
         where = "; ".join(

@@ -92,6 +92,31 @@ def test_same_seed_same_plane_and_clusters(rng):
         assert [c.source_indices.tolist() for c in other] == [c.source_indices.tolist() for c in clusters]
 
 
+@pytest.mark.data
+def test_floor_of_three_real_kinect_frames_agrees(data_dir):
+    # PCL's grabber sequence: a static Kinect looking down at a laptop and a box on the floor,
+    # three frames 0.26 s apart (no ground truth).  The floor the odometry HMM's segmentation
+    # measures (its settings) must be the same plane in all three, to sensor noise: a RANSAC
+    # that took the box's top, a wall or the far floor in one of them would differ by
+    # decimetres or degrees.
+    from mvrec.data import read_pcd
+    from mvrec.pipelines.odometry_hmm import OdometryHmmConfig
+
+    cfg = OdometryHmmConfig()
+    root = data_dir / "pcl_kinect_frames" / "grabber_sequence" / "pcd"
+    planes = []
+    for path in sorted(root.glob("frame_*.pcd")):
+        cloud = read_pcd(path)
+        planes.append(
+            estimate_support_plane(cloud.points, up_hint=cfg.up_hint, config=cfg.segmentation, rng=0)
+        )
+    assert len(planes) == 3 and all(isinstance(p, SupportPlane) for p in planes)
+    heights = [p.camera_height for p in planes]
+    assert max(heights) - min(heights) <= 0.01, heights
+    for p in planes[1:]:
+        assert np.degrees(np.arccos(min(1.0, float(np.dot(p.normal, planes[0].normal))))) <= 1.0
+
+
 def test_wall_kept_as_cluster_when_wall_removal_is_off(rng):
     pts, _, T = _scene(rng)
     plane = estimate_support_plane(pts, rng=0)

@@ -496,7 +496,7 @@ def test_run_reads_an_open3d_recording(tmp_path, data_dir, capsys):
     assert lines == [f"t={k:.3f} s: no known object" for k in range(5)]
 
 
-def test_run_refuses_frames_without_a_pose_before_training(tmp_path):
+def test_run_refuses_frames_without_a_pose_before_training(tmp_path, capsys):
     # A TUM folder without --odometry or groundtruth.txt: featint cannot transfer anything
     # between views, and says how to fix it before the database is built.
     from mvrec.data.images import write_depth_png, write_rgb
@@ -514,3 +514,10 @@ def test_run_refuses_frames_without_a_pose_before_training(tmp_path):
     r = _run("run", "--sequence", str(tmp_path), "--models", "/nonexistent", "--camera", str(camera))
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert "1 of 1 frames have no camera pose" in r.stderr and "give --odometry" in r.stderr
+    assert "or use --pipeline single_view" in r.stderr
+    # The odometry HMM has no pose-free baseline to point to: single_view_vfh needs poses too.
+    argv = ["run", "--sequence", str(tmp_path), "--models", "/nonexistent", "--camera", str(camera)]
+    assert main([*argv, "--pipeline", "odometry_hmm"]) == 2
+    err = capsys.readouterr().err
+    assert "the odometry_hmm pipeline needs one per frame: give --odometry" in err
+    assert "single_view" not in err

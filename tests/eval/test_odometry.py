@@ -11,7 +11,7 @@ import pytest
 from mvrec.cli import main
 from mvrec.data import ContinuousSymmetry, ObjectModel
 from mvrec.data.frame import FrameGroundTruth, ObjectGroundTruth
-from mvrec.eval.odometry import aspect_error, score_aspect_frame, true_aspect
+from mvrec.eval.odometry import aspect_error, oriented_share, score_aspect_frame, true_aspect
 from mvrec.geometry import yaw_transform
 
 
@@ -59,6 +59,12 @@ def test_score_aspect_frame_pairs_by_position_then_checks_model_and_aspect():
     assert s.found == {1} and s.counted == {1, 2}
     assert s.rot_err_deg == pytest.approx((30.0 - math.degrees(math.atan2(1.0, 2.0)),))
     assert s.trans_err_mm == pytest.approx((200.0,))
+    # Of the 2 objects to find, 1 is found with its aspect 3.4° off: share 1/2; 40° off: 0.
+    assert oriented_share(s) == pytest.approx(0.5)
+    far = score_aspect_frame([("a", at(-0.8), math.radians(66.6))], gt, models)
+    assert far.tp == 1 and far.rot_err_deg[0] == pytest.approx(40.0, abs=0.1) and oriented_share(far) == 0.0
+    assert oriented_share(score_aspect_frame([("a", at(-0.8), None)], gt, models)) == 0.0  # no aspect
+    assert oriented_share(score_aspect_frame([], FrameGroundTruth(), models)) is None
     # Beyond 0.5 m nothing pairs; no detections: every counted object is missed.
     s = score_aspect_frame([("a", at(-1.6), 0.0)], gt, models)
     assert (s.tp, s.fp, s.fn) == (0, 1, 2)

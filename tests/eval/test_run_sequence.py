@@ -20,7 +20,7 @@ def floor_run():
 
 def test_vfh_pipelines_level_a_pose_frame_whose_z_is_not_up(floor_run):
     # The same run with every pose given in a frame whose y points down (as Open3D's and
-    # TUM's trajectories, which start at the first camera) and moved by 1 m: the odometry HMM
+    # visual odometry's trajectories, which start at the first camera) and moved by 1 m: the odometry HMM
     # works in the levelled frame, so each step finds the same objects (same TP, FP, FN and
     # models), and reports them in the user's frame (the same poses, turned and moved).
     seq, models = floor_run
@@ -45,3 +45,13 @@ def test_vfh_pipelines_level_a_pose_frame_whose_z_is_not_up(floor_run):
         for oa, ob in zip(sa["objects"], sb["objects"], strict=True):
             assert np.allclose(M @ np.array(oa["pose"]), ob["pose"], atol=1e-3)
             assert oa["aspect_deg"] == pytest.approx(ob["aspect_deg"], abs=1e-6)
+
+
+def test_vfh_pipelines_need_every_pose_before_the_database_is_rendered(floor_run):
+    from mvrec.errors import InputError
+
+    seq, models = floor_run
+    frames = list(seq.frames)
+    frames[2] = replace(frames[2], T_odom_cam=None, T_world_cam=None)
+    with pytest.raises(InputError, match=r"1 of 5 frames have no camera pose .* need the robot's pose"):
+        run_sequence(replace(seq, frames=tuple(frames)), models, pipelines=("single_view_vfh",))

@@ -88,3 +88,9 @@ def test_plane_ransac_finds_the_largest_plane_and_repeats_itself(rng):
     assert plane_ransac(line, 0.01, iterations=50, rng=0) is None
     with pytest.raises(InputError, match="distance"):
         plane_ransac(pts, -1.0)
+    with pytest.raises(
+        InputError, match=r"triples must hold point indices 0\.\.4999; got \[5000\.0, -1\.0\]"
+    ):
+        plane_ransac(pts, 0.01, triples=[[0, 1, 5000], [0, 1, -1]])
+    with pytest.raises(InputError, match="up must be a non-zero vector"):
+        plane_ransac(pts, 0.01, up=(0.0, 0.0, 0.0))

@@ -59,6 +59,7 @@ __all__ = [
     "OdometryRun",
     "aspect_error",
     "bench_odometry",
+    "oriented_share",
     "run_odometry_demo",
     "score_aspect_frame",
     "true_aspect",
@@ -69,7 +70,9 @@ Progress = Callable[[int, int], None]
 #: Half the spacing of the 8-view database (radians, 22.5°).
 ORIENTATION_TOLERANCE = math.pi / 8
 #: Largest distance between an estimate and the true object it stands for (metres): the bench's
-#: rule, the estimate being a cluster's centroid, not a registered pose.
+#: 0.5 m, the estimate being a cluster's centroid, not a registered pose (the bench measures it
+#: horizontally to the object's origin; :func:`score_aspect_frame` in 3-D to the model's centroid,
+#: for frames whose up is not known).
 MATCH_DISTANCE = 0.5
 #: Frames of a full-circle run: 31 frames 12° apart span 360°.
 FULL_CIRCLE_FRAMES = 31
@@ -172,6 +175,19 @@ def score_aspect_frame(
         found=frozenset(found),
         counted=frozenset(counted),
     )
+
+
+def oriented_share(score: FrameScore) -> float | None:
+    """Of the objects to find in one step, the share found with their aspect within ±22.5°.
+
+    ``score`` is a :func:`score_aspect_frame` result; an aspect error of at most
+    :data:`ORIENTATION_TOLERANCE` (the odometry bench's) counts, NaN (no aspect) does not.
+    None when no object was to be found.
+    """
+    if not score.counted:
+        return None
+    limit = math.degrees(ORIENTATION_TOLERANCE) + 1e-9
+    return sum(1 for e in score.rot_err_deg if e <= limit) / len(score.counted)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -216,8 +216,9 @@ def levelling(first: Frame, plane: Any) -> FloatArray:
 
     The odometry HMM (its tracks, eq. 1's motion around an object, the objects' yaw) works in
     the horizontal plane of its pose frame, ``x``–``y``, ``z`` up: a robot's odometry frame.
-    Recorded sequences often have other frames: Open3D's and TUM's trajectories start from the
-    first camera, whose ``y`` points down.  The floor's normal measured in ``first``'s camera
+    Recorded sequences often have other frames: Open3D's trajectories, and visual odometry's,
+    start from the first camera, whose ``y`` points down; a motion-capture frame (TUM's ground
+    truth) has its own.  The floor's normal measured in ``first``'s camera
     (``plane``), turned into the pose frame by ``first``'s pose, gives that frame's up; the
     smallest rotation taking it to ``+z`` (SciPy's ``Rotation.align_vectors``) levels every
     pose without changing the robot's path.  The identity, to rounding, for a level frame.
@@ -278,7 +279,7 @@ def run_sequence(
     -------
     dict
         ``{"database": {"models", "no_keypoints"}, "aspect_database": {"models", "views",
-        "camera_height", "camera_tilt_deg"}, "runs": {pipeline: {"steps": [{"t", "objects":
+        "camera_height", "camera_tilt_deg", "frame_tilt_deg"}, "runs": {pipeline: {"steps": [{"t", "objects":
         [{"model", "track_id", "pose", "confidence", "aspect_deg"}], "notes"}], "score",
         "seconds"}}, "seconds_database"}`` (a database's key only when one of its pipelines ran;
         ``aspect_deg`` only for the VFH pipelines).  Poses are 4 × 4 world (odometry-frame)
@@ -287,11 +288,11 @@ def run_sequence(
         :func:`~mvrec.eval.featint.score_frame` per step: a TP within 3 cm of a true object of its
         model, objects ≤ 95 % occluded count); VFH pipelines by
         :func:`mvrec.eval.odometry.score_aspect_frame` (paired within 0.5 m, the right model),
-        with ``orientation_recall``, the mean per step of the objects found with their aspect
-        within ±22.5° (the odometry bench's tolerance); both with the per-step ``tp``, ``fp``, ``fn``.
+        with ``orientation_recall``, the mean per step of
+        :func:`mvrec.eval.odometry.oriented_share`; both with the per-step ``tp``, ``fp``, ``fn``.
     """
     from mvrec.eval.featint import camera_detections, model_centroid, score_frame, summarise
-    from mvrec.eval.odometry import ORIENTATION_TOLERANCE, score_aspect_frame
+    from mvrec.eval.odometry import oriented_share, score_aspect_frame
     from mvrec.pipelines.featint import build_database, camera_pose_of, make_recognizer
     from mvrec.pipelines.odometry_hmm import OdometryHmmRecognizer, SingleViewVfhRecognizer
 
@@ -334,6 +335,13 @@ def run_sequence(
             "no_keypoints": list(featint_db.summary.no_keypoints),
         }
     if VFH_PIPELINES in families:
+        no_pose = [f for f in sequence.frames if f.T_odom_cam is None and f.T_world_cam is None]
+        if no_pose:  # before the database is rendered; levelling needs the first frame's pose too
+            raise InputError(
+                f"{len(no_pose)} of {len(sequence)} frames have no camera pose (the first at "
+                f"t={no_pose[0].t:g} s); the odometry HMM pipelines need the robot's pose in every frame",
+                source="sequence",
+            )
         aspects, plane = aspect_database(models, sequence.frames[0], cache_dir=cache_dir, seed=seed)
         done += 1
         if progress is not None:
@@ -392,9 +400,9 @@ def run_sequence(
                         for (m, T_cam, _), o in zip(camera_detections(est, T), objects, strict=True)
                     ]
                     s = score_aspect_frame(dets, gt, by_name)
-                    good = sum(1 for e in s.rot_err_deg if e <= math.degrees(ORIENTATION_TOLERANCE) + 1e-9)
-                    if s.counted:
-                        oriented.append(good / len(s.counted))
+                    share = oriented_share(s)
+                    if share is not None:
+                        oriented.append(share)
                 else:
                     s = score_frame([(m, T_cam) for m, T_cam, _ in camera_detections(est, T)], gt, centroids)
                 scores.append(s)

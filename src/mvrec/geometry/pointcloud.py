@@ -230,7 +230,14 @@ def plane_ransac(
             raise InputError(f"iterations must be an integer ≥ 1; got {iterations!r}")
         draws = np.random.default_rng(rng).integers(0, len(q), size=(k, 3))
     else:
-        draws = check_array(triples, "triples", shape=(None, 3)).astype(np.int64)
+        draws = check_array(triples, "triples", shape=(None, 3))
+        good = (draws >= 0) & (draws < len(q)) & (draws == np.round(draws))
+        if not np.all(good):
+            raise InputError(
+                f"triples must hold point indices 0..{len(q) - 1}; got {draws[~good][:5].tolist()} "
+                f"among {int(np.count_nonzero(~good))} bad entries"
+            )
+        draws = draws.astype(np.int64)
     a, b, c = q[draws[:, 0]], q[draws[:, 1]], q[draws[:, 2]]
     n = np.cross(b - a, c - a)
     ln = np.linalg.norm(n, axis=1)
@@ -239,7 +246,11 @@ def plane_ransac(
     u = None
     if up is not None:
         u = check_array(up, "up", shape=(3,), finite=True)
-        u = u / max(float(np.linalg.norm(u)), 1e-12)
+        length = float(np.linalg.norm(u))
+        if length < 1e-12:
+            raise InputError("up must be a non-zero vector")
+        if abs(length - 1.0) > 1e-9:  # a unit up is used as given, bit for bit
+            u = u / length
         ok &= np.abs(n @ u) >= np.cos(max_angle)
     cand = np.flatnonzero(ok)
     if not len(cand):

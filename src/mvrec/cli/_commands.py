@@ -427,11 +427,7 @@ def _run(args: argparse.Namespace) -> int:
         raise InputError(
             f"{len(no_pose)} of {len(sequence)} frames have no camera pose (the first at t={no_pose[0].t:g} s), "
             f"and the {args.pipeline} pipeline needs one per frame: give {how}"
-            + (
-                ", or use --pipeline single_view"
-                if args.pipeline in ("featint", "hypothesis_projection")
-                else ""
-            )
+            + (", or use --pipeline single_view" if BASELINES.get(args.pipeline) == "single_view" else "")
         )
     if args.models is not None:
         models: Any = models_from_folder(args.models, units=args.units)

@@ -42,7 +42,7 @@ from mvrec.data import ModelDatabase, ObjectModel, Sequence
 from mvrec.data.frame import FrameGroundTruth
 from mvrec.errors import InputError
 from mvrec.eval.featint import MIN_VISIBLE_FRACTION, FrameScore, model_centroid
-from mvrec.geometry import CameraIntrinsics
+from mvrec.geometry import CameraIntrinsics, transform_points
 from mvrec.pipelines.odometry_hmm import OdometryHmmConfig, OdometryHmmRecognizer, SingleViewVfhRecognizer
 from mvrec.pipelines.vfh_aspects import AspectDatabase, learn_aspects
 from mvrec.sim.odometry_runs import (
@@ -139,13 +139,7 @@ def score_aspect_frame(
     found: set[int] = set()
     if detections and objs:
         P = np.array([np.asarray(T)[:3, 3] for _, T, _ in detections])
-        Q = np.array(
-            [
-                np.asarray(g.T_cam_obj)[:3, :3] @ model_centroid(models.get(g.model))
-                + np.asarray(g.T_cam_obj)[:3, 3]
-                for g in objs
-            ]
-        )
+        Q = np.array([transform_points(g.T_cam_obj, model_centroid(models.get(g.model))) for g in objs])
         D = np.linalg.norm(P[:, None] - Q[None], axis=2)
         rows, cols = linear_sum_assignment(np.where(D <= MATCH_DISTANCE, D, 1e6))
         pairs = {int(i): int(j) for i, j in zip(rows, cols, strict=True) if D[i, j] <= MATCH_DISTANCE}

@@ -197,11 +197,10 @@ def aspect_database(
             "them: start the sequence with a frame that shows the floor",
             source="sequence",
         )
-    tilt = -math.asin(float(np.clip(plane.normal[2], -1.0, 1.0)))  # radians down from level
     db = learn_aspects(
         list(models),
         camera_height=plane.camera_height,
-        camera_tilt=tilt,
+        camera_tilt=_camera_tilt(plane),
         intrinsics=first.intrinsics,
         segmentation=cfg.segmentation,
         pixel_stride=cfg.pixel_stride,
@@ -209,6 +208,11 @@ def aspect_database(
         rng=seed,
     )
     return db, plane
+
+
+def _camera_tilt(plane: Any) -> float:
+    """Radians the optical axis points down from level, given the floor in the camera frame."""
+    return -math.asin(float(np.clip(plane.normal[2], -1.0, 1.0)))
 
 
 def levelling(first: Frame, plane: Any) -> FloatArray:
@@ -351,10 +355,9 @@ def run_sequence(
             "models": list(aspects.names),
             "views": len(aspects),
             "camera_height": plane.camera_height,
-            "camera_tilt_deg": math.degrees(-math.asin(float(np.clip(plane.normal[2], -1.0, 1.0)))),
-            "frame_tilt_deg": math.degrees(
-                math.acos(float(np.clip(level[2, :3] @ [0.0, 0.0, 1.0], -1.0, 1.0)))
-            ),
+            "camera_tilt_deg": math.degrees(_camera_tilt(plane)),
+            # level takes the frame's up to +z, so up · z is level[2, 2]
+            "frame_tilt_deg": math.degrees(math.acos(float(np.clip(level[2, 2], -1.0, 1.0)))),
         }
         level_inv = invert(level)
         level_steps = [(t, tuple(_levelled(f, level) for f in frames)) for t, frames in steps]
@@ -394,9 +397,8 @@ def run_sequence(
                 gt = sequence.ground_truth_of(frames[0])
                 T = camera_pose_of(seen[0])
                 if vfh:
-                    aspect = {o.track_id: o.aspect_angle for o in objects}
                     dets = [
-                        (m, T_cam, aspect[o.track_id])
+                        (m, T_cam, o.aspect_angle)
                         for (m, T_cam, _), o in zip(camera_detections(est, T), objects, strict=True)
                     ]
                     s = score_aspect_frame(dets, gt, by_name)

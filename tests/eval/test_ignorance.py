@@ -108,6 +108,22 @@ def test_count_scene_hand_case():
     assert c2 == SceneCount(tp=3, fp=2, fn=1, no=4)
 
 
+def test_count_scene_excuses_one_estimate_per_hidden_object():
+    # Three cups claimed on one cup that is 2 % visible: the nearest is excused (the object is
+    # there, just not in NO), the other two are second estimates of one object, as on a visible one.
+    gt = FrameGroundTruth(objects=(_gt(1, "cup", 0.5, 0.5, vis=0.02), _gt(2, "cup", 1.0, 0.0)))
+    est = SceneEstimate(
+        t=0.0,
+        objects=(
+            _est(1, "cup", 0.52, 0.5),
+            _est(2, "cup", 0.5, 0.49),
+            _est(3, "cup", 0.55, 0.55),
+            _est(4, "cup", 1.0, 0.01),  # the visible cup
+        ),
+    )
+    assert count_scene(est, [gt], MODELS) == SceneCount(tp=1, fp=2, fn=0, no=1)
+
+
 def test_count_scene_by_class_attributes_each_outcome_and_adds_up():
     gt = FrameGroundTruth(
         objects=(
@@ -161,7 +177,14 @@ def test_bench_quick_writes_every_key_and_the_plots(tmp_path):
         for v in VARIANTS:
             assert set(data[name][v]) == {"correct", "incorrect", "E1", "E2"}
     assert set(data["reduction_full_vs_none"]) == {"E1", "E2"}
-    assert len(data["multiview"]["E1_by_views"]) == 5 and len(data["multiview"]["E2_by_views"]) == 5
+    mv = data["multiview"]
+    for key in ("E1", "E2"):
+        for kind in ("", "single_", "single_own_"):
+            assert len(mv[f"{kind}{key}_by_views"]) == 5
+        # after one view, accumulating, the last view alone and its own objects are one count
+        assert (
+            mv[f"{key}_by_views"][0] == mv[f"single_{key}_by_views"][0] == mv[f"single_own_{key}_by_views"][0]
+        )
     assert data["s_per_scene_median"] > 0
     for v in VARIANTS:  # per class, adding up to the combined counts
         by = data["by_class"][v]

@@ -16,7 +16,8 @@
   of that model whose origin lies within :func:`match_distance` of the estimate's; every other
   estimate naming a model is a *false positive* (a wrong class, an unknown object called known,
   a second estimate of one object), except one that names a present but not visible known
-  object correctly (neither right nor wrong: it is not in NO).  Estimates ``unknown`` are
+  object correctly (neither right nor wrong: it is not in NO; one such estimate per object,
+  matched one-to-one as well, so a second one is a false positive).  Estimates ``unknown`` are
   never counted.  FN = NO − correct.  ``correct = TP/NO``, ``incorrect = FP/NO``,
   ``E1 = (FN + FP)/NO`` (eq. 21), ``E2 = (0.2 FN + FP)/NO`` (eq. 22), each summed over the
   set's scenes before dividing, as the paper's rates are relative to the set's NO.
@@ -50,7 +51,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from mvrec.data import UNKNOWN, FrameGroundTruth, ObjectModel, SceneEstimate
+from mvrec.data import UNKNOWN, FrameGroundTruth, ObjectEstimate, ObjectModel, SceneEstimate
 from mvrec.errors import Failed, InputError
 from mvrec.fusion.part_masses import IgnoranceVariant
 
@@ -80,8 +81,13 @@ FN_WEIGHT = 0.2
 #: A known object counts in NO when at least this fraction of it is visible in some view
 #: (unitless).  Not in the paper ("visible known objects"); 10 % is about what a person can name.
 MIN_VISIBLE_FRACTION = 0.10
-#: … and at least this many pixels of it are visible (the segmentation drops segments < 100 px, §4).
+#: … and at least this many pixels of the sensor image show it: §4's segment minimum, 100 px,
+#: at the paper's (the sensor's) resolution.  The count does not depend on the recogniser: at
+#: ``IgnoranceConfig.pixel_stride`` 2 an object of 100–399 px can form no segment of 100
+#: strided px, so it is a false negative of every variant.
 MIN_VISIBLE_PX = 100
+#: Cost of an inadmissible pair in the Hungarian matching (metres; far above any match distance).
+_NO_PAIR = 1e6
 
 
 # ------------------------------------------------------------------------------------ metrics
@@ -198,6 +204,27 @@ def count_scene(
     )
 
 
+def _one_to_one(
+    claims: SequenceABC[ObjectEstimate],
+    objects: Mapping[int, tuple[str, np.ndarray]],
+    models: Mapping[str, ObjectModel],
+) -> set[int]:
+    """Indices of the claims paired one-to-one (Hungarian, by distance) with an object of their
+    own model whose position is within :func:`match_distance` of theirs."""
+    ids = sorted(objects)
+    if not claims or not ids:
+        return set()
+    C = np.full((len(claims), len(ids)), _NO_PAIR)
+    for i, o in enumerate(claims):
+        p = np.asarray(o.T_world_obj)[:3, 3]
+        for j, iid in enumerate(ids):
+            name, q = objects[iid]
+            d = float(np.linalg.norm(p - q))
+            if o.model == name and d <= match_distance(models[name]):
+                C[i, j] = d
+    return {int(i) for i, j in zip(*linear_sum_assignment(C), strict=True) if C[i, j] < _NO_PAIR}
+
+
 def count_scene_by_class(
     estimate: SceneEstimate,
     ground_truth: SequenceABC[FrameGroundTruth],
@@ -229,35 +256,19 @@ def count_scene_by_class(
         if g.model in models and g.T_world_obj is not None:
             present[g.instance_id] = (g.model, np.asarray(g.T_world_obj)[:3, 3].copy())
     claims = [o for o in estimate.objects if o.model != UNKNOWN and o.T_world_obj is not None]
-    vis_ids = sorted(visible)
     tp = dict.fromkeys(models, 0)
     fp = dict.fromkeys(models, 0)
-    matched: set[int] = set()
-    if claims and vis_ids:
-        C = np.full((len(claims), len(vis_ids)), 1e6)
-        for i, o in enumerate(claims):
-            p = np.asarray(o.T_world_obj)[:3, 3]
-            for j, iid in enumerate(vis_ids):
-                name, q = visible[iid]
-                d = float(np.linalg.norm(p - q))
-                if o.model == name and d <= match_distance(models[name]):
-                    C[i, j] = d
-        for i, j in zip(*linear_sum_assignment(C), strict=True):
-            if C[i, j] < 1e6:
-                tp[claims[int(i)].model] += 1
-                matched.add(int(i))
+    matched = _one_to_one(claims, visible, models)
+    for i in matched:
+        tp[claims[i].model] += 1
+    # Right about a known object that is there but not visible enough to be in NO: not counted.
+    # One estimate per such object: a second one is a false positive, as on a visible object.
+    rest = [i for i in range(len(claims)) if i not in matched]
+    hidden = {iid: v for iid, v in present.items() if iid not in visible}
+    excused = {rest[k] for k in _one_to_one([claims[i] for i in rest], hidden, models)}
     for i, o in enumerate(claims):
-        if i in matched:
-            continue
-        p = np.asarray(o.T_world_obj)[:3, 3]
-        # Right about a known object that is there but not visible enough to be in NO: not counted.
-        hidden_ok = any(
-            name == o.model
-            and iid not in visible
-            and float(np.linalg.norm(p - q)) <= match_distance(models[name])
-            for iid, (name, q) in present.items()
-        )
-        if not hidden_ok:  # a model outside the database is a false positive too, under its name
+        if i not in matched and i not in excused:
+            # a model outside the database is a false positive too, under its name
             fp[o.model] = fp.get(o.model, 0) + 1
     no = dict.fromkeys(models, 0)
     for name, _ in visible.values():
@@ -313,11 +324,15 @@ def _plots(out_dir: Path, report: dict[str, Any]) -> list[str]:
     n = np.arange(1, len(mv["E1_by_views"]) + 1)
     for key, lab, c in (("E1_by_views", "E1", "C3"), ("E2_by_views", "E2", "C0")):
         ys = [100 * (y if y is not None else np.nan) for y in mv[key]]
-        ax.plot(n, ys, "o-", color=c, label=f"{lab}, full system, views accumulated")
+        ax.plot(n, ys, "o-", color=c, label=f"{lab}, views accumulated (NO of views 1..n)")
     if "single_E1_by_views" in mv:
         for key, lab, c in (("single_E1_by_views", "E1", "C3"), ("single_E2_by_views", "E2", "C0")):
             ys = [100 * (y if y is not None else np.nan) for y in mv[key]]
-            ax.plot(n, ys, "x--", color=c, alpha=0.7, label=f"{lab}, full system, last view only")
+            ax.plot(n, ys, "x--", color=c, alpha=0.7, label=f"{lab}, last view only (NO of views 1..n)")
+    if "single_own_E1_by_views" in mv:
+        for key, lab, c in (("single_own_E1_by_views", "E1", "C3"), ("single_own_E2_by_views", "E2", "C0")):
+            ys = [100 * (y if y is not None else np.nan) for y in mv[key]]
+            ax.plot(n, ys, "+:", color=c, alpha=0.5, label=f"{lab}, last view only (NO of that view)")
     ax.set_xticks(n)
     ax.set_xlabel("number of views")
     ax.set_ylabel("error rate (% of NO)")
@@ -398,7 +413,10 @@ def bench_ignorance(
         ``easy`` / ``hard`` / ``combined`` → variant → ``{"correct", "incorrect", "E1", "E2"}``;
         ``reduction_full_vs_none`` → ``{"E1", "E2"}`` (relative, on combined);
         ``multiview`` → ``{"E1_by_views", "E2_by_views"}`` (1..5 views of the hard scenes, and the
-        same counted on the last view alone, ``single_*``); ``s_per_scene_median``;
+        same system on the last view alone, ``single_*``, counted against the same objects, those
+        visible in views 1..n: what the robot knows of the scene after n views either way; and
+        ``single_own_*``, the last view alone counted against the objects visible in that view
+        only: how good the single view is at what it sees); ``s_per_scene_median``;
         ``by_class`` → variant → class → ``{"TP", "FP", "FN", "NO"}`` (combined single views);
         ``training`` → ``{"untrained_parts", "unrecognisable_models"}`` (the parts the training
         scenes gave no segment of, and the classes left with no trained part, which no variant
@@ -482,6 +500,7 @@ def bench_ignorance(
     )
     acc = [SceneCount(0, 0, 0, 0) for _ in range(n_views)]
     last = [SceneCount(0, 0, 0, 0) for _ in range(n_views)]
+    own = [SceneCount(0, 0, 0, 0) for _ in range(n_views)]
     single = IgnoranceRecognizer(trained, config=replace(base, variant="full"), rng=s)
     for sc in multi:
         seq = sc.simulate()
@@ -494,15 +513,18 @@ def bench_ignorance(
             single.reset()
             est1 = single.integrate([ev], t=frame.t)
             last[n] = last[n] + count_scene(est1, gts[: n + 1], models)
+            own[n] = own[n] + count_scene(est1, gts[n : n + 1], models)
         tick()
     mv: dict[str, list[float | None]] = {
         "E1_by_views": [],
         "E2_by_views": [],
         "single_E1_by_views": [],
         "single_E2_by_views": [],
+        "single_own_E1_by_views": [],
+        "single_own_E2_by_views": [],
     }
     for n in range(n_views):
-        for key, c_n in (("", acc[n]), ("single_", last[n])):
+        for key, c_n in (("", acc[n]), ("single_", last[n]), ("single_own_", own[n])):
             r = _rates_json(c_n)
             mv[f"{key}E1_by_views"].append(r["E1"])
             mv[f"{key}E2_by_views"].append(r["E2"])
@@ -610,7 +632,10 @@ def run_ignorance_demo(
     plot = out / "ignorance_demo.png"
     fig.savefig(plot, dpi=100)
     plt.close(fig)
-    lines = ["ignorance-aware DS recognition, one hard office scene, 5 views (TP/FP/FN of NO):"]
+    lines = [
+        "ignorance-aware DS recognition, one hard office scene, 5 views (TP/FP/FN of NO, the known",
+        "objects visible in views 1..n, for all three):",
+    ]
     for n, (a, b, c) in enumerate(rows, start=1):
         lines.append(
             f"  view {n}: accumulated {a.tp}/{a.fp}/{a.fn} of {a.no}   single view {b.tp}/{b.fp}/{b.fn}"

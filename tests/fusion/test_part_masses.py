@@ -20,7 +20,6 @@ from mvrec.fusion.part_masses import (
     accumulate,
     accumulate_part,
     accumulate_parts,
-    area_admissible,
     null_part_mass,
     part_q,
     part_s,
@@ -186,7 +185,6 @@ def test_u_area_u_dist_by_hand() -> None:
     assert u_area(0.6, 0.25) == 0.0  # clipped
     assert u_dist(1.0, 4.0) == pytest.approx(0.75)
     assert u_dist(5.0, 4.0) == 0.0
-    assert area_admissible(0.45, 0.25) and not area_admissible(0.55, 0.25)
 
 
 def _seat(**kw: float) -> PresentPart:

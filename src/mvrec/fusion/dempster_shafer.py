@@ -77,10 +77,10 @@ MASS_TOLERANCE = 1e-9
 """Absolute tolerance on a mass below 0 or above 1 and on masses summing to 1 (rounding only)."""
 
 _CATEGORICAL = 1.0 - 1e-12
+"""A mass at or above this counts as exactly 1 (a categorical statement), after rounding."""
 
 TOTAL_CONFLICT_MARGIN = 1e-12
 """Dempster's rule reports total conflict when ``1 − K`` is at most this (renormalising less is noise)."""
-"""A mass at or above this counts as exactly 1 (a categorical statement), after rounding."""
 
 
 def _mass_value(value: float, name: str) -> float:

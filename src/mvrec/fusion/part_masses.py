@@ -76,7 +76,8 @@ than the unaware one (a hidden part's fixed 0.5 disbelief became ignorance), the
 with the vacuous reading, absent-part awareness can only add disbelief where the space is seen
 empty, so it removes false positives as the paper reports.  ``unaware_absent_disbelief`` keeps
 the other reading available.  §5 also says that systems without area awareness do not form
-hypotheses for segments too large to be the part: :func:`area_admissible` is that filter.
+hypotheses for segments too large to be the part: that filter acts before any masses, in every
+variant (:attr:`mvrec.perception.part_hypotheses.PartLearningConfig.max_area_factor`).
 
 Across views (beyond the paper, issue 5).  The masses of one part of one object track
 accumulate over views and observers with Dempster's rule (:func:`accumulate`): a part occluded
@@ -133,7 +134,6 @@ __all__ = [
     "accumulate",
     "accumulate_part",
     "accumulate_parts",
-    "area_admissible",
     "null_part_mass",
     "part_q",
     "part_s",
@@ -197,7 +197,6 @@ class PartMassConfig:
     absent_gain: float = 2.0
     unaware_present_ignorance: float = 0.0
     unaware_absent_disbelief: float = 0.0
-    max_area_ratio: float = 2.0
     null_q: float = 0.1
 
     def __post_init__(self) -> None:
@@ -208,7 +207,6 @@ class PartMassConfig:
         check_positive(self.d_max, "PartMassConfig.d_max")
         check_positive(self.epsilon, "PartMassConfig.epsilon", strict=False)
         check_positive(self.absent_gain, "PartMassConfig.absent_gain")
-        check_positive(self.max_area_ratio, "PartMassConfig.max_area_ratio")
         for name in ("unaware_present_ignorance", "unaware_absent_disbelief", "null_q"):
             v = check_finite(getattr(self, name), f"PartMassConfig.{name}")
             if not 0.0 <= v <= 1.0:
@@ -306,17 +304,6 @@ def u_dist(distance: float, d_max: float) -> float:
     d = check_positive(distance, "distance", strict=False)
     dm = check_positive(d_max, "d_max")
     return float(np.clip(1.0 - d / dm, 0.0, 1.0))  # eq. 15
-
-
-def area_admissible(area: float, model_area: float, config: PartMassConfig | None = None) -> bool:
-    """Whether a segment of ``area`` may be the model part of ``model_area`` (§5, system 1's filter).
-
-    True when ``area ≤ max_area_ratio · model_area`` (same unit).
-    """
-    cfg = PartMassConfig() if config is None else config
-    a = check_positive(area, "area", strict=False)
-    am = check_positive(model_area, "model_area")
-    return a <= cfg.max_area_ratio * am
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

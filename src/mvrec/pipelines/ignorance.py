@@ -377,11 +377,12 @@ class IgnoranceConfig:
         of each box tested in the other, the larger of the two directions (:func:`_box_share`).
         mvrec's extension (the paper has one view).
     twin_not_missed : bool, default True
-        Across views: a track is not charged a miss (``miss_disbelief``) in a view that found
-        its twin, a track of the same model whose bounding box shares at least
-        ``same_model_overlap`` of its volume (:meth:`IgnoranceRecognizer._share_space`).  Such a
-        pair is one object seen twice (two tracks formed from different views' segments); the
-        front end found it in this view, only under the other track's id, so the miss is not
+        Across views: a track gets no evidence from a view that found its twin, a track of
+        the same model whose bounding box shares at least ``same_model_overlap`` of its volume
+        (:meth:`IgnoranceRecognizer._share_space`): neither a miss (``miss_disbelief``) nor the
+        seen-empty space of its missing parts (eq. 17) under its own pose.  Such a pair is one
+        object seen twice (two tracks formed from different views' segments); the front end
+        found it in this view, only under the other track's id and pose, so the view is not
         evidence that it is gone.  The rule spares a lookalike's twin too.  mvrec's (the paper
         has one view).
     empty_repool : bool, default True
@@ -1412,7 +1413,7 @@ class IgnoranceRecognizer:
                     updates[tr.track_id] = cur
                 continue
             if self.config.twin_not_missed and any(self._share_space(tr, updates[k]) for k in taken):
-                continue  # its twin was found in this view: not a miss
+                continue  # its twin was found in this view: no miss, no seen-empty space
             new_tr = self._unseen(tr, ev)
             if new_tr is not None:
                 updates[tr.track_id] = new_tr

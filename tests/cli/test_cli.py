@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from mvrec.cli import main
+from mvrec.errors import InputError
 
 
 def _run(*args: str) -> subprocess.CompletedProcess[str]:
@@ -230,7 +231,9 @@ def test_recognize_scale_flags_are_read_in_the_files_units():
     )
     assert cfg.recognition.verification.resolution == pytest.approx(0.003)
     assert cfg.recognition.grouping.min_cluster_size == 5
-    assert _scaled(RecognizeConfig(), args("m")).front_end.uniform_leaf == pytest.approx(10.0)
+    # The same numbers read as metres are no object's feature sizes: refused, naming the flag.
+    with pytest.raises(InputError, match=r"--keypoint-spacing 10 is 10 m.*add --units mm"):
+        _scaled(RecognizeConfig(), args("m"))
     none = argparse.Namespace(
         units="m",
         keypoint_spacing=None,
@@ -521,3 +524,51 @@ def test_run_refuses_frames_without_a_pose_before_training(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "the odometry_hmm pipeline needs one per frame: give --odometry" in err
     assert "single_view" not in err
+
+
+@pytest.mark.parametrize(
+    ("command", "message"),
+    [
+        (["recognize", "--models", ".", "--scene", "README.md", "--json", "{t}/res.anno"], "ending in .json"),
+        (["bench", "cooperative", "--quick", "--json", "{t}/coop.png"], "ending in .json"),
+        (["show", "{t}", "--out", "{t}/sheet.txt"], "ending in .png, got '.txt'"),
+        (
+            ["simulate", "--scenario", "tabletop", "--seed", "-5", "--out", "{t}/sim"],
+            "argument --seed: expected a whole",
+        ),
+        (
+            ["run", "--sequence", "src", "--pipeline", "single_view", "--compare"],
+            "single_view is itself a baseline",
+        ),
+        (["run", "--sequence", "src", "--units", "mm"], "no --models was given"),
+        (
+            ["recognize", "--models", ".", "--scene", "README.md", "--support-radius", "2"],
+            "--support-radius 2 is 2 m, above the 0.5 m",
+        ),
+    ],
+)
+def test_arguments_that_would_lose_or_misread_output_are_refused(tmp_path, capsys, command, message):
+    try:
+        code = main([c.format(t=tmp_path) for c in command])
+    except SystemExit as exc:  # argparse's own refusals
+        code = exc.code
+    assert code == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "sim").exists()  # nothing left behind
+
+
+def test_run_refuses_odometry_for_some_frames_only(tmp_path, capsys):
+    # A BOP folder whose scene_mvrec.json lost one image's odometry: that frame would take the
+    # ground-truth pose, another reference frame, so the run stops before training.
+    seq = tmp_path / "seq"
+    assert (
+        main(["simulate", "--scenario", "tabletop", "--frames", "3", "--seed", "0", "--out", str(seq)]) == 0
+    )
+    capsys.readouterr()
+    (path,) = seq.glob("test/*/scene_mvrec.json")
+    meta = json.loads(path.read_text())
+    del meta["images"]["1"]["T_odom_cam"]
+    path.write_text(json.dumps(meta))
+    assert main(["run", "--sequence", str(seq)]) == 2
+    err = capsys.readouterr().err
+    assert "1 of 3 frames have no odometry pose" in err and "another reference frame" in err

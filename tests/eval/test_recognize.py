@@ -172,7 +172,22 @@ def test_scene_in_millimetres_is_read_in_metres(tmp_path: Path) -> None:
     cloud = load_scene_cloud(tmp_path / "s.pcd", units="mm")
     np.testing.assert_allclose(cloud.points, pts * 1e-3, rtol=1e-6)
     np.testing.assert_allclose(cloud.viewpoint[:3], [0.01, 0.02, 0.03])
-    np.testing.assert_allclose(load_scene_cloud(tmp_path / "s.pcd").points, pts, rtol=1e-6)
+    # Read as metres, the same file would be a scene 300 m across: the units are named.
+    with pytest.raises(InputError, match=r"the scene is \d+ m across.*--units mm"):
+        load_scene_cloud(tmp_path / "s.pcd")
+    write_pcd(tmp_path / "m.pcd", PointCloud(points=pts * 1e-3))  # metres, read as millimetres
+    with pytest.raises(InputError, match="drop --units mm"):
+        load_scene_cloud(tmp_path / "m.pcd", units="mm")
+    np.testing.assert_allclose(load_scene_cloud(tmp_path / "m.pcd").points, pts * 1e-3, rtol=1e-6)
+
+
+def test_a_scene_beyond_the_distance_filter_says_so() -> None:
+    # An organised camera cloud 4 m away: the 2.5 m filter (§III-C) empties it, and the note says so.
+    v, u = np.mgrid[0:30, 0:40].astype(float)
+    z = np.full(v.shape, 4.0)
+    organised = np.stack([(u - 20) * z / 50, (v - 15) * z / 50, z], axis=-1)
+    notes = analyse_scene(PointCloud(points=organised), viewpoint=(0.0, 0.0, 0.0)).notes
+    assert any("farther than the 2.5 m distance filter" in n and "4.00 m" in n for n in notes), notes
 
 
 def test_run_recognize_bad_input(tmp_path: Path) -> None:

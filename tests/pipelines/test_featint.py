@@ -246,3 +246,16 @@ def test_plane_ransac_finds_the_table_not_the_larger_wall():
     again = _plane_ransac(q, up, 0.01, 200, np.random.default_rng(0), score_points=500)
     assert again is not None and np.array_equal(again[2], inliers)  # seeded: reproducible
     assert _plane_ransac(q[:2], up, 0.01, 200, np.random.default_rng(0)) is None
+
+
+def test_a_switch_between_odometry_and_ground_truth_poses_is_an_input_error(database, sequence):
+    # Odometry and ground truth are two reference frames: chaining a ground-truth pose onto an
+    # odometry chain would move every correspondence kept so far.
+    f0, f1 = sequence.frames[0], sequence.frames[1]
+    assert f0.T_odom_cam is not None and f1.T_world_cam is not None
+    rec = make_recognizer("featint", database, rng=0)
+    rec.step([f0])
+    with pytest.raises(InputError, match="from ground truth, the frames before it from odometry"):
+        rec.step([dataclasses.replace(f1, T_odom_cam=None)])
+    rec.reset()  # a new sequence may use the other kind
+    rec.step([dataclasses.replace(f1, T_odom_cam=None)])

@@ -138,9 +138,13 @@ def test_models_from_folder_reads_one_subfolder_per_model(box: ObjectModel, tmp_
     assert [m.name for m in models] == ["cracker_box", "egg"]
     assert isinstance(models[0], ObjectModel) and isinstance(models[1], CloudModel)
     assert models[1].source_files == (str(tmp_path / "egg" / "3D_model.pcd"),)
-    # Model files beside the subfolders: the folder's own files are the models.
+    # Model files beside model subfolders: which layout is meant is not guessed (the subfolders'
+    # models would be left out without a word).
     write_ply(tmp_path / "box.ply", box.mesh)
-    assert [m.name for m in models_from_folder(tmp_path)] == ["box"]
+    with pytest.raises(
+        InputError, match=r"both model files \(box\.ply\) and model subfolders \(cracker box, egg\)"
+    ):
+        models_from_folder(tmp_path)
     (tmp_path / "box.ply").unlink()
     # Two model files in one object's folder: which one is meant is not guessed.
     write_ply(tmp_path / "egg" / "egg.ply", box.mesh)
@@ -162,6 +166,20 @@ def test_bad_folders_raise_clear_errors(tmp_path: Path) -> None:
         models_from_folder(tmp_path)
     with pytest.raises(InputError, match="units"):
         models_from_folder(tmp_path, units="cm")
+
+
+def test_a_model_whose_size_says_the_units_are_wrong_is_refused(box: ObjectModel, tmp_path: Path) -> None:
+    assert box.mesh is not None
+    mm = TriangleMesh(vertices=np.asarray(box.mesh.vertices) * 1000.0, triangles=box.mesh.triangles)
+    write_ply(tmp_path / "box.ply", mm)  # a box of some 10 cm, written in millimetres
+    with pytest.raises(InputError, match=r"in metres, the model is .* m across .* give units='mm'") as e:
+        models_from_folder(tmp_path)
+    assert str(tmp_path / "box.ply") in str(e.value)
+    assert len(models_from_folder(tmp_path, units="mm")) == 1
+    write_ply(tmp_path / "box.ply", box.mesh)  # in metres, read as millimetres
+    with pytest.raises(InputError, match=r"drop --units mm"):
+        models_from_folder(tmp_path, units="mm")
+    assert len(models_from_folder(tmp_path)) == 1
 
 
 def test_bad_models_and_configs() -> None:

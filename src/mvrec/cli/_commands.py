@@ -46,6 +46,16 @@ def _positive_int(text: str) -> int:
     return v
 
 
+def _seed(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number ≥ 0, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number ≥ 0 (NumPy's seeds), got {v}")
+    return v
+
+
 def _positive_float(text: str) -> float:
     try:
         v = float(text)
@@ -92,13 +102,20 @@ def _input_path(flag: str, path: str | None, kind: str, *, must_exist: bool = Tr
         raise InputError(f"{flag} {path} is a {other}; give a {kind}")
 
 
-def _output_file(flag: str, path: str | None) -> None:
-    """Check an output file argument before any work: not a folder, and its folder writable."""
+def _output_file(flag: str, path: str | None, suffix: str = ".json") -> None:
+    """Check an output file argument before any work: not a folder, named ``*suffix`` (so that the
+    files written beside it, ``.anno`` or ``.png``, can never overwrite it), its folder writable."""
     if path is None:
         return
     p = Path(path)
     if p.is_dir():
-        raise InputError(f"{flag} {path} is a folder; give a file name such as {p / 'out.json'}")
+        raise InputError(f"{flag} {path} is a folder; give a file name such as {p / ('out' + suffix)}")
+    if p.suffix.lower() != suffix:
+        raise InputError(
+            f"{flag} {path}: expected a file name ending in {suffix}, got "
+            + (f"{p.suffix!r}" if p.suffix else "no suffix")
+            + f"; e.g. {p.with_suffix(suffix) if p.name else 'out' + suffix}"
+        )
     _writable_folder(flag, p.parent)
 
 
@@ -109,7 +126,7 @@ def register(sub: Any) -> None:
     p = sub.add_parser("simulate", help="render a simulated RGB-D sequence with ground truth (BOP layout)")
     p.add_argument("--scenario", required=True, choices=sorted(SCENARIOS), help="which world to simulate")
     p.add_argument("--frames", type=_positive_int, default=10, help="time steps to render (default 10)")
-    p.add_argument("--seed", type=int, default=0, help="random seed; same seed, same output (default 0)")
+    p.add_argument("--seed", type=_seed, default=0, help="random seed; same seed, same output (default 0)")
     p.add_argument("--out", required=True, help="output folder (created; must be empty or absent)")
     p.set_defaults(handler=_simulate)
 
@@ -121,7 +138,7 @@ def register(sub: Any) -> None:
 
     p = sub.add_parser("demo", help="the main job: simulate, recognise, compare; results in out/demo/")
     p.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
     p.set_defaults(handler=_demo)
 
     p = sub.add_parser("bench", help="measure speed and accuracy; writes JSON (plots beside it)")
@@ -280,7 +297,7 @@ def _add_bench(bench: Any, name: str, help_text: str, handler: Callable[[argpars
     """One ``mvrec bench NAME [--quick] [--seed S] --json FILE`` subcommand; returns its parser."""
     b = bench.add_parser(name, help=help_text)
     b.add_argument("--quick", action="store_true", help="a small, fast run (what the tests use)")
-    b.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    b.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
     b.add_argument("--json", required=True, help="where to write the figures; plots go beside it")
 
     def checked(args: argparse.Namespace) -> int:
@@ -310,7 +327,7 @@ def _simulate(args: argparse.Namespace) -> int:
 def _show(args: argparse.Namespace) -> int:
     from mvrec.eval.demo import show_folder
 
-    _output_file("--out", args.out)
+    _output_file("--out", args.out, ".png")
     path = show_folder(args.dir, out=args.out, max_frames=args.max_frames)
     print(f"wrote {path}")
     return 0
@@ -398,6 +415,16 @@ def _run(args: argparse.Namespace) -> int:
     _output_file("--json", args.json)
     if args.cache is not None:
         _writable_folder("--cache", Path(args.cache))
+    if args.compare and args.pipeline not in BASELINES:
+        raise InputError(
+            f"--compare runs a pipeline's single-view baseline beside it, and {args.pipeline} is itself "
+            f"a baseline; drop --compare, or choose --pipeline {' or '.join(sorted(BASELINES))}"
+        )
+    if args.units != "m" and args.models is None:
+        raise InputError(
+            "--units is the unit of the --models files, and no --models was given; a BOP dataset's own "
+            "models are read in BOP's millimetres without it"
+        )
     layout = detect_layout(args.sequence) if args.layout == "auto" else args.layout
     if layout == "tum" and args.camera is None:
         raise InputError(
@@ -428,6 +455,20 @@ def _run(args: argparse.Namespace) -> int:
             f"{len(no_pose)} of {len(sequence)} frames have no camera pose (the first at t={no_pose[0].t:g} s), "
             f"and the {args.pipeline} pipeline needs one per frame: give {how}"
             + (", or use --pipeline single_view" if BASELINES.get(args.pipeline) == "single_view" else "")
+        )
+    no_odom = [f for f in sequence.frames if f.T_odom_cam is None]
+    if args.pipeline != "single_view" and 0 < len(no_odom) < len(sequence):
+        # the pipelines would take the ground-truth pose there: another reference frame
+        how = {
+            "tum": "an --odometry file that covers every frame",
+            "redwood": "odometry.log with one pose per frame",
+            "bop": "scene_mvrec.json's odometry for every image",
+        }[layout]
+        raise InputError(
+            f"{len(no_odom)} of {len(sequence)} frames have no odometry pose (the first at t={no_odom[0].t:g} s) "
+            f"but the others do; the {args.pipeline} pipeline would take the ground-truth pose for those, "
+            f"which is in another reference frame. Give {how}, or no odometry at all to run on the "
+            "ground-truth poses"
         )
     if args.models is not None:
         models: Any = models_from_folder(args.models, units=args.units)
@@ -482,10 +523,16 @@ def _run(args: argparse.Namespace) -> int:
                 if key in s
             )
         print(line)
+    if "score_note" in result:
+        print(f"note: {result['score_note']}")
     if args.json is not None:
         _write_json(args.json, result)
         print(f"wrote {args.json}")
     return 0
+
+
+MAX_FEATURE_SIZE = 0.5
+"""Largest keypoint spacing, support radius, resolution or normal radius ``recognize`` takes (m)."""
 
 
 def _scaled(config: Any, args: argparse.Namespace) -> Any:
@@ -502,6 +549,13 @@ def _scaled(config: Any, args: argparse.Namespace) -> Any:
     ):
         if getattr(args, flag) is not None:
             front[field] = getattr(args, flag) * to_m
+            if front[field] > MAX_FEATURE_SIZE:
+                raise InputError(
+                    f"--{flag.replace('_', '-')} {getattr(args, flag):g} is {front[field]:g} m, above the "
+                    f"{MAX_FEATURE_SIZE:g} m of any object feature (defaults: 5–40 mm); give it in "
+                    f"--units ({args.units})"
+                    + ("; for millimetres, add --units mm" if args.units == "m" else "")
+                )
     rec = config.recognition
     if args.resolution is not None:  # verification works on the same grid as the descriptors
         rec = replace(rec, verification=replace(rec.verification, resolution=args.resolution * to_m))

@@ -125,13 +125,21 @@ class RecognizeConfig:
             raise ConfigError(f"nms_fraction must be > 0; got {self.nms_fraction!r}")
 
 
+SCENE_MAX_EXTENT = 200.0
+"""Largest scene bounding-box diagonal taken as metres (m): a millimetre table top is thousands."""
+SCENE_MIN_EXTENT = 0.01
+"""Smallest scene bounding-box diagonal (m) taken as right when the file is read in millimetres."""
+
+
 def load_scene_cloud(scene_file: str | os.PathLike[str], *, units: str = "m") -> PointCloud:
     """Read a scene cloud (``.pcd`` or ``.ply``) in metres.
 
     Raises
     ------
     InputError
-        Unknown suffix, unreadable file, a mesh-only PLY, no finite point, unknown ``units``.
+        Unknown suffix, unreadable file, a mesh-only PLY, no finite point, unknown ``units``,
+        or a size that says the units are wrong: more than :data:`SCENE_MAX_EXTENT` across in
+        metres, or less than :data:`SCENE_MIN_EXTENT` when read in millimetres.
     """
     if units not in ("m", "mm"):
         raise InputError(f"units must be 'm' or 'mm'; got {units!r}", source="units")
@@ -151,6 +159,21 @@ def load_scene_cloud(scene_file: str | os.PathLike[str], *, units: str = "m") ->
         )
     if not cloud.finite_mask.any():
         raise InputError("the scene has no finite point", source=str(path))
+    pts = np.asarray(cloud.points)[cloud.finite_mask]
+    across = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+    if units == "m" and across > SCENE_MAX_EXTENT:
+        raise InputError(
+            f"the scene is {across:.0f} m across (its bounding box diagonal), more than a scene this "
+            f"recognises ({SCENE_MAX_EXTENT:.0f} m); if the file is in millimetres, give units='mm' "
+            "(mvrec recognize --units mm)",
+            source=str(path),
+        )
+    if units == "mm" and across * 1e-3 < SCENE_MIN_EXTENT:
+        raise InputError(
+            f"read in millimetres, the scene is {across:.2f} mm across; if the file is in "
+            "metres, leave units at 'm' (drop --units mm)",
+            source=str(path),
+        )
     if units == "mm":
         vp = np.array(cloud.viewpoint)
         vp[:3] *= 1e-3
@@ -220,9 +243,16 @@ def analyse_scene(
     if guessed and float(np.percentile(pts[fin][:, 2], 5)) <= _CAMERA_MIN_Z:
         notes = (*notes, _ORIGIN_NOTE)
     if len(view.cloud) == 0:
-        return SceneAnalysis(
-            view=view, scene=None, notes=(*notes, "the scene has no valid point after filtering")
-        )
+        why = "the scene has no valid point after filtering"
+        z = pts[fin][:, 2]
+        z = z[z > 0]
+        limit = cfg.front_end.max_depth
+        if organised_camera and z.size and float(z.min()) > limit:
+            why += (
+                f": all of it is farther than the {limit:g} m distance filter along the optical axis "
+                f"(§III-C; the nearest point at {float(z.min()):.2f} m)"
+            )
+        return SceneAnalysis(view=view, scene=None, notes=(*notes, why))
     scene = VerificationScene.from_points(
         view.cloud.points,
         view.cloud.normals,
@@ -382,9 +412,10 @@ def run_recognize(
         if progress is not None:
             progress(i, n_total)
 
+    cloud = load_scene_cloud(scene_file, units=units)  # a bad scene fails before the training
+    t_scene = time.perf_counter()
     db = build_feature_database(models, config=cfg.front_end, cache_dir=cache_dir, progress=_model_progress)
     t1 = time.perf_counter()
-    cloud = load_scene_cloud(scene_file, units=units)
     result = recognize_cloud(db, cloud, viewpoint=viewpoint, config=cfg)
     t2 = time.perf_counter()
     if progress is not None:
@@ -413,6 +444,6 @@ def run_recognize(
     return {
         "detections": detections,
         "notes": notes,
-        "seconds": {"models": t1 - t0, "scene": t2 - t1},
+        "seconds": {"models": t1 - t_scene, "scene": (t2 - t1) + (t_scene - t0)},
         "models": {"built": list(db.summary.built), "cached": list(db.summary.cached)},
     }

@@ -518,6 +518,13 @@ def camera_pose_of(frame: Frame) -> Transform:
     return np.eye(4)
 
 
+def pose_source(frame: Frame) -> str:
+    """Which pose :func:`camera_pose_of` takes: ``"odometry"``, ``"ground truth"`` or ``"none"``."""
+    if frame.T_odom_cam is not None:
+        return "odometry"
+    return "ground truth" if frame.T_world_cam is not None else "none"
+
+
 def _require_pose(frame: Frame, pipeline: str) -> Transform:
     if frame.T_odom_cam is None and frame.T_world_cam is None:
         raise InputError(
@@ -805,6 +812,7 @@ class _Base:
         self._prev: _View | None = None
         self._prev_odom: Transform | None = None
         self._T_ref_cam: Transform = np.eye(4)
+        self._pose_source: str | None = None
         self._tracks = _Tracks(self.config.track_radius)
         self.n_correspondences: list[int] = []
         self.timings: list[dict[str, float]] = []
@@ -830,6 +838,18 @@ class _Base:
         """Chain the camera pose of a new view into the reference frame (odometry + ICP)."""
         notes: list[str] = []
         odom = _require_pose(frame, self.name) if self.needs_pose else camera_pose_of(frame)
+        source = pose_source(frame)
+        if self.needs_pose and self._pose_source is not None and source != self._pose_source:
+            # odometry and ground truth are two reference frames: chaining one into the other
+            # moves every correspondence kept so far
+            raise InputError(
+                f"frame {frame.index} of observer {frame.observer!r} at t={frame.t} has its camera pose "
+                f"from {source}, the frames before it from {self._pose_source}: two different reference "
+                "frames. Give every frame the same kind of pose (T_odom_cam for all frames or for none), "
+                "or reset() the recogniser between sequences",
+                source="frames",
+            )
+        self._pose_source = source
         if self._prev is None or self._prev_odom is None:
             self._T_ref_cam = np.eye(4) if not self.needs_pose else np.asarray(odom, dtype=np.float64).copy()
         else:

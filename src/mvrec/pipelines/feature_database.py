@@ -692,7 +692,9 @@ def models_from_folder(path: str | os.PathLike[str], *, units: str = "m") -> lis
     InputError
         Naming the folder or file: the folder does not exist or holds no model file (nor do its
         subfolders), a subfolder holds several, a file cannot be read, two files give the same
-        name, or ``units`` is unknown.
+        name, the folder mixes both layouts, ``units`` is unknown, or a model's size says that
+        the units are wrong (:data:`MODEL_EXTENT`: larger than 10 m, or smaller than 5 mm when
+        read in millimetres).
     """
     if units not in ("m", "mm"):
         raise InputError(f"units must be 'm' or 'mm'; got {units!r}", source="units")
@@ -701,6 +703,15 @@ def models_from_folder(path: str | os.PathLike[str], *, units: str = "m") -> lis
     if not base.is_dir():
         raise InputError("models folder not found (pass a folder of .ply/.obj/.pcd files)", source=str(base))
     entries = [(f.stem, f) for f in _model_files(base)]
+    nested = sorted(p.name for p in base.iterdir() if p.is_dir() and _model_files(p))
+    if entries and nested:
+        raise InputError(
+            f"both model files ({', '.join(f.name for _, f in entries[:3])}"
+            f"{', …' if len(entries) > 3 else ''}) and model subfolders ({', '.join(nested[:3])}"
+            f"{', …' if len(nested) > 3 else ''}); keep one layout: files named by their stem, or one "
+            "subfolder per model",
+            source=str(base),
+        )
     if not entries:  # one folder per model?
         for sub in sorted(p for p in base.iterdir() if p.is_dir()):
             files = _model_files(sub)
@@ -727,8 +738,40 @@ def models_from_folder(path: str | os.PathLike[str], *, units: str = "m") -> lis
                 source=str(f),
             )
         seen[name] = f
-        out.append(_model_from_file(f, name, scale))
+        model = _model_from_file(f, name, scale)
+        _check_size(model, f, units)
+        out.append(model)
     return out
+
+
+MODEL_EXTENT = (0.005, 10.0)
+"""Bounding-box diagonals (m) taken as a model's true size; outside, the units are likely wrong."""
+
+
+def _check_size(model: ObjectModel | CloudModel, f: Path, units: str) -> None:
+    """Refuse a model whose size, in metres, says that ``units`` is wrong (:data:`MODEL_EXTENT`)."""
+    pts = (
+        np.asarray(model.mesh.vertices)
+        if isinstance(model, ObjectModel) and model.mesh is not None
+        else np.asarray(model.cloud.points)[model.cloud.finite_mask]
+        if isinstance(model, CloudModel)
+        else None
+    )
+    if pts is None or not len(pts):
+        return
+    across = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+    lo, hi = MODEL_EXTENT
+    if across > hi:
+        hint = "; if the file is in millimetres, give units='mm' (--units mm)" if units == "m" else ""
+    elif across < lo and units == "mm":
+        hint = "; if the file is in metres, leave units at 'm' (drop --units mm)"
+    else:
+        return  # a tiny model in metres is what the file says; its training reports no keypoints
+    raise InputError(
+        f"read in {'metres' if units == 'm' else 'millimetres'}, the model is {across:.4g} m across "
+        f"(its bounding box diagonal), outside the {lo:g}–{hi:g} m of the objects mvrec recognises{hint}",
+        source=str(f),
+    )
 
 
 def _model_files(folder: Path) -> list[Path]:

@@ -166,6 +166,9 @@ def register(sub: Any) -> None:
         "--models",
         help="folder of model meshes (PLY/OBJ), or of one folder per model, replacing the simulated object set",
     )
+    b.add_argument(
+        "--units", choices=("m", "mm"), default="m", help="units of the --models files (default m)"
+    )
     _add_bench(
         bench,
         "ignorance",
@@ -381,11 +384,14 @@ def _bench_featint(args: argparse.Namespace) -> int:
 
     if args.models is not None and not Path(args.models).is_dir():
         raise InputError(f"--models {args.models} is not a folder; give a folder of PLY/OBJ meshes")
+    if args.units != "m" and args.models is None:
+        raise InputError("--units is the unit of the --models files, and no --models was given")
     figures = bench_featint(
         quick=args.quick,
         seed=args.seed,
         models_dir=args.models,
         json_path=args.json,
+        units=args.units,
         progress=_progress("bench featint"),
     )
     print(json.dumps(figures, indent=2))

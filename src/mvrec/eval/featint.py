@@ -645,14 +645,14 @@ def _plots(out_dir: Path, stem: str, report: dict[str, Any]) -> list[str]:
     return out
 
 
-def _load_models(models_dir: str | None, quick: bool) -> list[ObjectModel]:
+def _load_models(models_dir: str | None, quick: bool, units: str = "m") -> list[ObjectModel]:
     if models_dir is None:
         from mvrec.sim.featint_scenes import featint_models
 
         return list(featint_models(0))[: 4 if quick else None]
     from mvrec.pipelines.featint import models_for_bench
 
-    found = list(models_for_bench(models_dir))
+    found = list(models_for_bench(models_dir, units=units))
     meshes = [m for m in found if isinstance(m, ObjectModel) and m.mesh is not None]
     if len(meshes) < 2:
         raise InputError(
@@ -670,6 +670,7 @@ def bench_featint(
     models_dir: str | None,
     json_path: str,
     progress: Progress | None = None,
+    units: str = "m",
 ) -> dict[str, Any]:
     """Run the §IV experiment and write the figures of ``mvrec bench featint`` as JSON.
 
@@ -688,6 +689,8 @@ def bench_featint(
         descriptor cache (``<stem>_cache/``, keyed by content hash) go beside it.
     progress : callable(done, total), optional
         Called after every sequence.
+    units : {"m", "mm"}, default "m"
+        Units of the files of ``models_dir``.
 
     Returns
     -------
@@ -718,7 +721,7 @@ def bench_featint(
     from mvrec.sim.featint_scenes import featint_tabletop_run
 
     width, height = (320, 240) if quick else (640, 480)
-    models = _load_models(models_dir, quick)
+    models = _load_models(models_dir, quick, units)
     centroids = {m.name: model_centroid(m) for m in models}
     t_db = time.perf_counter()
     database = build_database(
@@ -808,6 +811,7 @@ def bench_featint(
         "image": [width, height],
         "models": [m.name for m in models],
         "models_dir": models_dir,
+        "models_units": units,
         "database_seconds": db_seconds,
         "config": config.to_json(),
         "tp_distance_m": TP_DISTANCE,

@@ -500,12 +500,13 @@ def build_database(
     return database_from_features(db, resolution=cfg.recognition.verification.resolution)
 
 
-def models_for_bench(models_dir: str) -> list[Any]:
-    """The models of a user's folder (``mvrec bench featint --models DIR``), metres: meshes as
-    ObjectModel, clouds as F1's CloudModel (the bench renders only the meshes)."""
+def models_for_bench(models_dir: str, *, units: str = "m") -> list[Any]:
+    """The models of a user's folder (``mvrec bench featint --models DIR``), files in ``units``,
+    returned in metres: meshes as ObjectModel, clouds as F1's CloudModel (the bench renders only
+    the meshes)."""
     from mvrec.pipelines.feature_database import models_from_folder
 
-    return list(models_from_folder(models_dir))
+    return list(models_from_folder(models_dir, units=units))
 
 
 # ------------------------------------------------------------------------------- helpers

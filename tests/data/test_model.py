@@ -48,8 +48,47 @@ def test_corrupt_cache_file_is_named(tmp_path):
     p = tmp_path / "a" / f"toy-{key}.npz"
     p.parent.mkdir()
     p.write_bytes(b"not a zip")
-    with pytest.raises(InputError, match=r"toy-.*\.npz.*corrupt"):
+    with pytest.raises(InputError, match=r"toy-.*\.npz: descriptor cache file is damaged") as e:
         db.descriptors("a", "toy", {}, lambda m: {"x": np.zeros(1)})
+    assert "allow_pickle" not in str(e.value)
+
+
+@pytest.mark.parametrize("damage", ["truncated", "empty", "bit_flip", "npy", "not_npy_member"])
+def test_damaged_cache_file_is_an_input_error(tmp_path, damage):
+    import io
+    import zipfile
+
+    calls = []
+
+    def compute(model):
+        calls.append(model.name)
+        return {"desc": np.arange(300.0)}
+
+    db = ModelDatabase(models=(ObjectModel(name="a", mesh=_mesh()),), cache_dir=str(tmp_path))
+    db.descriptors("a", "toy", {}, compute)
+    (p,) = (tmp_path / "a").glob("toy-*.npz")
+    raw = p.read_bytes()
+    if damage == "truncated":  # e.g. the disk filled up or the copy was interrupted
+        p.write_bytes(raw[: len(raw) // 2])
+    elif damage == "empty":
+        p.write_bytes(b"")
+    elif damage == "bit_flip":
+        flipped = bytearray(raw)
+        flipped[raw.index(b"\x93NUMPY") + 500] ^= 0xFF
+        p.write_bytes(bytes(flipped))
+    elif damage == "npy":  # a plain .npy under the .npz name
+        buf = io.BytesIO()
+        np.save(buf, np.zeros(3))
+        p.write_bytes(buf.getvalue())
+    else:
+        with zipfile.ZipFile(p, "w") as zf:
+            zf.writestr("desc.npy", b"some text")
+    fresh = ModelDatabase(models=(ObjectModel(name="a", mesh=_mesh()),), cache_dir=str(tmp_path))
+    with pytest.raises(InputError, match=r"damaged \(not a readable \.npz\); delete it to recompute") as e:
+        fresh.descriptors("a", "toy", {}, compute)
+    assert str(p) in str(e.value) and calls == ["a"]
+    p.unlink()
+    assert np.array_equal(fresh.descriptors("a", "toy", {}, compute)["desc"], np.arange(300.0))
 
 
 def test_model_validation():

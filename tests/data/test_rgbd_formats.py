@@ -205,7 +205,7 @@ def test_redwood_sequence_bad_folders(tmp_path):
     with pytest.raises(InputError, match="no RGB-D image pairs"):
         read_redwood_sequence(tmp_path)
     K = _redwood_folder(tmp_path / "s", match=True)
-    with pytest.raises(InputError, match=r"no camera\*\.json for the intrinsics; pass camera="):
+    with pytest.raises(InputError, match=r"no camera\*\.json for the intrinsics; pass camera= in Python"):
         read_redwood_sequence(tmp_path / "s")
     with pytest.raises(InputError, match="dt must be a positive number"):
         read_redwood_sequence(tmp_path / "s", camera=K, dt=0)
@@ -264,7 +264,8 @@ def test_tum_sequence_pairs_by_time_and_interpolates_the_poses(tmp_path):
     K = _tum_folder(tmp_path, depth_t, rgb_t, gt_t)
     odo = tmp_path / "odo.txt"  # the robot's belief: the truth, but only until 100.15
     odo.write_text("\n".join(ln for ln in (tmp_path / "groundtruth.txt").read_text().splitlines()[:8]))
-    seq = read_tum_sequence(tmp_path, camera=K, odometry=odo, observer="robot1")
+    with pytest.warns(UserWarning, match=r"1 of 5 depth images"):
+        seq = read_tum_sequence(tmp_path, camera=K, odometry=odo, observer="robot1")
     assert [f.t for f in seq.frames] == [100.0, 100.1, 100.3, 100.4]
     assert [int(f.rgb[0, 0, 0]) for f in seq.frames] == [0, 1, 2, 3]  # the nearest colour image each
     assert [float(f.depth[0, 0]) for f in seq.frames] == pytest.approx([1.0, 2.0, 4.0, 5.0])  # 5000 per metre
@@ -326,3 +327,53 @@ def test_tum_sequence_reads_the_real_tum_frame(tmp_path, data_dir):
     assert f.t == pytest.approx(1.01) and f.rgb.shape == (480, 640, 3) and f.T_world_cam is None
     np.testing.assert_allclose(f.depth, read_depth_tum(src / "TUM_depth.png"))
     assert float(np.median(f.depth[f.depth > 0])) == pytest.approx(2.4, abs=0.15)
+
+
+def test_redwood_unpaired_images_are_named_not_dropped(tmp_path):
+    # one colour image missing: pairing by position would give every later frame the wrong pose
+    K = _redwood_folder(tmp_path, n=4)
+    (tmp_path / "color" / "00002.png").unlink()
+    write_redwood_log(tmp_path / "odometry.log", [np.eye(4)] * 3)
+    with pytest.raises(InputError, match=r"depth/00002\.png has no colour image color/00002\.\*") as e:
+        read_redwood_sequence(tmp_path, camera=K)
+    assert "rgbd.match" in str(e.value) and "remove" in str(e.value)
+    (tmp_path / "odometry.log").unlink()  # no pose log: still an error, nothing left out unsaid
+    with pytest.raises(InputError, match=r"depth/00002\.png has no colour image"):
+        read_redwood_sequence(tmp_path, camera=K)
+    (tmp_path / "depth" / "00002.png").unlink()
+    (tmp_path / "depth" / "00003.png").unlink()  # a colour image without depth
+    with pytest.raises(InputError, match=r"color/00003\.png has no depth image depth/00003\.png"):
+        read_redwood_sequence(tmp_path, camera=K)
+
+
+def test_redwood_two_colour_images_of_one_stem_are_refused(tmp_path):
+    K = _redwood_folder(tmp_path, n=2)
+    write_rgb(tmp_path / "color" / "00001.jpg", np.zeros((24, 32, 3), np.uint8))
+    with pytest.raises(InputError, match=r"00001\.jpg, 00001\.png.*rgbd\.match"):
+        read_redwood_sequence(tmp_path, camera=K)
+
+
+def test_redwood_pose_count_error_names_the_images_out_of_rgbd_match(tmp_path):
+    K = _redwood_folder(tmp_path, n=3, match=True)
+    (tmp_path / "rgbd.match").write_text("depth/00000.png color/00000.png\ndepth/00002.png color/00002.png\n")
+    write_redwood_log(tmp_path / "trajectory.log", [np.eye(4)] * 3)
+    with pytest.raises(InputError, match=r"3 poses for 2 image pairs") as e:
+        read_redwood_sequence(tmp_path, camera=K)
+    assert "color/00001.png" in str(e.value) and "depth/00001.png" in str(e.value)
+    assert "trajectory.log" in str(e.value)
+
+
+def test_redwood_missing_camera_names_the_cli_option_too(tmp_path):
+    _redwood_folder(tmp_path)
+    with pytest.raises(InputError, match=r"camera= in Python, or --camera FILE to mvrec run"):
+        read_redwood_sequence(tmp_path)
+
+
+def test_tum_left_out_depth_images_are_reported(tmp_path):
+    K = _tum_folder(tmp_path, [100.0, 100.1, 100.2, 100.3], [100.0, 100.1, 100.3])
+    with pytest.warns(UserWarning, match=r"1 of 4 depth images .*within max_dt = 0\.02 s.*left out") as w:
+        seq = read_tum_sequence(tmp_path, camera=K)
+    assert len(seq) == 3 and "depth/100.200000.png" in str(w[0].message)
+    # all paired (the extra colour image is as in associate.py, and loses no depth): no warning
+    _tum_folder(tmp_path / "all", [100.0, 100.1], [100.0, 100.05, 100.1])
+    assert len(read_tum_sequence(tmp_path / "all", camera=K)) == 2

@@ -5,6 +5,9 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import tokenize
+import zipfile
+import zlib
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -208,20 +211,52 @@ class ModelDatabase:
         if self.cache_dir is not None:
             path = Path(self.cache_dir) / name / f"{descriptor}-{key}.npz"
             if path.exists():
-                try:
-                    with np.load(path, allow_pickle=False) as z:
-                        arrays = {k: z[k] for k in z.files}
-                except (OSError, ValueError) as exc:
-                    raise InputError(
-                        f"descriptor cache file is corrupt ({exc}); delete it to recompute", source=str(path)
-                    ) from None
-                self._memory[mem_key] = arrays
-                return dict(arrays)
+                cached = _read_cache_file(path)
+                self._memory[mem_key] = cached
+                return dict(cached)
         arrays = {str(k): np.asarray(v) for k, v in compute(model).items()}
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)
             tmp = path.with_suffix(f".tmp{os.getpid()}.npz")
-            np.savez(tmp, **arrays)
+            np.savez(tmp, allow_pickle=False, **arrays)
             tmp.replace(path)
         self._memory[mem_key] = arrays
         return dict(arrays)
+
+
+_DAMAGED_NPZ = (
+    EOFError,  # empty or cut inside a header
+    KeyError,  # a zip directory naming a member that is not there
+    SyntaxError,  # a garbled .npy header (numpy parses it with ast.literal_eval)
+    TypeError,  # a plain .npy, not an .npz archive
+    ValueError,  # no zip and no .npy, a cut-off member, or object arrays
+    tokenize.TokenError,  # a garbled .npy header of format 1.0
+    zipfile.BadZipFile,  # truncated, or a member with a bad CRC
+    zlib.error,  # a damaged compressed member
+)
+"""What ``np.load`` of an ``.npz`` raises on a file that is damaged rather than unreadable."""
+
+
+def _read_cache_file(path: Path) -> dict[str, np.ndarray]:
+    """The arrays of a descriptor cache ``.npz``, or an InputError naming the file if it is damaged."""
+    arrays: dict[str, object] | None
+    try:
+        # the file is opened here, not by np.load: np.load leaves its own handle open when the
+        # zip directory is unreadable
+        with open(path, "rb") as f, np.load(f, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except OSError as exc:  # not damage: the file is there but cannot be read
+        raise InputError(
+            f"cannot read the descriptor cache file ({exc.strerror or exc}); check its permissions, "
+            "or delete it to recompute",
+            source=str(path),
+        ) from None
+    except _DAMAGED_NPZ:
+        arrays = None
+    # a zip member without the .npy header comes back as bytes: damage too
+    if arrays is None or not all(isinstance(a, np.ndarray) for a in arrays.values()):
+        raise InputError(
+            "descriptor cache file is damaged (not a readable .npz); delete it to recompute",
+            source=str(path),
+        )
+    return {k: np.asarray(a) for k, a in arrays.items()}

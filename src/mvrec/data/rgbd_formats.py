@@ -27,6 +27,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -428,8 +429,9 @@ def read_redwood_sequence(
 
     The layout Open3D's reconstruction system reads and writes: ``color/`` and ``depth/``
     (16-bit PNG, millimetres, 0 = no data), paired by ``rgbd.match`` if present, else by file
-    stem; the intrinsics in a ``camera*.json`` (:func:`read_camera_json`); the camera poses in
-    ``.log`` trajectories (:func:`read_redwood_log`).  ``odometry.log`` becomes each frame's
+    stem (then every image must have its partner: no frame is left out unsaid, as the ``.log``
+    poses are matched to the pairs by position); the intrinsics in a ``camera*.json``
+    (:func:`read_camera_json`); the camera poses in ``.log`` trajectories (:func:`read_redwood_log`).  ``odometry.log`` becomes each frame's
     ``T_odom_cam`` (what the robot believes: the multi-view pipelines need it) and
     ``trajectory.log`` its ``T_world_cam`` (ground truth), each only if present.
 
@@ -452,8 +454,9 @@ def read_redwood_sequence(
     Raises
     ------
     InputError
-        Naming the folder or file: no image pairs, no (or several) camera files, a trajectory
-        with another number of poses than images, an image of the wrong size.
+        Naming the folder or file: no image pairs, an image without its partner (without
+        ``rgbd.match``), no (or several) camera files, a trajectory with another number of poses
+        than image pairs, an image of the wrong size.
     """
     from mvrec.data.frame import Frame
     from mvrec.data.frame import Sequence as _Sequence
@@ -465,14 +468,7 @@ def read_redwood_sequence(
     if not (isinstance(dt, int | float) and np.isfinite(dt) and dt > 0):
         raise InputError(f"dt must be a positive number of seconds; got {dt!r}", source="dt")
     match = base / "rgbd.match"
-    if match.is_file():
-        pairs = read_rgbd_match(match)
-    else:
-        depth = {p.stem: p for p in (base / "depth").glob("*.png")} if (base / "depth").is_dir() else {}
-        colour: dict[str, Path] = {}
-        if (base / "color").is_dir():
-            colour = {p.stem: p for p in (base / "color").iterdir() if p.suffix.lower() in _COLOUR_SUFFIXES}
-        pairs = [(depth[s], colour[s]) for s in sorted(depth) if s in colour]
+    pairs = read_rgbd_match(match) if match.is_file() else _pairs_by_stem(base)
     if not pairs:
         raise InputError(
             "no RGB-D image pairs: expected rgbd.match, or color/ and depth/ with files of the same "
@@ -487,7 +483,8 @@ def read_redwood_sequence(
             if len(found) != 1:
                 what = "no camera*.json" if not found else f"several ({', '.join(p.name for p in found)})"
                 raise InputError(
-                    f"{what} for the intrinsics; pass camera= (a CameraIntrinsics or its JSON file)",
+                    f"{what} for the intrinsics; pass camera= in Python, or --camera FILE to mvrec run "
+                    "(a CameraIntrinsics, or Open3D's camera JSON)",
                     source=str(base),
                 )
             camera = found[0]
@@ -498,8 +495,15 @@ def read_redwood_sequence(
         poses[key] = [_nearest_rigid(T, path) for T in read_redwood_log(path)] if path.is_file() else None
         got = poses[key]
         if got is not None and len(got) != len(pairs):
+            unused = _images_in_no_pair(base, pairs)
+            why = (
+                f"; these images are in no pair ({match.name} leaves them out): {_few(unused)}"
+                if unused
+                else ""
+            )
             raise InputError(
-                f"{len(got)} poses for {len(pairs)} image pairs; a .log trajectory needs one pose per frame",
+                f"{len(got)} poses for {len(pairs)} image pair{'' if len(pairs) == 1 else 's'}; a .log trajectory needs one pose per "
+                f"frame, in the order of the pairs{why}",
                 source=str(path),
             )
     size = (K.height, K.width)
@@ -519,6 +523,76 @@ def read_redwood_sequence(
             )
         )
     return _Sequence(frames=tuple(frames), name=base.name)
+
+
+def _few(names: Sequence[str], limit: int = 5) -> str:
+    """``names`` joined by commas, the first ``limit`` of them and how many more."""
+    more = f" and {len(names) - limit} more" if len(names) > limit else ""
+    return ", ".join(names[:limit]) + more
+
+
+def _pairs_by_stem(base: Path) -> list[tuple[Path, Path]]:
+    """(depth, colour) pairs of ``depth/*.png`` and ``color/*.{jpg,jpeg,png}`` of the same stem.
+
+    Raises
+    ------
+    InputError
+        If an image has no partner or two colour images share a stem: a pose log gives poses
+        by position, so a dropped image would shift every later pose onto another image.
+    """
+    depth = (
+        sorted(p for p in (base / "depth").iterdir() if p.suffix.lower() == ".png")
+        if (base / "depth").is_dir()
+        else []
+    )
+    colour_files = (
+        sorted(p for p in (base / "color").iterdir() if p.suffix.lower() in _COLOUR_SUFFIXES)
+        if (base / "color").is_dir()
+        else []
+    )
+    if not depth or not colour_files:
+        return []  # not this layout at all: the caller's "no RGB-D image pairs" says what is expected
+    colour: dict[str, list[Path]] = {}
+    for p in colour_files:
+        colour.setdefault(p.stem, []).append(p)
+    twice = [f"color/{{{', '.join(p.name for p in ps)}}}" for ps in colour.values() if len(ps) > 1]
+    if twice:
+        raise InputError(
+            f"several colour images of one name, so the depth image of that name has no single "
+            f"partner: {_few(twice)}; remove all but one of each, or give rgbd.match "
+            "('<depth file> <colour file>' per line) to pair the images",
+            source=str(base),
+        )
+    depth_stems = {p.stem for p in depth}
+    lonely = [f"depth/{p.name} has no colour image color/{p.stem}.*" for p in depth if p.stem not in colour]
+    lonely += [
+        f"color/{ps[0].name} has no depth image depth/{s}.png"
+        for s, ps in sorted(colour.items())
+        if s not in depth_stems
+    ]
+    if lonely:
+        raise InputError(
+            f"images are paired by name, and {len(lonely)} {'has' if len(lonely) == 1 else 'have'} no "
+            f"partner: {_few(lonely)}. Add the missing images, remove the unpaired files, or give "
+            "rgbd.match ('<depth file> <colour file>' per line) to choose the pairs. (No frame is left out silently: the .log "
+            "trajectories' poses are matched to the pairs by position.)",
+            source=str(base),
+        )
+    return [(p, colour[p.stem][0]) for p in depth]
+
+
+def _images_in_no_pair(base: Path, pairs: Sequence[tuple[Path, Path]]) -> list[str]:
+    """Names (``depth/…``, ``color/…``) of the folder's images that no pair uses."""
+    used = {os.path.normpath(p) for pair in pairs for p in pair}
+    out = []
+    for sub, suffixes in (("depth", (".png",)), ("color", _COLOUR_SUFFIXES)):
+        if (base / sub).is_dir():
+            out += [
+                f"{sub}/{p.name}"
+                for p in sorted((base / sub).iterdir())
+                if p.suffix.lower() in suffixes and os.path.normpath(p) not in used
+            ]
+    return out
 
 
 _ROTATION_ROUNDING = 1e-3
@@ -665,10 +739,12 @@ def read_tum_sequence(
     ``rgb.txt`` and ``depth.txt`` list time-stamped images (depth as 16-bit PNG, 5000 per
     metre, :func:`read_depth_tum`); each depth image is paired with the colour image nearest in
     time, within ``max_dt``, one to one (as the benchmark's ``associate.py``).  A frame's time is
-    its depth image's.  ``groundtruth.txt``, if present, gives ``T_world_cam``; ``odometry`` (a
-    trajectory in the same format, e.g. from visual odometry or the robot) gives
-    ``T_odom_cam``, which the multi-view pipelines need.  Both are interpolated at the frame
-    times (:func:`read_tum_trajectory`).
+    its depth image's.  Depth images left without a colour image are left out, with a
+    ``UserWarning`` that counts and names them (colour images left without depth are left out
+    silently: a frame is a depth image).  ``groundtruth.txt``, if present, gives
+    ``T_world_cam``; ``odometry`` (a trajectory in the same format, e.g. from visual odometry or
+    the robot) gives ``T_odom_cam``, which the multi-view pipelines need.  Both are interpolated
+    at the frame times (:func:`read_tum_trajectory`).
 
     Parameters
     ----------
@@ -690,6 +766,11 @@ def read_tum_sequence(
     -------
     Sequence
         One frame per associated pair, in time order.
+
+    Warns
+    -----
+    UserWarning
+        If some depth images have no colour image within ``max_dt`` (they are left out).
 
     Raises
     ------
@@ -721,6 +802,21 @@ def read_tum_sequence(
         raise InputError(
             f"no depth image has a colour image within max_dt = {max_dt} s ({len(depth)} depth, {len(rgb)} colour)",
             source=str(base),
+        )
+    if len(pairs) < len(depth):
+        paired = {i for i, _ in pairs}
+        lost = [
+            f"{p.relative_to(base) if p.is_relative_to(base) else p} at t={t:.6f} s"
+            for i, (t, p) in enumerate(depth)
+            if i not in paired
+        ]
+        warnings.warn(
+            f"{base / 'depth.txt'}: {len(lost)} of {len(depth)} depth images "
+            f"{'has' if len(lost) == 1 else 'have'} no colour image within max_dt = {max_dt} s (or its "
+            f"nearest went to a nearer depth image) and {'is' if len(lost) == 1 else 'are'} left out, as TUM's "
+            f"associate.py does: {_few(lost, 3)}. In Python, read_tum_sequence(max_dt=...) with a "
+            "larger tolerance pairs them.",
+            stacklevel=2,
         )
     times = np.array([depth[i][0] for i, _ in pairs])
     gt = base / "groundtruth.txt"

@@ -205,6 +205,7 @@ def test_recognize_finds_the_milk_carton(tmp_path, data_dir):
     assert 0.0 < detections[0]["confidence"] <= 1.0
     assert out.with_suffix(".anno").read_text().startswith("milk")
     assert "milk  confidence" in r.stdout
+    assert "models: milk\n" in r.stdout  # which models were loaded is said
 
 
 def test_recognize_scale_flags_are_read_in_the_files_units():

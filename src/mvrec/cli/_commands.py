@@ -601,6 +601,8 @@ def _recognize(args: argparse.Namespace) -> int:
         config=config,
         cache_dir=args.cache,
     )
+    loaded = sorted([*result["models"]["built"], *result["models"]["cached"]])
+    print(f"models: {', '.join(loaded)}")
     if result["models"]["cached"]:
         print(f"models from the cache: {', '.join(result['models']['cached'])}")
     for note in result.get("notes", ()):

@@ -30,7 +30,7 @@ def test_true_aspect_and_symmetric_error():
 def test_score_aspect_frame_pairs_by_position_then_checks_model_and_aspect():
     # Camera frame; objects 2 m in front, 1 m apart, their x axes pointing back at the camera
     # plane, y along the camera's x; so the object at x = −1 m sees the camera at azimuth
-    # atan2(1, 2) = 26.57°.  Models without a mesh: the centroid is the object's origin.
+    # atan2(1, 2) = 26.57°.  Estimates are paired by their model origin (translation).
     def at(x: float) -> np.ndarray:
         T = np.eye(4)
         T[:3, :3] = [[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 0.0, 0.0]]  # object x → camera −z
@@ -70,6 +70,30 @@ def test_score_aspect_frame_pairs_by_position_then_checks_model_and_aspect():
     assert (s.tp, s.fp, s.fn) == (0, 1, 2)
     assert score_aspect_frame([], gt, models).fn == 2
     assert score_aspect_frame([], FrameGroundTruth(), models).fn == 0
+
+
+def test_score_aspect_frame_compares_model_origins_not_mesh_centroids():
+    # A monitor (origin at its base, the mean of its mesh vertices 7 cm off it) 2 m in front of
+    # the camera: an estimate at its origin is 0 mm off, one at the vertices' mean that far off.
+    from mvrec.eval.featint import model_centroid
+    from mvrec.sim.odometry_runs import odometry_models
+
+    monitor = next(m for m in odometry_models(0) if m.name == "monitor_00")
+    lift = float(np.linalg.norm(model_centroid(monitor)))
+    assert lift > 0.05
+    T_cam_obj = np.eye(4)
+    T_cam_obj[:3, :3] = [[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 0.0, 0.0]]
+    T_cam_obj[:3, 3] = (0.0, 0.5, 2.0)
+    gt = FrameGroundTruth(
+        objects=(ObjectGroundTruth(instance_id=1, model="monitor_00", T_cam_obj=T_cam_obj),)
+    )
+    models = {"monitor_00": monitor}
+    at_origin = score_aspect_frame([("monitor_00", T_cam_obj, 0.0)], gt, models)
+    assert at_origin.tp == 1 and at_origin.trans_err_mm == pytest.approx((0.0,))
+    T_centroid = T_cam_obj.copy()
+    T_centroid[:3, 3] = T_cam_obj[:3, :3] @ model_centroid(monitor) + T_cam_obj[:3, 3]
+    at_centroid = score_aspect_frame([("monitor_00", T_centroid, 0.0)], gt, models)
+    assert at_centroid.tp == 1 and at_centroid.trans_err_mm == pytest.approx((1e3 * lift,))
 
 
 @pytest.mark.slow

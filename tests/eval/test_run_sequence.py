@@ -47,6 +47,25 @@ def test_vfh_pipelines_level_a_pose_frame_whose_z_is_not_up(floor_run):
             assert oa["aspect_deg"] == pytest.approx(ob["aspect_deg"], abs=1e-6)
 
 
+def test_vfh_pipelines_report_model_origins_in_one_aspect_convention(floor_run):
+    # The objects stand on the floor (z = 0), their origins at their base: the poses' heights
+    # are near 0, not the 0.2–0.4 m of the cluster centroids; the scorer measures origin to
+    # origin.  Both pipelines give aspects in degrees in (−180, 180], the same on the first step.
+    seq, models = floor_run
+    r = run_sequence(seq, models, pipelines=("odometry_hmm", "single_view_vfh"))
+    for name, run in r["runs"].items():
+        objects = [o for st in run["steps"] for o in st["objects"]]
+        assert objects, name
+        assert all(-180.0 < o["aspect_deg"] <= 180.0 for o in objects), name
+        heights = [np.array(o["pose"])[2, 3] for o in objects]
+        assert abs(float(np.median(heights))) < 0.05, name
+        assert run["score"]["tp"] > 0 and run["score"]["trans_err_mm_mean"] < 120.0, name
+    first = [r["runs"][n]["steps"][0]["objects"] for n in ("odometry_hmm", "single_view_vfh")]
+    assert [o["aspect_deg"] for o in first[0]] == [o["aspect_deg"] for o in first[1]]
+    for a, b in zip(*first, strict=True):
+        assert np.allclose(a["pose"], b["pose"])
+
+
 def test_vfh_pipelines_need_every_pose_before_the_database_is_rendered(floor_run):
     from mvrec.errors import InputError
 
@@ -55,3 +74,20 @@ def test_vfh_pipelines_need_every_pose_before_the_database_is_rendered(floor_run
     frames[2] = replace(frames[2], T_odom_cam=None, T_world_cam=None)
     with pytest.raises(InputError, match=r"1 of 5 frames have no camera pose .* need the robot's pose"):
         run_sequence(replace(seq, frames=tuple(frames)), models, pipelines=("single_view_vfh",))
+
+
+def test_ground_truth_is_counted_by_the_database_the_run_used(floor_run):
+    # The score counts an object (found or missed) when its model is in the database given,
+    # whatever the file's in_database flags say; with no model name in common it is not scored.
+    from mvrec.eval.run_sequence import _truth_of_database
+
+    seq, _ = floor_run
+    names = sorted({g.model for gt in seq.ground_truth for g in gt.objects})
+    keep = names[:1]
+    truth = _truth_of_database(seq, keep)
+    assert truth is not None and len(truth) == len(seq.frames)
+    for gt in truth:
+        assert all(g.in_database == (g.model in keep) for g in gt.objects)
+    assert _truth_of_database(seq, ["obj_000001", "obj_000002"]) is None
+    no_truth = replace(seq, ground_truth=None)
+    assert _truth_of_database(no_truth, names) is None

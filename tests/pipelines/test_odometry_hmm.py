@@ -9,9 +9,14 @@ import pytest
 
 from mvrec.data import Frame, Recognizer
 from mvrec.errors import ConfigError, InputError
-from mvrec.geometry import CameraIntrinsics
+from mvrec.geometry import CameraIntrinsics, yaw_transform
 from mvrec.perception.segmentation import SegmentationConfig
-from mvrec.pipelines.odometry_hmm import OdometryHmmConfig, OdometryHmmRecognizer, SingleViewVfhRecognizer
+from mvrec.pipelines.odometry_hmm import (
+    OdometryHmmConfig,
+    OdometryHmmRecognizer,
+    SingleViewVfhRecognizer,
+    _pose_from_aspect,
+)
 from mvrec.pipelines.vfh_aspects import AspectDatabase, aspects_from_clouds, learn_aspects
 from mvrec.sim.odometry_runs import floor_circle_run, odometry_models
 
@@ -41,6 +46,14 @@ def chair_run(models):
     return sc.simulate()
 
 
+@pytest.fixture(scope="module")
+def monitor_run(models):
+    sc = floor_circle_run(
+        models[0], n_frames=6, start_angle=0.5, speed=0.35, object_yaw=0.8, width=W, height=H, seed=1
+    )
+    return sc.simulate()
+
+
 def _run(rec, seq):
     rec.reset()
     return [rec.step(frames) for _, frames in seq.steps()]
@@ -52,6 +65,60 @@ def test_database_layout(database):
     assert database.descriptors.shape == (24, 308)
     assert np.allclose(database.angle_of[:8], 2 * np.pi * np.arange(8) / 8)
     assert np.allclose(database.descriptors.sum(axis=1), 500.0)
+    # Each view's cluster centroid in its model's frame: above the floor, near the vertical axis.
+    assert database.centroid_of.shape == (24, 3) and np.isfinite(database.centroid_of).all()
+    assert (database.centroid_of[:, 2] > 0.0).all()
+    assert np.abs(database.centroid_of[:, :2]).max() < 0.3
+
+
+def test_pose_from_aspect_puts_the_model_origin_where_the_view_centroid_says():
+    # An object at p0 turned by 0.7 rad, whose view at aspect 1.2 rad has its cluster centroid
+    # at c in the model frame; the camera 1.5 m from the origin at that azimuth.
+    p0, yaw, aspect, c = np.array([1.0, -2.0, 0.0]), 0.7, 1.2, np.array([0.08, -0.05, 0.3])
+    T_true = yaw_transform(yaw, p0)
+    camera = p0 + 1.5 * np.array([math.cos(yaw + aspect), math.sin(yaw + aspect), 0.0]) + (0, 0, 0.6)
+    T = _pose_from_aspect(T_true[:3, :3] @ c + p0, camera, aspect, c)
+    assert np.allclose(T, T_true, atol=1e-4)
+    # Without an offset the pose is the cluster centroid's (what the paper reports, §II-E).
+    T0 = _pose_from_aspect(p0, camera, aspect, np.zeros(3))
+    assert np.allclose(T0, T_true, atol=1e-12)
+
+
+@pytest.mark.parametrize("cls", [OdometryHmmRecognizer, SingleViewVfhRecognizer])
+def test_pose_translation_is_the_model_origin_not_the_cluster_centroid(database, monitor_run, cls):
+    # The monitor's origin is at its base; its cluster centroid (the track) is ~0.3 m above.
+    # The estimates are in the odometry frame, which drifts by centimetres from the world over
+    # the run: the true origin is taken there too (through the camera, as the scorer does).
+    rec = cls(database, config=CFG)
+    out = _run(rec, monitor_run)
+    for est, frame, gt in zip(out, monitor_run.frames, monitor_run.ground_truth, strict=True):
+        mon = [o for o in est.objects if o.model == "monitor_00"]
+        assert mon, "the monitor is recognised at every step"
+        origin = (frame.T_odom_cam @ gt.objects[0].T_cam_obj)[:3, 3]
+        for o in mon:
+            assert np.linalg.norm(o.T_world_obj[:3, 3] - origin) < 0.03
+            assert o.T_world_obj[2, 3] == pytest.approx(origin[2], abs=0.02)
+    track = rec.track_positions()[mon[0].track_id]
+    assert track[2] - origin[2] > 0.2  # the cluster centroid, which used to be reported
+
+
+def test_both_recognisers_report_aspects_in_minus_180_to_180_degrees(database, monitor_run):
+    hmm = _run(OdometryHmmRecognizer(database, config=CFG), monitor_run)
+    single = _run(SingleViewVfhRecognizer(database, config=CFG), monitor_run)
+    aspects = {
+        name: [o.aspect_angle for e in out for o in e.objects]
+        for name, out in (("hmm", hmm), ("single", single))
+    }
+    for name, values in aspects.items():
+        assert values and all(-math.pi < a <= math.pi for a in values), name
+    # Views past 180° (the database's 225° of the monitor) come out as −135°, not as 225°.
+    assert min(aspects["hmm"]) < 0.0 and min(aspects["single"]) < 0.0
+    # The first observation is the same for both: so are its aspect, pose and JSON aspect.
+    first = [(e.objects[0], e.to_dict()["objects"][0]) for e in (hmm[0], single[0])]
+    (a, da), (b, db) = first
+    assert (a.model, a.aspect_index, a.aspect_angle) == (b.model, b.aspect_index, b.aspect_angle)
+    assert np.allclose(a.T_world_obj, b.T_world_obj)
+    assert da["aspect_angle_deg"] == db["aspect_angle_deg"] == pytest.approx(math.degrees(a.aspect_angle))
 
 
 def test_hmm_recognises_the_chair_and_tracks_one_object(database, chair_run):

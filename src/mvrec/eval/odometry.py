@@ -19,6 +19,13 @@
 * **timing**: median seconds of ``Recognizer.step`` per frame (segmentation, VFH, kNN,
   tracking, HMM; rendering excluded).
 
+Every distance here is between an estimate's ``T_world_obj`` translation and the true object's
+**model origin**, like with like: the recognisers report the model origin (the cluster
+centroid less the view's training-centroid offset, :mod:`mvrec.pipelines.odometry_hmm`), not
+the cluster centroid.  So an object recognised with a wrong aspect can land beyond the 0.5 m
+(by up to twice its view offset; a person's visible surface is 0.3 m off its origin) and
+count as a miss.
+
 References
 ----------
 Odometry HMM paper §III-A–D, Fig. 4 and 6; DESIGN §4.3.
@@ -41,8 +48,8 @@ from mvrec._typing import Transform
 from mvrec.data import ModelDatabase, ObjectModel, Sequence
 from mvrec.data.frame import FrameGroundTruth
 from mvrec.errors import InputError
-from mvrec.eval.featint import MIN_VISIBLE_FRACTION, FrameScore, model_centroid
-from mvrec.geometry import CameraIntrinsics, transform_points
+from mvrec.eval.featint import MIN_VISIBLE_FRACTION, FrameScore
+from mvrec.geometry import CameraIntrinsics
 from mvrec.pipelines.odometry_hmm import OdometryHmmConfig, OdometryHmmRecognizer, SingleViewVfhRecognizer
 from mvrec.pipelines.vfh_aspects import AspectDatabase, learn_aspects
 from mvrec.sim.odometry_runs import (
@@ -70,9 +77,9 @@ Progress = Callable[[int, int], None]
 #: Half the spacing of the 8-view database (radians, 22.5°).
 ORIENTATION_TOLERANCE = math.pi / 8
 #: Largest distance between an estimate and the true object it stands for (metres): the bench's
-#: 0.5 m, the estimate being a cluster's centroid, not a registered pose (the bench measures it
-#: horizontally to the object's origin; :func:`score_aspect_frame` in 3-D to the model's centroid,
-#: for frames whose up is not known).
+#: 0.5 m, the estimate's origin being inferred from a cluster's centroid, not a registered pose.
+#: Both sides are model origins; the bench measures it horizontally, :func:`score_aspect_frame`
+#: in 3-D (for frames whose up is not known).
 MATCH_DISTANCE = 0.5
 #: Frames of a full-circle run: 31 frames 12° apart span 360°.
 FULL_CIRCLE_FRAMES = 31
@@ -117,19 +124,20 @@ def score_aspect_frame(
         None when unknown).
     gt : FrameGroundTruth
     models : dict of model name to ObjectModel
-        For the true objects' centroids and their vertical symmetries.
+        For the true objects' vertical symmetries.
 
     Returns
     -------
     FrameScore
-        Estimates and true database objects are paired one to one (Hungarian) by the distance
-        between the estimate's position and the object's model centroid, at most
-        :data:`MATCH_DISTANCE`, whatever their models.  TP: paired with an object of its model
-        that is at least :data:`~mvrec.eval.featint.MIN_VISIBLE_FRACTION` visible (one that is
+        Estimates and true database objects are paired one to one (Hungarian) by the 3-D
+        distance between the estimate's translation and the true model origin (both model
+        origins: the VFH recognisers report the origin, :mod:`mvrec.pipelines.odometry_hmm`),
+        at most :data:`MATCH_DISTANCE`, whatever their models.  TP: paired with an object of
+        its model that is at least :data:`~mvrec.eval.featint.MIN_VISIBLE_FRACTION` visible (one that is
         less visible: neither TP nor FP); every other estimate is an FP; FN: the counted objects
         without a TP.  ``rot_err_deg`` holds the TPs' aspect errors (:func:`aspect_error`, modulo
         the model's vertical symmetries, degrees; NaN without an aspect), ``trans_err_mm`` their
-        distances.
+        distances (origin to origin, millimetres).
     """
     objs = [g for g in gt.objects if g.in_database]
     counted = {g.instance_id for g in objs if g.visible_fraction >= MIN_VISIBLE_FRACTION}
@@ -139,7 +147,7 @@ def score_aspect_frame(
     found: set[int] = set()
     if detections and objs:
         P = np.array([np.asarray(T)[:3, 3] for _, T, _ in detections])
-        Q = np.array([transform_points(g.T_cam_obj, model_centroid(models.get(g.model))) for g in objs])
+        Q = np.array([np.asarray(g.T_cam_obj)[:3, 3] for g in objs])  # model origins
         D = np.linalg.norm(P[:, None] - Q[None], axis=2)
         rows, cols = linear_sum_assignment(np.where(D <= MATCH_DISTANCE, D, 1e6))
         pairs = {int(i): int(j) for i, j in zip(rows, cols, strict=True) if D[i, j] <= MATCH_DISTANCE}
@@ -279,7 +287,12 @@ def _multi(
         for o in e.objects:
             last_est[o.track_id] = o
     for name, p in truth:
-        near = [(float(np.linalg.norm(tr.position[:2] - p[:2])), tid) for tid, tr in final.items()]
+        # The final estimate of each track (its model origin) against the true origin.
+        near = [
+            (float(np.linalg.norm(np.asarray(last_est[tid].T_world_obj)[:2, 3] - p[:2])), tid)
+            for tid in final
+            if tid in last_est and last_est[tid].T_world_obj is not None
+        ]
         if near:
             d, tid = min(near)
             if d <= 0.5 and tid in last_est and last_est[tid].model == name:

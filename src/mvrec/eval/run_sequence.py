@@ -21,10 +21,11 @@ views help on the user's own data.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from collections.abc import Sequence as SequenceABC
 from pathlib import Path
 from typing import Any
@@ -32,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from mvrec._typing import FloatArray
-from mvrec.data import CameraIntrinsics, Frame, Sequence
+from mvrec.data import CameraIntrinsics, Frame, FrameGroundTruth, Sequence
 from mvrec.errors import InputError
 from mvrec.geometry import invert
 
@@ -84,9 +85,24 @@ def detect_layout(folder: str | os.PathLike[str]) -> str:
         return "bop"
     raise InputError(
         "not a sequence folder of a known layout: expected a BOP dataset (models/, test/), Open3D's "
-        "layout (color/, depth/ or rgbd.match) or TUM's (rgb.txt, depth.txt); or pass the layout",
+        "layout (color/, depth/ or rgbd.match) or TUM's (rgb.txt, depth.txt); or name the layout (--layout of mvrec run, layout= in Python)",
         source=str(base),
     )
+
+
+def _truth_of_database(sequence: Sequence, models: Collection[str]) -> list[FrameGroundTruth] | None:
+    """The sequence's ground truth, frame by frame, with ``in_database`` set by the database
+    actually used (an object is counted, found or missed, when its model is one of ``models``);
+    None without ground truth or when no object of it is one of ``models`` (names)."""
+    if sequence.ground_truth is None:
+        return None
+    gts = [
+        dataclasses.replace(
+            gt, objects=tuple(dataclasses.replace(g, in_database=g.model in models) for g in gt.objects)
+        )
+        for gt in sequence.ground_truth
+    ]
+    return gts if any(g.in_database for gt in gts for g in gt.objects) else None
 
 
 def read_sequence(
@@ -286,12 +302,16 @@ def run_sequence(
         "camera_height", "camera_tilt_deg", "frame_tilt_deg"}, "runs": {pipeline: {"steps": [{"t", "objects":
         [{"model", "track_id", "pose", "confidence", "aspect_deg"}], "notes"}], "score",
         "seconds"}}, "seconds_database"}`` (a database's key only when one of its pipelines ran;
-        ``aspect_deg`` only for the VFH pipelines).  Poses are 4 × 4 world (odometry-frame)
-        transforms, row-major, metres.  ``score`` is None without ground truth, else:
+        ``aspect_deg`` only for the VFH pipelines: the camera's azimuth in the object's frame,
+        degrees in (−180, 180], for both).  Poses are 4 × 4 model-to-world (odometry-frame)
+        transforms, row-major, metres; the VFH pipelines' translation is the model origin
+        inferred from the aspect's training-cluster centroid (:mod:`mvrec.pipelines.odometry_hmm`).
+        ``score`` is None without ground truth, else:
         featint pipelines as the featint bench scores (:func:`mvrec.eval.featint.summarise` of
         :func:`~mvrec.eval.featint.score_frame` per step: a TP within 3 cm of a true object of its
         model, objects ≤ 95 % occluded count); VFH pipelines by
-        :func:`mvrec.eval.odometry.score_aspect_frame` (paired within 0.5 m, the right model),
+        :func:`mvrec.eval.odometry.score_aspect_frame` (model origins paired within 0.5 m, the
+        right model),
         with ``orientation_recall``, the mean per step of
         :func:`mvrec.eval.odometry.oriented_share`; both with the per-step ``tp``, ``fp``, ``fn``.
     """
@@ -363,6 +383,14 @@ def run_sequence(
         level_steps = [(t, tuple(_levelled(f, level) for f in frames)) for t, frames in steps]
     by_name = {m.name: m for m in models}
     centroids = {name: model_centroid(m) for name, m in by_name.items()}
+    truth = _truth_of_database(sequence, by_name)
+    frame_index = {id(f): i for i, f in enumerate(sequence.frames)}
+    if sequence.ground_truth is not None and truth is None:
+        gt_names = sorted({g.model for gt in sequence.ground_truth for g in gt.objects})
+        out["score_note"] = (
+            f"not scored: the ground truth names {', '.join(gt_names) or 'no object'}, the database "
+            f"{', '.join(sorted(by_name))}; no model name is in both (models are named by file stem)"
+        )
     t_db = time.perf_counter() - t0
     runs: dict[str, Any] = {}
     for name in names:
@@ -393,8 +421,8 @@ def run_sequence(
                     row["aspect_deg"] = None if o.aspect_angle is None else math.degrees(o.aspect_angle)
                 listed.append(row)
             out_steps.append({"t": float(t), "objects": listed, "notes": list(est.notes)})
-            if sequence.ground_truth is not None:  # scored in the first observer's camera, as the benches
-                gt = sequence.ground_truth_of(frames[0])
+            if truth is not None:  # scored in the first observer's camera, as the benches
+                gt = truth[frame_index[id(frames[0])]]
                 T = camera_pose_of(seen[0])
                 if vfh:
                     dets = [

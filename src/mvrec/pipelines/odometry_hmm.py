@@ -19,6 +19,31 @@ The "world" frame of the estimates is the **odometry frame** (``Frame.T_odom_cam
 pose ``T_world_cam`` is used only when a frame has no odometry): it is what the robot knows.
 It coincides with the world at the first pose of a simulated run.
 
+**Pose.**  ``ObjectEstimate.T_world_obj`` is model-to-world, as every recogniser's: its
+rotation is the yaw that puts the camera at the recognised aspect θ (eq. 4's state), i.e.
+``yaw = atan2(camera − origin) − θ`` in the horizontal plane (eq. 1's azimuth); its
+translation is the **model origin**, ``t = p − R_z(yaw) c(θ)``, where ``p`` is the centroid
+of the cluster observed now and ``c(θ)`` the centroid of the aspect's training cluster in the
+model frame (:attr:`AspectDatabase.centroid_of`, interpolated between views like the
+emissions): both are centroids of the surface seen from azimuth θ.  (Not the track's
+position: the Kalman filter of §II-E averages centroids seen from every side the robot has
+passed, which drift towards the object's axis, so the current view's offset would
+over-correct it.)  The paper reports the cluster centroid itself (§II-E, Fig. 6); the
+offset ``c(θ)`` is mvrec's, so that the pose means what the ``T_world_obj`` contract says.
+It is an estimate of the origin from the training view's *visible-surface* centroid, not a
+registration: it is off by the difference between the test cluster and the training one (a
+partial occlusion, a view between database views) and, when the aspect is wrong, by up to
+twice the view's offset (a person's visible surface is 0.3 m off its origin).  Views whose
+centroid is unknown (a user's clouds) keep the cluster centroid as the translation.
+
+**Aspect angle.**  ``ObjectEstimate.aspect_angle`` (and ``aspect_deg`` / ``aspect_angle_deg``
+in JSON and printed output) is the camera's azimuth in the object's frame, counter-clockwise
+from the object's +x, radians in (−π, π] (degrees in (−180, 180]), for the HMM and the
+single-view baseline alike: the range of ``atan2``, of the HMM's states
+(:func:`mvrec.fusion.hmm.refine_aspects`) and of the scorer's true aspect
+(:func:`mvrec.eval.odometry.true_aspect`).  The database's view ``2πi / n`` of 225° is
+reported as −135°.
+
 Open set (§II-A, "when no matching is found … a new object can be added"): with
 ``open_set=True``, a new track whose first cluster is farther than ``open_set_distance`` (χ²)
 from every database view becomes a new object ``new_<nn>`` with that one view, added to the
@@ -216,6 +241,39 @@ def _pose_of(frame: Frame) -> Transform:
     return np.asarray(T)
 
 
+def _azimuth(angle: float) -> float:
+    """``angle`` (radians) wrapped to (−π, π], the aspect convention of the estimates."""
+    a = math.remainder(angle, 2 * math.pi)  # [−π, π]
+    return a + 2 * math.pi if a <= -math.pi else a
+
+
+def _pose_from_aspect(
+    position: FloatArray, camera: FloatArray, aspect: float, centroid_obj: FloatArray
+) -> Transform:
+    """``T_world_obj`` of an object whose cluster centroid is at ``position``, seen at ``aspect``.
+
+    The yaw puts the camera at azimuth ``aspect`` seen from the object's origin (the database's
+    view convention; eq. 1's ``atan``), the translation puts the view's cluster centroid
+    ``centroid_obj`` (model frame, metres) at ``position``: ``t = position − R_z(yaw)
+    centroid_obj`` (mvrec's offset, see the module docstring).  The origin depends on the yaw
+    and the yaw on the origin, so both are iterated from the cluster centroid: each round
+    shrinks the origin's error by about |offset| / distance (0.1 m at 1.5 m: 7 mm, then
+    0.5 mm, then 0.03 mm), so three rounds are plenty.
+    """
+    t = np.asarray(position, dtype=np.float64).copy()
+    R = np.eye(3)
+    for _ in range(3):
+        d = camera[:2] - t[:2]
+        yaw = math.atan2(d[1], d[0]) - aspect
+        c, si = math.cos(yaw), math.sin(yaw)
+        R = np.array([[c, -si, 0.0], [si, c, 0.0], [0.0, 0.0, 1.0]])
+        t = position - R @ centroid_obj
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = t
+    return T
+
+
 class OdometryHmmRecognizer:
     """The odometry HMM recogniser (§II): ``reset()``, ``step(frames) -> SceneEstimate``.
 
@@ -256,6 +314,10 @@ class OdometryHmmRecognizer:
         self._state_object, self._state_angle, self._interp = refine_aspects(
             database.object_of, database.angle_of, self.config.hmm_subdivision
         )
+        # Each view's cluster centroid in its object's frame; unknown (NaN) is no offset.
+        known = np.asarray(database.centroid_of, dtype=np.float64)
+        self._view_centroid = np.nan_to_num(known, nan=0.0)
+        self._state_centroid = self._interp @ self._view_centroid  # as the emissions
 
     def reset(self) -> None:
         """Forget tracks, HMMs, the floor plane and any object learnt on the fly."""
@@ -332,9 +394,10 @@ class OdometryHmmRecognizer:
     def _add_new_object(self, ob: _Observation) -> None:
         self._n_new += 1
         name = f"new_{self._n_new:02d}"
-        # The view's azimuth in the new object's own frame is taken as 0.
+        # The new object's frame is its first view's: the camera at azimuth 0, the origin at
+        # that cluster's centroid.
         old_n = len(self._state_object)
-        self._set_database(self.database.with_object(name, ob.descriptor[None], [0.0]))
+        self._set_database(self.database.with_object(name, ob.descriptor[None], [0.0], np.zeros((1, 3))))
         k = len(self.database.names) - 1
         floor = math.log(max(self.config.emission_floor, 1e-12))
         tracks = []
@@ -402,35 +465,32 @@ class OdometryHmmRecognizer:
                     for t in self.tracker.tracks
                 ),
             )
-            out.append(self._estimate(tr.track_id, tr.position, camera, new_mem, frame.observer))
+            seen = tr.position if ob.cluster.centroid_world is None else ob.cluster.centroid_world
+            out.append(self._estimate(tr.track_id, seen, camera, new_mem, frame.observer))
         return out
 
     def _estimate(
-        self, track_id: int, position: FloatArray, camera: FloatArray, mem: _TrackMemory, observer: str
+        self, track_id: int, centroid: FloatArray, camera: FloatArray, mem: _TrackMemory, observer: str
     ) -> ObjectEstimate:
         db = self.database
         if mem.hmm is not None:
             s = viterbi_current(mem.hmm, decode=self.config.decode)  # eq. 4
             post = state_posterior(mem.hmm)
             o = int(self._state_object[s])
-            aspect = float(self._state_angle[s])
+            aspect = _azimuth(float(self._state_angle[s]))
+            centroid_obj = self._state_centroid[s]
             per_object = np.bincount(self._state_object, weights=post, minlength=len(db.names))
         else:
             s = int(np.argmax(mem.last_emission))
             o = int(db.object_of[s])
-            aspect = float(db.angle_of[s])
+            aspect = _azimuth(float(db.angle_of[s]))
+            centroid_obj = self._view_centroid[s]
             per_object = np.bincount(db.object_of, weights=mem.last_emission, minlength=len(db.names))
         confidence = float(np.clip(per_object[o], 0.0, 1.0))
         views = np.flatnonzero(db.object_of == o)
         gaps = np.abs(np.remainder(db.angle_of[views] - aspect + math.pi, 2 * math.pi) - math.pi)
         view_index = int(db.view_of[views[int(np.argmin(gaps))]])
-        # The object's yaw: the camera's azimuth seen from the object, minus the view's azimuth.
-        d = camera[:2] - position[:2]
-        yaw = math.atan2(d[1], d[0]) - aspect
-        T = np.eye(4)
-        c, si = math.cos(yaw), math.sin(yaw)
-        T[:2, :2] = ((c, -si), (si, c))
-        T[:3, 3] = position
+        T = _pose_from_aspect(centroid, camera, aspect, centroid_obj)
         top = np.argsort(per_object)[::-1][:5]
         return ObjectEstimate(
             track_id=int(track_id),

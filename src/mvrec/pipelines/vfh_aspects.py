@@ -8,14 +8,25 @@ on the robot (:data:`mvrec.sim.odometry_runs.CAMERA_HEIGHT`, ``CAMERA_TILT``) an
 azimuths ``2πi/n_views`` around the object, looking at it; each rendered depth image goes
 through the sensor model and the *same* segmentation as the test frames
 (:func:`mvrec.perception.segmentation.segment_clusters`), and the largest cluster's VFH is the
-view's descriptor.  :func:`aspects_from_clouds` takes a user's own segmented clouds instead.
+view's descriptor, and that cluster's centroid in the model frame is kept beside it
+(:attr:`AspectDatabase.centroid_of`).  :func:`aspects_from_clouds` takes a user's own
+segmented clouds instead.
+
+The centroids are mvrec's, not the paper's: the paper places an object at its tracked cluster
+centroid (§II-E) and gives it the recognised view (eq. 4).  A cluster is the object's *visible*
+surface, so its centroid lies away from the model origin (a monitor's half way up its screen,
+its origin at its base) and moves with the view.  Knowing where view i's cluster centroid
+``c_i`` lies in the model frame lets the recogniser report the model origin:
+``t_world_obj = c_world − R_z(yaw) c_i`` (:class:`mvrec.pipelines.odometry_hmm.OdometryHmmRecognizer`).
 
 Descriptors are cached with :meth:`mvrec.data.ModelDatabase.descriptors` under the key of the
 model's content hash and every parameter, so a changed model or setting is never served stale.
 
 View angle convention (shared with :mod:`mvrec.fusion.hmm`): view i of an object was seen from
 azimuth ``θ_i`` (radians) *in the object's frame*: the direction from the object to the camera
-is ``(cos θ_i, sin θ_i)`` in the object's x-y plane.
+is ``(cos θ_i, sin θ_i)`` in the object's x-y plane; :func:`learn_aspects` renders
+``θ_i = 2πi / n`` in [0, 2π) (the recognisers report aspects in (−π, π]:
+:mod:`mvrec.pipelines.odometry_hmm`).
 
 References
 ----------
@@ -35,8 +46,9 @@ from mvrec._checks import check_array, readonly
 from mvrec._typing import FloatArray, IntArray, Transform
 from mvrec.data import ModelDatabase, ObjectModel
 from mvrec.errors import InputError
-from mvrec.geometry import CameraIntrinsics
+from mvrec.geometry import CameraIntrinsics, transform_points
 from mvrec.perception.segmentation import (
+    Cluster,
     SegmentationConfig,
     SupportPlane,
     points_from_depth_pixels,
@@ -67,6 +79,11 @@ class AspectDatabase:
         Azimuth θ of each view in its object's frame (radians).
     view_of : ndarray, shape (n_views_total,), int64
         Index of the view within its object.
+    centroid_of : ndarray, shape (n_views_total, 3), optional
+        Centroid of each view's segmented cluster (the visible surface) in its object's frame
+        (metres); a row of NaN where it is not known (a user's clouds, whose object frame mvrec
+        does not know).  None (the default) is all NaN.  Not in the paper: mvrec's, to report
+        the model origin instead of the cluster centroid (module docstring).
     """
 
     names: tuple[str, ...]
@@ -74,6 +91,7 @@ class AspectDatabase:
     object_of: IntArray
     angle_of: FloatArray
     view_of: IntArray
+    centroid_of: FloatArray | None = None
 
     def __post_init__(self) -> None:
         d = check_array(self.descriptors, "descriptors", shape=(None, VFH_BINS), finite=True)
@@ -82,25 +100,43 @@ class AspectDatabase:
         o = check_array(self.object_of, "object_of", shape=(len(d),), dtype=np.int64)
         a = check_array(self.angle_of, "angle_of", shape=(len(d),), finite=True)
         v = check_array(self.view_of, "view_of", shape=(len(d),), dtype=np.int64)
+        if self.centroid_of is None:
+            c = np.full((len(d), 3), np.nan)
+        else:
+            c = check_array(self.centroid_of, "centroid_of", shape=(len(d), 3))
+            if np.isinf(c).any():
+                raise InputError("centroid_of must be finite, or NaN where a view's centroid is not known")
         names = tuple(self.names)
         if o.min() < 0 or o.max() >= len(names):
             raise InputError(f"object_of must index names (0..{len(names) - 1}); got {o.min()}..{o.max()}")
         missing = sorted(set(range(len(names))) - set(o.tolist()))
         if missing:
             raise InputError(f"objects without views: {[names[i] for i in missing]}")
-        for name, arr in (("descriptors", d), ("object_of", o), ("angle_of", a), ("view_of", v)):
+        arrays = (("descriptors", d), ("object_of", o), ("angle_of", a), ("view_of", v), ("centroid_of", c))
+        for name, arr in arrays:
             object.__setattr__(self, name, readonly(arr))
         object.__setattr__(self, "names", names)
 
     def __len__(self) -> int:
         return len(self.object_of)
 
-    def with_object(self, name: str, descriptors: ArrayLike, angles: ArrayLike) -> AspectDatabase:
-        """A database with one more object (open set: a cluster that matched nothing)."""
+    def with_object(
+        self, name: str, descriptors: ArrayLike, angles: ArrayLike, centroids: ArrayLike | None = None
+    ) -> AspectDatabase:
+        """A database with one more object (open set: a cluster that matched nothing).
+
+        ``centroids`` (n, 3): the views' cluster centroids in the new object's frame (metres);
+        default unknown (NaN).
+        """
         if name in self.names:
             raise InputError(f"the database already has an object named {name!r}")
         d = check_array(descriptors, "descriptors", shape=(None, VFH_BINS), finite=True)
         a = check_array(angles, "angles", shape=(len(d),), finite=True)
+        c = (
+            np.full((len(d), 3), np.nan)
+            if centroids is None
+            else check_array(centroids, "centroids", shape=(len(d), 3))
+        )
         k = len(self.names)
         return AspectDatabase(
             names=(*self.names, name),
@@ -108,6 +144,7 @@ class AspectDatabase:
             object_of=np.concatenate([self.object_of, np.full(len(d), k)]),
             angle_of=np.concatenate([self.angle_of, a]),
             view_of=np.concatenate([self.view_of, np.arange(len(d))]),
+            centroid_of=np.concatenate([np.asarray(self.centroid_of), c]),
         )
 
 
@@ -136,20 +173,19 @@ def _view_poses(n_views: int, distance: float, height: float, tilt: float) -> li
     return [np.asarray(T) for T in traj.T_world_cam]
 
 
-def _largest_cluster_vfh(
+def _largest_cluster(
     depth: np.ndarray,
     intrinsics: CameraIntrinsics,
     T_world_cam: Transform,
     seg: SegmentationConfig,
     rng: np.random.Generator,
     stride: int = 1,
-) -> FloatArray | None:
+) -> Cluster | None:
     pts = points_from_depth_pixels(depth, intrinsics, stride=stride)
     clusters = segment_clusters(pts, support_plane_from_pose(T_world_cam), config=seg, rng=rng)
     if not clusters:
         return None
-    best = max(clusters, key=lambda c: len(c.points_cam))
-    return vfh(best.points_cam, best.normals_cam)
+    return max(clusters, key=lambda c: len(c.points_cam))
 
 
 def learn_aspects(
@@ -200,6 +236,9 @@ def learn_aspects(
     Returns
     -------
     AspectDatabase
+        With :attr:`~AspectDatabase.centroid_of`: each view's cluster centroid in the model
+        frame (the model is rendered at the identity pose, so the render's world frame is the
+        model's).
 
     Raises
     ------
@@ -231,7 +270,7 @@ def learn_aspects(
         "sensor_noise": bool(sensor_noise),
         "pixel_stride": int(pixel_stride),
         "seed": seed,
-        "version": 2,  # 2: footprint_merge joins gaps below it (was twice it)
+        "version": 3,  # 2: footprint_merge joins gaps below it (was twice it); 3: centroids
     }
     poses = _view_poses(int(n_views), float(distance), h, tilt)
     angles = 2 * math.pi * np.arange(int(n_views)) / int(n_views)
@@ -243,23 +282,25 @@ def learn_aspects(
         gen = np.random.default_rng(np.random.SeedSequence([seed, name_seed]))
         renderer = Renderer([RenderInstance(1, model.mesh, np.eye(4))], nthreads=1)
         out = np.zeros((int(n_views), VFH_BINS))
+        centroids = np.zeros((int(n_views), 3))
         for i, T in enumerate(poses):
             res = renderer.render(K, T, visibility=False)
             depth = res.depth
             if sensor_noise:
                 _, depth = apply_sensor(None, depth, SensorModel(), rng=gen, intrinsics=K)
-            h_i = _largest_cluster_vfh(np.asarray(depth), K, T, seg, gen, int(pixel_stride))
-            if h_i is None:
+            cluster = _largest_cluster(np.asarray(depth), K, T, seg, gen, int(pixel_stride))
+            if cluster is None:
                 raise InputError(
                     f"view {i} of model {model.name!r} (azimuth {math.degrees(angles[i]):.0f}°) shows no "
                     f"cluster of {seg.min_points} voxels of {100 * seg.voxel_size:g} cm above the floor from "
                     f"{distance} m, the camera {h:.2f} m high, tilted {math.degrees(tilt):.1f}° down: the "
                     "object is too small from there for the segmentation, or out of the camera's view"
                 )
-            out[i] = h_i
-        return {"descriptors": out, "angles": angles}
+            out[i] = vfh(cluster.points_cam, cluster.normals_cam)
+            centroids[i] = transform_points(T, cluster.centroid_cam[None])[0]  # model frame
+        return {"descriptors": out, "angles": angles, "centroids": centroids}
 
-    descs, objs, angs, views = [], [], [], []
+    descs, objs, angs, views, cents = [], [], [], [], []
     for o, m in enumerate(ms):
         arrays = db.descriptors(m.name, "vfh_aspects", params, compute)
         d = arrays["descriptors"]
@@ -267,12 +308,14 @@ def learn_aspects(
         objs.append(np.full(len(d), o))
         angs.append(arrays["angles"])
         views.append(np.arange(len(d)))
+        cents.append(arrays["centroids"])
     return AspectDatabase(
         names=tuple(m.name for m in ms),
         descriptors=np.concatenate(descs),
         object_of=np.concatenate(objs),
         angle_of=np.concatenate(angs),
         view_of=np.concatenate(views),
+        centroid_of=np.concatenate(cents),
     )
 
 
@@ -290,6 +333,13 @@ def aspects_from_clouds(
         (radians), the object's cluster (n, 3) in the camera frame and its normals.
     viewpoint : array-like (3,), default origin
         Sensor position in the clouds' frame.
+
+    Returns
+    -------
+    AspectDatabase
+        Without view centroids (:attr:`~AspectDatabase.centroid_of` all NaN): the clouds'
+        object frame is unknown, so a recogniser reports the cluster centroid as the object's
+        position (:meth:`AspectDatabase.with_object` takes centroids when they are known).
     """
     items = list(views)
     if not items:

@@ -194,3 +194,19 @@ def test_aspects_from_user_clouds(rng):
     nrm = np.tile([0.0, 0.0, -1.0], (200, 1))
     db = aspects_from_clouds([("mug", 0.0, pts, nrm), ("mug", math.pi, pts, nrm), ("box", 0.0, pts, nrm)])
     assert db.names == ("mug", "box") and db.view_of.tolist() == [0, 1, 0]
+
+
+def test_a_model_too_small_to_segment_is_left_out_or_refused(models):
+    # A 5 cm box from 1.5 m gives no cluster of SEG's 50 voxels of 2 cm: refused by default,
+    # left out by name with skip_unlearnable (as mvrec run does), refused when nothing is left.
+    from mvrec.sim.objects import box
+
+    tiny = box(rng=0, size=0.05, name="tiny")
+    kw = {"intrinsics": K, "segmentation": SEG, "pixel_stride": 1, "rng": 0}
+    with pytest.raises(InputError, match=r"view 0 of model 'tiny' .* shows no cluster of 50 voxels"):
+        learn_aspects([models[0], tiny], **kw)
+    db = learn_aspects([models[0], tiny], skip_unlearnable=True, **kw)
+    assert db.names == (models[0].name,)
+    assert [name for name, _ in db.left_out] == ["tiny"] and "no cluster" in db.left_out[0][1]
+    with pytest.raises(InputError, match="no model could be learnt: view 0 of model 'tiny'"):
+        learn_aspects([tiny], skip_unlearnable=True, **kw)

@@ -497,6 +497,11 @@ def _run(args: argparse.Namespace) -> int:
             f"rendered from {a['camera_height']:.2f} m, tilted {a['camera_tilt_deg']:.1f}° down: the "
             "first frame's floor)"
         )
+        if a["left_out"]:
+            print(
+                "note: models left out (a view of them from 1.5 m holds too few points for the "
+                f"segmentation; not recognised): {', '.join(a['left_out'])}"
+            )
         if a["frame_tilt_deg"] > 5.0:
             print(
                 f"note: the poses' z is {a['frame_tilt_deg']:.0f}° from the floor's up; the VFH pipelines ran "

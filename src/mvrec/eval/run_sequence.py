@@ -222,6 +222,7 @@ def aspect_database(
         pixel_stride=cfg.pixel_stride,
         database=ModelDatabase(models=tuple(models), cache_dir=None if cache_dir is None else str(cache_dir)),
         rng=seed,
+        skip_unlearnable=True,  # listed in the output, as featint's models without keypoints
     )
     return db, plane
 
@@ -298,7 +299,7 @@ def run_sequence(
     Returns
     -------
     dict
-        ``{"database": {"models", "no_keypoints"}, "aspect_database": {"models", "views",
+        ``{"database": {"models", "no_keypoints"}, "aspect_database": {"models", "left_out", "views",
         "camera_height", "camera_tilt_deg", "frame_tilt_deg"}, "runs": {pipeline: {"steps": [{"t", "objects":
         [{"model", "track_id", "pose", "confidence", "aspect_deg"}], "notes"}], "score",
         "seconds"}}, "seconds_database"}`` (a database's key only when one of its pipelines ran;
@@ -373,6 +374,7 @@ def run_sequence(
         level = levelling(sequence.frames[0], plane)
         out["aspect_database"] = {
             "models": list(aspects.names),
+            "left_out": [name for name, _ in aspects.left_out],
             "views": len(aspects),
             "camera_height": plane.camera_height,
             "camera_tilt_deg": math.degrees(_camera_tilt(plane)),

@@ -84,6 +84,9 @@ class AspectDatabase:
         (metres); a row of NaN where it is not known (a user's clouds, whose object frame mvrec
         does not know).  None (the default) is all NaN.  Not in the paper: mvrec's, to report
         the model origin instead of the cluster centroid (module docstring).
+    left_out : tuple of (str, str)
+        Models that :func:`learn_aspects` left out (``skip_unlearnable``), each with the reason;
+        they are not in ``names`` and cannot be recognised.
     """
 
     names: tuple[str, ...]
@@ -92,6 +95,7 @@ class AspectDatabase:
     angle_of: FloatArray
     view_of: IntArray
     centroid_of: FloatArray | None = None
+    left_out: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self) -> None:
         d = check_array(self.descriptors, "descriptors", shape=(None, VFH_BINS), finite=True)
@@ -188,6 +192,10 @@ def _largest_cluster(
     return max(clusters, key=lambda c: len(c.points_cam))
 
 
+class _NoCluster(InputError):
+    """A rendered view of a model from which the segmentation cuts no cluster."""
+
+
 def learn_aspects(
     models: Sequence[ObjectModel],
     *,
@@ -201,6 +209,7 @@ def learn_aspects(
     sensor_noise: bool = True,
     database: ModelDatabase | None = None,
     rng: np.random.Generator | int | None = 0,
+    skip_unlearnable: bool = False,
 ) -> AspectDatabase:
     """Render and describe ``n_views`` views of each model (§III-A), cached per model.
 
@@ -232,6 +241,10 @@ def learn_aspects(
     rng : Generator or int, default 0
         Sensor noise and RANSAC seeds.  Each model draws from a generator derived from this
         seed and its name, so the cache key is meaningful.
+    skip_unlearnable : bool, default False
+        Leave out, instead of raising, a model with a view from which the segmentation cuts no
+        cluster (too small from ``distance`` for its ``min_points`` voxels); it is listed with
+        the reason in :attr:`AspectDatabase.left_out`.  Raises all the same when no model is left.
 
     Returns
     -------
@@ -243,7 +256,8 @@ def learn_aspects(
     Raises
     ------
     InputError
-        If ``models`` is empty, a model has no mesh, or a view shows nothing to describe.
+        If ``models`` is empty, a model has no mesh, or a view shows nothing to describe (with
+        ``skip_unlearnable``: when no model has a view for every azimuth).
     """
     from mvrec.sim.odometry_runs import CAMERA_HEIGHT, CAMERA_TILT
     from mvrec.sim.render import Renderer, RenderInstance
@@ -290,7 +304,7 @@ def learn_aspects(
                 _, depth = apply_sensor(None, depth, SensorModel(), rng=gen, intrinsics=K)
             cluster = _largest_cluster(np.asarray(depth), K, T, seg, gen, int(pixel_stride))
             if cluster is None:
-                raise InputError(
+                raise _NoCluster(
                     f"view {i} of model {model.name!r} (azimuth {math.degrees(angles[i]):.0f}°) shows no "
                     f"cluster of {seg.min_points} voxels of {100 * seg.voxel_size:g} cm above the floor from "
                     f"{distance} m, the camera {h:.2f} m high, tilted {math.degrees(tilt):.1f}° down: the "
@@ -301,21 +315,38 @@ def learn_aspects(
         return {"descriptors": out, "angles": angles, "centroids": centroids}
 
     descs, objs, angs, views, cents = [], [], [], [], []
-    for o, m in enumerate(ms):
-        arrays = db.descriptors(m.name, "vfh_aspects", params, compute)
+    kept: list[str] = []
+    left_out: list[tuple[str, str]] = []
+    for m in ms:
+        try:
+            arrays = db.descriptors(m.name, "vfh_aspects", params, compute)
+        except _NoCluster as exc:
+            if not skip_unlearnable:
+                raise
+            left_out.append((m.name, str(exc)))
+            continue
+        o = len(kept)
+        kept.append(m.name)
         d = arrays["descriptors"]
         descs.append(d)
         objs.append(np.full(len(d), o))
         angs.append(arrays["angles"])
         views.append(np.arange(len(d)))
         cents.append(arrays["centroids"])
+    if not kept:
+        raise InputError(
+            f"no model could be learnt: {left_out[0][1]}"
+            + (f" (and {len(left_out) - 1} more models alike)" if len(left_out) > 1 else ""),
+            source="models",
+        )
     return AspectDatabase(
-        names=tuple(m.name for m in ms),
+        names=tuple(kept),
         descriptors=np.concatenate(descs),
         object_of=np.concatenate(objs),
         angle_of=np.concatenate(angs),
         view_of=np.concatenate(views),
         centroid_of=np.concatenate(cents),
+        left_out=tuple(left_out),
     )
 
 

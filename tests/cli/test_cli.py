@@ -442,7 +442,7 @@ def test_run_odometry_hmm_on_a_simulated_floor_run(tmp_path, capsys):
     mount = result["aspect_database"]
     assert abs(mount["camera_height"] - CAMERA_HEIGHT) < 0.01
     assert abs(mount["camera_tilt_deg"] - math.degrees(CAMERA_TILT)) < 1.0
-    assert mount["views"] == 8 * len(mount["models"])
+    assert mount["views"] == 8 * len(mount["models"]) and mount["left_out"] == []
     sequence, _ = read_bop_dataset(sim)
     for frame, step in zip(sequence.frames, result["runs"]["odometry_hmm"]["steps"], strict=True):
         truth = [(frame.T_world_cam @ g.T_cam_obj)[:3, 3] for g in sequence.ground_truth_of(frame).objects]

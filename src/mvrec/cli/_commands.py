@@ -36,24 +36,23 @@ def _progress(label: str) -> ProgressFn:
     return report
 
 
-def _positive_int(text: str) -> int:
+def _whole_number(text: str, least: int, why: str = "") -> int:
+    """``text`` as an integer ≥ ``least``, or argparse's error saying what was expected."""
     try:
         v = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number ≥ 1, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number ≥ 1, got {v}")
+        raise argparse.ArgumentTypeError(f"expected a whole number ≥ {least}, got {text!r}") from None
+    if v < least:
+        raise argparse.ArgumentTypeError(f"expected a whole number ≥ {least}{why}, got {v}")
     return v
+
+
+def _positive_int(text: str) -> int:
+    return _whole_number(text, 1)
 
 
 def _seed(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number ≥ 0, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"expected a whole number ≥ 0 (NumPy's seeds), got {v}")
-    return v
+    return _whole_number(text, 0, " (NumPy's seeds)")
 
 
 def _positive_float(text: str) -> float:

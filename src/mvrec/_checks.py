@@ -208,3 +208,22 @@ def readonly(arr: NDArray[Any]) -> NDArray[Any]:
     out = arr.copy()
     out.setflags(write=False)
     return out
+
+
+def replayable_seed(rng: Any) -> Any:
+    """What a recogniser keeps of its ``rng`` so that every ``reset()`` replays the same run.
+
+    An int, a SeedSequence or None is kept as it is (``np.random.default_rng`` of it starts the
+    same stream each time).  A Generator is copied at its current state, and ``reset()`` draws
+    from a fresh copy of that (:func:`fresh_rng`); the caller's own generator is not advanced.
+    """
+    import copy
+
+    return copy.deepcopy(rng) if isinstance(rng, np.random.Generator) else rng
+
+
+def fresh_rng(seed: Any) -> np.random.Generator:
+    """A generator at the start of the stream that :func:`replayable_seed` kept."""
+    import copy
+
+    return np.random.default_rng(copy.deepcopy(seed) if isinstance(seed, np.random.Generator) else seed)

@@ -35,7 +35,10 @@ def test_sequence_steps_group_observers_by_time():
     [
         ({"depth": np.ones((5, 8), np.float32)}, r"depth must be 8×6"),
         ({"depth": np.full((6, 8), np.nan, np.float32)}, "depth must be finite"),
-        ({"depth": np.ones((6, 8))}, "depth must have dtype float32"),
+        ({"depth": np.ones((6, 8))}, r"depth must be float32 metres; got float64 \(use depth.astype"),
+        ({"depth": np.full((6, 8), 1500, np.uint16)}, r"got uint16 \(millimetres from a 16-bit PNG\? use"),
+        ({"depth": np.full((6, 8), 1500.0, np.float32)}, "its median is 1500, which looks like millimetres"),
+        ({"mask": np.full((6, 8), 0.9)}, "a soft mask would be cut to 0"),
         ({"rgb": np.zeros((6, 8), np.uint8)}, r"rgb must have shape \(H, W, 3\)"),
         ({"T_world_cam": np.eye(3)}, r"T_world_cam must have shape \(4, 4\)"),
         ({"rois": ((0, 0, 0, 4),)}, "w, h > 0"),

@@ -259,3 +259,56 @@ def test_a_switch_between_odometry_and_ground_truth_poses_is_an_input_error(data
         rec.step([dataclasses.replace(f1, T_odom_cam=None)])
     rec.reset()  # a new sequence may use the other kind
     rec.step([dataclasses.replace(f1, T_odom_cam=None)])
+
+
+def _blanked(frame, columns):
+    """The frame with its left ``columns`` of depth and colour gone (another robot's view)."""
+    depth = np.array(frame.depth)
+    depth[:, :columns] = 0.0
+    rgb = None if frame.rgb is None else np.array(frame.rgb)
+    if rgb is not None:
+        rgb[:, :columns] = 0
+    return dataclasses.replace(frame, depth=depth, rgb=rgb, observer="other")
+
+
+def test_a_step_of_several_frames_reports_what_any_of_them_found(database, sequence):
+    # The estimate of a step was the last frame's: a second frame that saw less hid the first's
+    # objects.  Now it is the union, the same in either order, each object once with the
+    # observers that saw it.
+    a = sequence.frames[0]
+    b = _blanked(a, a.intrinsics.width - 8)  # sees (almost) nothing
+    rec = make_recognizer("single_view", database, rng=0)
+    alone = {o.model for o in rec.step([a]).objects}
+    assert alone
+    for order in ([a, b], [b, a]):
+        rec.reset()
+        est = rec.step(order)
+        assert {o.model for o in est.objects} == alone
+        assert len({o.track_id for o in est.objects}) == len(est.objects)
+        assert all(a.observer in o.observers for o in est.objects)
+
+
+def test_a_refused_step_changes_nothing_and_one_frame_is_named(database, sequence):
+    f0, f1 = sequence.frames[0], sequence.frames[1]
+    rec = make_recognizer("featint", database, rng=0)
+    with pytest.raises(InputError, match=r"frames\[1\] .* has no depth image"):
+        rec.step([f0, dataclasses.replace(f1, depth=None)])
+    assert rec.view_index == -1  # f0 was not integrated either
+    with pytest.raises(InputError, match=r"got one Frame: pass \[frame\]"):
+        rec.step(f0)  # type: ignore[arg-type]
+
+
+def test_reset_replays_the_run_from_a_generator(database, sequence):
+    # The same objects and ids, and confidences to 1e-9: Open3D's threaded steps leave ~1e-16.
+    rec = make_recognizer("featint", database, rng=np.random.default_rng(5))
+    runs = []
+    for _ in range(2):
+        rec.reset()
+        runs.append(
+            [
+                [(o.model, o.track_id, round(o.confidence, 9)) for o in rec.step(fs).objects]
+                for _, fs in sequence.steps()
+            ]
+        )
+    assert runs[0] == runs[1]
+    assert make_recognizer("featint", database).step([sequence.frames[0]]).objects  # default seed 0

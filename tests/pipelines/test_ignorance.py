@@ -502,6 +502,22 @@ def test_rendered_scene_end_to_end():
     for a, b in zip(ev2.hypotheses, ev2_alone.hypotheses, strict=True):
         assert np.array_equal(a.T_world_obj, b.T_world_obj) and a.segments == b.segments
 
+    # reset() replays the run, from a Generator too (it restarted from the consumed one).
+    def run(rec: IgnoranceRecognizer) -> list:
+        rec.reset()
+        ests = [rec.step(frames) for _, frames in seq.steps()]
+        return [
+            [(o.model, o.track_id, o.belief, tuple(np.ravel(o.T_world_obj))) for o in e.objects] for e in ests
+        ]
+
+    replay = IgnoranceRecognizer(kn, config=cfg, rng=np.random.default_rng(7))
+    assert run(replay) == run(replay)
+    draws = []
+    for _ in range(2):
+        replay.reset()
+        draws.append((replay._rng_align.random(), replay._rng_search.random()))
+    assert draws[0] == draws[1]
+
 
 def _mass(h: float, n: float) -> BinaryMass:
     return BinaryMass.from_support(h, n)

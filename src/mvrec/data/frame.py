@@ -19,6 +19,11 @@ def _opt_transform(value: object, name: str) -> Transform | None:
     return None if value is None else readonly(check_transform(value, name))  # type: ignore[arg-type]
 
 
+MAX_MEDIAN_DEPTH = 100.0
+"""Largest median of a frame's valid depth taken as metres (m); a depth camera's millimetres
+are thousands.  (A median of 100 m is beyond every RGB-D sensor mvrec is for.)"""
+
+
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class Frame:
     """One observer's image pair at time ``t``.
@@ -32,18 +37,26 @@ class Frame:
     intrinsics : CameraIntrinsics
         Pinhole intrinsics of both images (registered depth).
     rgb : ndarray, shape (H, W, 3), uint8, optional
+        Colour in R, G, B order (OpenCV's ``imread`` gives B, G, R: convert with
+        ``cv2.cvtColor(img, cv2.COLOR_BGR2RGB)``).  Default None.
     depth : ndarray, shape (H, W), float32, optional
-        Metres, 0 = no data.
+        Depth along the optical axis in metres, 0 = no data (a 16-bit PNG in millimetres:
+        ``png.astype(np.float32) / 1000``).  A median above :data:`MAX_MEDIAN_DEPTH` is refused
+        as millimetres.  Default None.
     T_world_cam : ndarray, shape (4, 4), optional
-        True camera pose, if known.
+        True camera pose, if known: camera-to-world (a camera-frame point ``p`` is at
+        ``T_world_cam @ p`` in the world), metres.  Default None.
     T_odom_cam : ndarray, shape (4, 4), optional
-        Camera pose the robot believes (odometry).
-    mask : ndarray, shape (H, W), int32, optional
-        Region labels from an upstream tracker or segmenter (0 = background).
+        Camera pose the robot believes (odometry), camera-to-odometry frame, metres.  The
+        pipelines that reason about the floor (odometry HMM, Dempster–Shafer) take the frame's
+        z as up and, for the DS altitudes, the floor at z = 0.  Default None.
+    mask : ndarray, shape (H, W), integer or bool, optional
+        Region labels from an upstream tracker or segmenter (0 = background), kept as int32.
+        Default None.
     rois : tuple of (x, y, w, h), optional
-        Regions of interest from an upstream tracker, in pixels.
+        Regions of interest from an upstream tracker, in pixels.  Default ().
     index : int
-        Frame number within its observer's stream.
+        Frame number within its observer's stream.  Default 0.
     """
 
     t: float
@@ -69,16 +82,34 @@ class Frame:
                 self, "rgb", readonly(check_image(self.rgb, "rgb", channels=3, dtype=np.uint8, size=size))
             )
         if self.depth is not None:
+            raw = np.asarray(self.depth)
+            if raw.dtype != np.float32 and raw.ndim == 2:
+                hint = (
+                    " (millimetres from a 16-bit PNG? use depth.astype(np.float32) / 1000)"
+                    if np.issubdtype(raw.dtype, np.integer)
+                    else " (use depth.astype(np.float32))"
+                )
+                raise InputError(f"depth must be float32 metres; got {raw.dtype}{hint}")
             d = check_image(self.depth, "depth", channels=None, dtype=np.float32, size=size)
             if not np.all(np.isfinite(d)) or np.any(d < 0):
                 raise InputError(
                     "depth must be finite and ≥ 0 metres (use 0 for no data); found NaN, inf or negative values"
                 )
+            valid = d[d > 0]
+            if valid.size and float(np.median(valid)) > MAX_MEDIAN_DEPTH:
+                raise InputError(
+                    f"depth must be in metres; its median is {float(np.median(valid)):.0f}, which looks like "
+                    "millimetres: divide by 1000"
+                )
             object.__setattr__(self, "depth", readonly(d))
         if self.mask is not None:
-            m = check_image(
-                np.asarray(self.mask).astype(np.int32), "mask", channels=None, dtype=np.int32, size=size
-            )
+            raw_mask = np.asarray(self.mask)
+            if not (np.issubdtype(raw_mask.dtype, np.integer) or raw_mask.dtype == np.bool_):
+                raise InputError(
+                    f"mask must hold integer region labels (0 = background) or bool; got {raw_mask.dtype}: "
+                    "a soft mask would be cut to 0 — threshold it first (mask > 0.5)"
+                )
+            m = check_image(raw_mask.astype(np.int32), "mask", channels=None, dtype=np.int32, size=size)
             object.__setattr__(self, "mask", readonly(m))
         object.__setattr__(self, "T_world_cam", _opt_transform(self.T_world_cam, "T_world_cam"))
         object.__setattr__(self, "T_odom_cam", _opt_transform(self.T_odom_cam, "T_odom_cam"))

@@ -54,7 +54,9 @@ research/anchors.md §4).  Everything else is the front end (F1: Open3D, OpenCV)
 recognition core (F2) and the memory.
 
 With several frames per step (several observers) each frame is processed in turn, in the
-given order, through the same memory; the estimate is that of the last frame.
+given order, through the same memory, so their camera poses must be in one frame (a shared
+map or odometry frame); the estimate holds every object any of them found, an object found in
+several once, with its most confident pose and all their observers.
 
 References
 ----------
@@ -75,7 +77,7 @@ from typing import Any
 
 import numpy as np
 
-from mvrec._checks import check_positive
+from mvrec._checks import check_positive, fresh_rng, replayable_seed
 from mvrec._typing import FloatArray, IntArray, Transform
 from mvrec.data import Frame, ObjectEstimate, SceneEstimate
 from mvrec.errors import ConfigError, Failed, InputError
@@ -526,6 +528,47 @@ def pose_source(frame: Frame) -> str:
     return "ground truth" if frame.T_world_cam is not None else "none"
 
 
+def _check_frames(frames: Any) -> list[Frame]:
+    """``frames`` as a non-empty list of :class:`Frame`, or an :class:`InputError` saying why."""
+    if isinstance(frames, Frame):
+        raise InputError("frames must be a list of the frames of time t; got one Frame: pass [frame]")
+    try:
+        fs = list(frames)
+    except TypeError:
+        raise InputError(
+            f"frames must be a list of Frame; got {type(frames).__name__}", source="frames"
+        ) from None
+    if not fs:
+        raise InputError("frames is empty; give at least one Frame", source="frames")
+    for i, f in enumerate(fs):
+        if not isinstance(f, Frame):
+            raise InputError(f"frames[{i}] must be a Frame; got {type(f).__name__}", source="frames")
+    return fs
+
+
+def _union(estimates: SequenceABC[SceneEstimate]) -> SceneEstimate:
+    """One estimate of what several frames of one time step found: every object any of them
+    reported; an object (track id) found in several, once, with its most confident pose and
+    all their observers.  ``t`` is the latest frame's; the notes are all of them, once."""
+    if len(estimates) == 1:
+        return estimates[0]
+    best: dict[int, ObjectEstimate] = {}
+    seen_by: dict[int, list[str]] = {}
+    for est in estimates:
+        for o in est.objects:
+            seen_by.setdefault(o.track_id, []).extend(o.observers)
+            if o.track_id not in best or o.confidence > best[o.track_id].confidence:
+                best[o.track_id] = o
+    objects = tuple(
+        dataclasses.replace(o, observers=tuple(dict.fromkeys(seen_by[k]))) for k, o in best.items()
+    )
+    return SceneEstimate(
+        t=max(e.t for e in estimates),
+        objects=objects,
+        notes=tuple(dict.fromkeys(n for e in estimates for n in e.notes)),
+    )
+
+
 def _require_pose(frame: Frame, pipeline: str) -> Transform:
     if frame.T_odom_cam is None and frame.T_world_cam is None:
         raise InputError(
@@ -789,7 +832,7 @@ class _Base:
     needs_pose = True
 
     def __init__(
-        self, database: FeatIntDatabase, *, config: FeatIntConfig | None = None, rng: Any = None
+        self, database: FeatIntDatabase, *, config: FeatIntConfig | None = None, rng: Any = 0
     ) -> None:
         if not isinstance(database, FeatIntDatabase):
             raise InputError(
@@ -804,11 +847,11 @@ class _Base:
         self.config = FeatIntConfig() if config is None else config
         if not isinstance(self.config, FeatIntConfig):
             raise InputError(f"config must be a FeatIntConfig; got {type(self.config).__name__}")
-        self._seed = rng
+        self._seed = replayable_seed(rng)
         self.reset()
 
     def reset(self) -> None:
-        self.rng = np.random.default_rng(self._seed)
+        self.rng = fresh_rng(self._seed)
         self.view_index = -1
         self._prev: _View | None = None
         self._prev_odom: Transform | None = None
@@ -839,18 +882,7 @@ class _Base:
         """Chain the camera pose of a new view into the reference frame (odometry + ICP)."""
         notes: list[str] = []
         odom = _require_pose(frame, self.name) if self.needs_pose else camera_pose_of(frame)
-        source = pose_source(frame)
-        if self.needs_pose and self._pose_source is not None and source != self._pose_source:
-            # odometry and ground truth are two reference frames: chaining one into the other
-            # moves every correspondence kept so far
-            raise InputError(
-                f"frame {frame.index} of observer {frame.observer!r} at t={frame.t} has its camera pose "
-                f"from {source}, the frames before it from {self._pose_source}: two different reference "
-                "frames. Give every frame the same kind of pose (T_odom_cam for all frames or for none), "
-                "or reset() the recogniser between sequences",
-                source="frames",
-            )
-        self._pose_source = source
+        self._pose_source = pose_source(frame)  # checked by step() before any frame is used
         if self._prev is None or self._prev_odom is None:
             self._T_ref_cam = np.eye(4) if not self.needs_pose else np.asarray(odom, dtype=np.float64).copy()
         else:
@@ -902,21 +934,43 @@ class _Base:
         return SceneEstimate(t=frame.t, objects=tuple(out), notes=tuple(dict.fromkeys([*notes, *extra])))
 
     def step(self, frames: SequenceABC[Frame]) -> SceneEstimate:
-        """Recognise the objects in the frames of time t (see the module docstring)."""
-        fs = list(frames)
-        if not fs:
-            raise InputError("frames is empty; give at least one Frame", source="frames")
+        """Recognise the objects in the frames of time t (see the module docstring).
+
+        Every frame is checked before any is used, so a refused step leaves the recogniser as
+        it was.  Several frames are processed in turn, in the given order, through the same
+        memory; the estimate holds what any of them found (:func:`_union`).
+
+        Raises
+        ------
+        InputError
+            ``frames`` empty or not a sequence of :class:`Frame`; a frame without depth; for the
+            multi-view pipelines a frame without a camera pose, or with a pose of another kind
+            (odometry, ground truth) than the frames before it.
+        """
+        fs = _check_frames(frames)
+        source = self._pose_source
         for i, f in enumerate(fs):
-            if not isinstance(f, Frame):
-                raise InputError(f"frames[{i}] must be a Frame; got {type(f).__name__}", source="frames")
-            if self.needs_pose:
-                _require_pose(f, self.name)
-        est = None
-        for f in fs:
-            est = self._step_frame(f)
-        if est is None:  # pragma: no cover - fs is not empty
-            raise InputError("no frame processed")
-        return est
+            if f.depth is None:
+                raise InputError(
+                    f"frames[{i}] (frame {f.index} of {f.observer!r}) has no depth image; the "
+                    "local-feature pipelines need RGB-D",
+                    source="frames",
+                )
+            if not self.needs_pose:
+                continue
+            _require_pose(f, self.name)
+            if source is not None and pose_source(f) != source:
+                # odometry and ground truth are two reference frames: chaining one into the
+                # other moves every correspondence kept so far
+                raise InputError(
+                    f"frames[{i}] (frame {f.index} of observer {f.observer!r} at t={f.t}) has its camera "
+                    f"pose from {pose_source(f)}, the frames before it from {source}: two different "
+                    "reference frames. Give every frame the same kind of pose (T_odom_cam for all frames "
+                    "or for none), or reset() the recogniser between sequences",
+                    source="frames",
+                )
+            source = pose_source(f)
+        return _union([self._step_frame(f) for f in fs])
 
     def _step_frame(self, frame: Frame) -> SceneEstimate:  # pragma: no cover - overridden
         raise NotImplementedError
@@ -930,8 +984,10 @@ class FeatIntRecognizer(_Base):
     database : FeatIntDatabase
         From :func:`build_database`.
     config : FeatIntConfig, optional
-    rng : Generator, int or None
-        RANSAC and the global choice of verification (STYLE §8).
+    rng : Generator, int or None, default 0
+        RANSAC and the global choice of verification (STYLE §8).  Every :meth:`reset` starts
+        again from it (a Generator from its state when given), so a rerun repeats the run;
+        None draws fresh entropy each time (not reproducible).
 
     Raises
     ------
@@ -1108,9 +1164,11 @@ def _dedup(
 
 
 def make_recognizer(
-    name: str, database: FeatIntDatabase, *, config: FeatIntConfig | None = None, rng: Any = None
+    name: str, database: FeatIntDatabase, *, config: FeatIntConfig | None = None, rng: Any = 0
 ) -> FeatIntRecognizer | HypothesisProjectionRecognizer:
-    """One of :data:`PIPELINE_NAMES` by name."""
+    """One of :data:`PIPELINE_NAMES` by name: ``"featint"``, ``"single_view"`` or
+    ``"hypothesis_projection"``, built on ``database`` (:func:`build_database`) with ``config``
+    (default :class:`FeatIntConfig`) and ``rng`` (default 0; see :class:`FeatIntRecognizer`)."""
     classes: dict[str, Any] = {
         "featint": FeatIntRecognizer,
         "single_view": SingleViewRecognizer,

@@ -90,6 +90,7 @@ from typing import Any
 
 import numpy as np
 
+from mvrec._checks import fresh_rng, replayable_seed
 from mvrec._typing import DepthImage, FloatArray, Transform
 from mvrec.data import UNKNOWN, Frame, FrameGroundTruth, ObjectEstimate, ObjectModel, SceneEstimate
 from mvrec.errors import ConfigError, InputError
@@ -1022,8 +1023,10 @@ class IgnoranceRecognizer:
     knowledge : IgnoranceKnowledge
         From :func:`train_ignorance`.
     config : IgnoranceConfig, optional
-    rng : int or Generator, optional
-        Seeds the Monte Carlo alignment and the genetic search (same seed, same result).  Each
+    rng : int, Generator or None, default 0
+        Seeds the Monte Carlo alignment and the genetic search (same seed, same result; every
+        :meth:`reset` starts again from it, a Generator from its state when given; None draws
+        fresh entropy, not reproducible).  Each
         has its own generator, spawned from this one (``Generator.spawn``), so a change to the
         fusion or the search leaves the front end's hypotheses of every later view as they
         were, and two variants compared on one scene differ only where their fusion differs.
@@ -1040,7 +1043,7 @@ class IgnoranceRecognizer:
         knowledge: IgnoranceKnowledge,
         *,
         config: IgnoranceConfig | None = None,
-        rng: int | np.random.Generator | None = None,
+        rng: int | np.random.Generator | None = 0,
     ) -> None:
         if not isinstance(knowledge, IgnoranceKnowledge):
             raise InputError(
@@ -1050,7 +1053,7 @@ class IgnoranceRecognizer:
         self.config = IgnoranceConfig() if config is None else config
         if not isinstance(self.config, IgnoranceConfig):
             raise InputError(f"config must be an IgnoranceConfig; got {type(self.config).__name__}")
-        self._seed = rng
+        self._seed = replayable_seed(rng)
         self._models = {m.name: m for m in knowledge.models}
         self._size = {
             m.name: float(np.max(np.ptp(m.mesh.vertices, axis=0))) if m.mesh is not None else 0.1
@@ -1072,7 +1075,7 @@ class IgnoranceRecognizer:
     # -------------------------------------------------------------------------- state
     def reset(self) -> None:
         """Forget every track and view."""
-        self._rng_align, self._rng_search = np.random.default_rng(self._seed).spawn(2)
+        self._rng_align, self._rng_search = fresh_rng(self._seed).spawn(2)
         self._tracks: list[ObjectTrack] = []
         self._past: list[ViewEvidence] = []
         self._n_fused = 0  # views integrated (the index of ObjectTrack.found_in)

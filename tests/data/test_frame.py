@@ -1,3 +1,5 @@
+import json
+
 import numpy as np
 import pytest
 
@@ -71,3 +73,33 @@ def test_estimates():
         ObjectEstimate(track_id=1, model="m", confidence=0.5, belief=0.5, disbelief=0.5, ignorance=0.5)
     with pytest.raises(InputError, match="give all three"):
         ObjectEstimate(track_id=1, model="m", confidence=0.5, belief=0.5)
+
+
+def test_estimates_round_trip_through_json():
+    T = np.eye(4)
+    T[:3, 3] = (1.0, -2.0, 0.5)
+    e = ObjectEstimate(
+        track_id=np.int64(3),  # a NumPy id, as trackers give: kept as int, so JSON can write it
+        model="mug",
+        confidence=0.8,
+        aspect_index=np.int32(2),
+        aspect_angle=-0.75,
+        T_world_obj=T,
+        distribution={"mug/2": 0.8, "bowl/1": 0.2},
+        belief=0.6,
+        disbelief=0.1,
+        ignorance=0.3,
+        observers=("robot1", "robot2"),
+    )
+    s = SceneEstimate(t=1.5, objects=(e,), notes=("a note",))
+    back = SceneEstimate.from_dict(json.loads(json.dumps(s.to_dict())))
+    (o,) = back.objects
+    assert type(o.track_id) is int and o.track_id == 3 and o.aspect_index == 2
+    assert o.aspect_angle == pytest.approx(-0.75) and np.allclose(o.T_world_obj, T)
+    assert (o.model, o.confidence, o.observers) == ("mug", 0.8, ("robot1", "robot2"))
+    assert (o.belief, o.disbelief, o.ignorance) == (0.6, 0.1, 0.3) and o.distribution == e.distribution
+    assert (back.t, back.notes) == (1.5, ("a note",))
+    with pytest.raises(InputError, match="needs the key 'objects'"):
+        SceneEstimate.from_dict({"t": 0.0})
+    with pytest.raises(InputError, match="track_id must be an integer"):
+        ObjectEstimate(track_id=1.5, model="m", confidence=0.5)  # type: ignore[arg-type]

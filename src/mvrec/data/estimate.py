@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -56,6 +58,13 @@ class ObjectEstimate:
     observers: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        for name in ("track_id", "aspect_index"):  # NumPy integers too, kept as int (JSON)
+            v = getattr(self, name)
+            if v is not None:
+                try:
+                    object.__setattr__(self, name, operator.index(v))
+                except TypeError:
+                    raise InputError(f"{name} must be an integer; got {v!r}") from None
         c = check_finite(self.confidence, "confidence")
         if not 0.0 <= c <= 1.0 + 1e-9:
             raise InputError(f"confidence must lie in [0, 1]; got {c}")
@@ -75,7 +84,7 @@ class ObjectEstimate:
                 raise InputError(
                     f"belief + disbelief + ignorance must be non-negative and sum to 1; got {vals}"
                 )
-        object.__setattr__(self, "observers", tuple(self.observers))
+        object.__setattr__(self, "observers", tuple(str(s) for s in self.observers))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -106,7 +115,12 @@ class SceneEstimate:
         return max(self.objects, key=lambda o: o.confidence, default=None)
 
     def to_dict(self) -> dict[str, object]:
-        """Plain-data form for JSON output."""
+        """Plain-data form for JSON output; :meth:`from_dict` reads it back.
+
+        Every field of each object that is set, under its own name, except ``aspect_angle``,
+        written in degrees as ``aspect_angle_deg``; ``T_world_obj`` as nested lists (row-major,
+        metres).
+        """
         out = []
         for o in self.objects:
             d: dict[str, object] = {"track_id": o.track_id, "model": o.model, "confidence": o.confidence}
@@ -120,5 +134,33 @@ class SceneEstimate:
                 d["belief"], d["disbelief"], d["ignorance"] = o.belief, o.disbelief, o.ignorance
             if o.distribution:
                 d["distribution"] = dict(o.distribution)
+            if o.observers:
+                d["observers"] = list(o.observers)
             out.append(d)
         return {"t": self.t, "objects": out, "notes": list(self.notes)}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> SceneEstimate:
+        """The estimate that :meth:`to_dict` wrote (e.g. read back from JSON).
+
+        Raises
+        ------
+        InputError
+            If a key is missing or a value is not what :class:`ObjectEstimate` takes.
+        """
+        try:
+            objects = []
+            for d in data["objects"]:
+                kw = dict(d)
+                deg = kw.pop("aspect_angle_deg", None)
+                if deg is not None:
+                    kw["aspect_angle"] = float(np.radians(deg))
+                if kw.get("T_world_obj") is not None:
+                    kw["T_world_obj"] = np.asarray(kw["T_world_obj"], dtype=np.float64)
+                kw["observers"] = tuple(kw.get("observers", ()))
+                objects.append(ObjectEstimate(**kw))
+            return cls(t=data["t"], objects=tuple(objects), notes=tuple(data.get("notes", ())))
+        except KeyError as exc:
+            raise InputError(f"an estimate needs the key {exc.args[0]!r} (as to_dict writes)") from None
+        except TypeError as exc:
+            raise InputError(f"not an estimate as to_dict writes it: {exc}") from None

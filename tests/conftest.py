@@ -23,7 +23,7 @@ def data_dir() -> Path:
     """
     root = _data_root()
     if not root.is_dir():
-        msg = f"real data not found at {root}; set MVREC_DATA to the folder holding shared/data"
+        msg = f"real data not found at {root}; set MVREC_DATA to the data folder itself (the one holding pcl_milk_recognition/ etc.)"
         if os.environ.get("MVREC_REQUIRE_DATA") == "1":
             pytest.fail(msg + " (MVREC_REQUIRE_DATA=1, so this is a failure)")
         pytest.skip(msg)

@@ -573,3 +573,11 @@ def test_run_refuses_odometry_for_some_frames_only(tmp_path, capsys):
     assert main(["run", "--sequence", str(seq)]) == 2
     err = capsys.readouterr().err
     assert "1 of 3 frames have no odometry pose" in err and "another reference frame" in err
+
+
+def test_debug_after_the_subcommand_shows_the_traceback(tmp_path):
+    # `mvrec recognize ... --debug` was "unrecognized arguments": the flag now works anywhere.
+    a_file = tmp_path / "a_file"
+    a_file.write_text("mine")
+    with pytest.raises(InputError, match="is a file, not a folder"):
+        main(["bench", "sim", "--quick", "--json", str(a_file / "x.json"), "--debug"])

@@ -283,7 +283,8 @@ def register(sub: Any) -> None:
         "--normal-radius",
         type=_positive_float,
         metavar="R",
-        help="neighbourhood of the normals of unorganised clouds (default 0.015 m, 3 x the resolution)",
+        help="neighbourhood of the normals of unorganised clouds (default 0.015 m, 3 x the default "
+        "resolution; not scaled with --resolution: give both)",
     )
     scale.add_argument(
         "--min-cluster",

@@ -48,7 +48,10 @@ def _show_warning(
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the exit status (0 ok, 2 bad input)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    words = list(sys.argv[1:] if argv is None else argv)
+    if "--debug" in words[1:]:  # the flag is the top parser's, but a user puts it anywhere
+        words = ["--debug", *(w for w in words if w != "--debug")]
+    args = parser.parse_args(words)
     if args.command is None:
         parser.print_help()
         return 2

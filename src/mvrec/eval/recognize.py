@@ -98,14 +98,14 @@ class RecognizeConfig:
     k: int = 1
     """Nearest model keypoints per scene keypoint; default 1 (paper eq. 3)."""
     seed: int = 0
-    """Seed of RANSAC and of the global choice (same seed, same result)."""
+    """Seed of RANSAC and of the global choice (same seed, same result); default 0."""
     min_confidence: float = 0.0
     """Accepted hypotheses scoring below this (verification fitness, 0..1) are not reported;
     default 0: every hypothesis the global choice keeps (``mvrec recognize --min-confidence``;
     featint's multi-view pipelines use 0.75)."""
     nms_fraction: float = 0.5
     """Of two accepted instances of one model whose centroids are closer than this × the
-    model's radius, only the higher-scored is reported (unitless; featint's value,
+    model's radius, only the higher-scored is reported (unitless, default 0.5: featint's value,
     :func:`~mvrec.perception.local_recognition.suppress_interpenetrating`).  Scan ``bun000`` of
     the Stanford bunny as the model, found in scan ``bun090`` 0.2° off, came with a second,
     flipped instance 4 cm away that this removes (motion seed 22)."""

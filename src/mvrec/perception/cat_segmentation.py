@@ -87,7 +87,7 @@ class CatSegmentationConfig:
 
     Attributes
     ----------
-    cat : CatConfig
+    cat : CatConfig, default CatConfig()
         CAT feature parameters (radius R, directions, normals).
     convexity_range : float, default 40.0
         C in [−range, +range] m⁻¹ maps to 0..255 (step 2; not in the paper).
@@ -108,7 +108,7 @@ class CatSegmentationConfig:
         (metres) are both edges (not in the paper: a table top and the floor behind it have the
         same CAT features, and without this one segment covered both).
     canny_low, canny_high : float, default 40, 80
-        Canny hysteresis thresholds on the filtered map (not in the paper; after mean shift the
+        Canny hysteresis thresholds on the filtered map, in its 8-bit levels (not in the paper; after mean shift the
         regions are flat; 20/40 split more on noise and covered parts a little less).
     closing_size : int, default 3
         Side of the square structuring element of the closing, pixels (paper §4).

@@ -88,7 +88,7 @@ class PartLearningConfig:
 
     Attributes
     ----------
-    segmentation : CatSegmentationConfig
+    segmentation : CatSegmentationConfig, default CatSegmentationConfig()
         Used on the training frames (and must be the one used on the scenes).
     min_purity : float, default 0.6
         A segment is a training segment of a part when at least this fraction of its pixels

@@ -248,8 +248,8 @@ class FeatIntConfig:
     camera_icp_min_fitness : float, default 0.2
         Fraction of paired points below which the refinement is rejected (not in the paper).
     camera_icp_max_jump : float, default 0.05
-        Largest change from the odometry guess accepted (metres of translation; a rotation of
-        5° counts alike; not in the paper).
+        Largest change from the odometry guess accepted (metres of translation; not in the
+        paper).  The rotation's bound is fixed at 5°, not set by this field.
     accumulated_voxel : float, default 0.005
         Resolution of each view's cloud in the accumulated cloud of hypothesis projection
         (metres; the verification resolution, §IV-A).

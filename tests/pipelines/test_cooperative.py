@@ -170,16 +170,16 @@ def test_bad_input(tiny):
     _, _, db, cfg = tiny
     rec = CooperativeRecognizer(db, ["E1", "E2"], dataclasses.replace(cfg, mode="single"))
     with pytest.raises(InputError, match="unknown observer 'E3'"):
-        rec.step([_frame("E3", mask=np.ones((48, 64)))])
+        rec.step([_frame("E3", mask=np.ones((48, 64), np.int32))])
     with pytest.raises(InputError, match="has no mask"):
         rec.step([_frame("E1")])
     with pytest.raises(InputError, match="two frames of observer"):
-        m = np.zeros((48, 64))
+        m = np.zeros((48, 64), np.int32)
         rec.step([_frame("E1", mask=m), _frame("E1", mask=m)])
     # empty ROI and ROI without edges: skipped with a note at run time ...
-    m = np.zeros((48, 64))
+    m = np.zeros((48, 64), np.int32)
     m[10:20, 10:20] = 1
-    est = rec.step([_frame("E1", mask=np.zeros((48, 64))), _frame("E2", mask=m)])
+    est = rec.step([_frame("E1", mask=np.zeros((48, 64), np.int32)), _frame("E2", mask=m)])
     assert est.objects == () and any("roi is empty" in n for n in est.notes)
     assert any("0 edge point" in n for n in est.notes)
     # ... but errors for the front end on its own
@@ -212,3 +212,31 @@ def test_bad_input(tiny):
         ViewGeometry(ambient=1.2)
     with pytest.raises(InputError, match="non-zero 3-vector"):
         ViewGeometry(light_dir_world=(0.0, 0.0, 0.0))
+
+
+def test_cooperative_mode_refuses_frames_without_a_world_pose(tiny):
+    # Paper §4: verification assumes known observer positions; without them the aspects cannot
+    # be mapped into the reference observer's frame, which used to happen silently.
+    _, seq, db, cfg = tiny
+    (_, (e1, e2)), *_ = seq.steps()
+    rec = CooperativeRecognizer(db, ["E1", "E2"], cfg)
+    no_pose = [dataclasses.replace(e1, T_world_cam=None, T_odom_cam=None), e2]
+    with pytest.raises(InputError, match=r"frames\[0\]: .*'E1' .*no T_world_cam.*mode='localisation'"):
+        rec.step(no_pose)
+    # Odometry is each robot's own frame: it does not stand in for the world pose, and says so.
+    odom_only = [e1, dataclasses.replace(e2, T_world_cam=None, T_odom_cam=e2.T_world_cam)]
+    with pytest.raises(InputError, match=r"frames\[1\]: .*'E2' .*only T_odom_cam, which is not used"):
+        rec.step(odom_only)
+    # A refused step changes nothing: the next good step gives what a fresh recogniser gives.
+    assert rec.history == []
+    good = rec.step([e1, e2])
+    fresh = CooperativeRecognizer(db, ["E1", "E2"], cfg).step([e1, e2])
+    assert good.to_dict() == fresh.to_dict()
+    # The modes that map nothing, and a cooperative net of one observer, need no pose.
+    for mode, observers in (
+        ("continuous", ["E1", "E2"]),
+        ("localisation", ["E1", "E2"]),
+        ("cooperative", ["E1"]),
+    ):
+        r = CooperativeRecognizer(db, observers, dataclasses.replace(cfg, mode=mode))
+        r.step(no_pose[: len(observers)])

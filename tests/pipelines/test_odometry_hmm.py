@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -18,6 +19,7 @@ from mvrec.pipelines.odometry_hmm import (
     _pose_from_aspect,
 )
 from mvrec.pipelines.vfh_aspects import AspectDatabase, aspects_from_clouds, learn_aspects
+from mvrec.sim import odometry_runs
 from mvrec.sim.odometry_runs import floor_circle_run, odometry_models
 
 W, H = 320, 240
@@ -52,6 +54,21 @@ def monitor_run(models):
         models[0], n_frames=6, start_angle=0.5, speed=0.35, object_yaw=0.8, width=W, height=H, seed=1
     )
     return sc.simulate()
+
+
+@pytest.fixture(scope="module")
+def high_chair_run(models):
+    """The chair_run's first two frames from a robot whose camera is 1.1 m up, not 0.6 m."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(odometry_runs, "CAMERA_HEIGHT", 1.1)
+        sc = floor_circle_run(
+            models[1], n_frames=2, start_angle=0.5, speed=0.35, object_yaw=0.8, width=W, height=H, seed=1
+        )
+        return sc.simulate()
+
+
+def _as(frame, observer, t=None):
+    return dataclasses.replace(frame, observer=observer, t=frame.t if t is None else t)
 
 
 def _run(rec, seq):
@@ -210,3 +227,78 @@ def test_a_model_too_small_to_segment_is_left_out_or_refused(models):
     assert [name for name, _ in db.left_out] == ["tiny"] and "no cluster" in db.left_out[0][1]
     with pytest.raises(InputError, match="no model could be learnt: view 0 of model 'tiny'"):
         learn_aspects([tiny], skip_unlearnable=True, **kw)
+
+
+def test_each_observer_keeps_its_own_floor_plane(database, chair_run, high_chair_run):
+    # Robot A's camera is 1.1 m up, robot B's 0.6 m.  B's frames after A's used to be segmented
+    # with A's floor, 0.5 m too low: floor patches became objects (4–5 instead of 1).
+    high = [_as(f, "A") for f in high_chair_run.frames]
+    low = [_as(f, "B", t=f.t + 100.0) for f in chair_run.frames[:2]]
+    rec = OdometryHmmRecognizer(database, config=CFG)
+    for f in high:
+        rec.step([f])
+    after = [rec.step([f]) for f in low]
+    fresh = OdometryHmmRecognizer(database, config=CFG)
+    alone = [fresh.step([f]) for f in low]
+    assert [len(e.objects) for e in after] == [len(e.objects) for e in alone] == [1, 1]
+    assert set(rec.planes) == {"A", "B"}
+    assert rec.planes["A"].offset == pytest.approx(1.1, abs=0.02)  # the camera's height
+    assert rec.planes["B"].offset == pytest.approx(0.6, abs=0.02)
+    plane_b = dataclasses.replace(rec.planes["B"], n_inliers=-1)  # marked, to be told apart
+    rec.reset()
+    assert rec.planes == {}
+    # Calibrated planes, one per observer: the others are estimated, reset() keeps the given ones.
+    calibrated = OdometryHmmRecognizer(database, config=CFG, plane={"B": plane_b})
+    calibrated.step([high[0]])
+    calibrated.step([low[0]])
+    assert calibrated.planes["B"] is plane_b
+    assert calibrated.planes["A"].offset == pytest.approx(1.1, abs=0.02)
+    calibrated.reset()
+    assert calibrated.planes == {"B": plane_b}
+    # One calibrated plane is every observer's.
+    common = OdometryHmmRecognizer(database, config=CFG, plane=plane_b)
+    assert len(common.step([low[0]]).objects) == 1 and common.planes == {}
+    with pytest.raises(InputError, match="plane: plane must be a SupportPlane, a mapping"):
+        OdometryHmmRecognizer(database, config=CFG, plane=0.6)  # type: ignore[arg-type]
+
+
+def test_the_same_observer_twice_in_one_step_is_refused(database, chair_run):
+    # It used to count the frame's evidence twice (confidence 0.688 -> 0.918).
+    f = chair_run.frames[0]
+    rec = OdometryHmmRecognizer(database, config=CFG)
+    with pytest.raises(InputError, match=r"frames\[1\]: observer 'robot1' has a second frame in one step"):
+        rec.step([f, f])
+    # Refused before anything was integrated: the next step is a first step.
+    fresh = OdometryHmmRecognizer(database, config=CFG)
+    assert rec.step([f]).to_dict() == fresh.step([f]).to_dict()
+
+
+def test_a_track_seen_by_two_observers_lists_both(database, chair_run, high_chair_run):
+    # Two robots see the chair at the same time: the estimate is the track's, after both frames.
+    a, b = _as(chair_run.frames[0], "A"), _as(high_chair_run.frames[0], "B")
+    est = OdometryHmmRecognizer(database, config=CFG).step([a, b])
+    assert len(est.objects) == 1
+    assert est.objects[0].observers == ("A", "B")
+    # One observer alone is credited alone.
+    assert OdometryHmmRecognizer(database, config=CFG).step([a]).objects[0].observers == ("A",)
+
+
+def test_time_going_backwards_names_the_frame_and_the_fix(database, chair_run):
+    f0, f1 = chair_run.frames[:2]
+    rec = OdometryHmmRecognizer(database, config=CFG)
+    rec.step([f1])
+    with pytest.raises(
+        InputError,
+        match=rf"frames\[0\]\.t: t must not go backwards: got t = 0\.0 \(observer 'robot1'\) after "
+        rf"t = {f1.t} of the previous step; .*call reset\(\) before a new sequence",
+    ):
+        rec.step([f0])
+    # Within one step too, and before any frame of the step is integrated.
+    rec.reset()
+    with pytest.raises(InputError, match=rf"frames\[1\]\.t: .*after t = {f1.t} of frames\[0\]"):
+        rec.step([_as(f1, "A"), _as(f0, "B")])
+    assert rec.tracker.t is None and rec.planes == {}
+    rec.reset()
+    rec.step([f0])
+    rec.step([f1])  # forwards is fine, and so is the same t from another observer
+    rec.step([_as(f1, "B")])

@@ -34,12 +34,17 @@ usable rays the last position is kept.
 Errors and degenerate frames (STYLE §5–6).  Structural problems raise
 :class:`~mvrec.errors.InputError`: an observer the recogniser was not built for, two frames of one
 observer in one step, a frame without an image or without a ROI mask, a database whose aspect
-count does not match ``aspect_step_deg``, a cooperative step without camera poses.  A frame
-whose ROI is empty or holds fewer than two edge points (the target left the view, the tracker
-lost it) is a legal run-time situation: it is skipped — the nets move by their ATM only — and
-said so in :attr:`~mvrec.data.SceneEstimate.notes`; so is, by default, a ROI that touches the
-image border (a partial view, ``skip_border_rois``).  The front end on its own
-(:func:`roi_hypotheses`) raises InputError for such a ROI.
+count does not match ``aspect_step_deg``, and, in cooperative mode with two or more observers, a
+frame without ``T_world_cam`` (the paper's verification assumes known observer positions, §4; use
+``"localisation"`` when they are unknown).  ``T_odom_cam`` does not stand in for it: each robot's
+odometry is its own frame, so bearings from different robots' odometry cannot be compared (give a
+pose in a frame every observer shares as ``T_world_cam``).  The frames are checked before any of
+them is processed, so a refused step changes no state.  A frame whose ROI is empty or holds fewer
+than two edge points (the target left the view, the tracker lost it) is a legal run-time
+situation: it is skipped — the nets move by their ATM only — and said so in
+:attr:`~mvrec.data.SceneEstimate.notes`; so is, by default, a ROI that touches the image border (a
+partial view, ``skip_border_rois``).  The front end on its own (:func:`roi_hypotheses`) raises
+InputError for such a ROI.
 
 References
 ----------
@@ -476,14 +481,10 @@ class CooperativeRecognizer:
         return self._identity
 
     # ------------------------------------------------------------------------------- step
-    def _front_end(
-        self, frames: SequenceABC[Frame]
-    ) -> tuple[dict[str, FloatArray], dict[str, np.ndarray], list[str]]:
+    def _check_frames(self, frames: SequenceABC[Frame]) -> None:
+        """Raise InputError for a structural problem of any frame, before any state changes."""
         seen: set[str] = set()
-        hyps: dict[str, FloatArray] = {}
-        rois: dict[str, np.ndarray] = {}
-        notes: list[str] = []
-        for f in frames:
+        for i, f in enumerate(frames):
             if not isinstance(f, Frame):
                 raise InputError(f"frames must be mvrec.data.Frame values; got {type(f).__name__}")
             if f.observer not in self.observers:
@@ -502,6 +503,38 @@ class CooperativeRecognizer:
                     f"frame of {f.observer!r} at t={f.t} has no mask; the ROI of the tracked object must be "
                     "in Frame.mask (> 0 inside)"
                 )
+            if self.config.mode == "cooperative" and len(self.observers) > 1 and f.T_world_cam is None:
+                self._no_pose(i, f)
+
+    def _no_pose(self, i: int, f: Frame) -> None:
+        """Raise the InputError of a cooperative step whose frame ``i`` has no ``T_world_cam``."""
+        odom = (
+            "It has only T_odom_cam, which is not used: each robot's odometry is its own frame (its "
+            "start pose), so bearings from different robots' odometry cannot be compared; if every "
+            "observer's odometry is in one shared frame, pass that pose as T_world_cam. "
+            if f.T_odom_cam is not None
+            else ""
+        )
+        raise InputError(
+            f"frame of observer {f.observer!r} at t={f.t} has no T_world_cam, but cooperative mode "
+            f"maps every observer's aspects into the frame of the reference observer "
+            f"{self.observers[0]!r} from the observers' poses in one common world frame (paper §4: "
+            f"known observer positions). {odom}Give every frame its T_world_cam, or use "
+            "mode='localisation', which estimates the observers' relative orientation from their "
+            "hypotheses instead",
+            source=f"frames[{i}]",
+        )
+
+    def _front_end(
+        self, frames: SequenceABC[Frame]
+    ) -> tuple[dict[str, FloatArray], dict[str, np.ndarray], list[str]]:
+        self._check_frames(frames)
+        hyps: dict[str, FloatArray] = {}
+        rois: dict[str, np.ndarray] = {}
+        notes: list[str] = []
+        for f in frames:
+            if f.rgb is None or f.mask is None:  # refused by _check_frames (narrows the types)
+                continue
             roi = np.asarray(f.mask) > 0
             if self.config.skip_border_rois and roi.any() and _touches_border(roi):
                 notes.append(
@@ -528,13 +561,8 @@ class CooperativeRecognizer:
             notes.append("object position unknown (fewer than two ROI rays so far): aspects not mapped")
             return {f.observer: 0.0 for f in frames}, notes
         step = math.radians(self.config.aspect_step_deg)
-        cams: dict[str, FloatArray] = {}
-        for f in frames:
-            if f.T_world_cam is None:
-                raise InputError(
-                    f"cooperative mode needs the observers' poses: frame of {f.observer!r} has no T_world_cam"
-                )
-            cams[f.observer] = np.asarray(f.T_world_cam)[:3, 3]
+        # Every frame has a T_world_cam here (_check_frames) when there is more than one observer.
+        cams = {f.observer: np.asarray(f.T_world_cam)[:3, 3] for f in frames if f.T_world_cam is not None}
         ref = self.observers[0]
         if ref not in cams:
             notes.append(f"reference observer {ref!r} has no frame: its last pose is unknown")
@@ -555,7 +583,9 @@ class CooperativeRecognizer:
         Raises
         ------
         InputError
-            For structural problems (module docstring); empty or edge-less ROIs are notes.
+            For structural problems (module docstring), among them a frame without
+            ``T_world_cam`` in cooperative mode with two or more observers; empty or edge-less
+            ROIs are notes.
         """
         frames = list(frames)
         if not frames:

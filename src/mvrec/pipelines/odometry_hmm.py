@@ -2,9 +2,10 @@
 
 The system of ``papers/odometry_viewpoint_recognition_hmm`` (Fig. 1), end to end:
 
-1. **Segmentation** (§II-B): the floor plane is estimated once, from the first frame, and
-   reused (the camera's height and tilt on the robot are fixed); walls are removed; clusters
-   above the floor within 3 m (:mod:`mvrec.perception.segmentation`).
+1. **Segmentation** (§II-B): the floor plane is estimated once per observer, from its first
+   frame, and reused for that observer's later frames (the camera's height and tilt on a robot
+   are fixed, but not the same on every robot); walls are removed; clusters above the floor
+   within 3 m (:mod:`mvrec.perception.segmentation`).
 2. **Description** (§II-C.1): the VFH of each cluster (:mod:`mvrec.perception.vfh`).
 3. **Classification** (§II-D): χ² distances to every view of the aspect database
    (:mod:`mvrec.pipelines.vfh_aspects`), turned into emission probabilities by eq. 2 over the k
@@ -61,7 +62,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
@@ -282,10 +283,19 @@ class OdometryHmmRecognizer:
     database : AspectDatabase
         Views of the known objects (:func:`mvrec.pipelines.vfh_aspects.learn_aspects`).
     config : OdometryHmmConfig, optional
-    plane : SupportPlane, optional
-        The floor in the camera frame, if calibrated; default estimated from the first frame.
+    plane : SupportPlane or mapping of observer name to SupportPlane, optional
+        The floor in the camera frame, if calibrated: one plane for every observer (cameras
+        mounted alike), or one per observer (``Frame.observer``).  An observer without one gets
+        its own plane, estimated from its first frame (the default for all).
     rng : Generator or int, default 0
         Seeds the RANSAC of the floor and wall estimates.
+
+    Notes
+    -----
+    A step takes at most one frame per observer, in time order (``t`` never decreasing, within
+    the step and from one step to the next); :meth:`reset` starts a new sequence.  A track seen
+    by several observers in one step is updated by each frame in turn, and its estimate lists
+    all of them in ``ObjectEstimate.observers``.
     """
 
     use_hmm = True
@@ -295,14 +305,32 @@ class OdometryHmmRecognizer:
         database: AspectDatabase,
         *,
         config: OdometryHmmConfig | None = None,
-        plane: SupportPlane | None = None,
+        plane: SupportPlane | Mapping[str, SupportPlane] | None = None,
         rng: np.random.Generator | int | None = 0,
     ) -> None:
         if not isinstance(database, AspectDatabase):
             raise InputError(f"database must be an AspectDatabase; got {type(database).__name__}")
         self.config = OdometryHmmConfig() if config is None else config
         self._initial_database = database
-        self._initial_plane = plane
+        self._common_plane: SupportPlane | None = None
+        self._initial_planes: dict[str, SupportPlane] = {}
+        if isinstance(plane, SupportPlane):
+            self._common_plane = plane
+        elif isinstance(plane, Mapping):
+            for name, pl in plane.items():
+                if not isinstance(name, str) or not isinstance(pl, SupportPlane):
+                    raise InputError(
+                        f"plane must map observer names (str) to SupportPlanes; got {name!r}: "
+                        f"{type(pl).__name__}",
+                        source="plane",
+                    )
+            self._initial_planes = dict(plane)
+        elif plane is not None:
+            raise InputError(
+                "plane must be a SupportPlane, a mapping of observer name to SupportPlane, or None "
+                f"(estimate each observer's floor from its first frame); got {type(plane).__name__}",
+                source="plane",
+            )
         self._seed = int(np.random.default_rng(rng).integers(0, 2**31 - 1))
         self.timings: list[float] = []
         """Seconds of perception + fusion (no rendering) per step, appended by :meth:`step`."""
@@ -320,29 +348,43 @@ class OdometryHmmRecognizer:
         self._state_centroid = self._interp @ self._view_centroid  # as the emissions
 
     def reset(self) -> None:
-        """Forget tracks, HMMs, the floor plane and any object learnt on the fly."""
+        """Forget tracks, HMMs, the floor planes estimated so far and any object learnt on the fly.
+
+        Calibrated planes given as ``plane`` are kept.
+        """
         self._set_database(self._initial_database)
-        self.plane: SupportPlane | None = self._initial_plane
+        self.planes: dict[str, SupportPlane] = dict(self._initial_planes)
+        """Floor plane (camera frame) of each observer seen so far, by ``Frame.observer``."""
         self.tracker: TrackerState = tracker_start()
         self._rng = np.random.default_rng(self._seed)
         self._n_new = 0
 
     def step(self, frames: Sequence[Frame]) -> SceneEstimate:
-        """Integrate the frames of one time step (each observer's) and return the estimate."""
+        """Integrate the frames of one time step (each observer's) and return the estimate.
+
+        Raises
+        ------
+        InputError
+            No frame, a frame without depth or pose, two frames of one observer, or a ``t``
+            before the previous frame's; checked before any frame changes the state.
+        """
         import time
 
         frames = list(frames)
         if not frames:
             raise InputError("step needs at least one frame")
+        self._check_frames(frames)
         t0 = time.perf_counter()
         notes: list[str] = []
         estimates: dict[int, ObjectEstimate] = {}
         for frame in frames:
-            if not isinstance(frame, Frame):
-                raise InputError(f"frames must be Frames; got {type(frame).__name__}")
-            if frame.depth is None:
-                raise InputError(f"frame {frame.index} of {frame.observer!r} has no depth image")
             for est in self._integrate(frame, notes):
+                # A track seen by several observers: the last frame's estimate (it has integrated
+                # them all), crediting every observer that contributed in this step.
+                prev = estimates.get(est.track_id)
+                if prev is not None:
+                    seen = prev.observers + tuple(o for o in est.observers if o not in prev.observers)
+                    est = replace(est, observers=seen)
                 estimates[est.track_id] = est
         self.timings.append(time.perf_counter() - t0)
         return SceneEstimate(
@@ -350,18 +392,50 @@ class OdometryHmmRecognizer:
         )
 
     # ------------------------------------------------------------------ internals
+    def _check_frames(self, frames: list[Frame]) -> None:
+        """Raise InputError for a bad frame of a step, before any of them changes the state."""
+        seen: dict[str, int] = {}
+        previous = self.tracker.t  # time of the last frame integrated, None after reset()
+        where = "the previous step"
+        for i, frame in enumerate(frames):
+            if not isinstance(frame, Frame):
+                raise InputError(f"frames must be Frames; got {type(frame).__name__}", source=f"frames[{i}]")
+            if frame.depth is None:
+                raise InputError(
+                    f"frame {frame.index} of {frame.observer!r} has no depth image", source=f"frames[{i}]"
+                )
+            if frame.observer in seen:
+                raise InputError(
+                    f"observer {frame.observer!r} has a second frame in one step (also frames"
+                    f"[{seen[frame.observer]}]); its evidence would count twice: give one frame per "
+                    "observer per step",
+                    source=f"frames[{i}]",
+                )
+            seen[frame.observer] = i
+            _pose_of(frame)  # raises for a frame without a pose
+            if previous is not None and frame.t < previous:
+                raise InputError(
+                    f"t must not go backwards: got t = {frame.t} (observer {frame.observer!r}) after "
+                    f"t = {previous} of {where}; give each step's frames, and the steps, in time "
+                    "order, and call reset() before a new sequence",
+                    source=f"frames[{i}].t",
+                )
+            previous, where = frame.t, f"frames[{i}]"
+
     def _observe(self, frame: Frame, notes: list[str]) -> tuple[list[_Observation], Transform]:
         cfg = self.config
         T = _pose_of(frame)
         pts = points_from_depth_pixels(np.asarray(frame.depth), frame.intrinsics, stride=cfg.pixel_stride)
-        if self.plane is None:
-            # §II-B: the floor is estimated once, then reused (fixed camera height and tilt).
+        plane = self.planes.get(frame.observer, self._common_plane)
+        if plane is None:
+            # §II-B: the floor is estimated once per observer, then reused (the camera's height
+            # and tilt are fixed on its robot, not the same on every robot).
             found = estimate_support_plane(pts, up_hint=cfg.up_hint, config=cfg.segmentation, rng=self._rng)
             if isinstance(found, Failed):
                 notes.append(f"{frame.observer}: no floor plane yet ({found.reason})")
                 return [], T
-            self.plane = found
-        clusters = segment_clusters(pts, self.plane, config=cfg.segmentation, T_world_cam=T, rng=self._rng)
+            plane = self.planes[frame.observer] = found
+        clusters = segment_clusters(pts, plane, config=cfg.segmentation, T_world_cam=T, rng=self._rng)
         obs = []
         refs = self.database.descriptors
         for c in clusters:

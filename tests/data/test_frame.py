@@ -103,3 +103,18 @@ def test_estimates_round_trip_through_json():
         SceneEstimate.from_dict({"t": 0.0})
     with pytest.raises(InputError, match="track_id must be an integer"):
         ObjectEstimate(track_id=1.5, model="m", confidence=0.5)  # type: ignore[arg-type]
+
+
+def test_step_frames_names_what_came_instead_of_a_list_of_frames():
+    from mvrec.data.recognizer import step_frames
+
+    f = _frame(0)
+    assert step_frames((f,)) == [f]
+    with pytest.raises(InputError, match=r"got one Frame: pass \[frame\]"):
+        step_frames(f)
+    with pytest.raises(InputError, match="frames is empty"):
+        step_frames([])
+    with pytest.raises(InputError, match=r"frames\[1\] must be a Frame; got str"):
+        step_frames([f, "frame.png"])
+    with pytest.raises(InputError, match="must be a list of Frame; got int"):
+        step_frames(3)

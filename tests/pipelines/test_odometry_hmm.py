@@ -202,6 +202,8 @@ def test_bad_input(database):
     rec = OdometryHmmRecognizer(database, config=CFG)
     with pytest.raises(InputError, match="no depth image"):
         rec.step([Frame(t=0.0, observer="r", intrinsics=K, T_world_cam=np.eye(4))])
+    with pytest.raises(InputError, match=r"pass \[frame\]"):
+        rec.step(Frame(t=0.0, observer="r", intrinsics=K, T_world_cam=np.eye(4)))  # type: ignore[arg-type]
     with pytest.raises(InputError, match="database must be an AspectDatabase"):
         OdometryHmmRecognizer(object())  # type: ignore[arg-type]
 

@@ -64,6 +64,7 @@ from numpy.typing import ArrayLike
 
 from mvrec._typing import FloatArray
 from mvrec.data import Frame, ObjectEstimate, SceneEstimate
+from mvrec.data.recognizer import step_frames
 from mvrec.errors import ConfigError, InputError
 from mvrec.fusion.belief_net import (
     BeliefState,
@@ -587,9 +588,7 @@ class CooperativeRecognizer:
             ``T_world_cam`` in cooperative mode with two or more observers; empty or edge-less
             ROIs are notes.
         """
-        frames = list(frames)
-        if not frames:
-            raise InputError("step needs at least one frame")
+        frames = step_frames(frames)
         t = float(frames[0].t)
         hyps, rois, notes = self._front_end(frames)
         cfg = self.config

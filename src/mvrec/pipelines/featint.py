@@ -80,6 +80,7 @@ import numpy as np
 from mvrec._checks import check_positive, fresh_rng, replayable_seed
 from mvrec._typing import FloatArray, IntArray, Transform
 from mvrec.data import Frame, ObjectEstimate, SceneEstimate
+from mvrec.data.recognizer import step_frames
 from mvrec.errors import ConfigError, Failed, InputError
 from mvrec.fusion.correspondence_memory import (
     MemoryConfig,
@@ -528,24 +529,6 @@ def pose_source(frame: Frame) -> str:
     return "ground truth" if frame.T_world_cam is not None else "none"
 
 
-def _check_frames(frames: Any) -> list[Frame]:
-    """``frames`` as a non-empty list of :class:`Frame`, or an :class:`InputError` saying why."""
-    if isinstance(frames, Frame):
-        raise InputError("frames must be a list of the frames of time t; got one Frame: pass [frame]")
-    try:
-        fs = list(frames)
-    except TypeError:
-        raise InputError(
-            f"frames must be a list of Frame; got {type(frames).__name__}", source="frames"
-        ) from None
-    if not fs:
-        raise InputError("frames is empty; give at least one Frame", source="frames")
-    for i, f in enumerate(fs):
-        if not isinstance(f, Frame):
-            raise InputError(f"frames[{i}] must be a Frame; got {type(f).__name__}", source="frames")
-    return fs
-
-
 def _union(estimates: SequenceABC[SceneEstimate]) -> SceneEstimate:
     """One estimate of what several frames of one time step found: every object any of them
     reported; an object (track id) found in several, once, with its most confident pose and
@@ -947,7 +930,7 @@ class _Base:
             multi-view pipelines a frame without a camera pose, or with a pose of another kind
             (odometry, ground truth) than the frames before it.
         """
-        fs = _check_frames(frames)
+        fs = step_frames(frames)
         source = self._pose_source
         for i, f in enumerate(fs):
             if f.depth is None:

@@ -93,6 +93,7 @@ import numpy as np
 from mvrec._checks import fresh_rng, replayable_seed
 from mvrec._typing import DepthImage, FloatArray, Transform
 from mvrec.data import UNKNOWN, Frame, FrameGroundTruth, ObjectEstimate, ObjectModel, SceneEstimate
+from mvrec.data.recognizer import step_frames
 from mvrec.errors import ConfigError, InputError
 from mvrec.fusion.dempster_shafer import BinaryCombination, BinaryMass, combine_binary
 from mvrec.fusion.part_masses import (
@@ -1620,7 +1621,5 @@ class IgnoranceRecognizer:
 
     def step(self, frames: Sequence[Frame]) -> SceneEstimate:
         """Integrate all observers' frames of one time step (:meth:`observe` then :meth:`integrate`)."""
-        fs = list(frames)
-        if not fs:
-            raise InputError("frames is empty; give the frames of this time step", source="frames")
+        fs = step_frames(frames)
         return self.integrate([self.observe(f) for f in fs], t=max(float(f.t) for f in fs))

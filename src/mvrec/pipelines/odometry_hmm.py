@@ -70,6 +70,7 @@ import numpy as np
 from mvrec._checks import check_positive
 from mvrec._typing import FloatArray, Transform
 from mvrec.data import UNKNOWN, Frame, ObjectEstimate, SceneEstimate
+from mvrec.data.recognizer import step_frames
 from mvrec.errors import ConfigError, Failed, InputError
 from mvrec.fusion.hmm import (
     BlockTransitions,
@@ -370,9 +371,7 @@ class OdometryHmmRecognizer:
         """
         import time
 
-        frames = list(frames)
-        if not frames:
-            raise InputError("step needs at least one frame")
+        frames = step_frames(frames)
         self._check_frames(frames)
         t0 = time.perf_counter()
         notes: list[str] = []

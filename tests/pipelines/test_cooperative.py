@@ -127,6 +127,13 @@ def test_modes_run_on_a_tiny_scenario(tiny, mode):
     if mode == "localisation":
         assert rec.history[-1].identity is not None and np.isclose(rec.history[-1].identity.sum(), 1.0)
         assert 0 <= rec.history[-1].relative_orientation_deg["E2"] < 360
+        # the identity and orientation are in the estimate's notes too, not only in history
+        (note,) = [n for n in outs[-1].notes if n.startswith("localisation: identity net")]
+        z = rec.history[-1].identity
+        assert db.models[int(np.argmax(z))] in note
+        assert f"E2 turned {rec.history[-1].relative_orientation_deg['E2']:.0f}° from E1" in note
+    if mode != "cooperative":  # one estimate per observer of the one object (track 1)
+        assert all(o.track_id == 1 and len(o.observers) == 1 for e in outs for o in e.objects)
     # same seed, same result
     rec.reset()
     again = [rec.step(fs) for _, fs in seq.steps()]

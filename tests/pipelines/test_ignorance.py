@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from mvrec.data import UNKNOWN, Recognizer, SceneEstimate
+from mvrec.data import UNKNOWN, Frame, Recognizer, SceneEstimate
 from mvrec.errors import ConfigError, InputError
 from mvrec.fusion.dempster_shafer import BinaryMass
 from mvrec.fusion.part_masses import AbsentPart, PresentPart
@@ -463,6 +463,17 @@ def test_config_and_input_errors(knowledge):
         rec.integrate(["not evidence"])  # type: ignore[list-item]
     with pytest.raises(InputError, match="frames is empty"):
         rec.step([])
+    K = CameraIntrinsics.default()
+    good = Frame(
+        t=0.0,
+        observer="r",
+        intrinsics=K,
+        depth=np.ones((K.height, K.width), np.float32),
+        T_world_cam=np.eye(4),
+    )
+    with pytest.raises(InputError, match=r"frames\[1\] .* has no depth image"):
+        rec.step([good, replace(good, observer="s", depth=None)])
+    assert rec._n_views == 0  # the good frame was not counted either
     with pytest.raises(InputError, match="training is empty"):
         train_ignorance(office_models(0), [])
 

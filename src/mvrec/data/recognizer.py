@@ -43,5 +43,11 @@ class Recognizer(Protocol):
         ...
 
     def step(self, frames: Sequence[Frame]) -> SceneEstimate:
-        """Integrate the frames of time t (one per observer) and return the estimate at t."""
+        """Integrate the frames of time t (one per observer) and return the estimate at t.
+
+        The estimate holds what the frames together give (every pipeline: all observers'
+        evidence), and its ``t`` is the latest frame's.  A frame list, not one Frame
+        (:func:`step_frames`); frames are refused (:class:`~mvrec.errors.InputError`) before
+        any of them changes the recogniser's state.
+        """
         ...

@@ -21,6 +21,14 @@ The system of ``papers/cooperative_recognition_belief_nets`` end to end (DESIGN 
        observer to the reference observer from the differences of the top-3 aspects of the
        agreed model (Fig. 4 right, Fig. 6d plus signs).
 
+The estimate.  The paper tracks one object, so every ``ObjectEstimate`` has ``track_id`` 1.
+In ``"single"``, ``"continuous"`` and ``"localisation"`` the estimate holds one
+``ObjectEstimate`` per observer that had a frame, each observer's own belief about that one
+object (``observers`` names it; they may disagree, which is what the modes compare); in
+``"cooperative"`` one, the joint net's.  ``"localisation"`` adds a note with the identity
+net's model and each observer's orientation relative to the reference observer (the same
+figures are in :attr:`CooperativeRecognizer.history`).
+
 Mapping between observers (cooperative mode).  The aspect an observer sees is the bearing of
 its camera seen from the object, in the object frame, so two observers' aspects differ by the
 difference of their bearings seen from the object: observer l's aspect ``a`` is the reference
@@ -589,7 +597,7 @@ class CooperativeRecognizer:
             ROIs are notes.
         """
         frames = step_frames(frames)
-        t = float(frames[0].t)
+        t = max(float(f.t) for f in frames)
         hyps, rois, notes = self._front_end(frames)
         cfg = self.config
         db = self.database
@@ -617,6 +625,11 @@ class CooperativeRecognizer:
                 objects.append(self._estimate(m, a, b, self._nets[o].belief, (o,)))
             if cfg.mode == "localisation":
                 identity, rel = self._localise(frames, notes)
+                z = int(np.argmax(identity))
+                notes.append(
+                    f"localisation: identity net {db.models[z]} ({float(identity[z]):.2f})"
+                    + "".join(f"; {o} turned {r:.0f}° from {self.observers[0]}" for o, r in rel.items())
+                )
         else:  # cooperative verification
             shifts, snotes = self._shifts(frames, rois)
             notes += snotes

@@ -1622,4 +1622,12 @@ class IgnoranceRecognizer:
     def step(self, frames: Sequence[Frame]) -> SceneEstimate:
         """Integrate all observers' frames of one time step (:meth:`observe` then :meth:`integrate`)."""
         fs = step_frames(frames)
+        for i, f in enumerate(fs):  # before observe() counts any view
+            if f.depth is None or (f.T_odom_cam is None and f.T_world_cam is None):
+                what = "depth image" if f.depth is None else "pose (T_odom_cam or T_world_cam)"
+                raise InputError(
+                    f"frames[{i}] (observer {f.observer!r}, t={f.t}) has no {what}; this pipeline needs "
+                    "both: depth for the front end, the pose for gravity and the world frame",
+                    source="frames",
+                )
         return self.integrate([self.observe(f) for f in fs], t=max(float(f.t) for f in fs))

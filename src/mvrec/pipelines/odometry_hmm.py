@@ -387,7 +387,9 @@ class OdometryHmmRecognizer:
                 estimates[est.track_id] = est
         self.timings.append(time.perf_counter() - t0)
         return SceneEstimate(
-            t=frames[0].t, objects=tuple(estimates[k] for k in sorted(estimates)), notes=tuple(notes)
+            t=max(f.t for f in frames),
+            objects=tuple(estimates[k] for k in sorted(estimates)),
+            notes=tuple(notes),
         )
 
     # ------------------------------------------------------------------ internals

@@ -150,6 +150,21 @@ class FrameScore:
     found: frozenset[int] = frozenset()
     counted: frozenset[int] = frozenset()
 
+    @classmethod
+    def of(
+        cls, tp: int, fp: int, found: set[int], counted: set[int], rot: list[float], trans: list[float]
+    ) -> FrameScore:
+        """The score of a frame's TPs and FPs; FN are the counted objects not found."""
+        return cls(
+            tp=tp,
+            fp=fp,
+            fn=len(counted - found),
+            rot_err_deg=tuple(rot),
+            trans_err_mm=tuple(trans),
+            found=frozenset(found),
+            counted=frozenset(counted),
+        )
+
     @property
     def precision(self) -> float | None:
         """tp / (tp + fp), None without detections."""
@@ -217,15 +232,7 @@ def score_frame(
     counted = {
         g.instance_id for g in gt.objects if g.in_database and g.visible_fraction >= MIN_VISIBLE_FRACTION
     }
-    return FrameScore(
-        tp=tp,
-        fp=fp,
-        fn=len(counted - found),
-        rot_err_deg=tuple(rot),
-        trans_err_mm=tuple(trans),
-        found=frozenset(found),
-        counted=frozenset(counted),
-    )
+    return FrameScore.of(tp, fp, found, counted, rot, trans)
 
 
 def views_at_place(gts: SequenceABC[FrameGroundTruth]) -> list[dict[int, int]] | None:

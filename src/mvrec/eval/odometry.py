@@ -168,15 +168,7 @@ def score_aspect_frame(
             float("nan") if aspect is None else math.degrees(aspect_error(aspect, true, models.get(name)))
         )
         trans.append(1e3 * float(D[i, j]))
-    return FrameScore(
-        tp=tp,
-        fp=fp,
-        fn=len(counted - found),
-        rot_err_deg=tuple(rot),
-        trans_err_mm=tuple(trans),
-        found=frozenset(found),
-        counted=frozenset(counted),
-    )
+    return FrameScore.of(tp, fp, found, counted, rot, trans)
 
 
 def oriented_share(score: FrameScore) -> float | None:

@@ -412,6 +412,7 @@ def run_recognize(
         if progress is not None:
             progress(i, n_total)
 
+    t_read = time.perf_counter()
     cloud = load_scene_cloud(scene_file, units=units)  # a bad scene fails before the training
     t_scene = time.perf_counter()
     db = build_feature_database(models, config=cfg.front_end, cache_dir=cache_dir, progress=_model_progress)
@@ -444,6 +445,6 @@ def run_recognize(
     return {
         "detections": detections,
         "notes": notes,
-        "seconds": {"models": t1 - t_scene, "scene": (t2 - t1) + (t_scene - t0)},
+        "seconds": {"models": (t_read - t0) + (t1 - t_scene), "scene": (t_scene - t_read) + (t2 - t1)},
         "models": {"built": list(db.summary.built), "cached": list(db.summary.cached)},
     }

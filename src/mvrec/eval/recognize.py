@@ -45,7 +45,7 @@ from mvrec._checks import check_array
 from mvrec.data import read_pcd, read_ply
 from mvrec.data.v4r import AnnoEntry, write_anno
 from mvrec.errors import ConfigError, InputError
-from mvrec.geometry import PointCloud, TriangleMesh
+from mvrec.geometry import PointCloud, TriangleMesh, bounding_diagonal
 from mvrec.perception.local_features import FrontEndConfig, LocalView, analyse_cloud
 from mvrec.perception.local_recognition import (
     LocalRecognitionConfig,
@@ -159,8 +159,7 @@ def load_scene_cloud(scene_file: str | os.PathLike[str], *, units: str = "m") ->
         )
     if not cloud.finite_mask.any():
         raise InputError("the scene has no finite point", source=str(path))
-    pts = np.asarray(cloud.points)[cloud.finite_mask]
-    across = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+    across = bounding_diagonal(np.asarray(cloud.points)[cloud.finite_mask])
     if units == "m" and across > SCENE_MAX_EXTENT:
         raise InputError(
             f"the scene is {across:.0f} m across (its bounding box diagonal), more than a scene this "

@@ -8,6 +8,7 @@ from mvrec.geometry.camera import (
 )
 from mvrec.geometry.mesh import PointCloud, TriangleMesh
 from mvrec.geometry.pointcloud import (
+    bounding_diagonal,
     estimate_normals,
     even_stride,
     orient_normals_towards,
@@ -33,6 +34,7 @@ __all__ = [
     "CameraIntrinsics",
     "PointCloud",
     "TriangleMesh",
+    "bounding_diagonal",
     "compose",
     "depth_from_points",
     "estimate_normals",

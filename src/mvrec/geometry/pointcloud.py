@@ -30,6 +30,7 @@ from mvrec._typing import FloatArray, IntArray, Points3D
 from mvrec.errors import InputError
 
 __all__ = [
+    "bounding_diagonal",
     "estimate_normals",
     "even_stride",
     "orient_normals_towards",
@@ -47,6 +48,13 @@ def _finite_points(points: ArrayLike, name: str = "points") -> Points3D:
             f"{int(np.count_nonzero(~np.all(np.isfinite(p), axis=1)))} of {len(p)} are not"
         )
     return p
+
+
+def bounding_diagonal(points: ArrayLike) -> float:
+    """Length of the diagonal of the axis-aligned bounding box of finite ``points`` (n, 3), in
+    their unit: the size check of model and scene files (a millimetre file read as metres)."""
+    p = _finite_points(points)
+    return float(np.linalg.norm(p.max(axis=0) - p.min(axis=0))) if len(p) else 0.0
 
 
 def estimate_normals(

@@ -67,7 +67,7 @@ from mvrec.data import (
     read_v4r_views,
 )
 from mvrec.errors import ConfigError, Failed, InputError
-from mvrec.geometry import CameraIntrinsics, PointCloud, TriangleMesh, voxel_downsample
+from mvrec.geometry import CameraIntrinsics, PointCloud, TriangleMesh, bounding_diagonal, voxel_downsample
 from mvrec.perception.correspondences import FeatureSet
 from mvrec.perception.local_features import (
     DESCRIPTOR_SIZES,
@@ -759,7 +759,7 @@ def _check_size(model: ObjectModel | CloudModel, f: Path, units: str) -> None:
     )
     if pts is None or not len(pts):
         return
-    across = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+    across = bounding_diagonal(pts)
     lo, hi = MODEL_EXTENT
     if across > hi:
         hint = "; if the file is in millimetres, give units='mm' (--units mm)" if units == "m" else ""

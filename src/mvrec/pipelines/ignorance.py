@@ -540,6 +540,17 @@ def _strided_intrinsics(K: CameraIntrinsics, stride: int) -> CameraIntrinsics:
     )
 
 
+def _require_depth_and_pose(frame: Frame, where: str) -> None:
+    """Raise InputError unless ``frame`` has the depth and the pose this pipeline needs."""
+    if frame.depth is None or (frame.T_odom_cam is None and frame.T_world_cam is None):
+        what = "depth image" if frame.depth is None else "pose (T_odom_cam or T_world_cam)"
+        raise InputError(
+            f"{where} (observer {frame.observer!r}, t={frame.t}) has no {what}; this pipeline needs "
+            "both: depth for the front end, the pose for gravity and the world frame",
+            source="frames",
+        )
+
+
 def _strided_frame(frame: Frame, stride: int) -> Frame:
     if stride == 1 or frame.depth is None:
         return frame
@@ -1099,15 +1110,8 @@ class IgnoranceRecognizer:
         """
         if not isinstance(frame, Frame):
             raise InputError(f"frame must be a Frame; got {type(frame).__name__}")
-        if frame.depth is None:
-            raise InputError(
-                "the frame has no depth image; this pipeline works on depth", source="frame.depth"
-            )
+        _require_depth_and_pose(frame, "frame")
         T_wc = frame.T_odom_cam if frame.T_odom_cam is not None else frame.T_world_cam
-        if T_wc is None:
-            raise InputError(
-                "the frame has neither T_odom_cam nor T_world_cam; gravity and the world frame need one"
-            )
         T_world_cam = np.asarray(T_wc, dtype=np.float64)
         view = self._n_views
         self._n_views += 1
@@ -1623,11 +1627,5 @@ class IgnoranceRecognizer:
         """Integrate all observers' frames of one time step (:meth:`observe` then :meth:`integrate`)."""
         fs = step_frames(frames)
         for i, f in enumerate(fs):  # before observe() counts any view
-            if f.depth is None or (f.T_odom_cam is None and f.T_world_cam is None):
-                what = "depth image" if f.depth is None else "pose (T_odom_cam or T_world_cam)"
-                raise InputError(
-                    f"frames[{i}] (observer {f.observer!r}, t={f.t}) has no {what}; this pipeline needs "
-                    "both: depth for the front end, the pose for gravity and the world frame",
-                    source="frames",
-                )
+            _require_depth_and_pose(f, f"frames[{i}]")
         return self.integrate([self.observe(f) for f in fs], t=max(float(f.t) for f in fs))

@@ -13,6 +13,13 @@ from mvrec.cli import main
 from mvrec.errors import InputError
 
 
+def _simulated(folder, scenario: str, frames: int, seed: int):
+    """``mvrec simulate`` into ``folder`` (which it creates), checked to succeed; returns it."""
+    argv = ["--scenario", scenario, "--frames", str(frames), "--seed", str(seed), "--out", str(folder)]
+    assert main(["simulate", *argv]) == 0
+    return folder
+
+
 def _run(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [sys.executable, "-c", "import sys; from mvrec.cli import main; sys.exit(main())", *args],
@@ -139,10 +146,7 @@ def test_simulate_refuses_a_non_empty_folder(tmp_path, capsys):
 
 
 def test_simulate_then_show(tmp_path):
-    out = tmp_path / "sim"
-    assert (
-        main(["simulate", "--scenario", "tabletop", "--frames", "2", "--seed", "3", "--out", str(out)]) == 0
-    )
+    out = _simulated(tmp_path / "sim", "tabletop", 2, 3)
     assert (out / "models" / "models_info.json").is_file()
     sheet = tmp_path / "sheet.png"
     assert main(["show", str(out), "--out", str(sheet)]) == 0
@@ -161,18 +165,13 @@ def test_bench_sim_quick_writes_its_figures(tmp_path):
 def test_same_seed_same_files(tmp_path):
     outs = []
     for name in ("a", "b"):
-        out = tmp_path / name
-        assert (
-            main(["simulate", "--scenario", "floor", "--frames", "2", "--seed", "7", "--out", str(out)]) == 0
-        )
-        outs.append(out)
+        outs.append(_simulated(tmp_path / name, "floor", 2, 7))
     files_a = sorted(p.relative_to(outs[0]) for p in outs[0].rglob("*") if p.is_file())
     files_b = sorted(p.relative_to(outs[1]) for p in outs[1].rglob("*") if p.is_file())
     assert files_a == files_b and len(files_a) > 10
     for rel in files_a:
         assert (outs[0] / rel).read_bytes() == (outs[1] / rel).read_bytes(), rel
-    other = tmp_path / "c"
-    assert main(["simulate", "--scenario", "floor", "--frames", "2", "--seed", "8", "--out", str(other)]) == 0
+    other = _simulated(tmp_path / "c", "floor", 2, 8)
     assert (other / "test" / "000001" / "scene_gt.json").read_bytes() != (
         outs[0] / "test" / "000001" / "scene_gt.json"
     ).read_bytes()
@@ -375,11 +374,7 @@ def test_run_reports_world_poses_of_the_simulated_objects(tmp_path, capsys):
     # are scored against the folder's ground truth, and the printed figures are the JSON's.
     from mvrec.data import read_bop_dataset
 
-    sim = tmp_path / "sim"
-    assert (
-        main(["simulate", "--scenario", "tabletop_static", "--frames", "3", "--seed", "4", "--out", str(sim)])
-        == 0
-    )
+    sim = _simulated(tmp_path / "sim", "tabletop_static", 3, 4)
     out = tmp_path / "run.json"
     argv = [
         "run",
@@ -426,11 +421,7 @@ def test_run_odometry_hmm_on_a_simulated_floor_run(tmp_path, capsys):
     from mvrec.data import read_bop_dataset
     from mvrec.sim.odometry_runs import CAMERA_HEIGHT, CAMERA_TILT
 
-    sim = tmp_path / "sim"
-    assert (
-        main(["simulate", "--scenario", "floor_multi", "--frames", "6", "--seed", "1", "--out", str(sim)])
-        == 0
-    )
+    sim = _simulated(tmp_path / "sim", "floor_multi", 6, 1)
     out = tmp_path / "run.json"
     assert (
         main(["run", "--sequence", str(sim), "--pipeline", "odometry_hmm", "--compare", "--json", str(out)])
@@ -561,10 +552,7 @@ def test_arguments_that_would_lose_or_misread_output_are_refused(tmp_path, capsy
 def test_run_refuses_odometry_for_some_frames_only(tmp_path, capsys):
     # A BOP folder whose scene_mvrec.json lost one image's odometry: that frame would take the
     # ground-truth pose, another reference frame, so the run stops before training.
-    seq = tmp_path / "seq"
-    assert (
-        main(["simulate", "--scenario", "tabletop", "--frames", "3", "--seed", "0", "--out", str(seq)]) == 0
-    )
+    seq = _simulated(tmp_path / "seq", "tabletop", 3, 0)
     capsys.readouterr()
     (path,) = seq.glob("test/*/scene_mvrec.json")
     meta = json.loads(path.read_text())

@@ -493,9 +493,7 @@ class CooperativeRecognizer:
     def _check_frames(self, frames: SequenceABC[Frame]) -> None:
         """Raise InputError for a structural problem of any frame, before any state changes."""
         seen: set[str] = set()
-        for i, f in enumerate(frames):
-            if not isinstance(f, Frame):
-                raise InputError(f"frames must be mvrec.data.Frame values; got {type(f).__name__}")
+        for i, f in enumerate(frames):  # Frames: step_frames checked that
             if f.observer not in self.observers:
                 raise InputError(
                     f"unknown observer {f.observer!r}; this recogniser was built for {list(self.observers)}"

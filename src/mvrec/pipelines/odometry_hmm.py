@@ -398,9 +398,7 @@ class OdometryHmmRecognizer:
         seen: dict[str, int] = {}
         previous = self.tracker.t  # time of the last frame integrated, None after reset()
         where = "the previous step"
-        for i, frame in enumerate(frames):
-            if not isinstance(frame, Frame):
-                raise InputError(f"frames must be Frames; got {type(frame).__name__}", source=f"frames[{i}]")
+        for i, frame in enumerate(frames):  # Frames: step_frames checked that
             if frame.depth is None:
                 raise InputError(
                     f"frame {frame.index} of {frame.observer!r} has no depth image", source=f"frames[{i}]"

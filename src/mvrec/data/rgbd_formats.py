@@ -540,16 +540,8 @@ def _pairs_by_stem(base: Path) -> list[tuple[Path, Path]]:
         If an image has no partner or two colour images share a stem: a pose log gives poses
         by position, so a dropped image would shift every later pose onto another image.
     """
-    depth = (
-        sorted(p for p in (base / "depth").iterdir() if p.suffix.lower() == ".png")
-        if (base / "depth").is_dir()
-        else []
-    )
-    colour_files = (
-        sorted(p for p in (base / "color").iterdir() if p.suffix.lower() in _COLOUR_SUFFIXES)
-        if (base / "color").is_dir()
-        else []
-    )
+    depth = _images(base, "depth")
+    colour_files = _images(base, "color")
     if not depth or not colour_files:
         return []  # not this layout at all: the caller's "no RGB-D image pairs" says what is expected
     colour: dict[str, list[Path]] = {}
@@ -584,15 +576,19 @@ def _pairs_by_stem(base: Path) -> list[tuple[Path, Path]]:
 def _images_in_no_pair(base: Path, pairs: Sequence[tuple[Path, Path]]) -> list[str]:
     """Names (``depth/…``, ``color/…``) of the folder's images that no pair uses."""
     used = {os.path.normpath(p) for pair in pairs for p in pair}
-    out = []
-    for sub, suffixes in (("depth", (".png",)), ("color", _COLOUR_SUFFIXES)):
-        if (base / sub).is_dir():
-            out += [
-                f"{sub}/{p.name}"
-                for p in sorted((base / sub).iterdir())
-                if p.suffix.lower() in suffixes and os.path.normpath(p) not in used
-            ]
-    return out
+    return [
+        f"{sub}/{p.name}"
+        for sub in ("depth", "color")
+        for p in _images(base, sub)
+        if os.path.normpath(p) not in used
+    ]
+
+
+def _images(base: Path, sub: str) -> list[Path]:
+    """The images of ``base/sub`` in name order: ``depth/*.png``, ``color/*.{jpg,jpeg,png}``."""
+    suffixes = (".png",) if sub == "depth" else _COLOUR_SUFFIXES
+    folder = base / sub
+    return sorted(p for p in folder.iterdir() if p.suffix.lower() in suffixes) if folder.is_dir() else []
 
 
 _ROTATION_ROUNDING = 1e-3

@@ -118,3 +118,23 @@ def test_step_frames_names_what_came_instead_of_a_list_of_frames():
         step_frames([f, "frame.png"])
     with pytest.raises(InputError, match="must be a list of Frame; got int"):
         step_frames(3)
+
+
+def test_time_ordered_is_per_observer_and_names_the_frame():
+    import dataclasses
+
+    from mvrec.data.recognizer import time_ordered
+
+    a0, a1 = _frame(0), _frame(1)
+    assert a0.t < a1.t
+    last = time_ordered([a0, a1], {})
+    assert last == {a0.observer: a1.t}
+    with pytest.raises(InputError, match=r"frames\[0\] .* earlier than") as err:
+        time_ordered([a0], last)
+    assert err.value.source == "frames[0].t"
+    with pytest.raises(InputError, match=r"frames\[1\]"):
+        time_ordered([a1, a0], {})  # backwards within one step, too
+    # another observer's clock is its own: an earlier t of robot 2 is no reordering
+    b = dataclasses.replace(a0, observer="robot2")
+    assert time_ordered([b], last) == {a0.observer: a1.t, "robot2": a0.t}
+    assert last == {a0.observer: a1.t}  # not changed in place

@@ -261,6 +261,22 @@ def test_a_switch_between_odometry_and_ground_truth_poses_is_an_input_error(data
     rec.step([dataclasses.replace(f1, T_odom_cam=None)])
 
 
+def test_a_frame_older_than_one_integrated_is_refused(database, sequence):
+    # featint took an older frame for the newest view: its correspondences went to the front of
+    # the memory and its scene was verified as the current one.
+    f0, f1 = sequence.frames[0], sequence.frames[1]
+    rec = make_recognizer("featint", database, rng=0)
+    rec.step([f1])
+    with pytest.raises(InputError, match=r"earlier than t = .* already integrated"):
+        rec.step([f0])
+    assert rec.view_index == 0  # the refused frame was not integrated
+    rec.reset()  # a new sequence starts anywhere in time
+    rec.step([f0])
+    sv = make_recognizer("single_view", database, rng=0)
+    sv.step([f1])
+    sv.step([f0])  # one view at a time, no memory of views: any order
+
+
 def _blanked(frame, columns):
     """The frame with its left ``columns`` of depth and colour gone (another robot's view)."""
     depth = np.array(frame.depth)

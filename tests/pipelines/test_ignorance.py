@@ -474,6 +474,11 @@ def test_config_and_input_errors(knowledge):
     with pytest.raises(InputError, match=r"frames\[1\] .* has no depth image"):
         rec.step([good, replace(good, observer="s", depth=None)])
     assert rec._n_views == 0  # the good frame was not counted either
+    rec.step([replace(good, t=2.0)])
+    with pytest.raises(InputError, match=r"t = 1 s, earlier than t = 2 s"):
+        rec.step([replace(good, t=1.0)])  # an older view would be fused as the newest
+    assert rec._n_views == 1
+    rec.step([replace(good, t=1.0, observer="s")])  # another robot's clock
     with pytest.raises(InputError, match="training is empty"):
         train_ignorance(office_models(0), [])
 

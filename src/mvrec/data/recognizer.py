@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, Protocol, runtime_checkable
 
 from mvrec.data.estimate import SceneEstimate
 from mvrec.data.frame import Frame
 from mvrec.errors import InputError
 
-__all__ = ["Recognizer", "step_frames"]
+__all__ = ["Recognizer", "step_frames", "time_ordered"]
 
 
 def step_frames(frames: Any) -> list[Frame]:
@@ -29,6 +29,30 @@ def step_frames(frames: Any) -> list[Frame]:
         if not isinstance(f, Frame):
             raise InputError(f"frames[{i}] must be a Frame; got {type(f).__name__}", source="frames")
     return fs
+
+
+def time_ordered(frames: Sequence[Frame], last_t: Mapping[str, float]) -> dict[str, float]:
+    """Each observer's latest ``t`` after ``frames``, or an InputError if one goes back in time.
+
+    A multi-view recogniser integrates views as a sequence: a frame older than one it already
+    integrated would be taken for the newest view (and its scene for the current one).  Order is
+    checked per observer (``Frame.observer``), because robots' clocks and frame rates differ:
+    an observer's ``t`` (seconds) must never decrease, within ``frames`` and from ``last_t``
+    (the latest ``t`` per observer so far).  ``last_t`` is not changed.
+    """
+    out = dict(last_t)
+    for i, f in enumerate(frames):
+        t = float(f.t)
+        before = out.get(f.observer)
+        if before is not None and t < before:
+            raise InputError(
+                f"frames[{i}] (frame {f.index} of observer {f.observer!r}) has t = {t:g} s, earlier than "
+                f"t = {before:g} s of a frame of that observer already integrated; give each observer's "
+                "frames in time order, and call reset() before a new sequence",
+                source=f"frames[{i}].t",
+            )
+        out[f.observer] = t
+    return out
 
 
 @runtime_checkable

@@ -80,7 +80,7 @@ import numpy as np
 from mvrec._checks import check_positive, fresh_rng, replayable_seed
 from mvrec._typing import FloatArray, IntArray, Transform
 from mvrec.data import Frame, ObjectEstimate, SceneEstimate
-from mvrec.data.recognizer import step_frames
+from mvrec.data.recognizer import step_frames, time_ordered
 from mvrec.errors import ConfigError, Failed, InputError
 from mvrec.fusion.correspondence_memory import (
     MemoryConfig,
@@ -840,6 +840,7 @@ class _Base:
         self._prev_odom: Transform | None = None
         self._T_ref_cam: Transform = np.eye(4)
         self._pose_source: str | None = None
+        self._last_t: dict[str, float] = {}
         self._tracks = _Tracks(self.config.track_radius)
         self.n_correspondences: list[int] = []
         self.timings: list[dict[str, float]] = []
@@ -928,9 +929,11 @@ class _Base:
         InputError
             ``frames`` empty or not a sequence of :class:`Frame`; a frame without depth; for the
             multi-view pipelines a frame without a camera pose, or with a pose of another kind
-            (odometry, ground truth) than the frames before it.
+            (odometry, ground truth) than the frames before it, or older than a frame of its
+            observer already integrated (:func:`~mvrec.data.recognizer.time_ordered`).
         """
         fs = step_frames(frames)
+        last_t = time_ordered(fs, self._last_t) if self.needs_pose else self._last_t
         source = self._pose_source
         for i, f in enumerate(fs):
             if f.depth is None:
@@ -953,6 +956,7 @@ class _Base:
                     source="frames",
                 )
             source = pose_source(f)
+        self._last_t = last_t
         return _union([self._step_frame(f) for f in fs])
 
     def _step_frame(self, frame: Frame) -> SceneEstimate:  # pragma: no cover - overridden

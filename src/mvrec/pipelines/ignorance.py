@@ -93,7 +93,7 @@ import numpy as np
 from mvrec._checks import fresh_rng, replayable_seed
 from mvrec._typing import DepthImage, FloatArray, Transform
 from mvrec.data import UNKNOWN, Frame, FrameGroundTruth, ObjectEstimate, ObjectModel, SceneEstimate
-from mvrec.data.recognizer import step_frames
+from mvrec.data.recognizer import step_frames, time_ordered
 from mvrec.errors import ConfigError, InputError
 from mvrec.fusion.dempster_shafer import BinaryCombination, BinaryMass, combine_binary
 from mvrec.fusion.part_masses import (
@@ -1093,6 +1093,7 @@ class IgnoranceRecognizer:
         self._n_fused = 0  # views integrated (the index of ObjectTrack.found_in)
         self._next_track = 1
         self._n_views = 0
+        self._last_t: dict[str, float] = {}  # latest t per observer integrated by step()
 
     @property
     def tracks(self) -> tuple[ObjectTrack, ...]:
@@ -1624,8 +1625,17 @@ class IgnoranceRecognizer:
         return SceneEstimate(t=t_out, objects=tuple(objects), notes=tuple(notes))
 
     def step(self, frames: Sequence[Frame]) -> SceneEstimate:
-        """Integrate all observers' frames of one time step (:meth:`observe` then :meth:`integrate`)."""
+        """Integrate all observers' frames of one time step (:meth:`observe` then :meth:`integrate`).
+
+        Raises
+        ------
+        InputError
+            A frame without depth or pose, or older than a frame of its observer already
+            integrated (:func:`~mvrec.data.recognizer.time_ordered`); checked before any frame
+            changes the state.
+        """
         fs = step_frames(frames)
         for i, f in enumerate(fs):  # before observe() counts any view
             _require_depth_and_pose(f, f"frames[{i}]")
+        self._last_t = time_ordered(fs, self._last_t)
         return self.integrate([self.observe(f) for f in fs], t=max(float(f.t) for f in fs))

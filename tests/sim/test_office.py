@@ -118,3 +118,16 @@ def test_bad_arguments(models):
         office_scene("easy", frames=1, seed=0, models=models[:3])
     with pytest.raises(InputError, match="n_scenes"):
         office_set("hard", n_scenes=13)
+
+
+@pytest.mark.parametrize("difficulty", ["easy", "hard"])
+def test_odometry_poses_stay_upright_like_wheel_odometry(models, difficulty):
+    # Odometry drifts in the floor plane: the believed camera keeps its height and never rolls.
+    sc = office_scene(difficulty, frames=4, seed=2, width=80, height=60, models=models)
+    ob = sc.observers[0]
+    T, odo = ob.trajectory.T_world_cam, ob.T_odom_cam
+    assert np.array_equal(odo[0], T[0])
+    assert np.allclose(odo[:, 2, 3], T[:, 2, 3], atol=1e-12)  # same height
+    assert np.allclose(odo[:, 2, 0], 0.0, atol=1e-12)  # camera x axis stays horizontal: no roll
+    assert np.allclose(odo[:, 2, 2], T[:, 2, 2], atol=1e-12)  # same tilt of the optical axis
+    assert not np.allclose(odo[1:], T[1:])  # and it does drift

@@ -161,3 +161,18 @@ def test_observer_defaults_to_perfect_odometry_and_checks_lengths() -> None:
         Observer(name="robot1", intrinsics=K, trajectory=tr, T_odom_cam=np.stack([np.eye(4)] * 3))
     with pytest.raises(InputError, match="observer name"):
         Observer(name="", intrinsics=K, trajectory=tr)
+
+
+def test_odometry_refuses_a_base_that_is_not_upright() -> None:
+    # A trajectory of look_at poses with the default (identity) mount: its "base" is the
+    # camera itself, whose z axis looks forward, not up.  Planar wheel noise applied there
+    # would roll the camera and move it up and down.
+    poses = np.stack([look_at([2 * math.cos(a), 2 * math.sin(a), 1.0], [0, 0, 0.5]) for a in (0.0, 0.3, 0.6)])
+    tr = Trajectory(times=[0.0, 0.1, 0.2], T_world_cam=poses)
+    with pytest.raises(InputError, match=r"T_base_cam.*z axis"):
+        odometry(tr, rng=0)
+    # With the camera's mount the base is upright and odometry works.
+    mount = CameraMount(height=1.0, tilt=math.atan2(0.5, 2.0), pan=0.0).T_base_cam
+    upright = Trajectory(times=[0.0, 0.1, 0.2], T_world_cam=poses, T_base_cam=mount)
+    odo = odometry(upright, rng=0)
+    assert np.allclose(odo[:, 2, 3], 1.0) and np.allclose(odo[:, 2, 0], 0.0, atol=1e-12)

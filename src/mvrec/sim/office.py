@@ -271,6 +271,33 @@ def _place_on_floor(
     return out
 
 
+def _odometry_of_camera_path(
+    traj: Trajectory, *, trans_noise_per_m: float, heading_noise_per_m: float, rng: np.random.Generator
+) -> np.ndarray:
+    """Odometry of a camera whose tilt changes from frame to frame (:func:`_camera_path`).
+
+    No fixed mount fits such a path, so each frame gets the upright base under its camera
+    (floor point below the optical centre, yaw of the optical axis); the planar drift of
+    :func:`mvrec.sim.trajectory.odometry` is added to those bases and each frame's own
+    base-to-camera transform is put back, so the believed camera keeps its height and tilt
+    and never rolls.
+    """
+    T = traj.T_world_cam
+    bases = np.stack(
+        [yaw_transform(math.atan2(p[1, 2], p[0, 2]), (float(p[0, 3]), float(p[1, 3]), 0.0)) for p in T]
+    )
+    odo_base = odometry(
+        Trajectory(times=traj.times, T_world_cam=bases),
+        trans_noise_per_m=trans_noise_per_m,
+        heading_noise_per_m=heading_noise_per_m,
+        rng=rng,
+    )
+    T_base_cam = np.linalg.inv(bases) @ T
+    out = odo_base @ T_base_cam
+    out[0] = T[0]  # the odometry frame is the world frame at the first pose, exactly
+    return np.asarray(out, dtype=np.float64)
+
+
 def _camera_path(
     target: np.ndarray,
     *,
@@ -545,7 +572,7 @@ def office_scene(
         span=MULTIVIEW_SPAN,
         aim_offset=lateral * perp + np.array([0.0, 0.0, -0.1]),
     )
-    odo = odometry(traj, trans_noise_per_m=0.01, heading_noise_per_m=0.005, rng=r_odo)
+    odo = _odometry_of_camera_path(traj, trans_noise_per_m=0.01, heading_noise_per_m=0.005, rng=r_odo)
     obs = Observer(name="robot1", intrinsics=_intrinsics(width, height), trajectory=traj, T_odom_cam=odo)
     return Scenario(
         name=f"office_{difficulty}",

@@ -477,7 +477,10 @@ def odometry(
     Parameters
     ----------
     trajectory : Trajectory
-        True poses; the base is assumed to move in the plane (its z axis is world z).
+        True poses.  Its base frames ``T_world_cam @ inv(T_base_cam)`` must be upright (z axis
+        = world z): build it with :func:`circle`, :func:`arc`, :func:`straight` or
+        :func:`fixed_post`, or give a hand-made one the camera's mount
+        (``T_base_cam=CameraMount(...).T_base_cam``).
     trans_noise_per_m : float, default 0.02
         Standard deviation of the position error along x and y of the base, per √metre
         travelled (m/√m): a step of d metres gets N(0, trans_noise_per_m² · d) on each axis.
@@ -492,6 +495,14 @@ def odometry(
     -------
     T_odom_cam : ndarray, shape (n, 4, 4)
         With all noises 0 this equals ``trajectory.T_world_cam`` (to rounding).
+
+    Raises
+    ------
+    InputError
+        If a noise is negative or not finite, or a base frame is not upright: wheel noise
+        in the plane of a base whose z axis is not world z would roll the camera and move it
+        up and down (the default identity ``T_base_cam`` makes the OpenCV camera, z forward,
+        its own base).
     """
     if not isinstance(trajectory, Trajectory):
         raise InputError(f"trajectory must be a Trajectory; got {type(trajectory).__name__}")
@@ -501,6 +512,17 @@ def odometry(
     rng = np.random.default_rng(rng)
     T_base_cam = trajectory.T_base_cam
     T_world_base = trajectory.T_world_base
+    tilted = np.flatnonzero(np.abs(T_world_base[:, 2, 2] - 1.0) > 1e-6)
+    if len(tilted):
+        i = int(tilted[0])
+        raise InputError(
+            f"odometry drifts in the floor plane, so the robot base T_world_cam @ inv(T_base_cam) "
+            f"must have its z axis along world z; at pose {i} it is "
+            f"{T_world_base[i, :3, 2].round(6).tolist()} ({len(tilted)} of {len(T_world_base)} poses "
+            "tilted).  Give the trajectory the camera's mount, "
+            "T_base_cam=CameraMount(height=..., tilt=..., pan=...).T_base_cam, or build it with "
+            "circle, arc, straight or fixed_post"
+        )
     n = len(trajectory)
     # Relative base motions inv(T[i-1]) @ T[i], batched.
     R_prev_T = np.transpose(T_world_base[:-1, :3, :3], (0, 2, 1))

@@ -255,3 +255,32 @@ def test_world_validates() -> None:
         Placement(instance_id=0, model="box_a", T_world_obj=np.eye(4))
     with pytest.raises(InputError, match="relation must be"):
         SupportRelation(1, "inside", 2)
+
+
+def _world_z(world: World, p: Placement) -> np.ndarray:
+    v = world.model(p.model).mesh.vertices
+    return v @ p.T_world_obj[2, :3] + p.T_world_obj[2, 3]
+
+
+def test_objects_stand_on_a_floor_whose_mesh_top_is_not_at_z0() -> None:
+    # The floor placement puts the floor's top at world z = 0; its support surface, and so
+    # every object standing on it, must be there too (not at the mesh's own top height).
+    raised = make_floor(4.0, rng=0)
+    T = np.eye(4)
+    T[2, 3] = 0.1
+    raised = ObjectModel(name="floor", mesh=raised.mesh.transformed(T), kind="floor")
+    for w in (
+        compose_floor(MODELS, n_objects=2, rng=0, floor=raised),
+        compose_tabletop(MODELS, n_objects=1, rng=0, table=_table(), floor=raised),
+    ):
+        floor = next(p for p in w.placements if p.background)
+        top = float(_world_z(w, floor).max())
+        assert top == pytest.approx(0.0, abs=1e-12)
+        assert w.surface(floor.instance_id).height == pytest.approx(top, abs=1e-12)
+        for p in w.placements:
+            if p.support == floor.instance_id:
+                assert _world_z(w, p).min() == pytest.approx(top, abs=1e-9)
+        first = next(p for p in w.placements if p.support == floor.instance_id)
+        moved = move_object(w, first.instance_id, 1.0, rng=0)
+        p = next(q for q in moved.placements_at(1.0) if q.instance_id == first.instance_id)
+        assert _world_z(moved, p).min() == pytest.approx(top, abs=1e-9)

@@ -793,7 +793,8 @@ def compose_tabletop(
     table_in_database : bool, default False
         Whether the table is a database model (a class to recognise) or just support.
     floor : ObjectModel or bool, default True
-        A floor model, True for :func:`make_floor` (8 m square), False for none.
+        A floor model, True for :func:`make_floor` (8 m square), False for none.  It is
+        placed with its highest vertex at world z = 0, where the table stands.
     margin : float, default 0.02
         Minimum clearance between footprints and from the table edge (metres).
     beside_distance : float, default 0.10
@@ -864,8 +865,10 @@ def compose_tabletop(
     all_list = [table, *db_models, *extra]
     if floor_model is not None:
         floor_model = _check_models([floor_model], "floor")[0]
-        placements.append(_floor_placement(floor_model, floor_id))
-        surfaces.append(_top_surface(floor_model, np.eye(4), floor_id))
+        floor_placement = _floor_placement(floor_model, floor_id)
+        placements.append(floor_placement)
+        # Where the floor is rendered: its placement puts the top at z = 0.
+        surfaces.append(_top_surface(floor_model, floor_placement.T_world_obj, floor_id))
         all_list.append(floor_model)
     database = [m.name for m in db_models] + ([table.name] if table_in_database else [])
     return _finish(
@@ -912,7 +915,8 @@ def compose_floor(
     models, n_objects, distractors, rng, margin, beside_distance, max_tries, max_layouts, events
         As in :func:`compose_tabletop`.
     floor : ObjectModel, optional
-        Default :func:`make_floor` (8 m square).
+        Default :func:`make_floor` (8 m square).  It is placed with its highest vertex at
+        world z = 0, where the objects stand.
     region : array-like, shape (k, 2), or (4,) as (x_min, y_min, x_max, y_max), optional
         Where objects may stand (metres), a convex outline; default the whole floor.  It is
         the floor's :class:`SupportSurface`, so moved and added objects land inside it too.
@@ -935,7 +939,9 @@ def compose_floor(
     chosen = _choose(db_models, n, rng)
     objects = [(m, True) for m in chosen] + [(m, False) for m in extra]
     floor_id = len(objects) + 1
-    surface = _top_surface(floor_model, np.eye(4), floor_id)
+    floor_placement = _floor_placement(floor_model, floor_id)
+    # Where the floor is rendered: its placement puts the top at z = 0.
+    surface = _top_surface(floor_model, floor_placement.T_world_obj, floor_id)
     if region is not None:
         r = check_array(region, "region", finite=True)
         if r.shape == (4,):
@@ -977,7 +983,7 @@ def compose_floor(
         max_tries=max_tries,
         max_layouts=max_layouts,
     )
-    placements = [*placed, _floor_placement(floor_model, floor_id)]
+    placements = [*placed, floor_placement]
     return _finish(
         all_models=[*db_models, *extra, floor_model],
         placements=placements,

@@ -284,3 +284,13 @@ def test_objects_stand_on_a_floor_whose_mesh_top_is_not_at_z0() -> None:
         moved = move_object(w, first.instance_id, 1.0, rng=0)
         p = next(q for q in moved.placements_at(1.0) if q.instance_id == first.instance_id)
         assert _world_z(moved, p).min() == pytest.approx(top, abs=1e-9)
+
+
+def test_floor_region_must_lie_on_the_floor() -> None:
+    floor = make_floor(4.0, rng=0)  # x, y in [-2, 2]
+    with pytest.raises(InputError, match=r"region.*floor"):
+        compose_floor(MODELS, n_objects=2, rng=0, floor=floor, region=(50.0, 50.0, 52.0, 52.0))
+    with pytest.raises(InputError, match=r"region.*floor"):
+        compose_floor(MODELS, n_objects=2, rng=0, floor=floor, region=(-1.0, -1.0, 2.5, 1.0))
+    w = compose_floor(MODELS, n_objects=2, rng=0, floor=floor, region=(-2.0, -2.0, 2.0, 2.0))
+    assert len(w.placements) == 3

@@ -918,10 +918,17 @@ def compose_floor(
         Default :func:`make_floor` (8 m square).  It is placed with its highest vertex at
         world z = 0, where the objects stand.
     region : array-like, shape (k, 2), or (4,) as (x_min, y_min, x_max, y_max), optional
-        Where objects may stand (metres), a convex outline; default the whole floor.  It is
-        the floor's :class:`SupportSurface`, so moved and added objects land inside it too.
+        Where objects may stand (metres), a convex outline inside the floor's; default the
+        whole floor.  It is the floor's :class:`SupportSurface`, so moved and added objects
+        land inside it too.
     keep_clear : sequence of (x, y, radius), default ()
         Discs kept free of objects in the initial layout (metres), e.g. a robot's path.
+
+    Raises
+    ------
+    InputError
+        If the objects do not fit (the message says how many did), or ``region`` reaches
+        beyond the floor.
     """
     rng = np.random.default_rng(rng)
     n = _check_count(n_objects, "n_objects")
@@ -950,7 +957,17 @@ def compose_floor(
             raise InputError(
                 f"region must be (x_min, y_min, x_max, y_max) or a (k, 2) polygon; got shape {r.shape}"
             )
-        surface = SupportSurface(instance_id=floor_id, height=surface.height, polygon=r)
+        region_surface = SupportSurface(instance_id=floor_id, height=surface.height, polygon=r)
+        if not _inside(surface.polygon, region_surface.polygon, -1e-9):
+            lo, hi = surface.polygon.min(axis=0), surface.polygon.max(axis=0)
+            raise InputError(
+                f"region must lie on the floor, whose outline spans x {lo[0]:g}..{hi[0]:g}, "
+                f"y {lo[1]:g}..{hi[1]:g} m; the region spans x {r[:, 0].min():g}..{r[:, 0].max():g}, "
+                f"y {r[:, 1].min():g}..{r[:, 1].max():g} m.  Objects outside it would stand on "
+                "nothing: shrink the region or pass a bigger floor (make_floor(size))",
+                source="region",
+            )
+        surface = region_surface
     fixed: list[Placement] = []
     all_models = {m.name: m for m in [*db_models, *extra, floor_model]}
     clear_models = []

@@ -289,3 +289,15 @@ def test_scenarios_registry_and_run_simulate(tmp_path: Path) -> None:
         run_simulate("tabletop", frames=0, seed=0, out=tmp_path / "x")
     with pytest.raises(InputError, match="frames"):
         scenario_floor(frames=-3, seed=0)
+
+
+def test_events_outside_the_frames_times_are_refused(world: World, observers: list[Observer]) -> None:
+    # The frames span t = 0 .. 0.2 s; a change after the last frame (or before the first) is
+    # never rendered, yet the sequence would list it among its events.
+    late = move_object(world, 3, 5.0, rng=0)
+    with pytest.raises(InputError, match=r"outside the frames. times 0\..0\.2 s.*t=5 s"):
+        simulate(late, observers, rng=0)
+    early = remove_object(world, 3, -1.0)
+    with pytest.raises(InputError, match=r"outside.*t=-1 s"):
+        simulate(early, observers, rng=0)
+    # The world's own event (t = 0.15 s) lies inside the span: fine, as the sequence tests show.

@@ -148,7 +148,9 @@ def simulate(
     Parameters
     ----------
     world : World
-        Models, placements and events (:mod:`mvrec.sim.scene`).
+        Models, placements and events (:mod:`mvrec.sim.scene`).  Every event must happen
+        within the observers' time span (first to last frame, inclusive); an event is in
+        effect from the first frame at or after its time.
     observers : sequence of Observer
         Cameras on trajectories, with unique names.  An observer renders at its own
         trajectory's time stamps; frames are ordered by (t, observer name).
@@ -174,7 +176,8 @@ def simulate(
     Raises
     ------
     InputError
-        If ``world`` is not a World, there are no observers, or two share a name.
+        If ``world`` is not a World, there are no observers, two share a name, or an event of
+        the world falls before the first or after the last frame's time.
     """
     if not isinstance(world, World):
         raise InputError(f"world must be a mvrec.sim.scene.World; got {type(world).__name__}")
@@ -194,6 +197,18 @@ def simulate(
     gen = np.random.default_rng(rng)
     if progress is not None and not callable(progress):
         raise InputError("progress must be a callable(done, total) or None")
+    t_first = min(float(o.trajectory.times[0]) for o in obs)
+    t_last = max(float(o.trajectory.times[-1]) for o in obs)
+    outside = [e for e in world.events if not t_first <= e.t <= t_last]
+    if outside:
+        e = outside[0]
+        raise InputError(
+            f"{len(outside)} of the world's {len(world.events)} events fall outside the frames' "
+            f"times {t_first:g}..{t_last:g} s, e.g. the {e.kind} event of instance {e.instance_id} "
+            f"at t={e.t:g} s: no frame would show it, yet the sequence would list it.  Put the "
+            "event inside the observers' time span, extend their trajectories, or leave it out",
+            source="world.events",
+        )
 
     # (t, observer name, observer, index within its trajectory), in output order.
     jobs = sorted(

@@ -141,6 +141,13 @@ def test_config_roundtrip_and_presets():
         ({"depth_noise": 1}, "must be a bool"),
         ({"edge_band_px": 1.5}, "edge_band_px"),
         ({"noise_b": float("nan")}, "finite"),
+        # Millimetres where metres are expected: a 1.2 m noise floor, a 75 m baseline.
+        ({"noise_a": 1.2}, r"noise_a must be ≤ 0\.1 m.*millimetres"),
+        ({"noise_b": 1.9}, r"noise_b must be ≤ 0\.1 m.*millimetres"),
+        ({"baseline": 75.0}, r"baseline must be ≤ 1 m.*millimetres"),
+        ({"min_range": 400.0, "max_range": 4000.0}, r"max_range must be ≤ 100 m.*millimetres"),
+        ({"noise_z0": -0.4}, "noise_z0 must be >= 0"),
+        ({"noise_a": True}, "must be a number"),
     ],
 )
 def test_bad_config(kwargs, match):

@@ -65,16 +65,19 @@ class SensorModel:
     depth_noise: bool = True
     """Add Gaussian axial noise σ(z).  Default on."""
     noise_a: float = 0.0012
-    """Constant term of σ(z), metres.  Default 1.2 mm (Nguyen et al. 2012, eq. 6; DESIGN §5)."""
+    """Constant term of σ(z), metres, in [0, 0.1].  Default 0.0012 m = 1.2 mm (Nguyen et al. 2012,
+    eq. 6; DESIGN §5)."""
     noise_b: float = 0.0019
-    """Quadratic coefficient of σ(z), metres per m².  Default 1.9 mm/m² (Nguyen et al. 2012)."""
+    """Quadratic coefficient of σ(z), metres per m², in [0, 0.1].  Default 0.0019 m/m² = 1.9 mm/m²
+    (Nguyen et al. 2012)."""
     noise_z0: float = 0.4
-    """Distance of the quadratic's minimum, metres.  Default 0.4 m (Nguyen et al. 2012)."""
+    """Distance of the quadratic's minimum, metres, in [0, 100].  Default 0.4 m (Nguyen et al. 2012)."""
 
     quantise: bool = True
     """Quantise in disparity space.  Default on."""
     baseline: float = 0.075
-    """Projector–camera baseline b, metres.  Default 0.075 m (Konolige & Mihelich, ROS wiki)."""
+    """Projector–camera baseline b, metres, in (0, 1].  Default 0.075 m (Konolige & Mihelich, ROS
+    wiki)."""
     disparity_step_px: float = 0.125
     """Disparity resolution, pixels.  Default 1/8 px (Konolige & Mihelich: 1/8-pixel matching)."""
     focal_length_px: float = 525.0
@@ -87,9 +90,10 @@ class SensorModel:
     range_dropout: bool = True
     """Lose depth outside [min_range, max_range].  Default on."""
     min_range: float = 0.4
-    """Nearest measurable depth, metres.  Default 0.4 m (DESIGN §5; Kinect near limit)."""
+    """Nearest measurable depth, metres, in [0, max_range).  Default 0.4 m (DESIGN §5; Kinect near
+    limit)."""
     max_range: float = 4.0
-    """Farthest returned depth, metres.  Default 4.0 m (Microsoft's Kinect v1 range; real
+    """Farthest returned depth, metres, in (min_range, 100].  Default 4.0 m (Microsoft's Kinect v1 range; real
     sensors return noisier data up to about 5–8 m, Khoshelham & Elberink 2012)."""
 
     edge_dropout: bool = True
@@ -118,7 +122,9 @@ class SensorModel:
                 if not isinstance(v, bool | np.bool_):
                     raise ConfigError(f"SensorModel.{f.name} must be a bool; got {v!r}")
                 continue
-            if not isinstance(v, int | float | np.integer | np.floating) or not np.isfinite(v):
+            if isinstance(v, bool | np.bool_) or not isinstance(v, int | float | np.integer | np.floating):
+                raise ConfigError(f"SensorModel.{f.name} must be a number; got {v!r}")
+            if not np.isfinite(v):
                 raise ConfigError(f"SensorModel.{f.name} must be a finite number; got {v!r}")
         positive = ("baseline", "disparity_step_px", "focal_length_px", "max_range")
         for name in positive:
@@ -127,6 +133,7 @@ class SensorModel:
         nonneg = (
             "noise_a",
             "noise_b",
+            "noise_z0",
             "min_range",
             "edge_disparity_threshold_px",
             "rgb_noise_sigma",
@@ -135,6 +142,12 @@ class SensorModel:
         for name in nonneg:
             if getattr(self, name) < 0:
                 raise ConfigError(f"SensorModel.{name} must be >= 0; got {getattr(self, name)}")
+        for name, unit, top in _METRE_LIMITS:
+            if getattr(self, name) > top:
+                raise ConfigError(
+                    f"SensorModel.{name} must be ≤ {top:g} {unit}; got {getattr(self, name):g}, which "
+                    f"looks like millimetres: the unit is metres (Kinect default {_DEFAULTS[name]:g} {unit})"
+                )
         if self.min_range >= self.max_range:
             raise ConfigError(
                 f"SensorModel.min_range ({self.min_range} m) must be below max_range ({self.max_range} m)"
@@ -170,6 +183,19 @@ class SensorModel:
         if bad:
             raise ConfigError(f"unknown SensorModel fields {bad}; known fields: {sorted(known)}")
         return cls(**d)
+
+
+#: Upper limits of the metre-valued fields (name, unit, limit): a value above is no RGB-D
+#: sensor's, and most likely millimetres typed where metres are meant.
+_METRE_LIMITS = (
+    ("noise_a", "m", 0.1),
+    ("noise_b", "m per m²", 0.1),
+    ("noise_z0", "m", 100.0),
+    ("baseline", "m", 1.0),
+    ("max_range", "m", 100.0),
+    ("min_range", "m", 100.0),
+)
+_DEFAULTS = {f.name: f.default for f in fields(SensorModel)}
 
 
 def depth_noise_sigma(z: ArrayLike, model: SensorModel | None = None) -> NDArray[np.float64]:

@@ -280,10 +280,10 @@ def test_objects_stand_on_a_floor_whose_mesh_top_is_not_at_z0() -> None:
         for p in w.placements:
             if p.support == floor.instance_id:
                 assert _world_z(w, p).min() == pytest.approx(top, abs=1e-9)
-        first = next(p for p in w.placements if p.support == floor.instance_id)
-        moved = move_object(w, first.instance_id, 1.0, rng=0)
-        p = next(q for q in moved.placements_at(1.0) if q.instance_id == first.instance_id)
-        assert _world_z(moved, p).min() == pytest.approx(top, abs=1e-9)
+        added = add_object(w, DISTRACTOR, 1.0, support=floor.instance_id, rng=0, in_database=False)
+        p = next(q for q in added.placements_at(1.0) if q.model == DISTRACTOR.name)
+        assert p.support == floor.instance_id
+        assert _world_z(added, p).min() == pytest.approx(top, abs=1e-9)
 
 
 def test_floor_region_must_lie_on_the_floor() -> None:
@@ -294,3 +294,18 @@ def test_floor_region_must_lie_on_the_floor() -> None:
         compose_floor(MODELS, n_objects=2, rng=0, floor=floor, region=(-1.0, -1.0, 2.5, 1.0))
     w = compose_floor(MODELS, n_objects=2, rng=0, floor=floor, region=(-2.0, -2.0, 2.0, 2.0))
     assert len(w.placements) == 3
+
+
+def test_a_support_with_objects_on_it_cannot_move_or_vanish(tabletop: World) -> None:
+    # Moving or removing the table would leave the objects on it floating in the air.
+    on_table = sorted(p.instance_id for p in tabletop.placements if p.support == 1)
+    assert on_table
+    with pytest.raises(InputError, match=r"instance 1 supports instances \[" + ", ".join(map(str, on_table))):
+        move_object(tabletop, 1, 1.0, rng=0)
+    with pytest.raises(InputError, match=r"instance 1 supports instances"):
+        remove_object(tabletop, 1, 1.0)
+    # Once everything on it is gone, the table may go too.
+    w = tabletop
+    for i in on_table:
+        w = remove_object(w, i, 0.5)
+    assert 1 not in {p.instance_id for p in remove_object(w, 1, 1.0).placements_at(1.0)}

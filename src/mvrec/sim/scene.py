@@ -1026,6 +1026,16 @@ def with_event(world: World, event: SceneEvent) -> World:
     return dataclasses.replace(world, events=(*world.events, event))
 
 
+def _check_supports_nothing(present: Mapping[int, Placement], instance_id: int, t: float, what: str) -> None:
+    """Refuse to move or remove a surface while objects stand on it (they would float)."""
+    above = sorted(i for i, p in present.items() if p.support == instance_id and i != instance_id)
+    if above:
+        raise InputError(
+            f"instance {instance_id} supports instances {above} at t={t}; {what} it would leave them "
+            "floating in the air.  Move or remove them first (at or before that time)"
+        )
+
+
 def _free_pose(
     world: World,
     model: ObjectModel,
@@ -1077,12 +1087,19 @@ def move_object(
     support : int, optional
         Surface to put it on; default the one it stands on.
     max_tries : int, default 300
+        Random poses tried per layout attempt (8 attempts) before giving up.
+
+    Raises
+    ------
+    InputError
+        If the instance is not present at ``t``, objects stand on it, or no free spot is found.
     """
     rng = np.random.default_rng(rng)
     t = check_finite(t, "t")
     present = {p.instance_id: p for p in world.placements_at(t)}
     if instance_id not in present or present[instance_id].background:
         raise InputError(f"no movable instance {instance_id} at t={t}; present: {sorted(present)}")
+    _check_supports_nothing(present, instance_id, t, "moving")
     p = present[instance_id]
     target = p.support if support is None else support
     if target is None:
@@ -1145,11 +1162,18 @@ def add_object(
 
 
 def remove_object(world: World, instance_id: int, t: float) -> World:
-    """The world with instance ``instance_id`` gone from time ``t`` (s) on."""
+    """The world with instance ``instance_id`` gone from time ``t`` (s) on.
+
+    Raises
+    ------
+    InputError
+        If the instance is not present at ``t`` or objects still stand on it.
+    """
     t = check_finite(t, "t")
     present = {p.instance_id: p for p in world.placements_at(t)}
     if instance_id not in present:
         raise InputError(f"no instance {instance_id} at t={t}; present: {sorted(present)}")
+    _check_supports_nothing(present, instance_id, t, "removing")
     return with_event(
         world, SceneEvent(t=t, kind="remove", instance_id=instance_id, model=present[instance_id].model)
     )

@@ -309,3 +309,17 @@ def test_a_support_with_objects_on_it_cannot_move_or_vanish(tabletop: World) -> 
     for i in on_table:
         w = remove_object(w, i, 0.5)
     assert 1 not in {p.instance_id for p in remove_object(w, 1, 1.0).placements_at(1.0)}
+
+
+@pytest.mark.parametrize("bad", [0, -1, 2.5, True])
+def test_max_tries_and_max_layouts_must_be_positive_integers(bad) -> None:
+    # 0 or -1 tries used to end in "only 0 of 2 objects fit", blaming the layout; 2.5 a TypeError.
+    with pytest.raises(InputError, match="max_tries must be an integer ≥ 1"):
+        compose_tabletop(MODELS, n_objects=2, rng=0, table=_table(), max_tries=bad)
+    with pytest.raises(InputError, match="max_layouts must be an integer ≥ 1"):
+        compose_floor(MODELS, n_objects=2, rng=0, max_layouts=bad)
+    w = compose_tabletop(MODELS, n_objects=2, rng=0, table=_table())
+    with pytest.raises(InputError, match="max_tries must be an integer ≥ 1"):
+        move_object(w, 2, 1.0, rng=0, max_tries=bad)
+    with pytest.raises(InputError, match="max_tries must be an integer ≥ 1"):
+        add_object(w, DISTRACTOR, 1.0, support=1, rng=0, in_database=False, max_tries=bad)

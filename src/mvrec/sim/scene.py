@@ -725,9 +725,9 @@ def _top_surface(table: ObjectModel, T_world_table: Transform, instance_id: int)
     return SupportSurface(instance_id=instance_id, height=z_top, polygon=poly)
 
 
-def _check_count(n: int, name: str) -> int:
-    if isinstance(n, bool) or int(n) != n or n < 0:
-        raise InputError(f"{name} must be an integer ≥ 0; got {n!r}")
+def _check_count(n: int, name: str, minimum: int = 0) -> int:
+    if isinstance(n, bool) or not isinstance(n, int | np.integer | float) or int(n) != n or n < minimum:
+        raise InputError(f"{name} must be an integer ≥ {minimum}; got {n!r}")
     return int(n)
 
 
@@ -800,9 +800,9 @@ def compose_tabletop(
     beside_distance : float, default 0.10
         Footprints closer than this are "beside" each other (metres).
     max_tries : int, default 300
-        Random poses tried per object before the layout is restarted.
+        Random poses tried per object before the layout is restarted (≥ 1).
     max_layouts : int, default 8
-        Layouts tried before giving up.
+        Layouts tried before giving up (≥ 1).
     events : iterable of SceneEvent, default ()
         Changes to the world over time.
 
@@ -813,6 +813,8 @@ def compose_tabletop(
     """
     rng = np.random.default_rng(rng)
     n = _check_count(n_objects, "n_objects")
+    max_tries = _check_count(max_tries, "max_tries", 1)
+    max_layouts = _check_count(max_layouts, "max_layouts", 1)
     db_models = _check_models(models, "models")
     extra = _check_models(distractors, "distractors")
     if n > 0 and not db_models:
@@ -932,6 +934,8 @@ def compose_floor(
     """
     rng = np.random.default_rng(rng)
     n = _check_count(n_objects, "n_objects")
+    max_tries = _check_count(max_tries, "max_tries", 1)
+    max_layouts = _check_count(max_layouts, "max_layouts", 1)
     db_models = _check_models(models, "models")
     extra = _check_models(distractors, "distractors")
     if n > 0 and not db_models:
@@ -1087,7 +1091,7 @@ def move_object(
     support : int, optional
         Surface to put it on; default the one it stands on.
     max_tries : int, default 300
-        Random poses tried per layout attempt (8 attempts) before giving up.
+        Random poses tried per layout attempt (8 attempts) before giving up (≥ 1).
 
     Raises
     ------
@@ -1096,6 +1100,7 @@ def move_object(
     """
     rng = np.random.default_rng(rng)
     t = check_finite(t, "t")
+    max_tries = _check_count(max_tries, "max_tries", 1)
     present = {p.instance_id: p for p in world.placements_at(t)}
     if instance_id not in present or present[instance_id].background:
         raise InputError(f"no movable instance {instance_id} at t={t}; present: {sorted(present)}")
@@ -1139,9 +1144,11 @@ def add_object(
     instance_id : int, optional
         Default one more than the largest id ever used.
     max_tries : int, default 300
+        Random poses tried per layout attempt (8 attempts) before giving up (≥ 1).
     """
     rng = np.random.default_rng(rng)
     t = check_finite(t, "t")
+    max_tries = _check_count(max_tries, "max_tries", 1)
     model = _check_models([model], "model")[0]
     new_world = world
     if model.name in {m.name for m in world.models}:

@@ -23,6 +23,17 @@ def test_sigma_formula_known_values():
     np.testing.assert_allclose(depth_noise_sigma([0.4, 1.0, 3.0]), [0.0012, 0.001884, 0.014044], atol=1e-9)
 
 
+def test_sigma_refuses_bad_depths_and_models():
+    # A negative or NaN depth has no σ (it used to come back as a number or NaN).
+    with pytest.raises(InputError, match=r"z must be finite and ≥ 0 metres"):
+        depth_noise_sigma(-1.0)
+    with pytest.raises(InputError, match=r"z must be finite"):
+        depth_noise_sigma([1.0, float("nan")])
+    with pytest.raises(InputError, match="model must be a SensorModel"):
+        depth_noise_sigma(1.0, model={"noise_a": 0.001})  # type: ignore[arg-type]
+    assert float(depth_noise_sigma(1.0, SensorModel(noise_a=0.0))) == pytest.approx(0.000684)
+
+
 @pytest.mark.parametrize("z", [1.0, 3.0])
 def test_noise_std_follows_the_formula(z):
     _, d = apply_sensor(None, flat(z), ONLY_NOISE, rng=0)

@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mvrec._checks import check_image
+from mvrec._checks import check_array, check_image
 from mvrec._typing import DepthImage, Image
 from mvrec.errors import ConfigError, InputError
 from mvrec.geometry import CameraIntrinsics
@@ -201,13 +201,34 @@ _DEFAULTS = {f.name: f.default for f in fields(SensorModel)}
 def depth_noise_sigma(z: ArrayLike, model: SensorModel | None = None) -> NDArray[np.float64]:
     """Axial noise σ(z) = a + b·(z − z0)² in metres (Nguyen et al. 2012), for depth ``z`` in metres.
 
+    Parameters
+    ----------
+    z : array-like
+        Depths along the optical axis, metres (finite, ≥ 0).
+    model : SensorModel, optional
+        Where a, b and z0 come from; default :class:`SensorModel` (1.2 mm, 1.9 mm/m², 0.4 m).
+
+    Returns
+    -------
+    ndarray
+        σ in metres, the shape of ``z``.
+
+    Raises
+    ------
+    InputError
+        If ``z`` is negative or not finite, or ``model`` is not a :class:`SensorModel`.
+
     Examples
     --------
     >>> float(depth_noise_sigma(1.0).round(6))
     0.001884
     """
-    m = model or SensorModel()
-    z = np.asarray(z, dtype=np.float64)
+    m = SensorModel() if model is None else model
+    if not isinstance(m, SensorModel):
+        raise InputError(f"model must be a SensorModel or None; got {type(m).__name__}")
+    z = check_array(z, "z", dtype=np.float64)
+    if z.size and not (np.all(np.isfinite(z)) and z.min() >= 0):
+        raise InputError("z must be finite and ≥ 0 metres; got NaN, inf or negative depths")
     return np.asarray(m.noise_a + m.noise_b * (z - m.noise_z0) ** 2)
 
 

@@ -172,3 +172,26 @@ def test_block_transitions_equal_the_dense_matrix(rng):
     assert np.allclose(s1.log_forward, s2.log_forward) and s1.log_likelihood == pytest.approx(
         s2.log_likelihood
     )
+
+
+@pytest.mark.parametrize("kappa", [400.0, 2000.0, 1e5])
+def test_transitions_stay_normalised_when_the_kernel_underflows(kappa):
+    """A row whose every weight exp(κ(cos − 1)) underflows used to be 0/0 = NaN.
+
+    A one-view object (open set) moved half a turn, or two views 180° apart moved a quarter
+    turn: no state matches δ, every weight is below exp(−700), and the row must still be a
+    distribution (the states that match δ best share it).
+    """
+    one = transition_blocks([0], [0.0], math.pi, kappa=kappa).blocks[0][1]
+    assert one.tolist() == [[1.0]]
+    two = transition_matrix([0, 0], [0.0, math.pi], math.pi / 2, kappa=kappa)
+    assert np.allclose(two, 0.5)
+    blocks = transition_blocks([0, 0], [0.0, math.pi], math.pi / 2, kappa=kappa)
+    assert np.allclose(blocks.dense(), 0.5)
+    # Far from δ only on some rows: each row still sums to 1 and peaks at the view δ on.
+    A = transition_matrix(OBJ, ANG, np.pi / 4 + 0.2, kappa=kappa, object_switch=0.01)
+    assert np.all(np.isfinite(A)) and np.allclose(A.sum(axis=1), 1.0)
+    assert np.all(np.argmax(A[:N_VIEW, :N_VIEW], axis=1) == (np.arange(N_VIEW) + 1) % N_VIEW)
+    st = hmm_start([0, 0], [0.0, math.pi], np.log([0.6, 0.4]))
+    st = hmm_step(st, np.log([0.5, 0.5]), blocks)
+    assert np.all(np.isfinite(st.log_viterbi)) and state_posterior(st).sum() == pytest.approx(1.0)

@@ -180,6 +180,18 @@ def _check_states(object_of: ArrayLike, angle_of: ArrayLike) -> tuple[IntArray, 
     return obj, ang
 
 
+def _normalised_rows(log_w: FloatArray) -> FloatArray:
+    """Rows of ``exp(log_w)`` scaled to sum to 1, computed in log space.
+
+    Each row's largest log-weight is subtracted before ``exp``, so that entry is 1 and the sum
+    is at least 1: with a concentrated kernel (large κ) and no state near δ (a one-view object
+    turned half round) every ``exp(κ (cos − 1))`` underflows to 0 and the plain ratio is 0/0.
+    Entries of −inf (other objects) stay 0.  Every row needs one finite entry (its own state).
+    """
+    w = np.exp(log_w - np.max(log_w, axis=1, keepdims=True))
+    return np.asarray(w / w.sum(axis=1, keepdims=True), dtype=np.float64)
+
+
 def transition_matrix(
     object_of: ArrayLike,
     angle_of: ArrayLike,
@@ -219,9 +231,7 @@ def transition_matrix(
         raise InputError(f"object_switch must be < 1; got {eps}")
     same = obj[:, None] == obj[None, :]
     mismatch = ang[None, :] - ang[:, None] - d
-    logw = k * (np.cos(mismatch) - 1.0)  # −1: keeps exp() ≤ 1
-    w = np.where(same, np.exp(logw), 0.0)
-    A = w / w.sum(axis=1, keepdims=True)
+    A = _normalised_rows(np.where(same, k * np.cos(mismatch), -np.inf))  # eq. 1
     if eps > 0:
         other = ~same
         n_other = other.sum(axis=1, keepdims=True)
@@ -269,8 +279,7 @@ def transition_blocks(
         key = a.tobytes()
         B = cache.get(key)
         if B is None:
-            w = np.exp(k * (np.cos(a[None, :] - a[:, None] - d) - 1.0))
-            B = w / w.sum(axis=1, keepdims=True)
+            B = _normalised_rows(k * np.cos(a[None, :] - a[:, None] - d))  # eq. 1
             cache[key] = B
         out.append((idx.astype(np.int64), B))
     return BlockTransitions(n_states=len(obj), blocks=tuple(out))

@@ -195,3 +195,25 @@ def test_transitions_stay_normalised_when_the_kernel_underflows(kappa):
     st = hmm_start([0, 0], [0.0, math.pi], np.log([0.6, 0.4]))
     st = hmm_step(st, np.log([0.5, 0.5]), blocks)
     assert np.all(np.isfinite(st.log_viterbi)) and state_posterior(st).sum() == pytest.approx(1.0)
+
+
+def test_block_transitions_must_partition_the_states_into_stochastic_blocks():
+    """Blocks that miss a state used to leave np.empty garbage in that state's Viterbi score."""
+    from mvrec.fusion.hmm import BlockTransitions
+
+    half = np.full((2, 2), 0.5)
+    with pytest.raises(
+        InputError, match=r"blocks must cover every state 0\.\.3 once; states \[2, 3\] are in none"
+    ):
+        BlockTransitions(n_states=4, blocks=((np.array([0, 1]), half),))
+    with pytest.raises(InputError, match=r"states \[1\] are in more than one"):
+        BlockTransitions(n_states=3, blocks=((np.array([0, 1]), half), (np.array([1, 2]), half)))
+    with pytest.raises(InputError, match=r"blocks\[0\] must be a \(2, 2\) matrix"):
+        BlockTransitions(n_states=2, blocks=((np.array([0, 1]), np.ones((3, 3)) / 3),))
+    with pytest.raises(InputError, match=r"blocks\[0\] must be non-negative with rows summing to 1"):
+        BlockTransitions(n_states=2, blocks=((np.array([0, 1]), np.ones((2, 2))),))
+    with pytest.raises(InputError, match=r"blocks\[0\] state indices must lie in 0\.\.1"):
+        BlockTransitions(n_states=2, blocks=((np.array([0, 2]), half),))
+    ok = BlockTransitions(n_states=4, blocks=((np.array([0, 1]), half), (np.array([2, 3]), half)))
+    st = hmm_step(hmm_start([0, 0, 1, 1], [0, 1, 0, 1], np.log([0.25] * 4)), np.log([0.25] * 4), ok)
+    assert np.allclose(st.log_viterbi, [0.0, 0.0, 0.0, 0.0])

@@ -248,10 +248,60 @@ class BlockTransitions:
     block ``A_b[i, j] = P(next = states[j] | now = states[i])``.  :func:`hmm_step` uses it
     without forming the n × n matrix: with 20 objects × 24 states that is 20 small products
     instead of one 480 × 480 one.
+
+    Raises
+    ------
+    InputError
+        Unless the blocks' state indices cover ``0..n_states − 1`` exactly once and every block
+        is square, non-negative, with rows summing to 1 (a state in no block would have no
+        transition at all).
     """
 
     n_states: int
     blocks: tuple[tuple[IntArray, FloatArray], ...]
+
+    def __post_init__(self) -> None:
+        if isinstance(self.n_states, bool) or int(self.n_states) != self.n_states or self.n_states < 1:
+            raise InputError(f"n_states must be an integer ≥ 1; got {self.n_states!r}")
+        n = int(self.n_states)
+        blocks = []
+        checked: set[int] = set()
+        for b, (states, B) in enumerate(self.blocks):
+            idx = check_array(states, f"blocks[{b}] state indices", shape=(None,), dtype=np.int64)
+            if len(idx) and (idx.min() < 0 or idx.max() >= n):
+                raise InputError(f"blocks[{b}] state indices must lie in 0..{n - 1}; got {idx.tolist()}")
+            m = len(idx)
+            Bm = np.asarray(B, dtype=np.float64)
+            if Bm.shape != (m, m):
+                raise InputError(
+                    f"blocks[{b}] must be a ({m}, {m}) matrix for its {m} states; got {Bm.shape}"
+                )
+            if id(B) not in checked:  # transition_blocks shares one block among objects
+                if (
+                    not np.all(np.isfinite(Bm))
+                    or np.any(Bm < 0)
+                    or not np.allclose(Bm.sum(axis=1), 1.0, atol=1e-6)
+                ):
+                    raise InputError(
+                        f"blocks[{b}] must be non-negative with rows summing to 1 (A[i, j] = P(j | i))"
+                    )
+                checked.add(id(B))
+            blocks.append((readonly(idx), B if isinstance(B, np.ndarray) and B.dtype == np.float64 else Bm))
+        count = (
+            np.bincount(np.concatenate([idx for idx, _ in blocks]), minlength=n) if blocks else np.zeros(n)
+        )
+        if np.any(count > 1):
+            raise InputError(
+                f"blocks must cover every state 0..{n - 1} once; states {np.flatnonzero(count > 1).tolist()} "
+                "are in more than one block"
+            )
+        if np.any(count == 0):
+            raise InputError(
+                f"blocks must cover every state 0..{n - 1} once; states {np.flatnonzero(count == 0).tolist()} "
+                "are in none (give each object's states a block, e.g. with transition_blocks)"
+            )
+        object.__setattr__(self, "n_states", n)
+        object.__setattr__(self, "blocks", tuple(blocks))
 
     def dense(self) -> FloatArray:
         """The full (n, n) matrix."""
@@ -404,9 +454,7 @@ def hmm_step(state: HmmState, log_emission: ArrayLike, transitions: ArrayLike | 
             groups.setdefault(id(B), []).append(idx)
             shared[id(B)] = B
         for key, members in groups.items():
-            B = shared[key]
-            if any(len(m) != len(B) for m in members):
-                raise InputError("a transition block's size differs from its state indices")
+            B = shared[key]  # BlockTransitions checked that the blocks partition the states
             I = np.stack(members)  # (g, m) state indices, one row per object
             cand = state.log_viterbi[I][:, :, None] + _log(B)[None]  # [object, x, k]
             b = np.argmax(cand, axis=1)

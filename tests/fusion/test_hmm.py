@@ -217,3 +217,30 @@ def test_block_transitions_must_partition_the_states_into_stochastic_blocks():
     ok = BlockTransitions(n_states=4, blocks=((np.array([0, 1]), half), (np.array([2, 3]), half)))
     st = hmm_step(hmm_start([0, 0, 1, 1], [0, 1, 0, 1], np.log([0.25] * 4)), np.log([0.25] * 4), ok)
     assert np.allclose(st.log_viterbi, [0.0, 0.0, 0.0, 0.0])
+
+
+def test_an_observation_no_reachable_state_explains_is_a_failure_not_nan():
+    """Zero mass (DESIGN §6): the step used to return a state of NaN whose argmax was state 0."""
+    from mvrec.errors import Failed
+
+    obj, ang = [0, 0, 1, 1], [0.0, math.pi, 0.0, math.pi]
+    with np.errstate(divide="ignore"):
+        st = hmm_start(obj, ang, np.log([0.5, 0.5, 0.0, 0.0]))  # object 0 only
+        # Object 1 only, and no transitions between objects: no path has any probability.
+        out = hmm_step(st, np.log([0.0, 0.0, 0.5, 0.5]), transition_matrix(obj, ang, 0.0))
+        blocks = hmm_step(st, np.log([0.0, 0.0, 0.5, 0.5]), transition_blocks(obj, ang, 0.0))
+    for r in (out, blocks):
+        assert isinstance(r, Failed) and not r
+        assert "zero probability" in r.reason
+    # With a leak between objects the same observation is explained (object 1 from object 0).
+    with np.errstate(divide="ignore"):
+        ok = hmm_step(st, np.log([0.0, 0.0, 0.5, 0.5]), transition_matrix(obj, ang, 0.0, object_switch=0.1))
+    assert not isinstance(ok, Failed) and np.all(~np.isnan(ok.log_viterbi))
+    assert viterbi_current(ok) in (2, 3) and state_posterior(ok)[2:].sum() == pytest.approx(1.0)
+
+
+def test_start_refuses_a_prior_that_rules_out_the_first_observation():
+    with pytest.raises(InputError, match="log_prior must not contain NaN or \\+inf"):
+        hmm_start([0, 0], [0.0, 1.0], np.zeros(2), log_prior=[np.nan, 0.0])
+    with pytest.raises(InputError, match="log_prior \\+ log_emission is −inf everywhere"):
+        hmm_start([0, 0], [0.0, 1.0], [0.0, -np.inf], log_prior=[-np.inf, 0.0])

@@ -304,3 +304,15 @@ def test_time_going_backwards_names_the_frame_and_the_fix(database, chair_run):
     rec.step([f0])
     rec.step([f1])  # forwards is fine, and so is the same t from another observer
     rec.step([_as(f1, "B")])
+
+
+def test_zero_emission_floor_restarts_a_chain_instead_of_nan(database, chair_run):
+    # emission_floor = 0 is the paper's eq. 2 as written (only the k nearest views get mass).
+    # A frame whose k nearest are all of other objects than the chain allows has zero
+    # probability: the pipeline used to fail on "confidence must be finite; got nan".
+    cfg = OdometryHmmConfig(pixel_stride=1, segmentation=SEG, emission_floor=0.0)
+    out = _run(OdometryHmmRecognizer(database, config=cfg), chair_run)
+    estimates = [o for e in out for o in e.objects]
+    assert estimates and all(0.0 <= o.confidence <= 1.0 for o in estimates)
+    notes = [n for e in out for n in e.notes]
+    assert any("zero probability" in n and "restarted" in n for n in notes)

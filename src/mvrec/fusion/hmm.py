@@ -54,7 +54,7 @@ from numpy.typing import ArrayLike
 
 from mvrec._checks import check_array, check_finite, check_positive, readonly
 from mvrec._typing import FloatArray, IntArray
-from mvrec.errors import InputError
+from mvrec.errors import Failed, InputError
 
 __all__ = [
     "DEFAULT_KAPPA",
@@ -403,13 +403,30 @@ def hmm_start(
     log_emission : array-like, shape (n,)
         ``log P(y_1 | k)`` (eq. 2).
     log_prior : array-like, shape (n,), optional
-        ``log π``; default uniform.
+        ``log π`` (−inf rules a state out); default uniform.
+
+    Raises
+    ------
+    InputError
+        Bad shapes, NaN or +inf, or a prior that gives zero probability to every state the
+        first observation allows.
     """
     obj, ang = _check_states(object_of, angle_of)
     n = len(obj)
     e = _check_log_emission(log_emission, n)
-    lp = np.full(n, -math.log(n)) if log_prior is None else check_array(log_prior, "log_prior", shape=(n,))
+    if log_prior is None:
+        lp = np.full(n, -math.log(n))
+    else:
+        lp = check_array(log_prior, "log_prior", shape=(n,))
+        if np.any(np.isnan(lp)) or np.any(lp == np.inf):
+            raise InputError("log_prior must not contain NaN or +inf", source="log_prior")
     v = e + lp
+    if not np.any(np.isfinite(v)):
+        raise InputError(
+            "log_prior + log_emission is −inf everywhere: the prior rules out every state the first "
+            "observation allows; give those states prior mass",
+            source="log_prior",
+        )
     f_norm = _logsumexp(v)
     return HmmState(
         log_viterbi=readonly(v - np.max(v)),
@@ -421,7 +438,9 @@ def hmm_start(
     )
 
 
-def hmm_step(state: HmmState, log_emission: ArrayLike, transitions: ArrayLike | BlockTransitions) -> HmmState:
+def hmm_step(
+    state: HmmState, log_emission: ArrayLike, transitions: ArrayLike | BlockTransitions
+) -> HmmState | Failed:
     """Eq. 3, second line: one online Viterbi (and forward) step with this step's transitions.
 
     Parameters
@@ -433,6 +452,14 @@ def hmm_step(state: HmmState, log_emission: ArrayLike, transitions: ArrayLike | 
         ``A[i, j] = P(x_t = j | x_t−1 = i)`` for the motion since the last step
         (:func:`transition_matrix`, or :func:`transition_blocks` for the faster block form);
         rows sum to 1.
+
+    Returns
+    -------
+    HmmState, or Failed
+        ``Failed`` (falsy, DESIGN §6) when the observation has zero probability under every
+        state the chain can reach (``log_emission`` is −inf on all of them, e.g. with no
+        emission floor and no transitions between objects): ``V_t`` would be 0 everywhere and
+        its normalisation NaN.  The caller decides, e.g. to start a new chain.
     """
     if not isinstance(state, HmmState):
         raise InputError(f"state must be an HmmState (from hmm_start); got {type(state).__name__}")
@@ -474,6 +501,11 @@ def hmm_step(state: HmmState, log_emission: ArrayLike, transitions: ArrayLike | 
     vmax = float(np.max(v))
     f = e + _log(pred) + fmax
     f_norm = _logsumexp(f)
+    if not (np.isfinite(vmax) and np.isfinite(f_norm)):
+        return Failed(
+            "the observation has zero probability under every state the chain can reach "
+            f"(after {state.t} observations)"
+        )
     return HmmState(
         log_viterbi=readonly(v - vmax),
         log_forward=readonly(f - f_norm),

@@ -511,7 +511,9 @@ class OdometryHmmRecognizer:
             if len(emission) != n:  # the database grew since this observation
                 d = chi2_distances(ob.descriptor, self.database.descriptors)
                 emission = emission_probabilities(d, k=cfg.k, floor=cfg.emission_floor)
-            log_e = np.log(self._interp @ emission)
+            with np.errstate(divide="ignore"):  # emission_floor = 0: −inf outside the k nearest
+                log_e = np.log(self._interp @ emission)
+            hmm: HmmState | Failed | None
             if not self.use_hmm:
                 hmm = None
             elif mem is None or mem.hmm is None:
@@ -530,6 +532,11 @@ class OdometryHmmRecognizer:
                 else:
                     A = transition_blocks(self._state_object, self._state_angle, delta, kappa=cfg.kappa)
                 hmm = hmm_step(mem.hmm, log_e, A)  # eq. 3
+                if isinstance(hmm, Failed):
+                    # Zero mass (possible with emission_floor = 0): no state the chain allows
+                    # explains this cluster.  Start the track's chain again from it.
+                    notes.append(f"{frame.observer}: track {tr.track_id}: {hmm.reason}; its HMM restarted")
+                    hmm = hmm_start(self._state_object, self._state_angle, log_e)  # eq. 3
             new_mem = _TrackMemory(hmm=hmm, last_camera=camera, last_emission=emission)
             self.tracker = replace(
                 self.tracker,

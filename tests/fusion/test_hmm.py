@@ -244,3 +244,19 @@ def test_start_refuses_a_prior_that_rules_out_the_first_observation():
         hmm_start([0, 0], [0.0, 1.0], np.zeros(2), log_prior=[np.nan, 0.0])
     with pytest.raises(InputError, match="log_prior \\+ log_emission is −inf everywhere"):
         hmm_start([0, 0], [0.0, 1.0], [0.0, -np.inf], log_prior=[-np.inf, 0.0])
+
+
+def test_refine_aspects_refuses_two_views_of_one_object_at_the_same_azimuth():
+    """They used to make a whole extra turn of states: at 180° the emission of the 90° views."""
+    from mvrec.fusion.hmm import refine_aspects
+
+    with pytest.raises(InputError, match=r"angle_of: object 0 has views 1 and 2 at the same azimuth \(90°\)"):
+        refine_aspects([0, 0, 0, 1], [0.0, math.pi / 2, math.pi / 2, 0.0], 4)
+    with pytest.raises(InputError, match=r"views 0 and 1 at the same azimuth \(0°\)"):
+        refine_aspects([0, 0], [0.0, 2 * math.pi], 2)  # the same direction
+    # The paper's states (no subdivision) are the views themselves: duplicates are legal there.
+    o, a, M = refine_aspects([0, 0, 0], [0.0, math.pi / 2, math.pi / 2], 1)
+    assert o.tolist() == [0, 0, 0] and np.allclose(M, np.eye(3))
+    # Distinct azimuths: every state lies between its two views, once round.
+    o, a, M = refine_aspects([0, 0, 0], [0.0, math.pi / 2, math.pi], 2)
+    assert np.degrees(a).round().tolist() == [0.0, 45.0, 90.0, 135.0, 180.0, -90.0]

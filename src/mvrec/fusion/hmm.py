@@ -129,7 +129,13 @@ def refine_aspects(
     object_of, angle_of : array-like, shape (n_views,)
         Database views (object index, azimuth in radians).
     subdivision : int
-        States per gap between consecutive views of an object (≥ 1).
+        States per gap between consecutive views of an object (≥ 1; no unit).
+
+    Raises
+    ------
+    InputError
+        With ``subdivision > 1``, if two views of one object share an azimuth (modulo 2π): the
+        gap between them has no direction to subdivide.
 
     Returns
     -------
@@ -156,10 +162,19 @@ def refine_aspects(
         order = idx[np.argsort(np.mod(ang[idx], 2 * math.pi), kind="stable")]
         th = np.mod(ang[order], 2 * math.pi)
         m = len(order)
+        if m > 1 and sub > 1:
+            gaps = np.diff(np.r_[th, th[0] + 2 * math.pi])
+            if np.min(gaps) < 1e-9:
+                i = int(np.argmin(gaps))
+                a, b = sorted((int(order[i]), int(order[(i + 1) % m])))
+                raise InputError(
+                    f"object {o} has views {a} and {b} at the same azimuth ({math.degrees(th[i]):.0f}°) "
+                    "(indices into angle_of): the states between two views need distinct azimuths; "
+                    "merge or drop the repeated view, or use subdivision 1 (the paper's states)",
+                    source="angle_of",
+                )
         for i in range(m):
             gap = (th[(i + 1) % m] - th[i]) % (2 * math.pi) if m > 1 else 0.0
-            if m > 1 and gap == 0.0:
-                gap = 2 * math.pi  # one view repeated: the whole turn
             steps = sub if m > 1 else 1
             for s in range(steps):
                 w = s / steps

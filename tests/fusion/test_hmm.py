@@ -260,3 +260,17 @@ def test_refine_aspects_refuses_two_views_of_one_object_at_the_same_azimuth():
     # Distinct azimuths: every state lies between its two views, once round.
     o, a, M = refine_aspects([0, 0, 0], [0.0, math.pi / 2, math.pi], 2)
     assert np.degrees(a).round().tolist() == [0.0, 45.0, 90.0, 135.0, 180.0, -90.0]
+
+
+@pytest.mark.parametrize(
+    ("p_object", "p0", "p1", "bad"),
+    [
+        ([0.5], [1.0, 0.0], [0.0, 1.0], "p_object"),
+        ([0, 0], [1.0], [0.0, 1.0], "p0"),
+        ([0, 0], [1, 0], 3.0, "p1"),
+    ],
+)
+def test_eq1_delta_refuses_positions_that_are_not_2d_or_3d(p_object, p0, p1, bad):
+    # A 1-element position used to broadcast against the others (δ = π, exit 0).
+    with pytest.raises(InputError, match=rf"{bad} must have shape \(2,\) or \(3,\)"):
+        odometry_delta(p_object, p0, p1)

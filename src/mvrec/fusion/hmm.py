@@ -98,14 +98,20 @@ def odometry_delta(p_object: ArrayLike, p0: ArrayLike, p1: ArrayLike) -> float:
     >>> round(odometry_delta([0, 0], [1, 0], [0, 1]), 6)
     1.570796
     """
-    o = check_array(p_object, "p_object", finite=True)[:2]
-    a = check_array(p0, "p0", finite=True)[:2]
-    b = check_array(p1, "p1", finite=True)[:2]
+    o, a, b = (_check_position(p, name) for p, name in ((p_object, "p_object"), (p0, "p0"), (p1, "p1")))
     d0, d1 = a - o, b - o
     if np.linalg.norm(d0) < 1e-9 or np.linalg.norm(d1) < 1e-9:
         raise InputError("the robot stands on the object (d0 or d1 is zero); δ of eq. 1 is undefined")
     delta = math.atan2(d1[1], d1[0]) - math.atan2(d0[1], d0[0])
     return float(math.remainder(delta, 2 * math.pi))
+
+
+def _check_position(p: ArrayLike, name: str) -> FloatArray:
+    """x, y of a (2,) or (3,) position; anything else would broadcast into a wrong δ."""
+    arr = check_array(p, name, finite=True)
+    if arr.shape not in ((2,), (3,)):
+        raise InputError(f"{name} must have shape (2,) or (3,) (metres); got {arr.shape}", source=name)
+    return arr[:2]
 
 
 def refine_aspects(

@@ -274,3 +274,9 @@ def test_eq1_delta_refuses_positions_that_are_not_2d_or_3d(p_object, p0, p1, bad
     # A 1-element position used to broadcast against the others (δ = π, exit 0).
     with pytest.raises(InputError, match=rf"{bad} must have shape \(2,\) or \(3,\)"):
         odometry_delta(p_object, p0, p1)
+
+
+def test_eq1_delta_of_a_half_turn_is_plus_pi_as_documented():
+    # (−π, π]: from 90° to −90° is −π by atan2 differences; math.remainder kept it at −π.
+    assert odometry_delta([0, 0], [0, 1], [0, -1]) == pytest.approx(math.pi)
+    assert odometry_delta([0, 0], [1, 0], [-1, 0]) == pytest.approx(math.pi)

@@ -102,8 +102,8 @@ def odometry_delta(p_object: ArrayLike, p0: ArrayLike, p1: ArrayLike) -> float:
     d0, d1 = a - o, b - o
     if np.linalg.norm(d0) < 1e-9 or np.linalg.norm(d1) < 1e-9:
         raise InputError("the robot stands on the object (d0 or d1 is zero); δ of eq. 1 is undefined")
-    delta = math.atan2(d1[1], d1[0]) - math.atan2(d0[1], d0[0])
-    return float(math.remainder(delta, 2 * math.pi))
+    delta = math.remainder(math.atan2(d1[1], d1[0]) - math.atan2(d0[1], d0[0]), 2 * math.pi)  # [−π, π]
+    return float(delta + 2 * math.pi if delta <= -math.pi else delta)  # (−π, π]
 
 
 def _check_position(p: ArrayLike, name: str) -> FloatArray:

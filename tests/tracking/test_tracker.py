@@ -15,14 +15,15 @@ def test_two_static_objects_keep_their_ids(rng, gap, distance):
     cfg = TrackerConfig(gate_distance=distance, new_track_distance=distance)
     truth = np.array([[1.0, 0.0, 0.3], [1.0, gap, 0.3]])
     st = tracker_start()
-    ids = []
     for k in range(20):
         z = truth + rng.normal(scale=0.03, size=truth.shape)
-        st, tid = tracker_step(st, z[rng.permutation(2)] if k % 2 else z, 0.1 * k, config=cfg)
-        ids.append(sorted(tid.tolist()))
-    assert len(st.tracks) == 2 and all(i == [1, 2] for i in ids)
-    for tr in st.tracks:
-        assert np.min(np.linalg.norm(truth - tr.position, axis=1)) < 0.03
+        order = np.array([1, 0]) if k % 2 else np.array([0, 1])  # measurements come in any order
+        st, tid = tracker_step(st, z[order], 0.1 * k, config=cfg)
+        # Object i keeps track i + 1 whatever the order (sorted ids could not see a swap).
+        assert tid.tolist() == (order + 1).tolist(), k
+    assert len(st.tracks) == 2
+    for i, tr in enumerate(sorted(st.tracks, key=lambda tr: tr.track_id)):
+        assert np.linalg.norm(truth[i] - tr.position) < 0.03
 
 
 def test_crossing_objects_do_not_swap():

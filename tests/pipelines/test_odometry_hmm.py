@@ -316,3 +316,30 @@ def test_zero_emission_floor_restarts_a_chain_instead_of_nan(database, chair_run
     assert estimates and all(0.0 <= o.confidence <= 1.0 for o in estimates)
     notes = [n for e in out for n in e.notes]
     assert any("zero probability" in n and "restarted" in n for n in notes)
+
+
+def test_a_pose_frame_whose_z_is_not_up_is_refused(database, chair_run):
+    # Eq. 1 and the objects' yaw are taken in the x–y plane of the pose frame.  Poses in a
+    # frame with y up (the first camera's, as Open3D and visual odometry give) used to be
+    # taken as they came: the chair run ended as robot_01, exit 0.
+    from mvrec.geometry import transform_from_rotvec
+
+    L = transform_from_rotvec((math.pi / 2, 0.0, 0.0))
+    tilted = [
+        dataclasses.replace(f, T_odom_cam=L @ f.T_odom_cam, T_world_cam=L @ f.T_world_cam)
+        for f in chair_run.frames[:2]
+    ]
+    rec = OdometryHmmRecognizer(database, config=CFG)
+    with pytest.raises(
+        InputError, match=r"T_odom_cam: frame 0 of 'robot1': the floor's up is 90° from .* \+z.*levelling"
+    ):
+        rec.step([tilted[0]])
+    assert rec.planes == {} and rec.tracker.t is None  # refused before anything was kept
+    # A calibrated plane is checked the same way.
+    plane = OdometryHmmRecognizer(database, config=CFG)
+    plane.step([chair_run.frames[0]])
+    calibrated = OdometryHmmRecognizer(database, config=CFG, plane=plane.planes["robot1"])
+    with pytest.raises(InputError, match="the floor's up is 90° from"):
+        calibrated.step([tilted[1]])
+    # Level poses (the drifting odometry of the run, a few degrees at most) are accepted.
+    assert len(OdometryHmmRecognizer(database, config=CFG).step([chair_run.frames[1]]).objects) == 1

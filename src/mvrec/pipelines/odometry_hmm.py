@@ -243,6 +243,30 @@ def _pose_of(frame: Frame) -> Transform:
     return np.asarray(T)
 
 
+MAX_UP_TILT = math.radians(20.0)
+"""Largest angle (radians, 20°) between the floor's up, turned into the pose frame by the
+frame's pose, and that frame's +z.  Eq. 1's motion around an object, the tracks' horizontal
+distances and the objects' yaw are taken in the pose frame's x–y plane, so the frame must be
+z-up, as a robot's odometry frame is; the floor estimate and an odometry's pitch drift are off
+by a few degrees, a camera-first frame (y down) by 90°."""
+
+
+def _check_level(frame: Frame, T_odom_cam: Transform, plane: SupportPlane) -> None:
+    """Raise InputError unless the pose frame of ``frame`` has +z along the floor's up."""
+    up = np.asarray(T_odom_cam)[:3, :3] @ np.asarray(plane.normal, dtype=np.float64)
+    tilt = math.acos(float(np.clip(up[2] / np.linalg.norm(up), -1.0, 1.0)))
+    if tilt > MAX_UP_TILT:
+        which = "T_odom_cam" if frame.T_odom_cam is not None else "T_world_cam"
+        raise InputError(
+            f"frame {frame.index} of {frame.observer!r}: the floor's up is {math.degrees(tilt):.0f}° from "
+            f"the pose frame's +z (at most {math.degrees(MAX_UP_TILT):.0f}°); the odometry HMM works in "
+            "the x–y plane of a z-up frame, a robot's odometry frame.  Level the poses first "
+            "(mvrec.eval.run_sequence.levelling, as `mvrec run` does), or give the floor plane of "
+            "this camera if the estimated one is wrong",
+            source=which,
+        )
+
+
 def _azimuth(angle: float) -> float:
     """``angle`` (radians) wrapped to (−π, π], the aspect convention of the estimates."""
     a = math.remainder(angle, 2 * math.pi)  # [−π, π]
@@ -367,7 +391,9 @@ class OdometryHmmRecognizer:
         ------
         InputError
             No frame, a frame without depth or pose, two frames of one observer, or a ``t``
-            before the previous frame's; checked before any frame changes the state.
+            before the previous frame's; checked before any frame changes the state.  A pose
+            frame whose +z is more than :data:`MAX_UP_TILT` from the floor's up (checked when
+            the frame's floor is known, before that frame changes the state).
         """
         import time
 
@@ -433,7 +459,10 @@ class OdometryHmmRecognizer:
             if isinstance(found, Failed):
                 notes.append(f"{frame.observer}: no floor plane yet ({found.reason})")
                 return [], T
+            _check_level(frame, T, found)
             plane = self.planes[frame.observer] = found
+        else:
+            _check_level(frame, T, plane)
         clusters = segment_clusters(pts, plane, config=cfg.segmentation, T_world_cam=T, rng=self._rng)
         obs = []
         refs = self.database.descriptors

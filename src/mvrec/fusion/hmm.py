@@ -338,6 +338,22 @@ def transition_blocks(
     """:func:`transition_matrix` with ``object_switch = 0``, as blocks (eq. 1).
 
     Objects whose views have the same azimuths share one computed block.
+
+    Parameters
+    ----------
+    object_of : array-like of int, shape (n,)
+        Object index of each state.
+    angle_of : array-like, shape (n,)
+        View azimuth of each state (radians).
+    delta : float
+        Robot motion around the object, :func:`odometry_delta` (radians).
+    kappa : float, default 6.5
+        Von Mises concentration (1/rad²), as in :func:`transition_matrix`.
+
+    Returns
+    -------
+    BlockTransitions
+        One block per object, ``A_b[i, j] = P(next = j | now = i)``, rows summing to 1.
     """
     obj, ang = _check_states(object_of, angle_of)
     d = check_finite(delta, "delta")
@@ -538,10 +554,21 @@ def hmm_step(
 
 
 def hmm_extend(state: HmmState, object_of: ArrayLike, angle_of: ArrayLike, *, log_floor: float) -> HmmState:
-    """Add states (an object learnt on the fly, open set) to a running chain.
+    """Add states (an object learnt on the fly, open set, odometry HMM paper §II-A) to a running chain.
 
     The new states start with score ``log_floor`` relative to the best state (e.g. log of the
     emission floor), and back-point to themselves.
+
+    Parameters
+    ----------
+    state : HmmState
+    object_of : array-like of int, shape (m,)
+        Object index of each new state.
+    angle_of : array-like, shape (m,)
+        View azimuth of each new state (radians).
+    log_floor : float
+        Log-probability (nats, ≤ 0 in practice) of the new states relative to the current best
+        state, for both the Viterbi scores and the forward probabilities; no default.
     """
     obj = check_array(object_of, "object_of", shape=(None,), dtype=np.int64)
     ang = check_array(angle_of, "angle_of", shape=obj.shape, finite=True)
@@ -567,6 +594,8 @@ def viterbi_current(state: HmmState, *, decode: str = "joint") -> int:
 
     Parameters
     ----------
+    state : HmmState
+        After :func:`hmm_start` / :func:`hmm_step`.
     decode : {"joint", "per_object"}, default "joint"
         "joint": argmax of ``log V_t``.  "per_object": first the object whose own chain has
         the highest likelihood (:func:`object_log_likelihoods`), then its best Viterbi state.
@@ -620,9 +649,11 @@ def viterbi(
     Parameters
     ----------
     log_prior : array-like, shape (n,)
+        ``log π_k`` of eq. 3, first line (nats).
     log_transitions : array-like, shape (n, n) or (T − 1, n, n)
-        ``log A[i, j]``; one matrix for all steps or one per step.
+        ``log A[i, j]`` = log P(x_t = j | x_t−1 = i); one matrix for all steps or one per step.
     log_emissions : array-like, shape (T, n)
+        ``log P(y_t | k)`` (eq. 2) for every step t and state k.
 
     Returns
     -------

@@ -44,7 +44,18 @@ class KalmanState:
 
 
 def kalman_predict(state: KalmanState, F: ArrayLike, Q: ArrayLike) -> KalmanState:
-    """Prediction: ``x = F x``, ``P = F P Fᵀ + Q``."""
+    """Prediction (Bar-Shalom et al. §5.2.3): ``x = F x``, ``P = F P Fᵀ + Q``.
+
+    Parameters
+    ----------
+    state : KalmanState
+        The estimate at the previous time.
+    F : array-like, shape (n, n)
+        State transition matrix (identity for the tracker's constant-position model).
+    Q : array-like, shape (n, n)
+        Process noise covariance over the time step, in the state's units squared (m² for
+        the tracker: ``process_noise² · dt``).
+    """
     n = len(state.x)
     F_ = check_array(F, "F", shape=(n, n), finite=True)
     Q_ = check_array(Q, "Q", shape=(n, n), finite=True)
@@ -64,7 +75,7 @@ def _innovation(state: KalmanState, z: ArrayLike, H: ArrayLike, R: ArrayLike) ->
 
 
 def kalman_update(state: KalmanState, z: ArrayLike, H: ArrayLike, R: ArrayLike) -> KalmanState:
-    """Measurement update with the Joseph-form covariance.
+    """Measurement update with the Joseph-form covariance (Bar-Shalom et al. eq. 5.2.3-18).
 
     Parameters
     ----------
@@ -75,7 +86,7 @@ def kalman_update(state: KalmanState, z: ArrayLike, H: ArrayLike, R: ArrayLike) 
     H : array-like, shape (m, n)
         Measurement matrix.
     R : array-like, shape (m, m)
-        Measurement noise covariance.
+        Measurement noise covariance, in the measurement's units squared (m² for centroids).
     """
     y, S, H_, R_ = _innovation(state, z, H, R)
     K = np.linalg.solve(S.T, (state.P @ H_.T).T).T  # K = P Hᵀ S⁻¹

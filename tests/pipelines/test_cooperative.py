@@ -247,3 +247,44 @@ def test_cooperative_mode_refuses_frames_without_a_world_pose(tiny):
     ):
         r = CooperativeRecognizer(db, observers, dataclasses.replace(cfg, mode=mode))
         r.step(no_pose[: len(observers)])
+
+
+def test_cooperative_mode_leaves_out_hypotheses_it_cannot_map(tiny):
+    # An observer's hypotheses are in its own aspect frame; they may enter the joint net only
+    # mapped into the reference observer's (eq. 11).  When the shift is unknown — no object
+    # position yet, or no frame of the reference observer this step — they used to enter
+    # unmapped (shift 0), i.e. as evidence for the wrong aspects.
+    _, seq, db, cfg = tiny
+    steps = [fs for _, fs in seq.steps()]
+    e1, e2 = steps[0]
+    atm = aspect_transition_matrix(db.n_models, db.n_aspects)
+
+    def atm_only(state):  # what the joint net must do with no usable evidence
+        return update_belief(
+            state,
+            [],
+            atm,
+            tau=cfg.tau,
+            rule_out_below=cfg.rule_out_below,
+            rule_out_after=cfg.rule_out_after,
+        ).belief
+
+    # 1. E1's ROI is empty: only E2's ray, so the object's position is still unknown
+    rec = CooperativeRecognizer(db, ["E1", "E2"], cfg)
+    before = rec.joint_belief
+    est = rec.step([dataclasses.replace(e1, mask=np.zeros_like(e1.mask)), e2])
+    assert "E2" in rec.history[-1].hypotheses
+    assert "E2" not in rec.history[-1].shifts
+    assert np.allclose(rec.joint_belief.belief, atm_only(before))
+    assert any("E2" in n and "left out" in n for n in est.notes)
+    # 2. the position is known, but the reference observer E1 sends no frame
+    rec = CooperativeRecognizer(db, ["E1", "E2"], cfg)
+    rec.step(steps[0])
+    before = rec.joint_belief
+    est = rec.step([steps[1][1]])
+    assert "E2" in rec.history[-1].hypotheses and rec.history[-1].shifts == {}
+    assert np.allclose(rec.joint_belief.belief, atm_only(before))
+    assert any("E2" in n and "left out" in n for n in est.notes)
+    # 3. with both, E2 is mapped and used
+    rec.step(steps[2])
+    assert set(rec.history[-1].shifts) == {"E1", "E2"} and rec.history[-1].shifts["E1"] == 0.0

@@ -272,7 +272,8 @@ def run_cooperative_experiment(
                 identity[i] = h.identity
                 relative[i] = h.relative_orientation_deg.get("E2", np.nan)
             if mode == "cooperative":
-                coop_hyps.append(([*h.hypotheses.values()], [h.shifts.get(o, 0.0) for o in h.hypotheses]))
+                used = [o for o in h.hypotheses if o in h.shifts]  # the ones the joint net used
+                coop_hyps.append(([h.hypotheses[o] for o in used], [h.shifts[o] for o in used]))
             tick()
         keys = ("E1",) if mode == "cooperative" else observers
         estimates[mode] = {o: (est_m[o].astype(str), est_a[o]) for o in keys}

@@ -37,7 +37,9 @@ from the object; a fractional shift interpolates linearly between the two neighb
 aspects (:func:`shift_aspects`).  The object's position is triangulated at each step from the known
 observer poses (``Frame.T_world_cam``) and the rays through the centres of their ROIs (the
 midpoint of the shortest segment between the rays), not from ground truth; with fewer than two
-usable rays the last position is kept.
+usable rays the last position is kept.  While no position is known yet, and in a step without a
+frame of the reference observer (whose pose the mapping needs), the other observers' hypotheses
+cannot be mapped: they are left out of the joint net, with a note, rather than entered unmapped.
 
 Errors and degenerate frames (STYLE §5–6).  Structural problems raise
 :class:`~mvrec.errors.InputError`: an observer the recogniser was not built for, two frames of one
@@ -335,7 +337,8 @@ class CooperativeStep:
         aspect in the observer's own frame.  In cooperative mode the key is the reference
         observer and the aspect is in its frame.
     shifts : mapping observer → float
-        Aspect shift into the reference observer's frame (cooperative mode), in aspects.
+        Aspect shift into the reference observer's frame (cooperative mode), in aspects.  Only
+        observers whose shift was known; the others' hypotheses were left out of the joint net.
     position : (3,) array or None
         Triangulated object position, metres.
     identity : (n_models,) array or None
@@ -558,22 +561,39 @@ class CooperativeRecognizer:
     def _shifts(
         self, frames: SequenceABC[Frame], rois: Mapping[str, np.ndarray]
     ) -> tuple[dict[str, float], list[str]]:
+        """Each observer's aspect shift into the reference observer's frame, where it is known.
+
+        The reference observer's shift is 0.  Another observer's is known only when the object's
+        position is (triangulated now or earlier) and the reference observer has a frame this
+        step (its pose); the others are left out of the result, so their hypotheses, which are in
+        their own aspect frame, do not enter the joint net unmapped.
+        """
         notes: list[str] = []
+        ref = self.observers[0]
+        shifts = {ref: 0.0} if any(f.observer == ref for f in frames) else {}
+        others = [f.observer for f in frames if f.observer != ref]
         rays = [r for f in frames if f.observer in rois and (r := _roi_ray(f, rois[f.observer])) is not None]
         if len(rays) >= 2:
             p = triangulate_rays([r[0] for r in rays], [r[1] for r in rays])
             if p is not None:
                 self._position = p
+        if not others:
+            return shifts, notes
         if self._position is None:
-            notes.append("object position unknown (fewer than two ROI rays so far): aspects not mapped")
-            return {f.observer: 0.0 for f in frames}, notes
+            notes.append(
+                f"object position unknown (fewer than two ROI rays so far): {others} cannot be mapped "
+                f"into {ref!r}'s aspect frame"
+            )
+            return shifts, notes
+        if ref not in shifts:
+            notes.append(
+                f"reference observer {ref!r} has no frame: its pose is unknown, so {others} cannot be "
+                "mapped into its aspect frame"
+            )
+            return shifts, notes
         step = math.radians(self.config.aspect_step_deg)
         # Every frame has a T_world_cam here (_check_frames) when there is more than one observer.
         cams = {f.observer: np.asarray(f.T_world_cam)[:3, 3] for f in frames if f.T_world_cam is not None}
-        ref = self.observers[0]
-        if ref not in cams:
-            notes.append(f"reference observer {ref!r} has no frame: its last pose is unknown")
-            return {o: 0.0 for o in cams}, notes
         p = self._position
 
         def bearing(c: FloatArray) -> float:
@@ -581,7 +601,7 @@ class CooperativeRecognizer:
 
         b_ref = bearing(cams[ref])
         n = self.database.n_aspects
-        shifts = {o: (((b_ref - bearing(c)) % (2 * math.pi)) / step) % n for o, c in cams.items()}
+        shifts.update({o: (((b_ref - bearing(cams[o])) % (2 * math.pi)) / step) % n for o in others})
         return shifts, notes
 
     def step(self, frames: SequenceABC[Frame]) -> SceneEstimate:
@@ -633,13 +653,18 @@ class CooperativeRecognizer:
             notes += snotes
             lam = np.ones((db.n_models, na))
             for o, h in hyps.items():
-                lam = lam * shift_aspects(h, shifts.get(o, 0.0))  # eq. 11 in the common frame
+                if o not in shifts:
+                    notes.append(
+                        f"{o}: hypotheses left out of the cooperative net: their aspect shift is unknown"
+                    )
+                    continue
+                lam = lam * shift_aspects(h, shifts[o])  # eq. 11 in the common frame
             self._joint, note = self._update(self._joint, lam, self._atm, cfg.tau)
             if note:
                 notes.append(note)
             m, a, b = self._joint.best()
             best[self.observers[0]] = (m, a)
-            objects.append(self._estimate(m, a, b, self._joint.belief, tuple(hyps)))
+            objects.append(self._estimate(m, a, b, self._joint.belief, tuple(o for o in hyps if o in shifts)))
         self.history.append(
             CooperativeStep(
                 t=t,

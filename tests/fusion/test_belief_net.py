@@ -105,3 +105,18 @@ def test_bad_input():
         update_belief(initial_belief(2, 3), [np.ones((2, 3))], A, shifts=[0, 1])
     with pytest.raises(InputError, match="kind must be"):
         aspect_transition_matrix(2, 3, kind="triangle")
+
+
+def test_an_atm_that_is_not_a_transition_matrix_is_refused():
+    # §3: "each row in ATM has to sum to 1"; a row that does not (or a negative entry) used to
+    # reweight the causal support of eq. 10 silently
+    s = initial_belief(1, 4)
+    h = [np.array([[1.0, 2.0, 3.0, 4.0]])]
+    uneven = np.eye(4)
+    uneven[0, 1] = 1.0  # row 0 sums to 2
+    with pytest.raises(InputError, match=r"atm rows must each sum to 1.*row 0 sums to 2"):
+        update_belief(s, h, uneven)
+    negative = np.eye(4)
+    negative[0] = [1.5, -0.5, 0.0, 0.0]
+    with pytest.raises(InputError, match=r"atm must be non-negative"):
+        update_belief(s, h, negative)

@@ -196,7 +196,8 @@ def update_belief(
         ``h_l`` of each observer (non-negative; e.g. Kuiper p-values, eq. 7–9).  An empty
         sequence means no observation: the belief only moves by the ATM.
     atm : array-like, (n_models·n_aspects, n_models·n_aspects)
-        From :func:`aspect_transition_matrix`.
+        ``ATM[i, j] = P(next = j | now = i)``, non-negative, rows summing to 1 (§3), e.g. from
+        :func:`aspect_transition_matrix`.
     tau : float, default 0.002
         Smoothing of the causal support, eq. 14 (paper: 0.002).
     shifts : sequence of int, optional
@@ -211,9 +212,16 @@ def update_belief(
     BeliefState, or Failed
         ``Failed`` when the evidence gives zero mass to every state still allowed (total
         conflict with the prior): the caller decides whether to reset.
+
+    Raises
+    ------
+    InputError
+        Hypotheses of another shape than the belief or negative, ``shifts`` of another length,
+        an ``atm`` of the wrong shape, with a negative entry or a row not summing to 1,
+        a negative ``tau``.
     """
     nm, na = state.n_models, state.n_aspects
-    A = check_array(atm, "atm", shape=(nm * na, nm * na), finite=True)
+    A = _check_atm(atm, nm * na)
     t = float(tau)
     if not np.isfinite(t) or t < 0:
         raise InputError(f"tau must be ≥ 0; got {tau}")
@@ -238,6 +246,25 @@ def update_belief(
         return Failed("every allowed (model, aspect) state got zero diagnostic or causal support")
     bel, ruled, low = out
     return BeliefState(belief=bel, ruled_out=ruled, low_steps=low, steps=state.steps + 1)
+
+
+def _check_atm(atm: ArrayLike, n: int) -> FloatArray:
+    """``atm`` as an (n, n) transition matrix: non-negative, every row summing to 1 (§3)."""
+    A = check_array(atm, "atm", shape=(n, n), finite=True)
+    if np.any(A < 0):
+        i, j = np.argwhere(A < 0)[0]
+        raise InputError(
+            f"atm must be non-negative (transition probabilities, §3); atm[{i}, {j}] = {A[i, j]:.6g}"
+        )
+    rows = A.sum(axis=1)
+    bad = np.flatnonzero(~np.isclose(rows, 1.0, rtol=0.0, atol=1e-9))
+    if bad.size:
+        raise InputError(
+            f"atm rows must each sum to 1 (ATM[i, j] = P(next = j | now = i), §3); row {bad[0]} sums to "
+            f"{rows[bad[0]]:.6g}: normalise each row (atm / atm.sum(axis=1, keepdims=True)) or build it "
+            "with aspect_transition_matrix"
+        )
+    return A
 
 
 def _update_belief_impl(

@@ -120,3 +120,15 @@ def test_an_atm_that_is_not_a_transition_matrix_is_refused():
     negative[0] = [1.5, -0.5, 0.0, 0.0]
     with pytest.raises(InputError, match=r"atm must be non-negative"):
         update_belief(s, h, negative)
+
+
+def test_a_fractional_shift_is_refused_not_truncated():
+    # map_aspects rolls by whole aspects; int(1.7) = 1 silently dropped 0.7 aspect (10.5° at 15°)
+    h = np.array([[1.0, 2.0, 3.0, 4.0]])
+    with pytest.raises(InputError, match=r"shift must be a whole number of aspects; got 1\.7.*shift_aspects"):
+        map_aspects(h, 1.7)
+    with pytest.raises(InputError, match=r"shifts\[0\] must be a whole number of aspects; got 1\.7"):
+        update_belief(initial_belief(1, 4), [h], np.eye(4), shifts=[1.7])
+    assert np.array_equal(map_aspects(h, 2.0), map_aspects(h, 2)) and np.array_equal(
+        map_aspects(h, -1), np.roll(h, -1, axis=1)
+    )

@@ -168,12 +168,31 @@ def initial_belief(n_models: int, n_aspects: int) -> BeliefState:
 
 
 def map_aspects(hypotheses: ArrayLike, shift: int) -> FloatArray:
-    """Map an observer's (n_models, n_aspects) hypotheses into the common aspect frame.
+    """Map an observer's (n_models, n_aspects) hypotheses into the common aspect frame (eq. 11).
 
     The observer's aspect a is the common aspect ``(a + shift) mod n_aspects``.
+
+    Parameters
+    ----------
+    hypotheses : array-like, shape (n_models, n_aspects)
+        The observer's ``h_l`` in its own aspect frame.
+    shift : int
+        Whole aspects (any sign); a fractional shift is refused, not truncated: interpolate
+        with :func:`mvrec.pipelines.shift_aspects` or round it first.
+
+    Raises
+    ------
+    InputError
+        A shift that is not a whole number of aspects.
     """
     h = check_array(hypotheses, "hypotheses", shape=(None, None), finite=True)
-    return np.roll(h, int(shift), axis=1)
+    s = float(shift)
+    if not s.is_integer():
+        raise InputError(
+            f"shift must be a whole number of aspects; got {shift}: round it, or map fractional shifts "
+            "with mvrec.pipelines.shift_aspects (linear interpolation between neighbouring aspects)"
+        )
+    return np.roll(h, int(s), axis=1)
 
 
 def update_belief(
@@ -201,7 +220,8 @@ def update_belief(
     tau : float, default 0.002
         Smoothing of the causal support, eq. 14 (paper: 0.002).
     shifts : sequence of int, optional
-        Per observer, its aspect offset into the common frame (:func:`map_aspects`); default 0.
+        Per observer, its offset into the common frame in whole aspects (:func:`map_aspects`);
+        default 0.
     rule_out_below : float, default 1e-4
         Model belief below which a model counts as failing this step (aspect marking).
     rule_out_after : int, default 3
@@ -228,6 +248,12 @@ def update_belief(
     shifts = [0] * len(hypotheses) if shifts is None else list(shifts)
     if len(shifts) != len(hypotheses):
         raise InputError(f"shifts must have one entry per observer ({len(hypotheses)}); got {len(shifts)}")
+    for i, sh in enumerate(shifts):
+        if not float(sh).is_integer():
+            raise InputError(
+                f"shifts[{i}] must be a whole number of aspects; got {sh}: round it, or map the "
+                "hypotheses first with mvrec.pipelines.shift_aspects (fractional shifts) and pass 0"
+            )
     lam = np.ones((nm, na))
     for i, (h, s) in enumerate(zip(hypotheses, shifts, strict=True)):
         hi = check_array(h, f"hypotheses[{i}]", finite=True)

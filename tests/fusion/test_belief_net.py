@@ -132,3 +132,12 @@ def test_a_fractional_shift_is_refused_not_truncated():
     assert np.array_equal(map_aspects(h, 2.0), map_aspects(h, 2)) and np.array_equal(
         map_aspects(h, -1), np.roll(h, -1, axis=1)
     )
+
+
+def test_a_fractional_atm_window_is_refused_not_truncated():
+    with pytest.raises(InputError, match=r"window must be a whole number of aspects ≥ 0; got 1\.5"):
+        aspect_transition_matrix(1, 6, window=1.5)
+    with pytest.raises(InputError, match=r"n_models and n_aspects must be whole numbers ≥ 1; got 2\.5, 6"):
+        aspect_transition_matrix(2.5, 6)
+    with pytest.raises(InputError, match=r"n_models and n_aspects must be whole numbers ≥ 1; got 2, 0"):
+        initial_belief(2, 0)

@@ -51,6 +51,12 @@ __all__ = [
 ]
 
 
+def _check_counts(n_models: int, n_aspects: int) -> None:
+    """Raise InputError unless n_R and n_A are whole numbers ≥ 1 (not silently truncated)."""
+    if any(isinstance(v, bool) or not float(v).is_integer() or v < 1 for v in (n_models, n_aspects)):
+        raise InputError(f"n_models and n_aspects must be whole numbers ≥ 1; got {n_models}, {n_aspects}")
+
+
 def aspect_transition_matrix(
     n_models: int,
     n_aspects: int,
@@ -80,15 +86,14 @@ def aspect_transition_matrix(
         ``ATM[i, j] = P(next = j | now = i)``, state index ``model·n_aspects + aspect``; rows
         sum to 1.
     """
-    if int(n_models) < 1 or int(n_aspects) < 1:
-        raise InputError(f"n_models and n_aspects must be ≥ 1; got {n_models}, {n_aspects}")
+    _check_counts(n_models, n_aspects)
     n = int(n_aspects)
     k = np.arange(n)
     dist = np.abs(k[:, None] - k[None, :])
     dist = np.minimum(dist, n - dist)  # cyclic aspect distance
     if kind == "uniform":
-        if int(window) < 0:
-            raise InputError(f"window must be ≥ 0 aspects; got {window}")
+        if isinstance(window, bool) or not float(window).is_integer() or window < 0:
+            raise InputError(f"window must be a whole number of aspects ≥ 0; got {window}")
         block = (dist <= int(window)).astype(np.float64)
     elif kind == "gaussian":
         s = check_positive(sigma, "sigma")
@@ -157,8 +162,7 @@ class BeliefState:
 
 def initial_belief(n_models: int, n_aspects: int) -> BeliefState:
     """A uniform belief with nothing ruled out."""
-    if int(n_models) < 1 or int(n_aspects) < 1:
-        raise InputError(f"n_models and n_aspects must be ≥ 1; got {n_models}, {n_aspects}")
+    _check_counts(n_models, n_aspects)
     n = int(n_models) * int(n_aspects)
     return BeliefState(
         belief=np.full((int(n_models), int(n_aspects)), 1.0 / n),

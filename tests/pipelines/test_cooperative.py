@@ -288,3 +288,23 @@ def test_cooperative_mode_leaves_out_hypotheses_it_cannot_map(tiny):
     # 3. with both, E2 is mapped and used
     rec.step(steps[2])
     assert set(rec.history[-1].shifts) == {"E1", "E2"} and rec.history[-1].shifts["E1"] == 0.0
+
+
+@pytest.mark.parametrize("mode", ["continuous", "localisation"])
+def test_an_observer_without_a_frame_still_moves_by_the_atm(tiny, mode):
+    # The ATM is one time step (§3: t_{k-1} -> t_k) and every step() is one.  An observer
+    # that sends no frame at a step must still have its net moved by the ATM, as one whose
+    # frame is skipped does; it used to stay where it was, one transition behind the target.
+    _, seq, db, cfg = tiny
+    steps = [fs for _, fs in seq.steps()]
+    atm = aspect_transition_matrix(db.n_models, db.n_aspects)
+    rec = CooperativeRecognizer(db, ["E1", "E2"], dataclasses.replace(cfg, mode=mode))
+    rec.step(steps[0])
+    before = rec.beliefs["E2"]
+    est = rec.step([steps[1][0]])  # only E1
+    want = update_belief(
+        before, [], atm, tau=cfg.tau, rule_out_below=cfg.rule_out_below, rule_out_after=cfg.rule_out_after
+    )
+    assert rec.beliefs["E2"].steps == before.steps + 1
+    assert np.allclose(rec.beliefs["E2"].belief, want.belief)
+    assert [o.observers for o in est.objects] == [("E1",)]  # no estimate without a frame

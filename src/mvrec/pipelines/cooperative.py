@@ -51,7 +51,8 @@ odometry is its own frame, so bearings from different robots' odometry cannot be
 pose in a frame every observer shares as ``T_world_cam``).  The frames are checked before any of
 them is processed, so a refused step changes no state.  A frame whose ROI is empty or holds fewer
 than two edge points (the target left the view, the tracker lost it) is a legal run-time
-situation: it is skipped — the nets move by their ATM only — and said so in
+situation: it is skipped — the nets move by their ATM only, as an observer's net does at a step
+without a frame of it (every step is one time step of the ATM) — and said so in
 :attr:`~mvrec.data.SceneEstimate.notes`; so is, by default, a ROI that touches the image border (a
 partial view, ``skip_border_rois``).  The front end on its own (:func:`roi_hypotheses`) raises
 InputError for such a ROI.
@@ -632,12 +633,14 @@ class CooperativeRecognizer:
                 objects.append(self._estimate(m, a, float(h[m, a]), h / max(float(h.sum()), 1e-300), (o,)))
         elif cfg.mode in ("continuous", "localisation"):
             for o in self.observers:
-                if not any(f.observer == o for f in frames):
-                    continue
+                # every net takes one step (the ATM is one time step): without a frame or with a
+                # skipped one it moves by its ATM only (λ = 1)
                 lam = hyps.get(o, np.ones((db.n_models, na)))
                 self._nets[o], note = self._update(self._nets[o], lam, self._atm, cfg.tau)
                 if note:
                     notes.append(f"{o}: {note}")
+                if not any(f.observer == o for f in frames):
+                    continue  # no frame, no estimate of this observer
                 m, a, b = self._nets[o].best()
                 best[o] = (m, a)
                 objects.append(self._estimate(m, a, b, self._nets[o].belief, (o,)))

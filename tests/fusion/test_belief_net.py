@@ -141,3 +141,13 @@ def test_a_fractional_atm_window_is_refused_not_truncated():
         aspect_transition_matrix(2.5, 6)
     with pytest.raises(InputError, match=r"n_models and n_aspects must be whole numbers ≥ 1; got 2, 0"):
         initial_belief(2, 0)
+
+
+def test_relative_aspect_shift_refuses_what_it_cannot_read():
+    with pytest.raises(InputError, match=r"n_aspects must be a whole number ≥ 1; got 0"):
+        relative_aspect_shift([1], [2], 0)
+    # an index outside 0..n_aspects-1 is not an aspect; it used to be wrapped without a word
+    with pytest.raises(InputError, match=r"top_a must hold aspect indices in 0\.\.23; got 30"):
+        relative_aspect_shift([30], [2], 24)
+    with pytest.raises(InputError, match=r"top_b must hold aspect indices in 0\.\.23; got 1\.5"):
+        relative_aspect_shift([1], [1.5], 24)

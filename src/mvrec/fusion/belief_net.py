@@ -338,30 +338,45 @@ def _update_belief_impl(
 def relative_aspect_shift(
     top_a: ArrayLike, top_b: ArrayLike, n_aspects: int, *, weights: ArrayLike | None = None
 ) -> float:
-    """Relative orientation of two observers from their top aspect hypotheses (localisation, §3).
+    """Relative orientation of two observers from their top aspect hypotheses (localisation, §4).
 
     Observer A believes aspects ``top_a`` and observer B ``top_b`` of the same (agreed) model;
     each pairwise difference ``a − b`` is a candidate for B's shift into A's frame.  The result
-    is their circular mean, in aspects (fractional).
+    is their (weighted) circular mean, in aspects (fractional).  The paper (§4, Fig. 4 right)
+    uses "the three highest marked views" of each observer and does not say how they are
+    combined; this mean over all pairs is mvrec's reading (DESIGN §4.1).
 
     Parameters
     ----------
-    top_a, top_b : array-like of int, shape (k,)
-        Best-first aspect indices (the paper uses the top 3).
+    top_a, top_b : array-like of int, shape (k_a,) and (k_b,)
+        Best-first aspect indices in 0..n_aspects−1 (the paper uses the top 3).
     n_aspects : int
-    weights : array-like, shape (k, k), optional
+        n_A, aspects per model (paper: 24).
+    weights : array-like, shape (k_a, k_b), optional
         Weight of each pair (e.g. product of the two beliefs); default uniform.
 
     Returns
     -------
     float
-        Shift s in [0, n_aspects): B's aspect b corresponds to A's aspect b + s.
+        Shift s in [0, n_aspects), aspects: B's aspect b corresponds to A's aspect b + s.
+
+    Raises
+    ------
+    InputError
+        Empty index lists, indices that are not whole numbers in 0..n_aspects−1, or
+        ``n_aspects`` < 1.
     """
+    if isinstance(n_aspects, bool) or not float(n_aspects).is_integer() or n_aspects < 1:
+        raise InputError(f"n_aspects must be a whole number ≥ 1; got {n_aspects}")
+    n = int(n_aspects)
     a = np.asarray(top_a, dtype=np.float64).ravel()
     b = np.asarray(top_b, dtype=np.float64).ravel()
     if a.size == 0 or b.size == 0:
         raise InputError("top_a and top_b must each hold at least one aspect")
-    n = int(n_aspects)
+    for name, v in (("top_a", a), ("top_b", b)):
+        bad = v[(v != np.round(v)) | (v < 0) | (v >= n) | ~np.isfinite(v)]
+        if bad.size:
+            raise InputError(f"{name} must hold aspect indices in 0..{n - 1}; got {bad[0]:g}")
     diff = a[:, None] - b[None, :]
     w = np.ones_like(diff) if weights is None else check_array(weights, "weights", shape=diff.shape)
     ang = 2 * np.pi * diff / n

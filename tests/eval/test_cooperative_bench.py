@@ -3,8 +3,10 @@
 import json
 
 import numpy as np
+import pytest
 
 from mvrec.cli import main
+from mvrec.errors import InputError
 from mvrec.eval.cooperative import misinterpretations
 
 KEYS = {
@@ -44,3 +46,17 @@ def test_bench_quick_writes_the_json_and_plot(tmp_path, capsys):
     assert np.isfinite(figures["ms_per_roi_median"]) and figures["ms_per_belief_update_median"] > 0
     assert out.with_suffix(".png").stat().st_size > 10_000
     assert "wrote" in capsys.readouterr().out
+
+
+def test_misinterpretations_refuses_what_it_cannot_score():
+    # aspect 25 of 24 is no aspect; it used to wrap to aspect 1 and count as correct
+    with pytest.raises(
+        InputError, match=r"aspects must be aspect indices in 0\.\.23 \(or -1 for none\); got 25"
+    ):
+        misinterpretations(["a"], [25], ["a"], [1])
+    with pytest.raises(InputError, match=r"true_aspects_idx must be aspect indices in 0\.\.23; got -1"):
+        misinterpretations(["a"], [1], ["a"], [-1])
+    with pytest.raises(InputError, match=r"n_aspects must be a whole number ≥ 1; got 0"):
+        misinterpretations(["a"], [3], ["a"], [3], n_aspects=0)
+    with pytest.raises(InputError, match=r"tolerance_deg must be a finite angle ≥ 0 degrees; got -1"):
+        misinterpretations(["a"], [3], ["a"], [3], tolerance_deg=-1)

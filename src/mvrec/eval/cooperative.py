@@ -97,13 +97,25 @@ def misinterpretations(
     aspects, true_aspects_idx : array-like of int, shape (n,)
         Aspect indices.
     n_aspects : int, default 24
+        Aspects per model, evenly spaced over 360° (paper §4: 24).
     tolerance_deg : float, default 15
-        Paper §4: "variations of 15° from the real aspect are in the range of tolerance".
+        Degrees.  Paper §4: "variations of 15° from the real aspect are in the range of tolerance".
 
     Returns
     -------
     (n,) bool
+
+    Raises
+    ------
+    InputError
+        Inputs of different lengths, ``n_aspects`` < 1, a negative tolerance, or an aspect index
+        outside 0..n_aspects−1 (−1 is allowed for a missing estimate, not for the truth).
     """
+    if isinstance(n_aspects, bool) or not float(n_aspects).is_integer() or n_aspects < 1:
+        raise InputError(f"n_aspects must be a whole number ≥ 1; got {n_aspects}")
+    n_aspects = int(n_aspects)
+    if not np.isfinite(tolerance_deg) or tolerance_deg < 0:
+        raise InputError(f"tolerance_deg must be a finite angle ≥ 0 degrees; got {tolerance_deg}")
     m = np.asarray(models, dtype=str)
     a = np.asarray(aspects, dtype=np.int64)
     tm = np.asarray(true_models, dtype=str)
@@ -112,7 +124,11 @@ def misinterpretations(
         raise InputError(
             f"models, aspects and the truth must have one entry per frame; got {m.shape}, {a.shape}"
         )
-    step = 360.0 / int(n_aspects)
+    for name, v, lowest, extra in (("aspects", a, -1, " (or -1 for none)"), ("true_aspects_idx", ta, 0, "")):
+        bad = v[(v < lowest) | (v >= n_aspects)]
+        if bad.size:
+            raise InputError(f"{name} must be aspect indices in 0..{n_aspects - 1}{extra}; got {bad[0]}")
+    step = 360.0 / n_aspects
     d = np.abs((a - ta) % n_aspects)
     d = np.minimum(d, n_aspects - d) * step
     return np.asarray((m != tm) | (d > tolerance_deg + 1e-9) | (a < 0), dtype=bool)

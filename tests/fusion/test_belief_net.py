@@ -151,3 +151,16 @@ def test_relative_aspect_shift_refuses_what_it_cannot_read():
         relative_aspect_shift([30], [2], 24)
     with pytest.raises(InputError, match=r"top_b must hold aspect indices in 0\.\.23; got 1\.5"):
         relative_aspect_shift([1], [1.5], 24)
+
+
+def test_the_product_over_observers_does_not_underflow():
+    # Kuiper p-values of a poor ROI can be ~1e-170 (eq. 7-9 with m ~ 750); the product of two
+    # observers' (eq. 11) underflowed to 0 everywhere and the update failed as a "total
+    # conflict", though each observer still ranks the states.  α of eq. 12 makes BEL invariant
+    # to a constant factor per observer, so the product can be taken on rescaled values.
+    A = aspect_transition_matrix(1, 4, kind="identity")
+    h1 = np.array([[1e-170, 2e-170, 1e-170, 1e-170]])
+    h2 = np.array([[3e-170, 1e-170, 1e-170, 1e-170]])
+    out = update_belief(initial_belief(1, 4), [h1, h2], A, tau=0.0, rule_out_after=0)
+    assert not isinstance(out, Failed)
+    assert np.allclose(out.belief, np.array([[3, 2, 1, 1]]) / 7)  # the product's proportions

@@ -308,3 +308,23 @@ def test_an_observer_without_a_frame_still_moves_by_the_atm(tiny, mode):
     assert rec.beliefs["E2"].steps == before.steps + 1
     assert np.allclose(rec.beliefs["E2"].belief, want.belief)
     assert [o.observers for o in est.objects] == [("E1",)]  # no estimate without a frame
+
+
+def test_cooperative_net_survives_tiny_hypotheses_of_both_observers(tiny, monkeypatch):
+    # Each observer's p-values ~1e-170 (a poor ROI): their product (eq. 11) underflowed to 0
+    # and the joint net was reset to uniform as a "total conflict", losing what it had learnt.
+    import mvrec.pipelines.cooperative as coop
+
+    _, seq, db, cfg = tiny
+    steps = [fs for _, fs in seq.steps()]
+    rec = CooperativeRecognizer(db, ["E1", "E2"], cfg)
+    rec.step(steps[0])
+    real = coop.roi_hypotheses
+    monkeypatch.setattr(coop, "roi_hypotheses", lambda *a, **k: real(*a, **k) * 1e-170)
+    est = rec.step(steps[1])
+    assert not any("total conflict" in n for n in est.notes)
+    monkeypatch.setattr(coop, "roi_hypotheses", real)
+    again = CooperativeRecognizer(db, ["E1", "E2"], cfg)
+    again.step(steps[0])
+    again.step(steps[1])
+    assert np.allclose(rec.joint_belief.belief, again.joint_belief.belief)  # the scale changes nothing

@@ -46,7 +46,7 @@ from numpy.typing import ArrayLike
 
 from mvrec.data import ModelDatabase
 from mvrec.errors import InputError
-from mvrec.fusion.belief_net import _update_belief_impl, aspect_transition_matrix, initial_belief
+from mvrec.fusion.belief_net import _rescaled, _update_belief_impl, aspect_transition_matrix, initial_belief
 from mvrec.pipelines.appearance_database import AppearanceDatabase, ViewGeometry, build_database
 from mvrec.pipelines.cooperative import (
     CooperativeConfig,
@@ -368,7 +368,7 @@ def _time_belief_updates(
         t0 = time.perf_counter()
         lam = np.ones_like(bel)
         for h, k in zip(hyps, shifts, strict=True):
-            lam = lam * shift_aspects(h, k)
+            lam = lam * _rescaled(shift_aspects(h, k))
         out = _update_belief_impl(bel, ruled, low, lam, atm, cfg.tau, cfg.rule_out_below, cfg.rule_out_after)
         times.append(time.perf_counter() - t0)
         if out is not None:

@@ -5,6 +5,7 @@ under aspect a (in a common aspect frame shared by all observers).  One update i
 
     π   = ATMᵀ (BEL_{t−1} + τ)                     causal support, eq. 10 with τ of eq. 14
     λ   = Π_l h_l                                  diagnostic support of all observers, eq. 11
+                                                   (each h_l scaled to max 1: α absorbs it)
     BEL = α λ π                                    eq. 12 (α normalises), π_B = BEL (eq. 13)
 
 ``ATM[i, j] = P(state at t = j | state at t−1 = i)``; it is block diagonal (no transitions
@@ -268,7 +269,7 @@ def update_belief(
             )
         if np.any(hi < 0):
             raise InputError(f"hypotheses[{i}] must be non-negative")
-        lam = lam * map_aspects(hi, s)  # eq. 11
+        lam = lam * _rescaled(map_aspects(hi, s))  # eq. 11
     out = _update_belief_impl(
         state.belief, state.ruled_out, state.low_steps, lam, A, t, float(rule_out_below), int(rule_out_after)
     )
@@ -276,6 +277,18 @@ def update_belief(
         return Failed("every allowed (model, aspect) state got zero diagnostic or causal support")
     bel, ruled, low = out
     return BeliefState(belief=bel, ruled_out=ruled, low_steps=low, steps=state.steps + 1)
+
+
+def _rescaled(h: FloatArray) -> FloatArray:
+    """``h / max(h)`` (``h`` if all zero): one observer's factor of eq. 11 without its scale.
+
+    α of eq. 12 makes BEL invariant to a constant factor per observer, so this changes no
+    belief; it keeps the product over observers from underflowing to 0 when every value of
+    each is tiny (Kuiper p-values of a poor ROI reach 1e-170), which would look like a total
+    conflict.
+    """
+    top = float(h.max())
+    return h / top if top > 0 else h
 
 
 def _check_atm(atm: ArrayLike, n: int) -> FloatArray:

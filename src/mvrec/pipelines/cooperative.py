@@ -79,6 +79,7 @@ from mvrec.data.recognizer import step_frames
 from mvrec.errors import ConfigError, InputError
 from mvrec.fusion.belief_net import (
     BeliefState,
+    _rescaled,
     _update_belief_impl,
     aspect_transition_matrix,
     initial_belief,
@@ -661,7 +662,7 @@ class CooperativeRecognizer:
                         f"{o}: hypotheses left out of the cooperative net: their aspect shift is unknown"
                     )
                     continue
-                lam = lam * shift_aspects(h, shifts[o])  # eq. 11 in the common frame
+                lam = lam * _rescaled(shift_aspects(h, shifts[o]))  # eq. 11 in the common frame
             self._joint, note = self._update(self._joint, lam, self._atm, cfg.tau)
             if note:
                 notes.append(note)

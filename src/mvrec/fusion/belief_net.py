@@ -162,7 +162,15 @@ class BeliefState:
 
 
 def initial_belief(n_models: int, n_aspects: int) -> BeliefState:
-    """A uniform belief with nothing ruled out."""
+    """A uniform belief with nothing ruled out: BEL_0 = 1 / (n_R · n_A) for every state.
+
+    The paper (§3) gives no prior for the first belief node; uniform is mvrec's choice.
+
+    Parameters
+    ----------
+    n_models, n_aspects : int
+        n_R and n_A (paper §4: 5 and 24), whole numbers ≥ 1.
+    """
     _check_counts(n_models, n_aspects)
     n = int(n_models) * int(n_aspects)
     return BeliefState(

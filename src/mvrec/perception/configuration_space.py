@@ -79,6 +79,15 @@ def subsample_points(
     The Kuiper significance of eq. 7–9 collapses to 0 for every pair once the samples hold
     thousands of points (m enters λ as √m), so edge points are subsampled to a fixed count
     before the test (DESIGN §4.1).
+
+    Parameters
+    ----------
+    points : array-like, shape (m, 2)
+        Feature locations, any unit (pixels).
+    n : int
+        Points to keep, ≥ 2 (no default; the pipeline's is 1000 for targets, 3000 for references).
+    rng : Generator, int or None, default None
+        Randomness of the draw.
     """
     p = check_array(points, "points", shape=(None, 2))
     if int(n) < 2:

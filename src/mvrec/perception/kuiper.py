@@ -68,6 +68,13 @@ def _unit_square_points(points: ArrayLike, name: str) -> FloatArray:
 def ecdf_grid(points: ArrayLike, *, grid_size: int = 32) -> FloatArray:
     """The 2-D ECDF (eq. 5) of (n, 2) points in [0, 1]² on a G × G grid.
 
+    Parameters
+    ----------
+    points : array-like, shape (n, 2)
+        Configuration-space points (eq. 4), dimensionless, in [0, 1]².
+    grid_size : int, default 32
+        G, nodes per axis (≥ 2); the pipeline's default (:class:`mvrec.pipelines.AppearanceFeatures`).
+
     Returns
     -------
     ndarray, shape (G, G)

@@ -244,13 +244,15 @@ def roi_hypotheses(
     Parameters
     ----------
     image : (H, W, 3) uint8
+        RGB image, pixels.
     roi : (H, W) bool
-        The tracker's region of interest.
+        The tracker's region of interest (paper §4: convex hulls from the tracker).
     database : AppearanceDatabase
+        The n_R × n_A references, built with the same front end.
     n_points : int, optional
-        Edge points kept; default ``database.features.n_points``.
+        Edge points kept, a count; default ``database.features.n_points`` (1000).
     rng : Generator or int
-        Subsampling randomness.
+        Subsampling randomness (required, no default: same seed, same result).
 
     Returns
     -------
@@ -268,7 +270,20 @@ def roi_hypotheses(
 def triangulate_rays(origins: ArrayLike, directions: ArrayLike) -> FloatArray | None:
     """Least-squares point closest to k ≥ 2 rays (the midpoint for two), metres.
 
-    Returns None when the rays are (nearly) parallel.
+    Used to place the object for the aspect mapping of cooperative mode (module docstring;
+    paper §4: known observer positions); not an equation of the paper.
+
+    Parameters
+    ----------
+    origins : array-like, shape (k, 3)
+        Ray origins (camera centres), metres, world frame.
+    directions : array-like, shape (k, 3)
+        Ray directions, world frame, any non-zero length.
+
+    Returns
+    -------
+    (3,) ndarray, metres, world frame, or None when the rays are (nearly) parallel (condition
+    number of the normal equations above 1e8).
     """
     o = np.asarray(origins, dtype=np.float64).reshape(-1, 3)
     d = np.asarray(directions, dtype=np.float64).reshape(-1, 3)

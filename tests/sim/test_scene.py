@@ -323,3 +323,27 @@ def test_max_tries_and_max_layouts_must_be_positive_integers(bad) -> None:
         move_object(w, 2, 1.0, rng=0, max_tries=bad)
     with pytest.raises(InputError, match="max_tries must be an integer ≥ 1"):
         add_object(w, DISTRACTOR, 1.0, support=1, rng=0, in_database=False, max_tries=bad)
+
+
+def test_an_event_must_name_the_model_of_its_instance(tabletop: World) -> None:
+    # A move naming another model found the new support from that model's mesh; a remove
+    # naming a model nobody has went through.
+    p = next(p for p in tabletop.placements if p.support == 1)
+    other = next(m.name for m in tabletop.models if m.name != p.model)
+    T = np.asarray(p.T_world_obj)
+    for e in (
+        SceneEvent(t=1.0, kind="move", instance_id=p.instance_id, model=other, T_world_obj=T),
+        SceneEvent(t=1.0, kind="remove", instance_id=p.instance_id, model="xyz"),
+    ):
+        with pytest.raises(
+            InputError, match=rf"instance {p.instance_id} names model .* but that instance is a"
+        ):
+            with_event(tabletop, e)
+    ok = SceneEvent(t=1.0, kind="remove", instance_id=p.instance_id, model=p.model)
+    assert p.instance_id not in {q.instance_id for q in with_event(tabletop, ok).placements_at(1.0)}
+
+
+@pytest.mark.parametrize("bad", [0, -2, 2.0, True])
+def test_an_event_instance_id_is_an_integer_of_at_least_one(bad) -> None:
+    with pytest.raises(InputError, match="event instance_id must be an integer ≥ 1"):
+        SceneEvent(t=1.0, kind="remove", instance_id=bad)

@@ -213,7 +213,9 @@ class SceneEvent:
         Seconds.
     kind : {"move", "add", "remove"}
     instance_id : int
+        The instance that changes (≥ 1; 0 is the background of instance masks).
     model : str
+        Its model's name; "" lets :func:`mvrec.sim.scene.with_event` fill it in for a move.
     T_world_obj : ndarray (4, 4), optional
         New pose, for "move" and "add".
     """
@@ -226,6 +228,13 @@ class SceneEvent:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "t", check_finite(self.t, "t"))
+        iid = self.instance_id
+        if isinstance(iid, bool) or not isinstance(iid, int | np.integer) or iid < 1:
+            raise InputError(
+                f"event instance_id must be an integer ≥ 1 (0 is background); got {iid!r}",
+                source="instance_id",
+            )
+        object.__setattr__(self, "instance_id", int(iid))
         if self.kind not in ("move", "add", "remove"):
             raise InputError(f"event kind must be 'move', 'add' or 'remove'; got {self.kind!r}")
         if self.kind != "remove" and self.T_world_obj is None:

@@ -268,7 +268,7 @@ class World:
         )
         events = tuple(sorted(self.events, key=lambda e: e.t))
         object.__setattr__(self, "events", events)
-        live = set(ids)
+        live = {p.instance_id: p.model for p in placements}  # instance → model, as events apply
         for e in events:
             if e.kind == "add":
                 if e.instance_id in live:
@@ -279,15 +279,21 @@ class World:
                     raise InputError(
                         f"event at t={e.t}: model {e.model!r} is not in the world's models {sorted(by_name)}"
                     )
-                live.add(e.instance_id)
+                live[e.instance_id] = e.model
             else:
                 if e.instance_id not in live:
                     raise InputError(
                         f"event at t={e.t}: no instance {e.instance_id} to {e.kind} at that time; "
                         f"present: {sorted(live)}"
                     )
+                if e.model and e.model != live[e.instance_id]:
+                    # the support of a moved object is found from the event's model's mesh
+                    raise InputError(
+                        f"event at t={e.t}: {e.kind} of instance {e.instance_id} names model {e.model!r}, "
+                        f"but that instance is a {live[e.instance_id]!r}; give its own model or none"
+                    )
                 if e.kind == "remove":
-                    live.discard(e.instance_id)
+                    del live[e.instance_id]
 
     def _check_placement(self, p: Placement) -> None:
         if not isinstance(p, Placement):

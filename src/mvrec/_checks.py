@@ -100,6 +100,19 @@ def check_positive(value: float, name: str, *, strict: bool = True, source: str 
     return v
 
 
+def check_count(value: Any, name: str, *, minimum: int = 0, source: str | None = None) -> int:
+    """Return ``value`` as an int ≥ ``minimum``: a whole number (2.0 passes, 2.5 and True do not)."""
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | np.integer | float | np.floating)
+        or not np.isfinite(value)
+        or int(value) != value
+        or value < minimum
+    ):
+        raise InputError(f"{name} must be an integer ≥ {minimum}; got {value!r}", source=source)
+    return int(value)
+
+
 _EYE3 = np.eye(3)
 _EYE3.setflags(write=False)
 

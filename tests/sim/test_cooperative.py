@@ -74,6 +74,19 @@ def test_true_aspects_match_the_definition(tiny):
     assert np.all((diff > 120) & (diff < 240))
 
 
+def test_true_aspects_refuse_a_fractional_count_and_aspect_angle_a_non_pose(tiny):
+    # n_aspects = 2.5 became 2 aspects of 180° without a word; a 3 × 3 matrix gave a bearing.
+    _, seq = tiny
+    for bad in (2.5, 0, True):
+        with pytest.raises(InputError, match="n_aspects must be an integer ≥ 1"):
+            true_aspects(seq, n_aspects=bad)
+    assert len(true_aspects(seq, n_aspects=24.0)["E1"]["index"]) == len(seq.frames) // 2
+    with pytest.raises(InputError, match="T_world_cam"):
+        aspect_angle(np.eye(4), np.eye(3))
+    with pytest.raises(InputError, match="T_world_obj"):
+        aspect_angle(np.full((4, 4), np.nan), np.eye(4))
+
+
 def test_tracker_rois(tiny):
     _, seq = tiny
     no_lag = TrackerRoiModel(lag_prob=0.0)  # (with 4 frames a lagging hull is far off)

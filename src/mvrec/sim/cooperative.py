@@ -37,7 +37,7 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
-from mvrec._checks import check_finite
+from mvrec._checks import check_count, check_finite, check_transform
 from mvrec._typing import FloatArray
 from mvrec.data import Frame, ObjectModel, SceneEvent, Sequence
 from mvrec.errors import InputError
@@ -540,9 +540,12 @@ def simulate_cooperative(
 def aspect_angle(T_world_obj: np.ndarray, T_world_cam: np.ndarray) -> float:
     """Bearing of the camera seen from the object, in the object frame, radians in [0, 2π).
 
-    ``α = atan2(y, x)`` of ``R_objᵀ (p_cam − p_obj)`` (object x forward, y left).
+    ``α = atan2(y, x)`` of ``R_objᵀ (p_cam − p_obj)`` (object x forward, y left).  Both poses
+    are 4 × 4 rigid transforms (metres); anything else is an InputError.
     """
-    d = np.asarray(T_world_obj)[:3, :3].T @ (np.asarray(T_world_cam)[:3, 3] - np.asarray(T_world_obj)[:3, 3])
+    T_obj = check_transform(T_world_obj, "T_world_obj")
+    T_cam = check_transform(T_world_cam, "T_world_cam")
+    d = T_obj[:3, :3].T @ (T_cam[:3, 3] - T_obj[:3, 3])
     return float(math.atan2(d[1], d[0]) % (2 * math.pi))
 
 
@@ -580,9 +583,7 @@ def true_aspects(
     del world
     if sequence.ground_truth is None:
         raise InputError("sequence has no ground truth; true aspects need the object poses")
-    n = int(n_aspects)
-    if n < 1:
-        raise InputError(f"n_aspects must be ≥ 1; got {n_aspects}")
+    n = check_count(n_aspects, "n_aspects", minimum=1)
     step = 2 * math.pi / n
     acc: dict[str, dict[str, list[object]]] = {}
     for f, g in zip(sequence.frames, sequence.ground_truth, strict=True):

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, check_finite, check_positive, check_transform, readonly
+from mvrec._checks import check_array, check_count, check_finite, check_positive, check_transform, readonly
 from mvrec._typing import FloatArray, Transform
 from mvrec.data import ObjectModel, SceneEvent
 from mvrec.errors import InputError
@@ -731,12 +731,6 @@ def _top_surface(table: ObjectModel, T_world_table: Transform, instance_id: int)
     return SupportSurface(instance_id=instance_id, height=z_top, polygon=poly)
 
 
-def _check_count(n: int, name: str, minimum: int = 0) -> int:
-    if isinstance(n, bool) or not isinstance(n, int | np.integer | float) or int(n) != n or n < minimum:
-        raise InputError(f"{name} must be an integer ≥ {minimum}; got {n!r}")
-    return int(n)
-
-
 def _finish(
     *,
     all_models: list[ObjectModel],
@@ -818,9 +812,9 @@ def compose_tabletop(
         If the objects do not fit; the message says how many did.
     """
     rng = np.random.default_rng(rng)
-    n = _check_count(n_objects, "n_objects")
-    max_tries = _check_count(max_tries, "max_tries", 1)
-    max_layouts = _check_count(max_layouts, "max_layouts", 1)
+    n = check_count(n_objects, "n_objects")
+    max_tries = check_count(max_tries, "max_tries", minimum=1)
+    max_layouts = check_count(max_layouts, "max_layouts", minimum=1)
     db_models = _check_models(models, "models")
     extra = _check_models(distractors, "distractors")
     if n > 0 and not db_models:
@@ -939,9 +933,9 @@ def compose_floor(
         beyond the floor.
     """
     rng = np.random.default_rng(rng)
-    n = _check_count(n_objects, "n_objects")
-    max_tries = _check_count(max_tries, "max_tries", 1)
-    max_layouts = _check_count(max_layouts, "max_layouts", 1)
+    n = check_count(n_objects, "n_objects")
+    max_tries = check_count(max_tries, "max_tries", minimum=1)
+    max_layouts = check_count(max_layouts, "max_layouts", minimum=1)
     db_models = _check_models(models, "models")
     extra = _check_models(distractors, "distractors")
     if n > 0 and not db_models:
@@ -1106,7 +1100,7 @@ def move_object(
     """
     rng = np.random.default_rng(rng)
     t = check_finite(t, "t")
-    max_tries = _check_count(max_tries, "max_tries", 1)
+    max_tries = check_count(max_tries, "max_tries", minimum=1)
     present = {p.instance_id: p for p in world.placements_at(t)}
     if instance_id not in present or present[instance_id].background:
         raise InputError(f"no movable instance {instance_id} at t={t}; present: {sorted(present)}")
@@ -1154,7 +1148,7 @@ def add_object(
     """
     rng = np.random.default_rng(rng)
     t = check_finite(t, "t")
-    max_tries = _check_count(max_tries, "max_tries", 1)
+    max_tries = check_count(max_tries, "max_tries", minimum=1)
     model = _check_models([model], "model")[0]
     new_world = world
     if model.name in {m.name for m in world.models}:

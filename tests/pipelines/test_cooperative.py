@@ -221,6 +221,27 @@ def test_bad_input(tiny):
         ViewGeometry(light_dir_world=(0.0, 0.0, 0.0))
 
 
+@pytest.mark.parametrize("mode", ["continuous", "cooperative", "localisation"])
+def test_a_frame_older_than_one_integrated_is_refused(tiny, mode):
+    # Each step is one ATM transition of the nets (§3): an older frame was integrated as one
+    # step further on, and the estimate's t went back.
+    _, _, db, cfg = tiny
+    rec = CooperativeRecognizer(db, ["E1", "E2"], dataclasses.replace(cfg, mode=mode))
+    m = np.zeros((48, 64), np.int32)
+    m[10:20, 10:20] = 1
+    at = [dataclasses.replace(_frame(o, mask=m), t=2.0) for o in ("E1", "E2")]
+    rec.step(at)
+    n = len(rec.history)
+    with pytest.raises(InputError, match=r"frames\[1\] .* earlier than t = 2 s"):
+        rec.step([at[0], dataclasses.replace(at[1], t=1.0)])
+    assert len(rec.history) == n  # refused before any state changed
+    rec.reset()
+    rec.step([dataclasses.replace(f, t=1.0) for f in at])
+    single = CooperativeRecognizer(db, ["E1", "E2"], dataclasses.replace(cfg, mode="single"))
+    single.step(at)
+    single.step([dataclasses.replace(f, t=1.0) for f in at])  # no memory: any order
+
+
 def test_cooperative_mode_refuses_frames_without_a_world_pose(tiny):
     # Paper §4: verification assumes known observer positions; without them the aspects cannot
     # be mapped into the reference observer's frame, which used to happen silently.

@@ -75,7 +75,7 @@ from numpy.typing import ArrayLike
 
 from mvrec._typing import FloatArray
 from mvrec.data import Frame, ObjectEstimate, SceneEstimate
-from mvrec.data.recognizer import step_frames
+from mvrec.data.recognizer import step_frames, time_ordered
 from mvrec.errors import ConfigError, InputError
 from mvrec.fusion.belief_net import (
     BeliefState,
@@ -467,6 +467,7 @@ class CooperativeRecognizer:
         self._joint = initial_belief(nm, na)
         self._identity = initial_belief(nm, 1)
         self._position: FloatArray | None = None
+        self._last_t: dict[str, float] = {}  # latest t per observer integrated
         self.history = []
 
     def _update(
@@ -532,6 +533,8 @@ class CooperativeRecognizer:
                 )
             if self.config.mode == "cooperative" and len(self.observers) > 1 and f.T_world_cam is None:
                 self._no_pose(i, f)
+        if self.config.mode != "single":  # each step is one ATM transition of the nets (§3)
+            self._last_t = time_ordered(frames, self._last_t)
 
     def _no_pose(self, i: int, f: Frame) -> None:
         """Raise the InputError of a cooperative step whose frame ``i`` has no ``T_world_cam``."""
@@ -628,8 +631,9 @@ class CooperativeRecognizer:
         ------
         InputError
             For structural problems (module docstring), among them a frame without
-            ``T_world_cam`` in cooperative mode with two or more observers; empty or edge-less
-            ROIs are notes.
+            ``T_world_cam`` in cooperative mode with two or more observers, and (but in single
+            mode) a frame older than one of its observer already integrated
+            (:func:`~mvrec.data.recognizer.time_ordered`); empty or edge-less ROIs are notes.
         """
         frames = step_frames(frames)
         t = max(float(f.t) for f in frames)

@@ -59,6 +59,15 @@ def test_deletion_after_misses_only_when_in_view():
     assert st.tracks == () and st.deleted == (1,)
 
 
+def test_in_view_takes_flags_not_numbers():
+    # 0.5 (a visible fraction, say) became True without a word.
+    st, _ = tracker_step(tracker_start(), [[0.0, 0.0, 0.0]], 0.0)
+    with pytest.raises(InputError, match=r"in_view must be one True/False per track .* \[0\.5\]"):
+        tracker_step(st, np.zeros((0, 3)), 0.1, in_view=[0.5])
+    kept, _ = tracker_step(st, np.zeros((0, 3)), 0.1, in_view=[0])
+    assert kept.tracks[0].misses == 0  # 0 is out of view: no miss counted
+
+
 def test_payload_and_bad_input():
     st, _ = tracker_step(tracker_start(), [[0.0, 0.0, 0.0]], 0.0)
     st = with_payload(st, 1, "hmm")

@@ -195,9 +195,7 @@ def tracker_step(
     if dt < 0:
         raise InputError(f"t must not go backwards: {tt} < previous {state.t}")
     n = len(state.tracks)
-    view = (
-        np.ones(n, dtype=bool) if in_view is None else check_array(in_view, "in_view", shape=(n,), dtype=bool)
-    )
+    view = np.ones(n, dtype=bool) if in_view is None else _flags(in_view, n)
     R = np.diag([cfg.measurement_sigma**2, cfg.measurement_sigma**2, cfg.vertical_sigma**2])
     Q = np.eye(3) * cfg.process_noise**2 * dt
     predicted = [replace(tr, kalman=kalman_predict(tr.kalman, np.eye(3), Q)) for tr in state.tracks]
@@ -228,10 +226,8 @@ def tracker_step(
         else:
             misses = tr.misses + (1 if view[j] else 0)
             if misses >= cfg.max_misses:
-                deleted.append(tr.track_id)
-                new_tracks.append(replace(tr, misses=misses))  # dropped below
-            else:
-                new_tracks.append(replace(tr, misses=misses))
+                deleted.append(tr.track_id)  # dropped from the kept tracks below
+            new_tracks.append(replace(tr, misses=misses))
     track_of = np.full(len(z), -1, dtype=np.int64)
     for i, j in enumerate(assigned):
         if j >= 0:
@@ -241,7 +237,10 @@ def tracker_step(
     for i in np.flatnonzero(assigned < 0):
         near = np.concatenate([dist[i], [np.linalg.norm(z[i, :2] - b.kalman.x[:2]) for b in born]])
         if near.size and float(near.min()) <= cfg.new_track_distance:
-            continue  # close to a track that took another measurement: a split segment
+            # Close to a track: one that took another measurement (a split segment), or one whose
+            # gate this measurement failed (a jumpy centroid); either way no second track there,
+            # and a track that keeps failing its gate dies after max_misses and is born anew.
+            continue
         born.append(
             Track(
                 track_id=next_id,
@@ -253,6 +252,18 @@ def tracker_step(
         next_id += 1
     kept = tuple(tr for tr in new_tracks if tr.track_id not in deleted) + tuple(born)
     return TrackerState(tracks=kept, next_id=next_id, t=tt, deleted=tuple(deleted)), track_of
+
+
+def _flags(in_view: ArrayLike, n: int) -> np.ndarray:
+    """``in_view`` as n booleans: True/False or 0/1 only (0.5 or a distance is a caller's mistake)."""
+    raw = np.asarray(in_view)
+    if raw.shape != (n,):
+        raise InputError(f"in_view must have shape ({n},), one flag per track; got {raw.shape}")
+    if raw.dtype != bool and not (raw.size == 0 or np.isin(raw, (0, 1)).all()):
+        raise InputError(
+            f"in_view must be one True/False per track (or 0/1); got values {np.unique(raw)[:5].tolist()}"
+        )
+    return raw.astype(bool)
 
 
 def with_payload(state: TrackerState, track_id: int, payload: Any) -> TrackerState:

@@ -36,7 +36,11 @@ def database(models, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def sequence(models):
-    return featint_tabletop_run(models, frames=3, seed=1, dynamic=False, width=320, height=240).simulate()
+    # At 320 × 240 an object has half the pixels it has at 640 × 480: a nearer camera than the
+    # scenario's keeps this small scene's objects about as large in the image as the bench's.
+    return featint_tabletop_run(
+        models, frames=3, seed=1, dynamic=False, width=320, height=240, camera_radius=(0.65, 0.85)
+    ).simulate()
 
 
 def _run(rec, seq, models):

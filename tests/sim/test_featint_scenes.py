@@ -34,6 +34,8 @@ def test_static_scene_views_overlap_and_nothing_moves():
     d = T[:, :3, 3] - centre
     ang = np.degrees(np.abs(np.diff(np.unwrap(np.arctan2(d[:, 1], d[:, 0])))))
     assert np.all((ang >= 15 - 1e-6) & (ang <= 25 + 1e-6))
+    r = np.linalg.norm(d[:, :2], axis=1)  # one radius per sequence, within CAMERA_RADIUS
+    assert np.allclose(r, r[0], atol=1e-9) and 0.9 <= r[0] <= 1.2
     look = T[:, :3, 2]  # optical axes
     to_centre = -d / np.linalg.norm(d, axis=1, keepdims=True)
     assert np.all(np.einsum("ij,ij->i", look, to_centre) > 0.95)
@@ -73,3 +75,6 @@ def test_bad_arguments():
         scenario_tabletop_dynamic(frames=7, seed=-1)
     with pytest.raises(InputError, match="models"):
         featint_tabletop_run(featint_models(0)[:1], frames=7, seed=0, dynamic=False)
+    for bad in ((1.2, 0.9), (0.0, 1.0), (1.0,), "far"):
+        with pytest.raises(InputError, match="camera_radius"):
+            featint_tabletop_run(featint_models(0), frames=7, seed=0, dynamic=False, camera_radius=bad)

@@ -12,8 +12,10 @@ manually chosen viewpoints "such that there is some overlap between successive v
 * **layout**: 5–7 of them on a table top about 0.7–0.9 m wide, 1 cm apart at least, so that
   from a low viewpoint the front objects hide parts of the ones behind; one distractor (not in
   the database).
-* **camera**: one observer on an arc around the table, 0.65–0.85 m from its centre and
-  0.35–0.5 m above the top, looking at the centre; 15–25° between successive views (so views
+* **camera**: one observer on an arc around the table, 0.9–1.2 m from its centre (a robot
+  standing 0.5–0.8 m off the table's edge) and 0.35–0.5 m above the top, looking at the
+  centre; the distance is set so that the single view finds about as much as the paper's did
+  (``docs/decisions/featint.md``); 15–25° between successive views (so views
   overlap), 7–21 views.  Odometry drifts by 0.01 m/√m and 0.005 rad/√m.
 * **tabletop_static**: nothing moves.  **tabletop_dynamic**: between views an object is
   moved to a free spot (after a quarter of the views), one is removed (after half) and a
@@ -37,6 +39,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from mvrec._checks import check_positive
 from mvrec.data import ObjectModel
 from mvrec.errors import InputError
 from mvrec.geometry import CameraIntrinsics
@@ -72,8 +75,11 @@ FEATINT_KINDS: tuple[tuple[str, tuple[float, float]], ...] = (
 FEATINT_VIEWS = (7, 21)
 #: Degrees between successive views (drawn per sequence).
 VIEW_STEP_DEG = (15.0, 25.0)
-#: Camera distance from the table centre (horizontal, metres) and height above the top.
-CAMERA_RADIUS = (0.65, 0.85)
+#: Camera distance from the table centre (horizontal, metres) and height above the top.  The
+#: radius sets how hard a single view is: 0.9–1.2 m gives the single view the paper's recall
+#: (held-out seeds 1–2: 0.57 static, 0.47 dynamic; paper 0.62, 0.43); at 0.65–0.85 m it found
+#: 0.82 / 0.69 (docs/decisions/featint.md).
+CAMERA_RADIUS = (0.9, 1.2)
 CAMERA_HEIGHT = (0.35, 0.5)
 #: Table top size (largest side, metres).
 TABLE_SIZE = (0.7, 0.9)
@@ -159,6 +165,7 @@ def featint_tabletop_run(
     height: int = 480,
     sensor: SensorModel | None = None,
     n_objects: tuple[int, int] = (5, 7),
+    camera_radius: tuple[float, float] = CAMERA_RADIUS,
 ) -> Scenario:
     """One cluttered tabletop sequence of the experiment (see the module docstring).
 
@@ -179,6 +186,9 @@ def featint_tabletop_run(
     n_objects : (int, int), default (5, 7)
         Range of database objects on the table (capped by the number of models; one fewer in
         dynamic runs so that one can be added).
+    camera_radius : (float, float), default (0.9, 1.2)
+        Range of the camera's horizontal distance from the table centre, metres
+        (:data:`CAMERA_RADIUS`); drawn once per sequence.
 
     Raises
     ------
@@ -207,7 +217,12 @@ def featint_tabletop_run(
     )
     top = world.surface(1)
     centre = np.array([*top.polygon.mean(axis=0), top.height])
-    radius = float(r_cam.uniform(*CAMERA_RADIUS))
+    if not isinstance(camera_radius, tuple | list) or len(camera_radius) != 2:
+        raise InputError(f"camera_radius must be (low, high) metres; got {camera_radius!r}")
+    r_lo, r_hi = (check_positive(r, "camera_radius") for r in camera_radius)
+    if r_hi < r_lo:
+        raise InputError(f"camera_radius must be (low, high) metres, low ≤ high; got {camera_radius}")
+    radius = float(r_cam.uniform(r_lo, r_hi))
     step = math.radians(float(r_cam.uniform(*VIEW_STEP_DEG)))
     span = min(step * (frames - 1), math.radians(330.0))
     a0 = float(r_cam.uniform(0, 2 * math.pi))

@@ -178,6 +178,13 @@ def test_models_repeat_when_more_objects_than_models() -> None:
     _check_no_interpenetration(w)
 
 
+@pytest.mark.parametrize("bad", [(0.0, 0.6), (0.0, float("nan"), 0.6), "centre"])
+def test_keep_clear_discs_are_x_y_radius(bad) -> None:
+    # (x, y) without a radius raised a bare ValueError; a NaN centre blamed "t".
+    with pytest.raises(InputError, match=r"keep_clear\[0\]"):
+        compose_floor(MODELS, n_objects=1, rng=0, keep_clear=[bad])
+
+
 def test_floor_scene_and_keep_clear() -> None:
     floor = make_floor(6.0, rng=0)
     w = compose_floor(

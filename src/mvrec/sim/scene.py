@@ -975,7 +975,9 @@ def compose_floor(
     fixed: list[Placement] = []
     all_models = {m.name: m for m in [*db_models, *extra, floor_model]}
     clear_models = []
-    for k, (x, y, rad) in enumerate(keep_clear):
+    for k, disc in enumerate(keep_clear):
+        xyr = check_array(disc, f"keep_clear[{k}]", shape=(3,), finite=True)
+        x, y, rad = (float(c) for c in xyr)  # (x, y, radius), metres
         # A keep-clear disc is an obstacle: an octagon around the disc, as a fixed placement.
         ang = np.linspace(0, 2 * math.pi, 8, endpoint=False)
         rr = check_positive(rad, f"keep_clear[{k}] radius") / math.cos(math.pi / 8)
@@ -988,7 +990,7 @@ def compose_floor(
             Placement(
                 instance_id=10_000 + k,
                 model=mdl.name,
-                T_world_obj=yaw_transform(0.0, (float(x), float(y), surface.height)),
+                T_world_obj=yaw_transform(0.0, (x, y, surface.height)),
                 in_database=False,
                 support=floor_id,
             )

@@ -69,3 +69,17 @@ def test_check_transform_names_what_is_wrong() -> None:
         check_transform(np.eye(3), "T_x")
     with pytest.raises(InputError, match="finite"):
         check_transform(np.full((4, 4), np.nan), "T_x")
+
+
+@pytest.mark.parametrize("bad", ["x", 1.5, -1])
+def test_a_seed_numpy_cannot_use_is_an_input_error_naming_the_argument(bad):
+    # NumPy's TypeError / ValueError came out of every simulator function given such a seed.
+    from mvrec._checks import as_rng
+    from mvrec.sim.objects import make_object
+
+    with pytest.raises(InputError, match=r"rng must be a seed \(an integer ≥ 0\)"):
+        as_rng(bad)
+    with pytest.raises(InputError, match="rng must be a seed"):
+        make_object("box", rng=bad)
+    g = np.random.default_rng(3)
+    assert as_rng(g) is g and as_rng(None) is not None

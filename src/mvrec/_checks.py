@@ -223,6 +223,22 @@ def readonly(arr: NDArray[Any]) -> NDArray[Any]:
     return out
 
 
+def as_rng(rng: Any, name: str = "rng") -> np.random.Generator:
+    """``np.random.default_rng(rng)``, or an InputError naming ``name`` for what it cannot seed from.
+
+    Accepted: None (fresh entropy), an integer ≥ 0 or a sequence of them, a SeedSequence, a
+    BitGenerator or a Generator (used as it is, not copied).
+    """
+    try:
+        return np.random.default_rng(rng)
+    except (TypeError, ValueError) as exc:
+        raise InputError(
+            f"{name} must be a seed (an integer ≥ 0), a numpy Generator or SeedSequence, or None; "
+            f"got {rng!r} ({exc})",
+            source=name,
+        ) from None
+
+
 def replayable_seed(rng: Any) -> Any:
     """What a recogniser keeps of its ``rng`` so that every ``reset()`` replays the same run.
 
@@ -239,4 +255,4 @@ def fresh_rng(seed: Any) -> np.random.Generator:
     """A generator at the start of the stream that :func:`replayable_seed` kept."""
     import copy
 
-    return np.random.default_rng(copy.deepcopy(seed) if isinstance(seed, np.random.Generator) else seed)
+    return as_rng(copy.deepcopy(seed) if isinstance(seed, np.random.Generator) else seed)

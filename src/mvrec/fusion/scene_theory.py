@@ -89,7 +89,7 @@ from typing import Literal
 
 import numpy as np
 
-from mvrec._checks import check_finite, check_transform, readonly
+from mvrec._checks import as_rng, check_finite, check_transform, readonly
 from mvrec._typing import BoolArray, FloatArray, IntArray, Transform
 from mvrec.errors import ConfigError, InputError
 from mvrec.fusion.dempster_shafer import (
@@ -942,7 +942,7 @@ def search_ga(problem: SceneProblem, *, rng: int | np.random.Generator | None = 
     """
     if not isinstance(problem, SceneProblem):
         raise InputError(f"problem must be a SceneProblem from prepare_scene; got {type(problem).__name__}")
-    gen = np.random.default_rng(rng)
+    gen = as_rng(rng)
     cfg = problem.config
     n = problem.n_hypotheses
     s = _Search(problem, gen)

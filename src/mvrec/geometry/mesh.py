@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, readonly
+from mvrec._checks import as_rng, check_array, readonly
 from mvrec._typing import FloatArray, Points3D
 from mvrec.errors import InputError
 
@@ -218,7 +218,7 @@ class TriangleMesh:
         self, n: int, *, rng: np.random.Generator | int | None = None
     ) -> tuple[Points3D, FloatArray]:
         """Sample ``n`` points uniformly by area; returns (points, face normals), each (n, 3)."""
-        rng = np.random.default_rng(rng)
+        rng = as_rng(rng)
         areas = self.triangle_areas()
         if areas.sum() <= 0:
             raise InputError("cannot sample a mesh whose triangles all have zero area")

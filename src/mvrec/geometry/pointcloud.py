@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
-from mvrec._checks import check_array, check_positive
+from mvrec._checks import as_rng, check_array, check_positive
 from mvrec._typing import FloatArray, IntArray, Points3D
 from mvrec.errors import InputError
 
@@ -236,7 +236,7 @@ def plane_ransac(
         k = int(iterations)
         if k < 1:
             raise InputError(f"iterations must be an integer ≥ 1; got {iterations!r}")
-        draws = np.random.default_rng(rng).integers(0, len(q), size=(k, 3))
+        draws = as_rng(rng).integers(0, len(q), size=(k, 3))
     else:
         draws = check_array(triples, "triples", shape=(None, 3))
         good = (draws >= 0) & (draws < len(q)) & (draws == np.round(draws))

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array
+from mvrec._checks import as_rng, check_array
 from mvrec._typing import FloatArray
 from mvrec.errors import InputError
 
@@ -94,5 +94,5 @@ def subsample_points(
         raise InputError(f"n must be ≥ 2 points; got {n}")
     if len(p) <= n:
         return p.copy()
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     return np.asarray(p[rng.choice(len(p), size=int(n), replace=False)], dtype=np.float64)

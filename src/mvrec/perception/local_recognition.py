@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mvrec._checks import check_positive
+from mvrec._checks import as_rng, check_positive
 from mvrec._typing import FloatArray
 from mvrec.errors import ConfigError, Failed, InputError
 from mvrec.geometry import even_stride, rotation_error
@@ -221,7 +221,7 @@ def hypotheses_from_correspondences(
         its cluster's RANSAC-inlier correspondences.
     """
     cfg = config or LocalRecognitionConfig()
-    gen = np.random.default_rng(rng)
+    gen = as_rng(rng)
     sets = _check_inputs(correspondences, model_clouds, scene)
     by_model: dict[str, list[Correspondences]] = {}
     for c in sets:
@@ -329,7 +329,7 @@ def recognize(
         All hypotheses with what verification decided; ``.accepted`` are the chosen ones.
     """
     cfg = config or LocalRecognitionConfig()
-    gen = np.random.default_rng(rng)
+    gen = as_rng(rng)
     hyps = hypotheses_from_correspondences(correspondences, model_clouds, scene, config=cfg, rng=gen)
     if not hyps:
         return RecognitionResult(hypotheses=(), notes=("no cluster of consistent correspondences",))

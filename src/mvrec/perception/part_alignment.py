@@ -79,7 +79,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, check_positive, readonly
+from mvrec._checks import as_rng, check_array, check_positive, readonly
 from mvrec._typing import FloatArray, IntArray, Points3D, Transform
 from mvrec.data.model import ObjectModel
 from mvrec.errors import ConfigError, InputError
@@ -453,7 +453,7 @@ def model_cloud(
     if not isinstance(model, ObjectModel) or model.mesh is None:
         raise InputError(f"model must be an ObjectModel with a mesh; got {model!r}")
     sp = check_positive(spacing, "spacing")
-    gen = np.random.default_rng(rng)
+    gen = as_rng(rng)
     mesh = model.mesh
     names = mesh.part_names if mesh.part_names and mesh.triangle_parts is not None else (model.name,)
     pts, nrm, idx = [], [], []
@@ -697,7 +697,7 @@ def align_objects(
         On a depth image of the wrong size or a zero gravity vector.
     """
     cfg = config or AlignmentConfig()
-    gen = np.random.default_rng(rng)
+    gen = as_rng(rng)
     d = np.asarray(depth, dtype=np.float32)
     if d.shape != intrinsics.shape:
         raise InputError(f"depth must have the intrinsics' shape {intrinsics.shape}; got {d.shape}")

@@ -44,7 +44,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, check_positive, check_transform, det3
+from mvrec._checks import as_rng, check_array, check_positive, check_transform, det3
 from mvrec._typing import BoolArray, FloatArray, Transform
 from mvrec.errors import ConfigError, Failed, InputError
 
@@ -225,7 +225,7 @@ def ransac_pose(
         ``Failed`` with fewer than three pairs or when no sample yields ``min_inliers`` inliers.
     """
     cfg = config or RansacConfig()
-    gen = np.random.default_rng(rng)
+    gen = as_rng(rng)
     src, dst = _pairs(source, target)
     n = len(src)
     if n < 3:

@@ -44,7 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, check_positive, check_transform, readonly
+from mvrec._checks import as_rng, check_array, check_positive, check_transform, readonly
 from mvrec._typing import FloatArray, IntArray, Points3D
 from mvrec.errors import Failed, InputError
 from mvrec.geometry import (
@@ -287,7 +287,7 @@ def estimate_support_plane(
         ``Failed`` (falsy) when no plane of at least ``min_points`` voxels faces up.
     """
     cfg = SegmentationConfig() if config is None else config
-    gen = np.random.default_rng(rng)
+    gen = as_rng(rng)
     up = check_array(up_hint, "up_hint", shape=(3,), finite=True)
     if np.linalg.norm(up) < 1e-9:
         raise InputError("up_hint must be a non-zero vector")
@@ -431,7 +431,7 @@ def segment_clusters(
             f"plane must be a SupportPlane (from estimate_support_plane); got {type(plane).__name__}"
         )
     T = None if T_world_cam is None else check_transform(T_world_cam, "T_world_cam")
-    gen = np.random.default_rng(rng)
+    gen = as_rng(rng)
     p, ok = _flat_points(points_cam)
     h = np.full(len(p), -np.inf)
     h[ok] = plane.heights(p[ok])

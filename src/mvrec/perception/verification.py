@@ -62,7 +62,7 @@ from numpy.typing import ArrayLike
 from scipy.ndimage import minimum_filter
 from scipy.spatial import cKDTree
 
-from mvrec._checks import check_array, check_positive, check_transform, readonly
+from mvrec._checks import as_rng, check_array, check_positive, check_transform, readonly
 from mvrec._typing import BoolArray, FloatArray, IntArray, Transform
 from mvrec.errors import ConfigError, InputError
 from mvrec.geometry import CameraIntrinsics, PointCloud, depth_from_points, voxel_downsample
@@ -863,7 +863,7 @@ def select_hypotheses(
         The chosen hypotheses.
     """
     cfg = config or VerificationConfig()
-    gen = np.random.default_rng(rng)
+    gen = as_rng(rng)
     h = len(evals)
     allowed = np.ones(h, dtype=bool) if candidates is None else np.asarray(candidates, dtype=bool)
     if allowed.shape != (h,):

@@ -43,7 +43,7 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_finite
+from mvrec._checks import as_rng, check_finite
 from mvrec._typing import FloatArray
 from mvrec.data import ModelDatabase, ObjectModel
 from mvrec.errors import ConfigError, InputError
@@ -607,7 +607,7 @@ def build_database(
     feats = AppearanceFeatures() if features is None else features
     if (models is None) == (views is None):
         raise InputError("give exactly one of models= (to render) and views= (images)")
-    seed = int(np.random.default_rng(rng).integers(2**31)) if not isinstance(rng, int) else int(rng)
+    seed = int(as_rng(rng).integers(2**31)) if not isinstance(rng, int) else int(rng)
     if views is not None:
         out_pts = []
         for k in range(len(views.models)):

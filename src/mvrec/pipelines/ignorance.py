@@ -90,7 +90,7 @@ from typing import Any
 
 import numpy as np
 
-from mvrec._checks import fresh_rng, replayable_seed
+from mvrec._checks import as_rng, fresh_rng, replayable_seed
 from mvrec._typing import DepthImage, FloatArray, Transform
 from mvrec.data import UNKNOWN, Frame, FrameGroundTruth, ObjectEstimate, ObjectModel, SceneEstimate
 from mvrec.data.recognizer import step_frames, time_ordered
@@ -738,7 +738,7 @@ def train_ignorance(
         if progress is not None:
             progress(i + 1, len(items))
     library = learn_part_library(frames, gts, grouped, config=cfg.learning)
-    gen = np.random.default_rng(rng)
+    gen = as_rng(rng)
     points = _sample_parts(grouped, cfg.model_points, gen)
     return IgnoranceKnowledge(
         models=grouped,

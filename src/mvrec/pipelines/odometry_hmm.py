@@ -67,7 +67,7 @@ from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
-from mvrec._checks import check_positive
+from mvrec._checks import as_rng, check_positive
 from mvrec._typing import FloatArray, Transform
 from mvrec.data import UNKNOWN, Frame, ObjectEstimate, SceneEstimate
 from mvrec.data.recognizer import step_frames
@@ -356,7 +356,7 @@ class OdometryHmmRecognizer:
                 f"(estimate each observer's floor from its first frame); got {type(plane).__name__}",
                 source="plane",
             )
-        self._seed = int(np.random.default_rng(rng).integers(0, 2**31 - 1))
+        self._seed = int(as_rng(rng).integers(0, 2**31 - 1))
         self.timings: list[float] = []
         """Seconds of perception + fusion (no rendering) per step, appended by :meth:`step`."""
         self.reset()

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, readonly
+from mvrec._checks import as_rng, check_array, readonly
 from mvrec._typing import FloatArray, IntArray, Transform
 from mvrec.data import ModelDatabase, ObjectModel
 from mvrec.errors import InputError
@@ -273,7 +273,7 @@ def learn_aspects(
     K = CameraIntrinsics.default() if intrinsics is None else intrinsics
     seg = SegmentationConfig() if segmentation is None else segmentation
     db = ModelDatabase(models=tuple(ms)) if database is None else database
-    seed = int(np.random.default_rng(rng).integers(0, 2**31 - 1))
+    seed = int(as_rng(rng).integers(0, 2**31 - 1))
     params = {
         "n_views": int(n_views),
         "distance": float(distance),

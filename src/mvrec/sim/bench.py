@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from mvrec._checks import as_rng
 from mvrec.errors import InputError
 from mvrec.geometry import CameraIntrinsics, TriangleMesh
 from mvrec.sim.render import Renderer, RenderInstance
@@ -222,7 +223,7 @@ def bench_render(
         raise InputError(f"scene must be 'library' or 'primitives'; got {scene!r}")
     if visibility not in ("ground_truth", "all", "objects"):
         raise InputError(f"visibility must be 'ground_truth', 'all' or 'objects'; got {visibility!r}")
-    gen = np.random.default_rng(rng)
+    gen = as_rng(rng)
     meshes = _library_scene(gen) if scene == "library" else _primitive_scene(gen)
     cv_threads = cv2.getNumThreads()
     cv2.setNumThreads(max(int(nthreads), 1) if nthreads else cv_threads)

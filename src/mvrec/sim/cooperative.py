@@ -37,7 +37,7 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
-from mvrec._checks import check_count, check_finite, check_transform
+from mvrec._checks import as_rng, check_count, check_finite, check_transform
 from mvrec._typing import FloatArray
 from mvrec.data import Frame, ObjectModel, SceneEvent, Sequence
 from mvrec.errors import InputError
@@ -239,7 +239,7 @@ def cooperative_models(
     """
     from mvrec.sim.objects import make_object
 
-    children = np.random.default_rng(rng).spawn(N_MODELS)
+    children = as_rng(rng).spawn(N_MODELS)
     out = []
     for i, child in enumerate(children):
         m = make_object(
@@ -495,9 +495,7 @@ def with_tracker_rois(
     if gts is None or any(g.instance_mask is None for g in gts):
         raise InputError("sequence must have ground-truth instance masks (simulate it)")
     m = TrackerRoiModel() if model is None else model
-    gens = dict(
-        zip(sequence.observers, np.random.default_rng(rng).spawn(len(sequence.observers)), strict=True)
-    )
+    gens = dict(zip(sequence.observers, as_rng(rng).spawn(len(sequence.observers)), strict=True))
     offset = {o: np.zeros(2) for o in sequence.observers}
     previous: dict[str, np.ndarray] = {}
     frames: list[Frame] = []

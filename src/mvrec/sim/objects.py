@@ -56,7 +56,7 @@ from typing import TypeVar
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_positive
+from mvrec._checks import as_rng, check_positive
 from mvrec._typing import FloatArray, IntArray, Transform, UInt8Array
 from mvrec.data.model import ContinuousSymmetry, ObjectModel
 from mvrec.errors import InputError
@@ -583,7 +583,7 @@ def box(
     *, rng: RNGLike = None, size: float | None = None, textured: bool = True, name: str | None = None
 ) -> ObjectModel:
     """A cuboid packet (cereal box, book, carton), each face textured differently."""
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     s = _resolve_size("box", size, rng)
     dims = np.array([rng.uniform(0.3, 1.0), rng.uniform(0.5, 1.0), rng.uniform(0.15, 1.0)])
     rng.shuffle(dims)
@@ -605,7 +605,7 @@ def can(
     *, rng: RNGLike = None, size: float | None = None, textured: bool = True, name: str | None = None
 ) -> ObjectModel:
     """A food or drink can with rolled rims at the top and bottom, a label round the side."""
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     s = _resolve_size("can", size, rng)
     R, H = rng.uniform(0.25, 0.6), 1.0
     e = 0.04 * R
@@ -628,7 +628,7 @@ def bottle(
     *, rng: RNGLike = None, size: float | None = None, textured: bool = True, name: str | None = None
 ) -> ObjectModel:
     """A bottle: cylindrical body with a curved shoulder, a neck and a screw cap."""
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     s = _resolve_size("bottle", size, rng)
     R = rng.uniform(0.12, 0.2)
     h1 = rng.uniform(0.45, 0.62)
@@ -675,7 +675,7 @@ def mug(
     *, rng: RNGLike = None, size: float | None = None, textured: bool = True, name: str | None = None
 ) -> ObjectModel:
     """A mug: an open cylindrical body and a handle that is a section of a torus (on +y)."""
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     s = _resolve_size("mug", size, rng)
     H = 1.0
     R = rng.uniform(0.33, 0.45)
@@ -704,7 +704,7 @@ def cup(
     *, rng: RNGLike = None, size: float | None = None, textured: bool = True, name: str | None = None
 ) -> ObjectModel:
     """A tapered drinking cup without a handle (open top, walls with thickness)."""
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     s = _resolve_size("cup", size, rng)
     rt = rng.uniform(0.3, 0.45)
     rb = rt * rng.uniform(0.6, 0.85)
@@ -725,7 +725,7 @@ def bowl(
     *, rng: RNGLike = None, size: float | None = None, textured: bool = True, name: str | None = None
 ) -> ObjectModel:
     """A bowl: a foot ring and a rounded wall of constant thickness (open top)."""
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     s = _resolve_size("bowl", size, rng)
     R = 0.5
     H = R * rng.uniform(0.35, 0.7)
@@ -756,7 +756,7 @@ def waste_bin(
     *, rng: RNGLike = None, size: float | None = None, textured: bool = True, name: str | None = None
 ) -> ObjectModel:
     """A round waste bin: an open tapered body and a thick rim ring (a torus) round its top."""
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     s = _resolve_size("bin", size, rng)
     H = 1.0
     rt = rng.uniform(0.3, 0.4)
@@ -781,7 +781,7 @@ def table(
     *, rng: RNGLike = None, size: float | None = None, textured: bool = True, name: str | None = None
 ) -> ObjectModel:
     """A table: a rectangular top and four legs (square or round, set in from the corners)."""
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     s = _resolve_size("table", size, rng)
     L = 1.0
     W = L * rng.uniform(0.5, 1.0)
@@ -815,7 +815,7 @@ def chair(
     *, rng: RNGLike = None, size: float | None = None, textured: bool = True, name: str | None = None
 ) -> ObjectModel:
     """A chair: a seat, a backrest tilted back at the −x edge, four legs (front faces +x)."""
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     s = _resolve_size("chair", size, rng)
     w = rng.uniform(0.42, 0.5)
     d = rng.uniform(0.4, 0.48)
@@ -859,7 +859,7 @@ def monitor(
     *, rng: RNGLike = None, size: float | None = None, textured: bool = True, name: str | None = None
 ) -> ObjectModel:
     """A flat-screen monitor: screen facing +x on a column stand behind it, on a flat base."""
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     s = _resolve_size("monitor", size, rng)
     W = 1.0
     Hs = W * rng.uniform(0.56, 0.75)
@@ -896,7 +896,7 @@ def lamp(
     *, rng: RNGLike = None, size: float | None = None, textured: bool = True, name: str | None = None
 ) -> ObjectModel:
     """A desk lamp: round base, a two-segment arm rising at the back, a shade aimed forward-down."""
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     s = _resolve_size("lamp", size, rng)
     Rb = rng.uniform(0.08, 0.11)
     hb = rng.uniform(0.02, 0.035)
@@ -932,7 +932,7 @@ def laptop(
     *, rng: RNGLike = None, size: float | None = None, textured: bool = True, name: str | None = None
 ) -> ObjectModel:
     """An open laptop: a keyboard base and a lid hinged at its back edge, screen facing +x."""
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     s = _resolve_size("laptop", size, rng)
     W = 1.0
     D = W * rng.uniform(0.62, 0.72)
@@ -958,7 +958,7 @@ def fan(
     *, rng: RNGLike = None, size: float | None = None, textured: bool = True, name: str | None = None
 ) -> ObjectModel:
     """A pedestal fan blowing along +x: base, pole, motor housing, blades and a ring guard."""
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     s = _resolve_size("fan", size, rng)
     H = rng.uniform(0.6, 1.2)
     Rg = rng.uniform(0.18, 0.25)
@@ -1003,7 +1003,7 @@ def person(
     *, rng: RNGLike = None, size: float | None = None, textured: bool = True, name: str | None = None
 ) -> ObjectModel:
     """A person-like figure facing +x: two legs, a torso, two arms (one raised forward), a head."""
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     s = _resolve_size("person", size, rng)
     H = 1.0
     hl = H * rng.uniform(0.44, 0.5)
@@ -1049,7 +1049,7 @@ def pencil_case(
     *, rng: RNGLike = None, size: float | None = None, textured: bool = True, name: str | None = None
 ) -> ObjectModel:
     """A pencil case: a prism along y whose cross-section is a rectangle with a rounded top."""
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     s = _resolve_size("pencil_case", size, rng)
     L = 1.0
     d = L * rng.uniform(0.2, 0.3)
@@ -1078,7 +1078,7 @@ def mouse(
     *, rng: RNGLike = None, size: float | None = None, textured: bool = True, name: str | None = None
 ) -> ObjectModel:
     """A computer mouse: a dome, higher at the back, long along x, and a scroll wheel at the front."""
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     s = _resolve_size("mouse", size, rng)
     L, W = 1.0, rng.uniform(0.5, 0.62)
     Hm = rng.uniform(0.3, 0.38)
@@ -1111,7 +1111,7 @@ def clock(
     *, rng: RNGLike = None, size: float | None = None, textured: bool = True, name: str | None = None
 ) -> ObjectModel:
     """A round desk clock facing +x: a disc-shaped case, a dial on its front, a foot below."""
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     s = _resolve_size("clock", size, rng)
     R = 0.5
     depth = R * rng.uniform(0.2, 0.4)
@@ -1317,7 +1317,7 @@ def robot(
     InputError
         If ``size`` is outside the range or ``variant`` is not 0..4.
     """
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     s = _resolve_size("robot", size, rng)
     if variant is None:
         variant = int(rng.integers(0, _ROBOT_VARIANTS))
@@ -1492,7 +1492,7 @@ def make_library(
     for k in kinds:
         if k not in OBJECT_KINDS:
             raise InputError(f"unknown object kind {k!r}; choose one of {sorted(OBJECT_KINDS)}")
-    gen = np.random.default_rng(rng)
+    gen = as_rng(rng)
     children = gen.spawn(len(kinds)) if kinds else []
     count: dict[str, int] = {}
     out = []

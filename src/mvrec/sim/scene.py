@@ -30,7 +30,15 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, check_count, check_finite, check_positive, check_transform, readonly
+from mvrec._checks import (
+    as_rng,
+    check_array,
+    check_count,
+    check_finite,
+    check_positive,
+    check_transform,
+    readonly,
+)
 from mvrec._typing import FloatArray, Transform
 from mvrec.data import ObjectModel, SceneEvent
 from mvrec.errors import InputError
@@ -530,7 +538,7 @@ def make_floor(
 
     side = check_positive(size, "size")
     t = check_positive(tile, "tile")
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     n = max(1, round(side / t))
     xs = np.linspace(-side / 2, side / 2, n + 1)
     quads: list[tuple[int, int, int]] = []
@@ -811,7 +819,7 @@ def compose_tabletop(
     InputError
         If the objects do not fit; the message says how many did.
     """
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     n = check_count(n_objects, "n_objects")
     max_tries = check_count(max_tries, "max_tries", minimum=1)
     max_layouts = check_count(max_layouts, "max_layouts", minimum=1)
@@ -932,7 +940,7 @@ def compose_floor(
         If the objects do not fit (the message says how many did), or ``region`` reaches
         beyond the floor.
     """
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     n = check_count(n_objects, "n_objects")
     max_tries = check_count(max_tries, "max_tries", minimum=1)
     max_layouts = check_count(max_layouts, "max_layouts", minimum=1)
@@ -1100,7 +1108,7 @@ def move_object(
     InputError
         If the instance is not present at ``t``, objects stand on it, or no free spot is found.
     """
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     t = check_finite(t, "t")
     max_tries = check_count(max_tries, "max_tries", minimum=1)
     present = {p.instance_id: p for p in world.placements_at(t)}
@@ -1148,7 +1156,7 @@ def add_object(
     max_tries : int, default 300
         Random poses tried per layout attempt (8 attempts) before giving up (≥ 1).
     """
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     t = check_finite(t, "t")
     max_tries = check_count(max_tries, "max_tries", minimum=1)
     model = _check_models([model], "model")[0]

@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mvrec._checks import check_array, check_image
+from mvrec._checks import as_rng, check_array, check_image
 from mvrec._typing import DepthImage, Image
 from mvrec.errors import ConfigError, InputError
 from mvrec.geometry import CameraIntrinsics
@@ -317,7 +317,7 @@ def apply_sensor(
         f = intrinsics.fx
     else:
         f = model.focal_length_px
-    gen = np.random.default_rng(rng)
+    gen = as_rng(rng)
     bf = np.float32(model.baseline * f)
 
     valid = d > 0

@@ -24,6 +24,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from mvrec._checks import as_rng
 from mvrec.data import (
     Frame,
     FrameGroundTruth,
@@ -194,7 +195,7 @@ def simulate(
     model = SensorModel() if sensor is None else sensor
     if not isinstance(model, SensorModel):
         raise InputError(f"sensor must be a SensorModel or None; got {type(model).__name__}")
-    gen = np.random.default_rng(rng)
+    gen = as_rng(rng)
     if progress is not None and not callable(progress):
         raise InputError("progress must be a callable(done, total) or None")
     t_first = min(float(o.trajectory.times[0]) for o in obs)

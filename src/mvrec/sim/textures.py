@@ -25,7 +25,7 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, readonly
+from mvrec._checks import as_rng, check_array, readonly
 from mvrec._typing import FloatArray, UInt8Array
 from mvrec.errors import InputError
 
@@ -175,7 +175,7 @@ def value_noise(
     -------
     ndarray, shape (H, W, 3), uint8
     """
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     hw = _size(size)
     if octaves < 1 or n_colours < 2:
         raise InputError(f"value_noise needs octaves ≥ 1 and n_colours ≥ 2; got {octaves}, {n_colours}")
@@ -214,7 +214,7 @@ def checkerboard(
     -------
     ndarray, shape (H, W, 3), uint8
     """
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     hw = _size(size)
     h, w = hw
     n = int(rng.integers(6, 11)) if cells is None else int(cells)
@@ -263,7 +263,7 @@ def stripes(
     -------
     ndarray, shape (H, W, 3), uint8
     """
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     hw = _size(size)
     h, w = hw
     n = int(rng.integers(12, 25)) if n_stripes is None else int(n_stripes)
@@ -308,7 +308,7 @@ def blobs(
     -------
     ndarray, shape (H, W, 3), uint8
     """
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     hw = _size(size)
     h, w = hw
     scale = math.sqrt(h * w) / 256.0
@@ -340,7 +340,7 @@ def label(size: int | tuple[int, int] = 256, *, rng: RNGLike = None, text: str |
     -------
     ndarray, shape (H, W, 3), uint8
     """
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     hw = _size(size)
     h, w = hw
     s = min(h, w) / 256.0
@@ -428,7 +428,7 @@ def clock_face(size: int | tuple[int, int] = 256, *, rng: RNGLike = None) -> UIn
     -------
     ndarray, shape (H, W, 3), uint8
     """
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     hw = _size(size)
     h, w = hw
     s = min(h, w) / 256.0
@@ -515,7 +515,7 @@ def random_texture(
     InputError
         If ``style`` is not a known style.
     """
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     names = sorted(TEXTURE_STYLES)
     if style is None:
         style = names[int(rng.integers(0, len(names)))]

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, check_finite, check_positive, check_transform, readonly
+from mvrec._checks import as_rng, check_array, check_finite, check_positive, check_transform, readonly
 from mvrec._typing import FloatArray, Transform
 from mvrec.errors import InputError
 from mvrec.geometry import CameraIntrinsics, invert, yaw_transform
@@ -509,7 +509,7 @@ def odometry(
     sig_t = check_positive(trans_noise_per_m, "trans_noise_per_m", strict=False)
     sig_h = check_positive(heading_noise_per_m, "heading_noise_per_m", strict=False)
     sig_r = check_positive(heading_noise_per_rad, "heading_noise_per_rad", strict=False)
-    rng = np.random.default_rng(rng)
+    rng = as_rng(rng)
     T_base_cam = trajectory.T_base_cam
     T_world_base = trajectory.T_world_base
     tilted = np.flatnonzero(np.abs(T_world_base[:, 2, 2] - 1.0) > 1e-6)

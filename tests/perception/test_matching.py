@@ -136,3 +136,27 @@ def test_empty_and_bad_inputs(rng: np.random.Generator) -> None:
     other = _fs(rng, 4, {"shot": rng.random((4, 9)).astype(np.float32)})
     with pytest.raises(InputError, match="length"):
         match_features("m", model, other)
+
+
+def test_flann_builds_are_reproducible_within_a_process(rng: np.random.Generator) -> None:
+    """OpenCV's randomised k-d trees draw from OpenCV's RNG of the building thread: without a
+    fixed seed, the second index built on the same data in one process found other neighbours
+    (here 3 % of the first one's at 16 checks), so a second database or a second run gave
+    other correspondences."""
+    import cv2
+
+    model = _fs(rng, 4000, {"shot": rng.random((4000, 64)).astype(np.float32)})
+    scene = _fs(rng, 300, {"shot": rng.random((300, 64)).astype(np.float32)})
+    runs = []
+    for _ in range(3):
+        index = build_index({"m": model}, method="flann", checks=16)
+        runs.append(match_database(index, scene)["m"].model_points)
+    assert all(np.array_equal(runs[0], r) for r in runs[1:])
+    # and building one does not touch the caller's OpenCV RNG (global state, STYLE §8)
+    a, b = np.zeros(4, np.float32), np.zeros(4, np.float32)
+    cv2.setRNGSeed(5)
+    cv2.randu(a, 0.0, 1.0)
+    cv2.setRNGSeed(5)
+    build_index({"m": model}, method="flann")
+    cv2.randu(b, 0.0, 1.0)
+    assert np.array_equal(a, b)

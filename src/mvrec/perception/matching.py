@@ -21,8 +21,12 @@ Search structures (``method``):
   of exactness at 20–60 % more time (8 and 16 trees measured), so the trees stay at 4.  The
   neighbours FLANN misses are nearly as close as the exact ones (≤ 0.5 % farther on average),
   so grouping sees nearly the same correspondences for half the matching time.
-  Approximate, like the paper's "fast approximate indexing (randomized kd-trees [21])".  FLANN
-  seeds its trees itself; repeated builds on the same data gave the same answers here.
+  Approximate, like the paper's "fast approximate indexing (randomized kd-trees [21])".  The
+  trees are drawn from OpenCV's random generator of the thread that builds them, a hidden
+  global state: the second index built on the same data in one process found other
+  neighbours than the first.  So each index is built in a fresh worker thread whose OpenCV
+  generator is set to :data:`FLANN_SEED` (OpenCV keeps one generator per thread; the
+  caller's is not touched): the same descriptors give the same index, whatever ran before.
 * ``"exact"`` — SciPy's k-d tree with the Minkowski p = 1 (L1) metric: exact.
 * ``"auto"`` (default) — exact while the model side has at most :data:`EXACT_MAX_ROWS` rows
   of a kind, FLANN above.  Measured on real descriptors of a simulated table-top view (938 SIFT
@@ -84,7 +88,22 @@ FLANN_TREES = 4
 FLANN_CHECKS = 256
 """Default leaves visited per FLANN query: half V4R's ``kdtree_splits`` 512, for the time budget
 (measured trade-off in the module docstring)."""
+FLANN_SEED = 0
+"""Seed of OpenCV's generator for every FLANN build (0 is OpenCV's default state, the one a
+fresh process starts from), so that equal descriptors always give the same trees."""
 _METHODS = ("auto", "flann", "exact")
+
+
+def _build_flann(desc: np.ndarray) -> object:
+    """A FLANN L1 index of ``desc`` built from a fixed seed (see the module docstring)."""
+    import cv2
+
+    def build() -> object:
+        cv2.setRNGSeed(FLANN_SEED)  # this worker thread's generator only
+        return cv2.flann.Index(desc, {"algorithm": 1, "trees": FLANN_TREES}, distType=2)
+
+    with ThreadPoolExecutor(max_workers=1) as pool:  # a new thread: a fresh generator
+        return pool.submit(build).result()
 
 
 class _KindIndex:
@@ -106,9 +125,7 @@ class _KindIndex:
         elif method == "exact":
             self._tree = cKDTree(self.desc.astype(np.float64))
         else:
-            import cv2
-
-            self._tree = cv2.flann.Index(self.desc, {"algorithm": 1, "trees": FLANN_TREES}, distType=2)
+            self._tree = _build_flann(self.desc)
 
     def __len__(self) -> int:
         return len(self.desc)

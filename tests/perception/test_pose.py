@@ -56,6 +56,23 @@ def test_kabsch_weights_ignore_a_zero_weight_outlier() -> None:
     assert not np.allclose(kabsch(src, dst), T, atol=1e-3)
 
 
+@pytest.mark.parametrize("scale", [1e-12, 1e-9, 1.0, 1e6])
+def test_kabsch_does_not_depend_on_the_scale_of_the_weights(scale: float) -> None:
+    """Σ wᵢ ‖R sᵢ + t − dᵢ‖² has the same minimiser for w and c·w; small weights (1e-9 on ten
+    points 20 cm apart) were reported as "collinear" because the degeneracy test compared the
+    weighted covariance with an absolute threshold."""
+    rng = np.random.default_rng(4)
+    T = _T(np.array([0.4, -0.3, 0.8]), np.array([0.1, -0.2, 0.7]))
+    src = rng.uniform(-0.1, 0.1, (10, 3))
+    dst = _apply(T, src) + rng.normal(0, 0.001, (10, 3))
+    w = rng.uniform(0.5, 1.0, 10)
+    est = kabsch(src, dst, scale * w)
+    assert not isinstance(est, Failed), est
+    np.testing.assert_allclose(est, kabsch(src, dst, w), atol=1e-9)
+    line = np.array([[0.0, 0, 0], [0.1, 0, 0], [0.2, 0, 0], [0.3, 0, 0]])
+    assert isinstance(kabsch(line, line + 1, np.full(4, scale)), Failed)  # collinear at any scale
+
+
 def test_kabsch_never_returns_a_reflection() -> None:
     src = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
     mirrored = src * [1, 1, -1]

@@ -113,7 +113,7 @@ def kabsch(source: ArrayLike, target: ArrayLike, weights: ArrayLike | None = Non
         Paired points (e.g. model keypoints in the object frame and scene keypoints in the
         camera frame), metres.
     weights : array-like, shape (n,), optional
-        Non-negative weights; default all 1.
+        Non-negative weights (unitless; only their ratios matter); default all 1.
 
     Returns
     -------
@@ -144,6 +144,10 @@ def kabsch(source: ArrayLike, target: ArrayLike, weights: ArrayLike | None = Non
         w = check_array(weights, "weights", shape=(len(src),), finite=True)
         if (w < 0).any():
             raise InputError("weights must be ≥ 0")
+        if w.max() > 0:
+            # the minimiser does not depend on the weights' scale, but the degeneracy test of
+            # _kabsch compares the weighted covariance with a threshold in m²: scale to max 1
+            w = w / w.max()
     T = _kabsch(src, dst, w)
     if T is None:
         return Failed("degenerate correspondences: the points are collinear or all weights are zero")

@@ -78,6 +78,15 @@ def test_normals_are_nan_without_depth() -> None:
     assert np.isnan(n[20:30, 20:30]).all()
     with pytest.raises(InputError, match="odd"):
         organised_normals(points_from_depth(depth, K), window=4)
+
+
+@pytest.mark.parametrize("bad", [2.0, -0.5, float("nan")])
+def test_normals_refuse_a_support_fraction_outside_0_1(bad: float) -> None:
+    """min_support = 2 (a count, not a fraction) gave a cloud without a single normal, silently."""
+    pts = points_from_depth(_plane_depth(1.0), K)
+    with pytest.raises(InputError, match="min_support"):
+        organised_normals(pts, min_support=bad)
+    assert np.isfinite(organised_normals(pts, min_support=1.0)[30, 40]).all()  # full support: fine
     with pytest.raises(InputError, match="organised"):
         organised_normals(np.zeros((10, 3)))
 

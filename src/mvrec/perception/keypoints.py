@@ -41,7 +41,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
-from mvrec._checks import check_array, check_positive
+from mvrec._checks import check_array, check_finite, check_positive
 from mvrec._typing import FloatArray, IntArray, Points3D
 from mvrec.errors import InputError
 
@@ -109,8 +109,8 @@ def organised_normals(
         Metres; differences across larger depth jumps are ignored (V4R's
         ``max_depth_change_factor`` 0.02).
     min_support : float, default 0.25
-        Minimal fraction of the window's differences that must be valid, in each direction;
-        pixels with less support get no normal.
+        Minimal fraction (in [0, 1]) of the window's differences that must be valid, in each
+        direction; pixels with less support get no normal (our choice, not in the paper).
 
     Returns
     -------
@@ -126,6 +126,12 @@ def organised_normals(
     if w != window or w < 3 or w % 2 == 0:
         raise InputError(f"window must be an odd integer ≥ 3 pixels; got {window!r}")
     dz_max = check_positive(max_depth_change, "max_depth_change")
+    support = check_finite(min_support, "min_support")
+    if not 0.0 <= support <= 1.0:
+        raise InputError(
+            f"min_support must be a fraction in [0, 1] of the window's differences; got {min_support!r} "
+            "(above 1 no pixel gets a normal)"
+        )
     H, W = p.shape[:2]
     valid = np.isfinite(p[..., 0]) & np.isfinite(p[..., 1]) & np.isfinite(p[..., 2])
     q = np.where(valid[..., None], p, 0.0)
@@ -158,7 +164,7 @@ def organised_normals(
     n[..., 1] = u2 * v0 - u0 * v2
     n[..., 2] = u0 * v1 - u1 * v0
     norm = np.sqrt(n[..., 0] * n[..., 0] + n[..., 1] * n[..., 1] + n[..., 2] * n[..., 2])
-    need = min_support * w * w
+    need = support * w * w
     good = valid & (cu >= need) & (cv_ >= need) & (norm > 1e-12)
     # towards the origin: n · (0 − p) ≥ 0, i.e. flip where n · q > 0 (q = p where valid)
     side = n[..., 0] * q[..., 0] + n[..., 1] * q[..., 1] + n[..., 2] * q[..., 2]

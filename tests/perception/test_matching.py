@@ -86,6 +86,24 @@ def test_kinds_match_separately_and_max_distance_filters(rng: np.random.Generato
     assert len(match_features("m", model, far, max_distance={"sift": 1.0})) == 2
 
 
+@pytest.mark.parametrize(
+    ("limit", "message"),
+    [
+        ({"shot": -1.0}, r"max_distance\['shot'\] must be > 0"),
+        ({"shot": float("nan")}, "max_distance"),
+        ({"shif": 0.1}, r"not matched here"),
+    ],
+)
+def test_a_bad_max_distance_raises_instead_of_dropping_or_keeping_every_pair(
+    rng: np.random.Generator, limit: dict[str, float], message: str
+) -> None:
+    """A negative or NaN limit of a kind dropped all its pairs and a misspelt kind filtered
+    nothing, with no message."""
+    model = _fs(rng, 5, {"shot": rng.random((5, 8)).astype(np.float32)})
+    with pytest.raises(InputError, match=message):
+        match_features("m", model, model, max_distance=limit)
+
+
 def test_match_database_keeps_the_nearest_over_all_models(rng: np.random.Generator) -> None:
     a = rng.random((20, 16)).astype(np.float32)
     b = rng.random((30, 16)).astype(np.float32)

@@ -255,12 +255,26 @@ def build_index(
     )
 
 
-def _distance_limit(max_distance: float | Mapping[str, float] | None, kind: str) -> float:
+def _distance_limits(
+    max_distance: float | Mapping[str, float] | None, kinds: Sequence[str]
+) -> dict[str, float]:
+    """``kind -> limit`` for the kinds matched, after checking every given limit is > 0.
+
+    A mapping's keys must be indexed kinds: a misspelt kind (``"shif"``) would otherwise leave
+    that kind unfiltered, and a negative or NaN limit drop every pair, without a word.
+    """
     if max_distance is None:
-        return np.inf
+        return dict.fromkeys(kinds, np.inf)
     if isinstance(max_distance, Mapping):
-        return float(max_distance.get(kind, np.inf))
-    return check_positive(max_distance, "max_distance")
+        unknown = sorted(str(k) for k in max_distance if k not in kinds)
+        if unknown:
+            raise InputError(
+                f"max_distance names kinds {unknown} that are not matched here; "
+                f"give limits for {list(kinds)} only"
+            )
+        limits = {str(k): check_positive(v, f"max_distance[{k!r}]") for k, v in max_distance.items()}
+        return {k: limits.get(k, np.inf) for k in kinds}
+    return dict.fromkeys(kinds, check_positive(max_distance, "max_distance"))
 
 
 def _k_per_kind(k: int | Mapping[str, int]) -> Callable[[str], int]:
@@ -298,7 +312,9 @@ def match_database(
     view : int, default 0
         View index stored in the correspondences (for the memory's window, §III-D).
     max_distance : float or mapping of kind to float, optional
-        Drop pairs whose scaled distance (:data:`DISTANCE_SCALE`) exceeds this.
+        Drop pairs whose scaled L1 distance (:data:`DISTANCE_SCALE`, unitless) exceeds this
+        (> 0; a mapping only for kinds matched here, the others unlimited); default None, no
+        limit (the paper keeps every first neighbour; V4R's SHOT configuration uses 5).
 
     Returns
     -------
@@ -316,6 +332,7 @@ def match_database(
     missing = [x for x in use if x not in index.kinds]
     if missing:
         raise InputError(f"kinds {missing} are not indexed; the index has {list(index.kinds)}")
+    limit = _distance_limits(max_distance, use)
     parts: dict[int, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {
         m: [] for m in range(len(index.names))
     }
@@ -346,7 +363,7 @@ def match_database(
         d = d / DISTANCE_SCALE.get(kind, 1.0)
         s_of = np.repeat(srows, j.shape[1])
         j, d = j.ravel(), d.ravel()
-        keep = d <= _distance_limit(max_distance, kind)
+        keep = d <= limit[kind]
         s_of, j, d = s_of[keep], j[keep], d[keep]
         owner, mrow = ki.owner[j], ki.row[j]
         for m in np.unique(owner):
@@ -404,7 +421,7 @@ def match_features(
         View index stored in the correspondences.
     method : {"auto", "flann", "exact"}, default "auto"
     max_distance : float or mapping, optional
-        Drop pairs with a larger scaled distance.
+        Drop pairs with a larger scaled distance; as in :func:`match_database`.
 
     Returns
     -------

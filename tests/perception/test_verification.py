@@ -205,6 +205,18 @@ def test_bad_input() -> None:
         VerificationScene.from_points(np.zeros((0, 3)), np.zeros((0, 3)))
     with pytest.raises(InputError, match="intrinsics"):
         VerificationScene(points=np.zeros((1, 3)) + 1, normals=np.ones((1, 3)), depth=np.zeros((2, 2)))
+    # a depth map is a z-buffer from the origin: a viewpoint elsewhere made the facing test and
+    # the occlusion test disagree on where the sensor is, silently
+    depth = _scene_depth()
+    pts = points_from_depth(depth, K).reshape(-1, 3)
+    with pytest.raises(InputError, match="viewpoint"):
+        VerificationScene.from_points(
+            pts,
+            np.tile([0.0, 0.0, -1.0], (len(pts), 1)),
+            intrinsics=K,
+            depth=depth,
+            viewpoint=(0.0, 0.0, 3.0),
+        )
 
 
 def test_half_hidden_cube_needs_the_cluttered_scene_floor() -> None:

@@ -334,7 +334,8 @@ class VerificationScene:
     colors : (n, 3) uint8 or None
         RGB colours (None for laser scans: the colour term is then off).
     viewpoint : (3,) float64
-        Sensor position in this frame (the origin for a camera).
+        Sensor position in this frame, metres; default the origin (a camera; must be the
+        origin when ``depth`` is given).
     intrinsics : CameraIntrinsics or None
         The camera, if the scene came from a pinhole sensor.
     depth : (H, W) float32 or None
@@ -386,6 +387,13 @@ class VerificationScene:
             d = np.asarray(self.depth, dtype=np.float32)
             if d.shape != K.shape:
                 raise InputError(f"depth must have shape {K.shape} to match the intrinsics; got {d.shape}")
+            if not np.allclose(vp, 0.0):
+                # the depth map's z-buffer is the camera at the origin; a viewpoint elsewhere
+                # would face-test model points from one place and occlude them from another
+                raise InputError(
+                    f"a scene with a depth map is in its camera frame, so its viewpoint is the origin; "
+                    f"got viewpoint {vp.tolist()}: express the points in the camera frame, or drop depth"
+                )
             d = np.where(np.isfinite(d) & (d > 0), d, np.float32(0.0))  # a new array: no copy
             d.setflags(write=False)
             object.__setattr__(self, "depth", d)

@@ -377,3 +377,22 @@ def test_tum_left_out_depth_images_are_reported(tmp_path):
     # all paired (the extra colour image is as in associate.py, and loses no depth): no warning
     _tum_folder(tmp_path / "all", [100.0, 100.1], [100.0, 100.05, 100.1])
     assert len(read_tum_sequence(tmp_path / "all", camera=K)) == 2
+
+
+def test_tum_sequence_is_in_time_order_when_the_lists_are_not(tmp_path):
+    # rgb.txt / depth.txt written by hand or merged from two recordings need not be sorted;
+    # the frames (and their index) must still follow time, each with its own images and pose.
+    K = _tum_folder(
+        tmp_path, [100.0, 100.1, 100.2], [100.0, 100.1, 100.2], [round(99.95 + 0.05 * k, 2) for k in range(7)]
+    )
+    for kind in ("depth", "rgb"):
+        lines = (tmp_path / f"{kind}.txt").read_text().splitlines()
+        data = [ln for ln in lines if not ln.startswith("#")]
+        (tmp_path / f"{kind}.txt").write_text("# shuffled\n" + "\n".join([data[2], data[0], data[1]]) + "\n")
+    seq = read_tum_sequence(tmp_path, camera=K)
+    assert [f.t for f in seq.frames] == [100.0, 100.1, 100.2]
+    assert [f.index for f in seq.frames] == [0, 1, 2]
+    assert [float(f.depth[0, 0]) for f in seq.frames] == pytest.approx([1.0, 2.0, 3.0])
+    assert [int(f.rgb[0, 0, 0]) for f in seq.frames] == [0, 1, 2]
+    for f in seq.frames:
+        np.testing.assert_allclose(f.T_world_cam, _true_pose(f.t), atol=1e-6)

@@ -814,6 +814,8 @@ def read_tum_sequence(
             "larger tolerance pairs them.",
             stacklevel=2,
         )
+    # the lists need not be sorted (hand-written or merged): frames follow the depth times
+    pairs.sort(key=lambda ij: (depth[ij[0]][0], ij[0]))
     times = np.array([depth[i][0] for i, _ in pairs])
     gt = base / "groundtruth.txt"
     world = _poses_at(times, read_tum_trajectory(gt), max_gap) if gt.is_file() else [None] * len(times)

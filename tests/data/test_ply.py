@@ -240,3 +240,23 @@ def test_int64_field_and_missing_texture(tmp_path, rng):
     with pytest.warns(UserWarning, match=r"gone\.png"):
         m = read_ply_mesh(p)
     assert m.texture is None and m.triangle_uvs.shape == (1, 3, 2)
+
+
+_TRI_HEAD = (
+    "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+    "element face {n}\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n"
+)
+
+
+@pytest.mark.parametrize("count", ["2.5", "x", "-1"])
+def test_bad_ascii_list_count_is_an_input_error(tmp_path, count):
+    # a list count that is not a whole number ≥ 0 was a raw ValueError (int(b'2.5')) from the
+    # fixed-length probe (2.5, x), or made lists of negative length (-1); it must be an
+    # InputError naming the file and the element, like the other ascii errors
+    p = tmp_path / "count.ply"
+    p.write_text(_TRI_HEAD.format(n=1) + f"{count} 0 1 2\n")
+    with pytest.raises(InputError, match=re.escape(str(p)) + r".*element 'face'"):
+        read_ply(p)
+    p.write_text(_TRI_HEAD.format(n=2) + f"3 0 1 2\n{count} 0 1 2\n")
+    with pytest.raises(InputError, match=re.escape(str(p)) + r".*element 'face'"):
+        read_ply(p)

@@ -195,10 +195,10 @@ def _read_ascii(elements: list[_Element], body: bytes, src: str) -> dict[str, di
                     lengths.append(1)
                     q += 1
                 else:
-                    if q >= len(tokens):
+                    c = _list_count(tokens, q)
+                    if c is None:  # the layouts below find and word the problem
                         ok = False
                         break
-                    c = int(tokens[q])
                     lengths.append(1 + c)
                     q += 1 + c
             k = q - pos
@@ -229,6 +229,8 @@ def _read_ascii(elements: list[_Element], body: bytes, src: str) -> dict[str, di
             try:
                 for k in range(el.count):
                     c = int(tokens[q])
+                    if c < 0:
+                        raise ValueError
                     starts[k] = q + 1
                     counts[k] = c
                     q += 1 + c
@@ -259,6 +261,8 @@ def _read_ascii(elements: list[_Element], body: bytes, src: str) -> dict[str, di
                             pos += 1
                         else:
                             c = int(tokens[pos])
+                            if c < 0:
+                                raise ValueError
                             lists[p.name].append(np.array([float(t) for t in tokens[pos + 1 : pos + 1 + c]]))
                             pos += 1 + c
                             if pos > len(tokens):
@@ -271,7 +275,8 @@ def _read_ascii(elements: list[_Element], body: bytes, src: str) -> dict[str, di
                 ) from None
             except ValueError:
                 raise InputError(
-                    f"PLY ascii element {el.name!r} has a value that is not a number near token {pos}.",
+                    f"PLY ascii element {el.name!r} has a value that is not a number, or a list count "
+                    f"that is not a whole number ≥ 0, near token {pos}.",
                     source=src,
                 ) from None
             for p in el.props:
@@ -281,6 +286,15 @@ def _read_ascii(elements: list[_Element], body: bytes, src: str) -> dict[str, di
                     res[p.name] = _Ragged.from_lists(lists[p.name], p.dtype)
         out[el.name] = res
     return out
+
+
+def _list_count(tokens: list[bytes], q: int) -> int | None:
+    """The list count at token ``q``, or None if there is none or it is not a whole number ≥ 0."""
+    try:
+        c = int(tokens[q])
+    except (IndexError, ValueError):
+        return None
+    return c if c >= 0 else None
 
 
 def _to_float(tokens: list[bytes], src: str, element: str) -> NDArray[np.float64]:

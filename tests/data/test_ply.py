@@ -260,3 +260,31 @@ def test_bad_ascii_list_count_is_an_input_error(tmp_path, count):
     p.write_text(_TRI_HEAD.format(n=2) + f"3 0 1 2\n{count} 0 1 2\n")
     with pytest.raises(InputError, match=re.escape(str(p)) + r".*element 'face'"):
         read_ply(p)
+
+
+@pytest.mark.parametrize(
+    ("prop", "row", "shown"),
+    [
+        ("uchar red", "1 2 3 300", "300"),  # was read as 44 (wrapped)
+        ("uchar red", "1 2 3 -1", "-1"),  # was read as 255
+        ("int label", "1 2 3 2.7", "2.7"),  # was read as 2
+        ("ushort label", "1 2 3 nan", "nan"),  # was read as 0 with a RuntimeWarning
+    ],
+)
+def test_ascii_integer_values_that_do_not_fit_their_type_are_refused(tmp_path, prop, row, shown):
+    p = tmp_path / "v.ply"
+    p.write_text(
+        "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
+        f"property {prop}\nend_header\n1 2 3 7\n{row}\n"
+    )
+    name = prop.split()[1]
+    with pytest.raises(InputError, match=re.escape(str(p)) + rf".*'vertex' property '{name}'.*holds {shown}"):
+        read_ply(p)
+
+
+def test_ascii_face_index_that_is_not_whole_is_refused(tmp_path):
+    p = tmp_path / "f.ply"
+    for faces in ("3 0 1 1.5\n", "3 0 1 2\n4 0 1 2 1.5\n"):  # fixed-length and ragged lists
+        p.write_text(_TRI_HEAD.format(n=faces.count("\n")) + faces)
+        with pytest.raises(InputError, match=r"'face' property 'vertex_indices'.*holds 1\.5"):
+            read_ply(p)

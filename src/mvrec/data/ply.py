@@ -181,7 +181,7 @@ def _read_ascii(elements: list[_Element], body: bytes, src: str) -> dict[str, di
             arr = _to_float(tokens[pos : pos + need], src, el.name).reshape(el.count, k)
             pos += need
             for j, p in enumerate(el.props):
-                res[p.name] = arr[:, j].astype(p.dtype)
+                res[p.name] = _as_type(arr[:, j], p, el, src)
             out[el.name] = res
             continue
         # elements with lists: try the common fixed-length layout first (all lists equally long)
@@ -215,9 +215,9 @@ def _read_ascii(elements: list[_Element], body: bytes, src: str) -> dict[str, di
                     col = 0
                     for p, w in zip(el.props, lengths, strict=True):
                         if p.count_dtype is None:
-                            res[p.name] = arr[:, col].astype(p.dtype)
+                            res[p.name] = _as_type(arr[:, col], p, el, src)
                         else:
-                            res[p.name] = arr[:, col + 1 : col + w].astype(p.dtype)
+                            res[p.name] = _as_type(arr[:, col + 1 : col + w], p, el, src)
                         col += w
                     pos += el.count * k
                     done = True
@@ -247,7 +247,7 @@ def _read_ascii(elements: list[_Element], body: bytes, src: str) -> dict[str, di
             span = _to_float(tokens[pos:q], src, el.name)
             keep = np.ones(q - pos, bool)
             keep[starts - 1 - pos] = False
-            items = span[keep].astype(p.dtype)
+            items = _as_type(span[keep], p, el, src)
             res[p.name] = _Ragged(counts, items)
             pos = q
             done = True
@@ -281,9 +281,10 @@ def _read_ascii(elements: list[_Element], body: bytes, src: str) -> dict[str, di
                 ) from None
             for p in el.props:
                 if p.count_dtype is None:
-                    res[p.name] = np.array(lists[p.name]).astype(p.dtype)
+                    res[p.name] = _as_type(np.array(lists[p.name], dtype=np.float64), p, el, src)
                 else:
-                    res[p.name] = _Ragged.from_lists(lists[p.name], p.dtype)
+                    flat = _Ragged.from_lists(lists[p.name], "f8")
+                    res[p.name] = _Ragged(flat.counts, _as_type(flat.items, p, el, src))
         out[el.name] = res
     return out
 
@@ -295,6 +296,27 @@ def _list_count(tokens: list[bytes], q: int) -> int | None:
     except (IndexError, ValueError):
         return None
     return c if c >= 0 else None
+
+
+def _as_type(values: NDArray[np.float64], prop: _Property, el: _Element, src: str) -> NDArray[Any]:
+    """Ascii values (parsed as float64) in the property's type; integers must be whole and fit it.
+
+    A plain cast would wrap 300 to 44 in a ``uchar`` and cut a face index 2.7 to 2 without a word.
+    """
+    dt = np.dtype(prop.dtype)
+    if dt.kind == "f":
+        return values.astype(dt)
+    info = np.iinfo(dt)
+    bad = ~np.isfinite(values) | (values != np.round(values)) | (values < info.min) | (values > info.max)
+    if np.any(bad):
+        v = values[bad].ravel()[0]
+        raise InputError(
+            f"PLY ascii element {el.name!r} property {prop.name!r} is declared {dt.name} "
+            f"({info.min}..{info.max}) but holds {v:g}; fix the value or declare a wider type "
+            "(e.g. int or float) in the header.",
+            source=src,
+        )
+    return values.astype(dt)
 
 
 def _to_float(tokens: list[bytes], src: str, element: str) -> NDArray[np.float64]:

@@ -288,3 +288,35 @@ def test_ascii_face_index_that_is_not_whole_is_refused(tmp_path):
         p.write_text(_TRI_HEAD.format(n=faces.count("\n")) + faces)
         with pytest.raises(InputError, match=r"'face' property 'vertex_indices'.*holds 1\.5"):
             read_ply(p)
+
+
+def _coloured(tmp_path, kind, values):
+    p = tmp_path / f"{kind}.ply"
+    p.write_text(
+        "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
+        + "".join(f"property {kind} {c}\n" for c in ("red", "green", "blue"))
+        + f"end_header\n1 2 3 {values}\n"
+    )
+    return p
+
+
+def test_vertex_colours_of_other_types_are_scaled_not_wrapped(tmp_path):
+    # 16-bit colours: 32768 was read as 0 (wrapped), not as mid grey
+    c = read_ply_cloud(_coloured(tmp_path, "ushort", "65535 32768 0")).colors
+    np.testing.assert_array_equal(c, [[255, 128, 0]])
+    np.testing.assert_array_equal(
+        read_ply_cloud(_coloured(tmp_path, "float", "1 0.5 0")).colors, [[255, 128, 0]]
+    )
+    np.testing.assert_array_equal(
+        read_ply_cloud(_coloured(tmp_path, "int", "10 20 255")).colors, [[10, 20, 255]]
+    )
+
+
+@pytest.mark.parametrize(
+    ("kind", "values", "shown"), [("float", "200 100 0", "200"), ("int", "10 20 256", "256")]
+)
+def test_vertex_colours_out_of_range_are_refused_not_clipped(tmp_path, kind, values, shown):
+    # float 0..255 colours were clipped to white, int 256 wrapped to 0
+    p = _coloured(tmp_path, kind, values)
+    with pytest.raises(InputError, match=re.escape(str(p)) + rf".*colours.*one is {shown}"):
+        read_ply_cloud(p)

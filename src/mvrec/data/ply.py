@@ -9,9 +9,9 @@ entry ``k`` is pixel (row ``k // num_cols``, column ``k % num_cols``), row 0 fir
 (Checked on bun000: grid neighbours are 0.56 mm apart along a row and 0.82 mm across rows, and
 y grows with the row index, so row 0 is the bottom of the scan; flip rows for an image view.)
 
-Vertex properties: ``x y z`` → positions; ``nx ny nz`` → normals; ``red green blue`` (uchar, or
-float in [0, 1]) → colours, ``alpha`` into ``fields``; texture coordinates from ``u v``,
-``s t`` or ``texture_u texture_v``; every other vertex property (``confidence``, ``intensity``…)
+Vertex properties: ``x y z`` → positions; ``nx ny nz`` → normals; ``red green blue`` (uchar,
+ushort scaled by 255/65535, or float in [0, 1]) → colours, ``alpha`` into ``fields``; texture
+coordinates from ``u v``, ``s t`` or ``texture_u texture_v``; every other vertex property (``confidence``, ``intensity``…)
 into ``fields`` of a cloud.  Faces come from ``vertex_indices`` or ``vertex_index`` lists and are
 fan-triangulated; per-corner texture coordinates from a face ``texcoord`` list.
 """
@@ -481,10 +481,7 @@ def _vertex_parts(
     )
     colors = None
     if all(a in v for a in _COLORS):
-        c = np.stack([v[a] for a in _COLORS], axis=1)
-        if c.dtype.kind == "f":
-            c = np.clip(np.rint(c * 255.0), 0, 255)
-        colors = c.astype(np.uint8)
+        colors = _colors_u8(np.stack([v[a] for a in _COLORS], axis=1), src)
     used = (
         set(_XYZ)
         | ({*_NORMALS} if normals is not None else set())
@@ -492,6 +489,26 @@ def _vertex_parts(
     )
     extra = {k: np.asarray(a) for k, a in v.items() if k not in used}
     return pts, normals, colors, extra
+
+
+def _colors_u8(c: NDArray[Any], src: str) -> NDArray[np.uint8]:
+    """``red green blue`` as uint8: uchar as stored, ushort scaled (65535 → 255), float in [0, 1].
+
+    Nothing is wrapped or clipped: other integer types must hold 0..255 and floats 0..1.
+    """
+    if c.dtype == np.uint8:
+        return c
+    if c.dtype == np.uint16:  # 16-bit colour (some scanners): 257 = 65535 / 255
+        return np.rint(c.astype(np.float64) / 257.0).astype(np.uint8)
+    lo, hi = (0.0, 1.0) if c.dtype.kind == "f" else (0, 255)
+    if c.size and not (np.all(np.isfinite(c)) and c.min() >= lo and c.max() <= hi):
+        bad = c[~(np.isfinite(c) & (c >= lo) & (c <= hi))].ravel()[0]
+        raise InputError(
+            f"PLY vertex colours red/green/blue are {c.dtype.name}, which must lie in {lo:g}..{hi:g}, but "
+            f"one is {bad:g}; store them as uchar 0..255 (or float 0..1).",
+            source=src,
+        )
+    return (np.rint(c * 255.0) if c.dtype.kind == "f" else c).astype(np.uint8)
 
 
 def _faces(ply: _Ply, src: str) -> tuple[NDArray[np.int64], NDArray[np.float64] | None] | None:

@@ -385,3 +385,23 @@ def test_bad_missing_file(tmp_path):
 def test_write_bad_encoding(tmp_path, rng):
     with pytest.raises(InputError, match="data must be"):
         write_pcd(tmp_path / "x.pcd", PointCloud(points=rng.normal(size=(3, 3))), data="zip")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("ftype", "value"),
+    [
+        ("U 4", "-1"),  # was read as 4294967295
+        ("U 4", "nan"),  # was read as 0, with a RuntimeWarning
+        ("U 1", "300"),  # was read as 44
+        ("I 4", "2.5"),  # was read as 2
+        ("U 8", "-1"),  # was a raw OverflowError
+    ],
+)
+def test_bad_ascii_integer_field_value(tmp_path, ftype, value):
+    t, size = ftype.split()
+    p = tmp_path / "label.pcd"
+    p.write_text(
+        f"VERSION 0.7\nFIELDS x y z label\nSIZE 4 4 4 {size}\nTYPE F F F {t}\nCOUNT 1 1 1 1\nWIDTH 2\n"
+        f"HEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3 7\n1 2 3 {value}\n"
+    )
+    _raises(p, rf"field 'label' is TYPE {t} SIZE {size}.*holds '{re.escape(value)}'")

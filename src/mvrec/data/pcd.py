@@ -407,7 +407,7 @@ def _read_columns(header: _Header, body: bytes, src: str) -> list[NDArray[Any]]:
     tok = np.array(tokens, dtype=str).reshape(n, total)
     cols = []
     start = 0
-    for name, dt, c in zip(header.fields, dts, header.counts, strict=True):
+    for name, dt, c, code in zip(header.fields, dts, header.counts, header.types, strict=True):
         t = tok[:, start : start + c]
         start += c
         try:
@@ -416,14 +416,43 @@ def _read_columns(header: _Header, body: bytes, src: str) -> list[NDArray[Any]]:
             elif dt.kind == "f":
                 cols.append(t.astype(dt))
             else:
-                cols.append(t.astype(np.float64).astype(dt) if dt.itemsize < 8 else t.astype(dt))
-        except ValueError:
+                cols.append(_ascii_ints(t, dt))
+        except (ValueError, OverflowError) as exc:
+            shown = exc.args[0] if isinstance(exc, _BadValue) else t.ravel()[:3].tolist()
             raise InputError(
-                f"PCD ascii field {name!r} has values that are not {dt.name} numbers "
-                f"(first: {t.ravel()[:3].tolist()}). Fix the data or the TYPE line.",
+                f"PCD ascii field {name!r} is TYPE {code} SIZE "
+                f"{dt.itemsize} ({dt.name}) but holds {shown!r}, which is not such a number. Fix the "
+                "data or the TYPE/SIZE line.",
                 source=src,
             ) from None
     return cols
+
+
+class _BadValue(ValueError):
+    """An ascii value that does not fit its field's type; ``args[0]`` is the text."""
+
+
+def _ascii_ints(t: NDArray[np.str_], dt: np.dtype[Any]) -> NDArray[Any]:
+    """Ascii integers in type ``dt``: whole, finite and within its range, never wrapped or cut."""
+    if dt.itemsize == 8:  # float64 does not hold every 64-bit integer: parse as integers
+        try:
+            return t.astype(dt)  # ValueError for 2.5 or nan, OverflowError for -1 in U 8
+        except (ValueError, OverflowError):
+            info8 = np.iinfo(dt)
+            for v in t.ravel().tolist():
+                try:
+                    ok = info8.min <= int(v) <= info8.max
+                except ValueError:
+                    ok = False
+                if not ok:
+                    raise _BadValue(v) from None
+            raise
+    f = t.astype(np.float64)
+    info = np.iinfo(dt)
+    bad = ~np.isfinite(f) | (f != np.round(f)) | (f < info.min) | (f > info.max)
+    if np.any(bad):
+        raise _BadValue(str(t[bad].ravel()[0]))
+    return f.astype(dt)
 
 
 def _ascii_fast(header: _Header, text: str) -> list[NDArray[Any]] | None:

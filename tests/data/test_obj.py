@@ -130,3 +130,13 @@ def test_bad_inputs(tmp_path):
     p.write_text("v 0 zero 0\n")
     _raises(p, "line 1: expected numbers")
     _raises(tmp_path / "missing.obj", "cannot read")
+
+
+def test_vertex_colours_outside_0_1_are_refused_not_clipped(tmp_path):
+    # 0..255 vertex colours (some exporters) were clipped to 1: mid grey 128 became white
+    p = tmp_path / "c255.obj"
+    p.write_text("v 0 0 0 0.5 0.5 0.5\nv 1 0 0 128 128 128\nv 0 1 0 0 0 1\nf 1 2 3\n")
+    with pytest.raises(InputError, match=re.escape(str(p)) + r".*vertex 2 has the colour .*128.*\[0, 1\]"):
+        read_obj(p)
+    p.write_text("v 0 0 0 0.5 0.5 0.5\nv 1 0 0 1 0 0\nv 0 1 0 0 0 1\nf 1 2 3\n")
+    np.testing.assert_array_equal(read_obj(p).vertex_colors, [[0.5, 0.5, 0.5], [1, 0, 0], [0, 0, 1]])

@@ -193,7 +193,14 @@ def read_obj(path: str | os.PathLike[str]) -> TriangleMesh:
     vertex_colors = None
     if texture is None:
         if len(vcols) == len(verts):
-            vertex_colors = np.clip(np.asarray(vcols, dtype=np.float64), 0.0, 1.0)
+            vertex_colors = np.asarray(vcols, dtype=np.float64)
+            if not np.all((vertex_colors >= 0.0) & (vertex_colors <= 1.0)):
+                k = int(np.flatnonzero(~np.all((vertex_colors >= 0.0) & (vertex_colors <= 1.0), axis=1))[0])
+                raise InputError(
+                    f"vertex {k + 1} has the colour {vcols[k]}; 'v x y z r g b' colours must lie in "
+                    "[0, 1] (they would have to be clipped). Divide 0..255 colours by 255.",
+                    source=src,
+                )
         elif any(m is not None and mats.get(m, _Material()).kd is not None for m in set(tri_mat)):
             vertex_colors = _kd_colors(mats, tri_mat, F, len(V))
     return TriangleMesh(

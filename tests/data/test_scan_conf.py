@@ -33,3 +33,13 @@ def test_bad_conf(tmp_path):
     p.write_text("bmesh a.ply 0 0 nan 0 0 0 1\n")
     with pytest.raises(InputError, match="finite"):
         read_scan_conf(p)
+
+
+def test_a_scan_registered_twice_is_refused(tmp_path):
+    # the second pose silently replaced the first: which one is right cannot be told
+    p = tmp_path / "twice.conf"
+    p.write_text("bmesh a.ply 0 0 0 0 0 0 1\nbmesh b.ply 0 0 0 0 0 0 1\nbmesh a.ply 1 0 0 0 0 0 1\n")
+    with pytest.raises(
+        InputError, match=r"twice\.conf.*line 3: scan 'a\.ply' is registered a second time \(line 1"
+    ):
+        read_scan_conf(p)

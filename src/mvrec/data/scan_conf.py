@@ -76,6 +76,7 @@ def read_scan_conf(path: str | os.PathLike[str]) -> ScanConf:
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"cannot read the registration file ({exc})", source=src) from None
     poses: dict[str, Transform] = {}
+    first_line: dict[str, int] = {}
     camera = None
     for lineno, line in enumerate(lines, start=1):
         parts = line.split()
@@ -84,6 +85,13 @@ def read_scan_conf(path: str | os.PathLike[str]) -> ScanConf:
         if parts[0] == "camera" and len(parts) == 8:
             camera = _transform(parts[1:], src, lineno)
         elif parts[0] == "bmesh" and len(parts) == 9:
+            if parts[1] in poses:
+                raise InputError(
+                    f"line {lineno}: scan {parts[1]!r} is registered a second time (line "
+                    f"{first_line[parts[1]]} gave its pose); keep one 'bmesh' line per scan",
+                    source=src,
+                )
+            first_line[parts[1]] = lineno
             poses[parts[1]] = _transform(parts[2:], src, lineno)
         else:
             raise InputError(

@@ -30,6 +30,11 @@ def _suffix(path: str | os.PathLike[str]) -> str:
 def read_mesh(path: str | os.PathLike[str]) -> TriangleMesh:
     """Read a triangle mesh from a ``.ply`` or ``.obj`` file.
 
+    Parameters
+    ----------
+    path : str or path-like
+        A ``.ply`` or ``.obj`` file (suffix case-insensitive); vertices in the file's units.
+
     Raises
     ------
     InputError
@@ -43,6 +48,16 @@ def read_mesh(path: str | os.PathLike[str]) -> TriangleMesh:
 
 def write_mesh(path: str | os.PathLike[str], mesh: TriangleMesh, *, binary: bool = True) -> None:
     """Write a triangle mesh to a ``.ply`` (binary unless ``binary=False``) or ``.obj`` file.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Output ``.ply`` or ``.obj`` file (suffix case-insensitive); textures are written next
+        to it.
+    mesh : TriangleMesh
+        The mesh, in the units it is to be stored in (mvrec: metres).
+    binary : bool, default True
+        PLY only: binary little-endian, or ascii; ignored for OBJ.
 
     Raises
     ------

@@ -269,6 +269,14 @@ def write_obj(path: str | os.PathLike[str], mesh: TriangleMesh) -> None:
     texture, are written as ``v x y z r g b`` (read by Open3D, MeshLab and :func:`read_obj`).
     Coordinates are written with 17 significant digits, so a round trip is exact.
 
+    Parameters
+    ----------
+    path : str or path-like
+        Output ``.obj`` file; with a texture, ``<stem>.mtl`` and ``<stem>.png`` are written
+        next to it (existing files of those names are overwritten).
+    mesh : TriangleMesh
+        The mesh, in the units it is to be stored in (mvrec: metres).
+
     Raises
     ------
     InputError

@@ -116,6 +116,11 @@ def _read_depth_scaled(path: str | os.PathLike[str], *, scale: float) -> DepthIm
 def read_depth_tum(path: str | os.PathLike[str]) -> DepthImage:
     """Read a TUM RGB-D depth PNG (uint16, 5000 units per metre) as float32 metres.
 
+    Parameters
+    ----------
+    path : str or path-like
+        TUM RGB-D 16-bit depth PNG (5000 units per metre).
+
     Examples
     --------
     ``read_depth_tum("TUM_depth.png")`` — a 480×640 array, median about 2.4 m for Open3D's
@@ -129,6 +134,11 @@ def read_depth_sun(path: str | os.PathLike[str]) -> DepthImage:
 
     The file's uint16 values are bit-rotated: ``d = (d >> 3) | (d << 13)`` (16 bits), then
     millimetres, as Open3D's ``create_from_sun_format`` decodes them.
+
+    Parameters
+    ----------
+    path : str or path-like
+        SUN RGB-D 16-bit depth PNG (bit-rotated millimetres).
     """
     d = _read_uint16(path, "SUN depth image").astype(np.uint32)
     mm = ((d >> 3) | (d << 13)) & 0xFFFF
@@ -137,6 +147,11 @@ def read_depth_sun(path: str | os.PathLike[str]) -> DepthImage:
 
 def read_pnm(path: str | os.PathLike[str]) -> NDArray[Any]:
     """Read a binary PGM (P5) or PPM (P6) image.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Binary PGM (P5) or PPM (P6) file.
 
     Returns
     -------
@@ -208,6 +223,11 @@ def read_depth_nyu(path: str | os.PathLike[str]) -> DepthImage:
     samples exceed 2047 but the byte-swapped ones do not (Open3D's NYU sample), the file is read
     as little-endian.
 
+    Parameters
+    ----------
+    path : str or path-like
+        NYU Depth raw-disparity PGM (P5, 16-bit).
+
     Raises
     ------
     InputError
@@ -238,6 +258,11 @@ def read_depth_nyu(path: str | os.PathLike[str]) -> DepthImage:
 def read_rgbd_match(path: str | os.PathLike[str]) -> list[tuple[Path, Path]]:
     """Read an Open3D ``rgbd.match`` file: lines ``<depth> <color>`` → absolute path pairs.
 
+    Parameters
+    ----------
+    path : str or path-like
+        The ``rgbd.match`` file; its entries are relative to its folder.
+
     Returns
     -------
     list of (depth path, colour path)
@@ -259,6 +284,11 @@ def read_redwood_log(path: str | os.PathLike[str]) -> list[Transform]:
 
     Each block is a line of three integers (frame ids) and four rows of the row-major
     camera-to-world matrix.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The ``.log`` trajectory (translations in metres).
 
     Returns
     -------
@@ -312,6 +342,8 @@ def write_redwood_log(
 
     Parameters
     ----------
+    path : str or path-like
+        Output ``.log`` file (overwritten).
     poses : sequence of (4, 4) arrays
         Camera-to-world transforms.
     metadata : sequence of (int, int, int), optional
@@ -333,6 +365,11 @@ def write_redwood_log(
 
 def read_camera_json(path: str | os.PathLike[str]) -> CameraIntrinsics:
     """Read Open3D's pinhole camera JSON (``width``, ``height``, column-major ``intrinsic_matrix``).
+
+    Parameters
+    ----------
+    path : str or path-like
+        Open3D ``PinholeCameraIntrinsic`` JSON file (focal lengths and principal point in pixels).
 
     Raises
     ------
@@ -374,6 +411,8 @@ def read_pcl_calib_xml(path: str | os.PathLike[str], *, sensor: str = "depth") -
 
     Parameters
     ----------
+    path : str or path-like
+        PCL grabber calibration XML (focal lengths and principal point in pixels).
     sensor : {"depth", "rgb"}, default "depth"
         Which block to read.  The file gives no image size; 640×480 (the Kinect's) is assumed
         for a principal point inside it, otherwise twice the principal point rounded up.
@@ -617,6 +656,11 @@ def read_tum_trajectory(path: str | os.PathLike[str]) -> tuple[FloatArray, list[
 
     The pose is the camera's optical centre and orientation in the world frame (camera-to-world,
     quaternion scalar last), as the TUM benchmark's ``groundtruth.txt`` and its evaluation tools.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Trajectory text file (seconds, metres, unit quaternion x y z w).
 
     Returns
     -------

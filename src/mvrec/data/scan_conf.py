@@ -65,10 +65,17 @@ def _transform(values: list[str], path: str, lineno: int) -> Transform:
 def read_scan_conf(path: str | os.PathLike[str]) -> ScanConf:
     """Read a Stanford ``.conf`` registration file.
 
+    Parameters
+    ----------
+    path : str or path-like
+        The ``.conf`` file; scan names are relative to its folder, translations in the
+        scans' units (the bunny: metres).
+
     Raises
     ------
     InputError
-        Unreadable file, an unknown keyword, a line with the wrong number of values, no scans.
+        Unreadable file, an unknown keyword, a line with the wrong number of values, a scan
+        registered twice, no scans.
     """
     src = str(path)
     try:

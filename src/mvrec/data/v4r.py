@@ -322,6 +322,13 @@ def read_v4r_models(
 def read_v4r_model_cloud(root: str | os.PathLike[str], name: str) -> PointCloud:
     """Read the full model cloud ``root/name/3D_model.pcd`` (object frame, metres).
 
+    Parameters
+    ----------
+    root : str or path-like
+        Database root (one folder per model).
+    name : str
+        Model name (folder name), without spaces or slashes.
+
     Raises
     ------
     InputError
@@ -445,6 +452,13 @@ _ANNO_LINE = re.compile(r"^(?P<name>\S+)\s*\((?P<value>[^()]*)\)\s*:?\s*(?P<rest
 def write_anno(path: str | os.PathLike[str], entries: Iterable[AnnoEntry]) -> None:
     """Write a V4R ``.anno`` file, one ``name (value): 16 row-major numbers`` line per entry.
 
+    Parameters
+    ----------
+    path : str or path-like
+        Output ``.anno`` file (overwritten).
+    entries : iterable of AnnoEntry
+        One line each, in order; poses ``T_cam_obj`` in metres.
+
     Raises
     ------
     InputError
@@ -463,6 +477,11 @@ def read_anno(path: str | os.PathLike[str]) -> list[AnnoEntry]:
 
     Blank lines are skipped.  Rotations printed with limited precision are
     re-orthonormalised.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The ``.anno`` file (text, UTF-8); poses in metres.
 
     Returns
     -------
@@ -505,6 +524,13 @@ def read_anno(path: str | os.PathLike[str]) -> list[AnnoEntry]:
 def write_times(path: str | os.PathLike[str], times: Iterable[tuple[float, str]]) -> None:
     """Write a V4R ``.times`` file: one ``<ms> <description>`` line per (ms, description).
 
+    Parameters
+    ----------
+    path : str or path-like
+        Output ``.times`` file (overwritten).
+    times : iterable of (float, str)
+        (milliseconds ≥ 0, one-line description) per stage, in order.
+
     Raises
     ------
     InputError
@@ -528,6 +554,11 @@ def write_times(path: str | os.PathLike[str], times: Iterable[tuple[float, str]]
 
 def read_times(path: str | os.PathLike[str]) -> list[tuple[float, str]]:
     """Read a V4R ``.times`` file.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The ``.times`` file (milliseconds).
 
     Returns
     -------

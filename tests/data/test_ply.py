@@ -320,3 +320,17 @@ def test_vertex_colours_out_of_range_are_refused_not_clipped(tmp_path, kind, val
     p = _coloured(tmp_path, kind, values)
     with pytest.raises(InputError, match=re.escape(str(p)) + rf".*colours.*one is {shown}"):
         read_ply_cloud(p)
+
+
+def test_binary_negative_list_count_is_refused(tmp_path):
+    # a signed count of -1 made np.frombuffer read the rest of the file as that face's corners,
+    # so a damaged face came back as a valid triangle
+    head = (
+        b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+        b"property float z\nelement face 2\nproperty list int int vertex_indices\nend_header\n"
+    )
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "<f4").tobytes()
+    p = tmp_path / "neg.ply"
+    p.write_bytes(head + v + np.array([3, 0, 1, 2, -1, 0, 1, 2], "<i4").tobytes())
+    with pytest.raises(InputError, match=re.escape(str(p)) + r".*'face'.*length -1"):
+        read_ply(p)

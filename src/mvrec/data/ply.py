@@ -376,6 +376,12 @@ def _read_binary(elements: list[_Element], body: bytes, order: str, src: str) ->
                     if pos + ct.itemsize > n:
                         raise _truncated(el, src)
                     c = int(np.frombuffer(body, ct, 1, pos)[0])
+                    if c < 0:  # np.frombuffer(count=-1) would read the rest of the file as the list
+                        raise InputError(
+                            f"PLY binary element {el.name!r} has a list {p.name!r} of length {c}; list "
+                            "counts must be ≥ 0. The file is damaged.",
+                            source=src,
+                        )
                     pos += ct.itemsize
                     it = np.dtype(order + p.dtype)
                     if pos + c * it.itemsize > n:

@@ -176,8 +176,11 @@ def organised_normals(
 def uniform_keypoints(points: ArrayLike, leaf: float = 0.02) -> IntArray:
     """Uniform sampling: per cubic voxel of side ``leaf``, the point nearest its centroid.
 
-    This is PCL's ``UniformSampling`` as V4R uses it for SHOT keypoints (leaf 0.02 m,
-    research/anchors.md §1.3); the result is a subset of the input points.
+    PCL's ``UniformSampling`` as V4R uses it for SHOT keypoints (leaf 0.02 m,
+    research/anchors.md §1.3), with one difference: PCL keeps the point nearest the voxel's
+    *centre*, this the point nearest the centroid of the voxel's points (not measured against
+    PCL's rule; the benchmarks were tuned with this one).  The result is a subset of the input
+    points, one per occupied voxel either way.
 
     Parameters
     ----------

@@ -401,7 +401,8 @@ def _read_binary(elements: list[_Element], body: bytes, order: str, src: str) ->
 def _fixed_layout(el: _Element, body: bytes, pos: int, order: str) -> np.dtype[Any] | None:
     """Record dtype of ``el`` assuming every list is as long as in its first element.
 
-    None if there is no element or the first one is cut off; the caller checks the counts.
+    None if there is no element, the first one is cut off or has a negative list count; the
+    caller checks the counts.
     """
     fields: list[tuple[str, str] | tuple[str, str, tuple[int]]] = []
     q = pos
@@ -413,6 +414,8 @@ def _fixed_layout(el: _Element, body: bytes, pos: int, order: str) -> np.dtype[A
         if el.count == 0 or q + np.dtype(p.count_dtype).itemsize > len(body):
             return None
         c = int(np.frombuffer(body, order + p.count_dtype, 1, q)[0])
+        if c < 0:  # a damaged count: the element-by-element reader names it
+            return None
         fields.append(("__count_" + p.name, order + p.count_dtype))
         fields.append((p.name, order + p.dtype, (c,)))
         q += np.dtype(p.count_dtype).itemsize + c * np.dtype(p.dtype).itemsize
@@ -431,6 +434,12 @@ def _single_list(el: _Element, body: bytes, pos: int, order: str, res: dict[str,
         if pos >= n:
             raise _truncated(el, src)
         c = body[pos]
+        if c > 127 and p.count_dtype == "i1":  # a signed 'char' count: 0xFF is -1, not 255
+            raise InputError(
+                f"PLY element {el.name!r} item {k}: list {p.name!r} has length {c - 256} (a signed "
+                "char count); the file is damaged or not the format it declares",
+                source=src,
+            )
         starts[k] = pos + 1
         counts[k] = c
         pos += 1 + c * isz

@@ -42,6 +42,22 @@ def test_hash_covers_source_files(tmp_path):
     assert m.content_hash() != h1
 
 
+def test_hash_covers_where_the_name_and_the_files_part(tmp_path):
+    # name + file bytes were hashed back to back: "ab" + "c" hashed like "a" + "bc", and two
+    # files "x", "yz" like "xy", "z"
+    for name, a in (("ab", "c"), ("a", "bc")):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "m.ply").write_text(a)
+    one = ObjectModel(name="ab", source_files=(str(tmp_path / "ab" / "m.ply"),))
+    two = ObjectModel(name="a", source_files=(str(tmp_path / "a" / "m.ply"),))
+    assert one.content_hash() != two.content_hash()
+    for f, text in (("x", "x"), ("yz", "yz"), ("xy", "xy"), ("z", "z")):
+        (tmp_path / f).write_text(text)
+    split = ObjectModel(name="m", source_files=(str(tmp_path / "x"), str(tmp_path / "yz")))
+    other = ObjectModel(name="m", source_files=(str(tmp_path / "xy"), str(tmp_path / "z")))
+    assert split.content_hash() != other.content_hash()
+
+
 def test_corrupt_cache_file_is_named(tmp_path):
     db = ModelDatabase(models=(ObjectModel(name="a", mesh=_mesh()),), cache_dir=str(tmp_path))
     key = ModelDatabase.cache_key(db["a"], "toy", {})

@@ -109,18 +109,25 @@ class ObjectModel:
         A model whose files or mesh change gets a new hash, so cached descriptors computed from
         the old version are never returned.
         """
-        h = hashlib.sha256(self.name.encode())
+        h = hashlib.sha256()
+
+        def part(tag: bytes, data: bytes) -> None:
+            # tag and length first, so that where one part ends and the next begins is hashed
+            # too: name "ab" with a file "c" must not hash like name "a" with a file "bc"
+            h.update(tag + len(data).to_bytes(8, "little") + data)
+
+        part(b"name", self.name.encode())
         for p in self.source_files:
             try:
-                h.update(Path(p).read_bytes())
+                part(b"file", Path(p).read_bytes())
             except OSError as exc:
                 raise InputError(f"cannot read model file to hash it: {exc}", source=p) from None
         if self.mesh is not None:
-            h.update(self.mesh.content_hash().encode())
+            part(b"mesh", self.mesh.content_hash().encode())
         for S in self.symmetries_discrete:
-            h.update(S.tobytes())
+            part(b"symm", S.tobytes())
         if self.aspects is not None:
-            h.update(self.aspects.tobytes())
+            part(b"aspe", self.aspects.tobytes())
         return h.hexdigest()
 
 

@@ -32,6 +32,27 @@ def test_sequence_steps_group_observers_by_time():
         seq.observer_frames("c")
 
 
+def test_a_sequence_puts_its_frames_in_time_order_with_their_ground_truth():
+    # Frames given out of order stayed so: observer_frames() was not "in time order" as it
+    # says, and benches pairing steps() with ground_truth paired the wrong ones.
+    gts = [
+        FrameGroundTruth(
+            objects=(
+                ObjectGroundTruth(instance_id=1, model=f"m{k}", T_cam_obj=np.eye(4), visible_fraction=1.0),
+            )
+        )
+        for k in range(4)
+    ]
+    frames = (_frame(2, "b"), _frame(1, "b"), _frame(2, "a"), _frame(1, "a"))
+    seq = Sequence(frames=frames, ground_truth=gts)
+    assert [(f.t, f.observer) for f in seq.frames] == [(1, "b"), (1, "a"), (2, "b"), (2, "a")]
+    assert [g.objects[0].model for g in seq.ground_truth] == ["m1", "m3", "m0", "m2"]
+    assert seq.observers == ("b", "a")  # the order they came in, within a time
+    assert [f.t for f in seq.observer_frames("a")] == [1, 2]
+    with pytest.raises(InputError, match=r"frames\[1\] must be a Frame; got str"):
+        Sequence(frames=(_frame(0), "frame.png"))
+
+
 @pytest.mark.parametrize(
     ("kw", "match"),
     [

@@ -249,9 +249,10 @@ class Sequence:
     Attributes
     ----------
     frames : tuple of Frame
-        Sorted by (t, observer).
+        In time order: the constructor sorts them by ``t``, stably (frames of one time keep
+        the order they came in, so the observers keep theirs).
     ground_truth : tuple of FrameGroundTruth, optional
-        One per frame, same order.
+        One per frame, same order (sorted along with the frames).
     events : tuple of SceneEvent
     models : tuple of str
         Names of the models in the database the sequence was made for.
@@ -266,12 +267,16 @@ class Sequence:
 
     def __post_init__(self) -> None:
         frames = tuple(self.frames)
-        object.__setattr__(self, "frames", frames)
+        for i, f in enumerate(frames):
+            if not isinstance(f, Frame):
+                raise InputError(f"frames[{i}] must be a Frame; got {type(f).__name__}", source="frames")
+        order = sorted(range(len(frames)), key=lambda i: frames[i].t)  # stable
+        object.__setattr__(self, "frames", tuple(frames[i] for i in order))
         if self.ground_truth is not None:
             gt = tuple(self.ground_truth)
             if len(gt) != len(frames):
                 raise InputError(f"ground_truth must have one entry per frame ({len(frames)}); got {len(gt)}")
-            object.__setattr__(self, "ground_truth", gt)
+            object.__setattr__(self, "ground_truth", tuple(gt[i] for i in order))
         object.__setattr__(self, "events", tuple(sorted(self.events, key=lambda e: e.t)))
         object.__setattr__(self, "models", tuple(self.models))
 

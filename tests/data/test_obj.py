@@ -140,3 +140,15 @@ def test_vertex_colours_outside_0_1_are_refused_not_clipped(tmp_path):
         read_obj(p)
     p.write_text("v 0 0 0 0.5 0.5 0.5\nv 1 0 0 1 0 0\nv 0 1 0 0 0 1\nf 1 2 3\n")
     np.testing.assert_array_equal(read_obj(p).vertex_colors, [[0.5, 0.5, 0.5], [1, 0, 0], [0, 0, 1]])
+
+
+def test_a_backslash_continues_a_statement_on_the_next_line(tmp_path):
+    # 'f 1 2 \' + '3 4' was "vertex index '\\' is not an integer"
+    p = tmp_path / "cont.obj"
+    p.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 \\\n  0\nf 1 2 \\\n3 4\n# end\nf 1 x 3\n")
+    with pytest.raises(InputError, match="line 9: vertex index 'x'"):  # numbers of the file's lines
+        read_obj(p)
+    p.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 \\\n  0\nf 1 2 \\\n3 4\n")
+    mesh = read_obj(p)
+    assert len(mesh.vertices) == 4 and len(mesh.triangles) == 2
+    assert np.allclose(mesh.vertices[3], [0, 1, 0])

@@ -67,6 +67,26 @@ def _read_mtl(path: Path, obj_src: str) -> dict[str, _Material]:
     return mats
 
 
+def _logical_lines(text: str) -> list[tuple[int, str]]:
+    """(number of its first line, text) of each statement: a line ending in ``\\`` goes on in
+    the next (the OBJ format's line continuation)."""
+    out: list[tuple[int, str]] = []
+    start, parts = 0, list[str]()
+    for lineno, ln in enumerate(text.splitlines(), start=1):
+        if not parts:
+            start = lineno
+        stripped = ln.rstrip()
+        if stripped.endswith("\\"):
+            parts.append(stripped[:-1])
+            continue
+        parts.append(ln)
+        out.append((start, " ".join(parts)))
+        parts = []
+    if parts:
+        out.append((start, " ".join(parts)))
+    return out
+
+
 def _index(tok: str, n: int, what: str, src: str, line: int) -> int:
     try:
         i = int(tok)
@@ -125,7 +145,7 @@ def read_obj(path: str | os.PathLike[str]) -> TriangleMesh:
     tri_mat: list[str | None] = []
     mats: dict[str, _Material] = {}
     cur_mat: str | None = None
-    for lineno, ln in enumerate(text.splitlines(), start=1):
+    for lineno, ln in _logical_lines(text):
         if not ln or ln[0] == "#":
             continue
         tok = ln.split()

@@ -205,3 +205,31 @@ def test_bench_rejects_bad_seed_and_models_folder(tmp_path: Path):
         bench_featint(
             quick=True, seed=0, models_dir=str(tmp_path / "models"), json_path=str(tmp_path / "x.json")
         )
+
+
+def test_v4r_pairs_a_wrong_result_with_a_hidden_object_rather_than_a_visible_one(tmp_path: Path):
+    # V4R keeps the assignment with the best F-score.  The second box result is 40° off: paired
+    # with the visible box 1 cm away it is FN + FP; paired with the 98 %-occluded box 2 cm away
+    # it counts neither way (translation within 5 cm), and the visible box is an FN.  Best F:
+    # tp 1, fp 0, fn 1 (F 2/3), not tp 1, fp 1, fn 1 (F 1/2).
+    gt, res = tmp_path / "gt", tmp_path / "res"
+    (gt / "s0").mkdir(parents=True)
+    (res / "s0").mkdir(parents=True)
+    write_anno(
+        gt / "s0" / "v0.anno",
+        [
+            AnnoEntry(name="box", value=0.9, T_cam_obj=_T(0.0)),
+            AnnoEntry(name="box", value=0.9, T_cam_obj=_T(0.3)),
+            AnnoEntry(name="box", value=0.02, T_cam_obj=_T(0.33)),
+        ],
+    )
+    write_anno(
+        res / "s0" / "v0.anno",
+        [
+            AnnoEntry(name="box", value=0.5, T_cam_obj=_T(0.0)),
+            AnnoEntry(name="box", value=0.5, T_cam_obj=_T(0.31, rot=(np.radians(40), 0, 0))),
+        ],
+    )
+    r = recognition_rate_v4r(res, gt, C)
+    assert (r["tp"], r["fp"], r["fn"]) == (1, 0, 1)
+    assert r["f_score"] == pytest.approx(2 / 3)

@@ -27,8 +27,9 @@
   a pair outside the thresholds is FN + FP if the ground truth is less than 95 % occluded,
   else only an FP when its translation is off; unmatched ground truth is an FN if less than
   95 % occluded; unmatched results are FPs.  V4R tries every assignment per model and keeps
-  the best; here the assignment maximises the number of TPs (Hungarian), which gives the same
-  counts with the one or two instances per model of these scenes.
+  the one with the best F-score; here the assignment (Hungarian) maximises the number of TPs,
+  then the pairs that count neither way (a heavily occluded object, the translation within),
+  which gives the same counts with the one or two instances per model of these scenes.
 * **Files**: ``<stem>_anno/<pipeline>/<sequence>/view_NNN.anno`` (results, model-to-camera
   poses and confidences), ``.times`` beside them (ms per stage, V4R's format) and
   ``<stem>_anno/ground_truth/…`` (visible fractions).
@@ -431,10 +432,17 @@ def recognition_rate_v4r(
                         terr[i, j] <= trans_thresh
                         and _v4r_rot_deg(r.T_cam_obj, g.T_cam_obj) <= rot_thresh_deg
                     )
+            # a pair outside the thresholds with a heavily occluded object, its translation
+            # within: neither FP nor FN (every other non-TP pair costs what leaving both
+            # unpaired would)
+            hidden = np.array([(1.0 - g.value) >= occlusion_thresh for g in G], dtype=bool)
+            excused = ~ok & hidden[None, :] & (terr <= trans_thresh)
             pairs: list[tuple[int, int]] = []
             if len(Rr) and len(G):
-                # most TPs first, then smallest translation error
-                rows, cols = linear_sum_assignment(np.where(ok, 0.0, 1.0) + 1e-3 * np.minimum(terr, 1.0))
+                # most TPs first, then most excused pairs (fewest FP + FN: V4R's best F-score),
+                # then smallest translation error
+                cost = np.where(ok, 0.0, np.where(excused, 0.5, 1.0)) + 1e-3 * np.minimum(terr, 1.0)
+                rows, cols = linear_sum_assignment(cost)
                 pairs = [(int(i), int(j)) for i, j in zip(rows, cols, strict=True)]
             used_r = {i for i, _ in pairs}
             used_g = {j for _, j in pairs}

@@ -110,3 +110,41 @@ def test_bench_odometry_quick_via_cli(tmp_path, capsys):
     assert (tmp_path / "odometry_recognition_rate.png").stat().st_size > 1000
     assert (tmp_path / "odometry_multi_map.png").stat().st_size > 1000
     assert "wrote" in capsys.readouterr().out
+
+
+def test_score_run_counts_the_right_model_without_an_aspect_as_object_correct():
+    # The bench's per-run scorer: after each observation, the estimate of the track at the
+    # object's place.  The right model without an aspect is object-correct (as
+    # score_aspect_frame counts it), not orientation-correct; it used to be neither.
+    from mvrec.data import CameraIntrinsics, Frame, ObjectEstimate, SceneEstimate, Sequence
+    from mvrec.eval.odometry import _score_run
+
+    K = CameraIntrinsics.default(8, 6)
+    T_obj = yaw_transform(0.0, (0.0, 0.0, 0.0))
+    T_cam = yaw_transform(0.0, (1.5, 0.0, 0.5))  # the camera on the object's +x: true aspect 0
+    frames = tuple(
+        Frame(t=float(t), observer="r", intrinsics=K, depth=np.ones((6, 8), np.float32), T_world_cam=T_cam)
+        for t in range(3)
+    )
+    gts = [
+        FrameGroundTruth(
+            objects=(ObjectGroundTruth(instance_id=1, model="m", T_cam_obj=T_obj, T_world_obj=T_obj),)
+        )
+        for _ in range(3)
+    ]
+    seq = Sequence(frames=frames, ground_truth=gts)
+
+    def est(model: str, aspect: float | None) -> SceneEstimate:
+        near = yaw_transform(0.0, (0.1, 0.0, 0.0))
+        return SceneEstimate(
+            t=0.0,
+            objects=(
+                ObjectEstimate(
+                    track_id=1, model=model, confidence=1.0, aspect_angle=aspect, T_world_obj=near
+                ),
+            ),
+        )
+
+    obj, ori, strict = _score_run([est("m", None), est("m", 0.1), est("x", None)], seq, ObjectModel(name="m"))
+    assert obj == [True, True, False]
+    assert ori == [False, True, False] and strict == [False, True, False]

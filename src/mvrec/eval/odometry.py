@@ -6,7 +6,7 @@
   rendered once and fed to both the HMM recogniser and the single-view baseline.  The estimate
   scored is that of the track within 0.5 m of the object (none: a miss).  After the
   n-th observation it is *object-correct* when its model is the true one, and
-  *orientation-correct* when moreover its aspect is within ±22.5° (half the database spacing)
+  *orientation-correct* when moreover it has an aspect within ±22.5° (half the database spacing)
   of the true aspect — the camera's azimuth in the object's frame.  Aspects that a model's
   symmetries make identical count as the same (a rotationally symmetric bin has no
   orientation to get wrong; a box's half-turn about its vertical axis gives the same view);
@@ -210,14 +210,20 @@ def _score_run(
             if o.T_world_obj is not None
         ]
         best = min(near, key=lambda x: x[0])[1] if near and min(d for d, _ in near) <= 0.5 else None
-        if best is None or best.aspect_angle is None:
+        if best is None:
             obj.append(False)
             ori.append(False)
             strict.append(False)
             continue
+        # the right model is object-correct with or without an aspect (as score_aspect_frame
+        # counts it); an estimate without an aspect has no orientation to be right about
         ok = best.model == model.name
-        a_true = true_aspect(np.asarray(g.T_world_obj), np.asarray(frame.T_world_cam))
         obj.append(ok)
+        if best.aspect_angle is None:
+            ori.append(False)
+            strict.append(False)
+            continue
+        a_true = true_aspect(np.asarray(g.T_world_obj), np.asarray(frame.T_world_cam))
         ori.append(ok and aspect_error(best.aspect_angle, a_true, model) <= ORIENTATION_TOLERANCE + 1e-9)
         strict.append(ok and aspect_error(best.aspect_angle, a_true) <= ORIENTATION_TOLERANCE + 1e-9)
     return obj, ori, strict

@@ -233,3 +233,17 @@ def test_v4r_pairs_a_wrong_result_with_a_hidden_object_rather_than_a_visible_one
     r = recognition_rate_v4r(res, gt, C)
     assert (r["tp"], r["fp"], r["fn"]) == (1, 0, 1)
     assert r["f_score"] == pytest.approx(2 / 3)
+
+
+def test_summary_leaves_out_the_rotation_error_of_a_tp_without_an_aspect():
+    # score_aspect_frame (mvrec run's VFH scorer) gives a TP without an aspect a NaN rotation
+    # error; the mean over TPs was NaN (and the JSON's "NaN").  It is the mean of the known ones.
+    from mvrec.eval.featint import FrameScore
+
+    a = FrameScore.of(2, 0, {1, 2}, {1, 2}, [10.0, float("nan")], [20.0, 40.0])
+    b = FrameScore.of(1, 0, {1}, {1}, [30.0], [60.0])
+    s = summarise([a, b])
+    assert s["rot_err_deg_mean"] == pytest.approx(20.0)
+    assert s["trans_err_mm_mean"] == pytest.approx(40.0)
+    only_nan = summarise([FrameScore.of(1, 0, {1}, {1}, [float("nan")], [5.0])])
+    assert only_nan["rot_err_deg_mean"] is None and only_nan["trans_err_mm_mean"] == pytest.approx(5.0)

@@ -330,7 +330,7 @@ def summarise(scores: SequenceABC[FrameScore]) -> dict[str, float | None]:
     dict
         ``precision``, ``recall`` (means of the per-result values that exist), ``f_score``
         (``2PR / (P + R)`` of those), ``rot_err_deg_mean``, ``trans_err_mm_mean`` (over all
-        TPs), ``tp``, ``fp``, ``fn`` (totals) and ``total_precision``, ``total_recall``
+        TPs whose error is known: a NaN error, an estimate without an aspect, is left out), ``tp``, ``fp``, ``fn`` (totals) and ``total_precision``, ``total_recall``
         (ratios of the totals, Table II).  None where undefined.
     """
     P = _mean([s.precision for s in scores])
@@ -339,8 +339,9 @@ def summarise(scores: SequenceABC[FrameScore]) -> dict[str, float | None]:
     tp = sum(s.tp for s in scores)
     fp = sum(s.fp for s in scores)
     fn = sum(s.fn for s in scores)
-    rot = [r for s in scores for r in s.rot_err_deg]
-    tr = [t for s in scores for t in s.trans_err_mm]
+    # a TP without an orientation (score_aspect_frame's NaN: no aspect) has no rotation error
+    rot = [r for s in scores for r in s.rot_err_deg if math.isfinite(r)]
+    tr = [t for s in scores for t in s.trans_err_mm if math.isfinite(t)]
     return {
         "precision": P,
         "recall": R,

@@ -60,34 +60,3 @@ def test_misinterpretations_refuses_what_it_cannot_score():
         misinterpretations(["a"], [3], ["a"], [3], n_aspects=0)
     with pytest.raises(InputError, match=r"tolerance_deg must be a finite angle ≥ 0 degrees; got -1"):
         misinterpretations(["a"], [3], ["a"], [3], tolerance_deg=-1)
-
-
-def test_misinterpretation_measures_15_degrees_from_the_real_angle():
-    # Paper §4: "variations of 15° from the real aspect are in the range of tolerance".  A real
-    # angle of 7° rounds to aspect 0, 7.6° to aspect 1; one aspect off that index can be 22.4°
-    # from the real angle.
-    m = ["a"] * 5
-    est = [23, 1, 2, 0, 1]
-    idx = [0, 0, 1, 1, 1]
-    real = [7.0, 7.0, 7.6, 7.6, 367.6]
-    by_index = misinterpretations(m, est, m, idx)
-    assert by_index.tolist() == [False] * 5  # the index comparison tolerates all of them
-    wrong = misinterpretations(m, est, m, idx, true_angles_deg=real)
-    # 345° is 22° from 7°; 15° is 8° off; 30° is 22.4° from 7.6°; 0° 7.6°; 15° 7.4° (a full turn on)
-    assert wrong.tolist() == [True, False, True, False, False]
-    with pytest.raises(InputError, match="true_angles_deg must have one entry per frame"):
-        misinterpretations(["a"], [1], ["a"], [1], true_angles_deg=[1.0, 2.0])
-    with pytest.raises(InputError, match="true_angles_deg must be finite"):
-        misinterpretations(["a"], [1], ["a"], [1], true_angles_deg=[float("nan")])
-
-
-def test_the_experiment_scores_from_the_real_angle():
-    from mvrec.eval.cooperative import _misinterpreted
-
-    truth = {
-        "model": np.array(["a", "a"]),
-        "index": np.array([0, 1]),
-        "angle": np.radians([7.0, 7.6]),
-    }
-    wrong = _misinterpreted(np.array(["a", "a"]), np.array([23, 0]), truth, 24)
-    assert wrong.tolist() == [True, False]

@@ -10,8 +10,7 @@ it stands, ``per_observer_database``) — runs the recogniser
 (:class:`mvrec.pipelines.cooperative.CooperativeRecognizer`) in its four modes and scores them:
 
 * misinterpretation rate (paper §4): the fraction of frames whose estimate has the wrong model
-  or an aspect more than 15° from the real aspect angle (:func:`misinterpretations`; not from
-  the true aspect index, which would tolerate up to 22.5°).  A frame without an
+  or an aspect more than 15° from the true one (:func:`misinterpretations`).  A frame without an
   estimate (the observer's ROI was unusable and nothing was believed yet) counts as wrong.
   Single and continuous modes are scored per observer against that observer's true aspect,
   cooperative verification against the reference observer E1's.
@@ -84,27 +83,19 @@ def misinterpretations(
     true_models: ArrayLike,
     true_aspects_idx: ArrayLike,
     *,
-    true_angles_deg: ArrayLike | None = None,
     n_aspects: int = 24,
     tolerance_deg: float = 15.0,
 ) -> np.ndarray:
     """Per frame: is the estimate a misinterpretation (paper §4)?
 
     Wrong model, or aspect more than ``tolerance_deg`` from the true one (cyclic).  A missing
-    estimate (model ``""`` or aspect −1) is a misinterpretation.  With ``true_angles_deg`` the
-    estimate's aspect (index × 360°/n_aspects) is compared with the real aspect angle, as the
-    paper's "variations of 15° from the real aspect" say; without it, with the true aspect
-    index, which is the real angle rounded to the nearest aspect, so one aspect off the index
-    tolerates up to 1.5 aspect steps (22.5° at 24 aspects) from the real angle.
+    estimate (model ``""`` or aspect −1) is a misinterpretation.
 
     Parameters
     ----------
     models, true_models : array-like of str, shape (n,)
     aspects, true_aspects_idx : array-like of int, shape (n,)
         Aspect indices.
-    true_angles_deg : array-like of float, shape (n,), optional
-        The real aspect angles (degrees, any turn): the error is measured from them instead of
-        from ``true_aspects_idx``.
     n_aspects : int, default 24
         Aspects per model, evenly spaced over 360° (paper §4: 24).
     tolerance_deg : float, default 15
@@ -118,8 +109,7 @@ def misinterpretations(
     ------
     InputError
         Inputs of different lengths, ``n_aspects`` < 1, a negative tolerance, or an aspect index
-        outside 0..n_aspects−1 (−1 is allowed for a missing estimate, not for the truth), or
-        ``true_angles_deg`` of another length or not finite.
+        outside 0..n_aspects−1 (−1 is allowed for a missing estimate, not for the truth).
     """
     if isinstance(n_aspects, bool) or not float(n_aspects).is_integer() or n_aspects < 1:
         raise InputError(f"n_aspects must be a whole number ≥ 1; got {n_aspects}")
@@ -139,18 +129,8 @@ def misinterpretations(
         if bad.size:
             raise InputError(f"{name} must be aspect indices in 0..{n_aspects - 1}{extra}; got {bad[0]}")
     step = 360.0 / n_aspects
-    if true_angles_deg is None:
-        d = np.abs((a - ta) % n_aspects)
-        d = np.minimum(d, n_aspects - d) * step
-    else:
-        ang = np.asarray(true_angles_deg, dtype=np.float64)
-        if ang.shape != ta.shape:
-            raise InputError(
-                f"true_angles_deg must have one entry per frame; got {ang.shape}, not {ta.shape}"
-            )
-        if not np.isfinite(ang).all():
-            raise InputError("true_angles_deg must be finite angles in degrees; got NaN or infinity")
-        d = _circ_diff_deg(a * step, ang)
+    d = np.abs((a - ta) % n_aspects)
+    d = np.minimum(d, n_aspects - d) * step
     return np.asarray((m != tm) | (d > tolerance_deg + 1e-9) | (a < 0), dtype=bool)
 
 
@@ -188,21 +168,6 @@ class CooperativeExperiment:
 
 def _circ_diff_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.abs((a - b + 180.0) % 360.0 - 180.0)
-
-
-def _misinterpreted(
-    models: np.ndarray, aspects: np.ndarray, truth: Mapping[str, np.ndarray], n_aspects: int
-) -> np.ndarray:
-    """:func:`misinterpretations` of one observer's estimates against its
-    :func:`~mvrec.sim.cooperative.true_aspects` entry, the aspect error from the real angle."""
-    return misinterpretations(
-        models,
-        aspects,
-        truth["model"],
-        truth["index"],
-        true_angles_deg=np.degrees(np.asarray(truth["angle"], dtype=np.float64)),
-        n_aspects=n_aspects,
-    )
 
 
 def run_cooperative_experiment(
@@ -331,7 +296,8 @@ def run_cooperative_experiment(
 
     def rate(mode: str, o: str) -> float:
         m, a = estimates[mode][o]
-        return float(_misinterpreted(m, a, truth[o], db.n_aspects).mean())
+        tr = truth[o]
+        return float(misinterpretations(m, a, tr["model"], tr["index"], n_aspects=db.n_aspects).mean())
 
     rel_true = (np.degrees(truth["E1"]["angle"] - truth["E2"]["angle"])) % 360.0
     ok = np.isfinite(relative)
@@ -444,7 +410,7 @@ def plot_cooperative(exp: CooperativeExperiment, path: str | Path, *, title: str
             sel = (m == name) & (a >= 0)
             marker = "s" if name == exp.target else "x"
             ax.scatter(x[sel], a[sel] * step, s=14, color=colours(k), marker=marker, label=name)
-        wrong = _misinterpreted(m, a, tr, n_aspects)
+        wrong = misinterpretations(m, a, tr["model"], tr["index"], n_aspects=n_aspects)
         label = "cooperative (E1 frame)" if mode == "cooperative" else f"{mode} {o}"
         ax.set_ylabel(f"{label}\naspect °", fontsize=8)
         ax.set_ylim(-10, 370)

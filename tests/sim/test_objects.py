@@ -304,6 +304,19 @@ def test_import_round_trip_and_hash_follows_texture_file(tmp_path):
     assert import_mesh(tmp_path / "mug.obj").content_hash() != before
 
 
+def test_import_a_millimetre_mesh(tmp_path):
+    # a BOP model (millimetres) came in 1000 × too large, without a word
+    model = make_object("mug", rng=0, size=0.1)
+    mm = TriangleMesh(vertices=model.mesh.vertices * 1e3, triangles=model.mesh.triangles)
+    write_mesh(tmp_path / "obj_000001.ply", mm)
+    with pytest.raises(InputError, match=r"the mesh is 1\d\d.\d m across .* pass units='mm'"):
+        import_mesh(tmp_path / "obj_000001.ply")
+    got = import_mesh(tmp_path / "obj_000001.ply", units="mm")
+    np.testing.assert_allclose(got.mesh.extent, model.mesh.extent, rtol=1e-6)
+    with pytest.raises(InputError, match="units must be 'm' or 'mm'"):
+        import_mesh(tmp_path / "obj_000001.ply", units="cm")
+
+
 def test_import_untextured_gets_uniform_colour(tmp_path):
     plain = TriangleMesh(
         vertices=[[0, 0, 1.0], [1, 0, 1], [0, 1, 1], [0, 0, 2]],

@@ -19,7 +19,11 @@ from mvrec._typing import FloatArray, Transform
 from mvrec.errors import InputError
 from mvrec.geometry import TriangleMesh
 
-__all__ = ["ContinuousSymmetry", "ModelDatabase", "ObjectModel"]
+__all__ = ["MODEL_EXTENT", "ContinuousSymmetry", "ModelDatabase", "ObjectModel"]
+
+MODEL_EXTENT = (0.005, 10.0)
+"""Bounding-box diagonals (m) taken as an object model's true size; outside, the file's units
+are likely wrong (a millimetre file read as metres is 1000 × too large)."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

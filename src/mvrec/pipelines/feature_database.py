@@ -66,6 +66,7 @@ from mvrec.data import (
     read_v4r_model_cloud,
     read_v4r_views,
 )
+from mvrec.data.model import MODEL_EXTENT
 from mvrec.errors import ConfigError, Failed, InputError
 from mvrec.geometry import CameraIntrinsics, PointCloud, TriangleMesh, bounding_diagonal, voxel_downsample
 from mvrec.perception.correspondences import FeatureSet
@@ -742,10 +743,6 @@ def models_from_folder(path: str | os.PathLike[str], *, units: str = "m") -> lis
         _check_size(model, f, units)
         out.append(model)
     return out
-
-
-MODEL_EXTENT = (0.005, 10.0)
-"""Bounding-box diagonals (m) taken as a model's true size; outside, the units are likely wrong."""
 
 
 def _check_size(model: ObjectModel | CloudModel, f: Path, units: str) -> None:

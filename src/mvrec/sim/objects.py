@@ -58,7 +58,7 @@ from numpy.typing import ArrayLike
 
 from mvrec._checks import as_rng, check_positive
 from mvrec._typing import FloatArray, IntArray, Transform, UInt8Array
-from mvrec.data.model import ContinuousSymmetry, ObjectModel
+from mvrec.data.model import MODEL_EXTENT, ContinuousSymmetry, ObjectModel
 from mvrec.errors import InputError
 from mvrec.geometry import TriangleMesh
 from mvrec.sim import textures as tx
@@ -1546,13 +1546,14 @@ def import_mesh(
     kind: str = "imported",
     recentre: bool = True,
     colour: ArrayLike = (0.7, 0.7, 0.7),
+    units: str = "m",
 ) -> ObjectModel:
     """Read a PLY or OBJ mesh (via :func:`mvrec.data.meshes.read_mesh`) as an object model.
 
     Parameters
     ----------
     path : str or Path
-        The mesh file.  Its units must be metres (the reader does not guess).
+        The mesh file, in ``units``.
     name : str, optional
         Model name; default the file's stem (or its folder's name when the stem is generic
         like ``textured`` or ``model``), with spaces replaced by ``_``.
@@ -1565,6 +1566,10 @@ def import_mesh(
     colour : (3,) array-like in [0, 1], default light grey
         Vertex colour given to a mesh that has neither texture nor vertex colours (the
         renderer uses vertex colours when there is no texture).
+    units : {"m", "mm"}, default "m"
+        Units of the file's coordinates (BOP models are in millimetres); the model is in
+        metres.  A model larger than 10 m across in metres is refused
+        (:data:`mvrec.data.model.MODEL_EXTENT`): it is a millimetre file read as metres.
 
     Returns
     -------
@@ -1575,15 +1580,28 @@ def import_mesh(
     Raises
     ------
     InputError
-        If the file is missing, unreadable or not a mesh (from the reader), or ``colour`` is
-        not an RGB triple in [0, 1].
+        If the file is missing, unreadable or not a mesh (from the reader), ``colour`` is
+        not an RGB triple in [0, 1], ``units`` is not "m" or "mm", or the model is larger than
+        10 m across.
     """
     from mvrec.data.meshes import read_mesh
 
+    if units not in ("m", "mm"):
+        raise InputError(f"units must be 'm' or 'mm'; got {units!r}", source="units")
     p = Path(path)
     mesh = read_mesh(p)
     if mesh.n_triangles == 0:
         raise InputError("the file has no triangles; import_mesh needs a triangle mesh", source=str(p))
+    if units == "mm":
+        mesh = dataclasses.replace(mesh, vertices=mesh.vertices * 1e-3)
+    across = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
+    if across > MODEL_EXTENT[1]:
+        hint = "; if the file is in millimetres (as BOP models are), pass units='mm'" if units == "m" else ""
+        raise InputError(
+            f"read in {'metres' if units == 'm' else 'millimetres'}, the mesh is {across:.4g} m across "
+            f"(its bounding box diagonal), more than the {MODEL_EXTENT[1]:g} m of an object model{hint}",
+            source=str(p),
+        )
     col = np.asarray(colour, dtype=np.float64)
     if col.shape != (3,) or not np.all(np.isfinite(col)) or col.min() < 0 or col.max() > 1:
         raise InputError(f"colour must be an RGB triple in [0, 1]; got {colour!r}")

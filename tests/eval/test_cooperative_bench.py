@@ -12,6 +12,7 @@ from mvrec.eval.cooperative import misinterpretations
 KEYS = {
     "misinterpretation",
     "localisation_error_deg_median",
+    "localisation_frames",
     "identity_frames_to_unique",
     "ms_per_roi_median",
     "ms_per_belief_update_median",
@@ -38,6 +39,9 @@ def test_bench_quick_writes_the_json_and_plot(tmp_path, capsys):
     figures = json.loads(out.read_text())
     assert set(figures) == KEYS
     assert set(figures["misinterpretation"]) == {"single", "continuous", "cooperative"}
+    # frames whose relative orientation entered the median (None, not NaN, if there were none)
+    assert 0 < figures["localisation_frames"] <= figures["frames"]
+    assert isinstance(figures["localisation_error_deg_median"], float)
     for mode in ("single", "continuous"):
         assert set(figures["misinterpretation"][mode]) == {"E1", "E2"}
         assert all(0 <= v <= 1 for v in figures["misinterpretation"][mode].values())

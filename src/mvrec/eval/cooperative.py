@@ -301,7 +301,8 @@ def run_cooperative_experiment(
 
     rel_true = (np.degrees(truth["E1"]["angle"] - truth["E2"]["angle"])) % 360.0
     ok = np.isfinite(relative)
-    loc_err = float(np.median(_circ_diff_deg(relative[ok], rel_true[ok]))) if ok.any() else float("nan")
+    # None, not NaN (invalid JSON), when no frame gave a relative orientation
+    loc_err = float(np.median(_circ_diff_deg(relative[ok], rel_true[ok]))) if ok.any() else None
     ti = db.models.index(target)
     good = (identity.argmax(axis=1) == ti) & (identity[:, ti] >= 0.99)
     bad_after = np.flatnonzero(~good)
@@ -320,6 +321,7 @@ def run_cooperative_experiment(
             "cooperative": rate("cooperative", "E1"),
         },
         "localisation_error_deg_median": loc_err,
+        "localisation_frames": int(np.count_nonzero(ok)),
         "identity_frames_to_unique": frames_to_unique,
         "ms_per_roi_median": ms_roi,
         "ms_per_belief_update_median": ms_update,
@@ -498,11 +500,16 @@ def run_cooperative_demo(out_dir: str | Path, *, seed: int = 0, progress: Progre
         f"  single view      E1 {100 * mis['single']['E1']:5.1f} %   E2 {100 * mis['single']['E2']:5.1f} %",
         f"  continuous       E1 {100 * mis['continuous']['E1']:5.1f} %   E2 {100 * mis['continuous']['E2']:5.1f} %",
         f"  cooperative         {100 * mis['cooperative']:5.1f} %",
-        f"  localisation error (median) {f['localisation_error_deg_median']:.1f}°; "
+        f"  localisation error (median) {_deg(f['localisation_error_deg_median'])} over "
+        f"{f['localisation_frames']} frames; "
         f"identity settled after {f['identity_frames_to_unique']} frames",
         f"  plot: {png}",
     ]
     return "\n".join(lines)
+
+
+def _deg(v: float | None) -> str:
+    return "none (no frame gave a relative orientation)" if v is None else f"{v:.1f}°"
 
 
 def _broken_at_wraps(deg: np.ndarray) -> np.ndarray:

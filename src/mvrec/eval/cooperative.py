@@ -16,7 +16,7 @@ it stands, ``per_observer_database``) — runs the recogniser
   cooperative verification against the reference observer E1's.
 * localisation: the median over frames of the circular error of E2's estimated orientation
   relative to E1 (top-3 aspects of the agreed model, paper §4) against the truth
-  ``α_E1 − α_E2``.
+  ``α_E1 − α_E2``, over the ``localisation_frames`` frames that gave one (None if none did).
 * identity: the number of frames after which the identity net's most believed model is the
   true one with belief ≥ 0.99 for the rest of the sequence (None if never).
 * speed: median milliseconds per ROI for the front end (edges, configuration space, Kuiper

@@ -150,6 +150,11 @@ def test_v4r_recognition_rate_from_anno(tmp_path: Path):
 
     with pytest.raises(InputError, match="no result file"):
         recognition_rate_v4r(res, gt, C)
+    # a ground-truth value of −1 ("unknown") was an occlusion of 2: its misses never counted
+    write_anno(res / "s0" / "v1.anno", [])
+    write_anno(gt / "s0" / "v1.anno", [AnnoEntry(name="box", value=-1.0, T_cam_obj=_T(0.0))])
+    with pytest.raises(InputError, match=r"ground-truth value of 'box' is -1; .* visible fraction"):
+        recognition_rate_v4r(res, gt, C)
 
 
 def test_quick_bench_writes_every_key_and_the_plots(tmp_path: Path):

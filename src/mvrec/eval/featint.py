@@ -420,6 +420,13 @@ def recognition_rate_v4r(
             )
         n_views += 1
         gts, res = read_anno(gt_file), read_anno(res_file)
+        for e in gts:
+            if not 0.0 <= e.value <= 1.0:  # e.g. −1, "unknown": its occlusion would be 2, never counted
+                raise InputError(
+                    f"ground-truth value of {e.name!r} is {e.value:g}; here it must be the object's "
+                    "visible fraction in [0, 1] (occlusion = 1 − value, counted when < 0.95)",
+                    source=str(gt_file),
+                )
         for name in {e.name for e in gts} | {e.name for e in res}:
             G = [e for e in gts if e.name == name]
             Rr = [e for e in res if e.name == name]

@@ -322,33 +322,31 @@ def test_vertex_colours_out_of_range_are_refused_not_clipped(tmp_path, kind, val
         read_ply_cloud(p)
 
 
+def _triangle_ply(count_type: str, faces: int) -> bytes:
+    """Header and the three vertices of a little-endian binary PLY; the faces' bytes go after."""
+    head = (
+        b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+        b"property float z\nelement face %d\nproperty list %s int vertex_indices\nend_header\n"
+        % (faces, count_type.encode())
+    )
+    return head + np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "<f4").tobytes()
+
+
 def test_binary_negative_list_count_is_refused(tmp_path):
     # a signed count of -1 made np.frombuffer read the rest of the file as that face's corners,
     # so a damaged face came back as a valid triangle
-    head = (
-        b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-        b"property float z\nelement face 2\nproperty list int int vertex_indices\nend_header\n"
-    )
-    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "<f4").tobytes()
     p = tmp_path / "neg.ply"
-    p.write_bytes(head + v + np.array([3, 0, 1, 2, -1, 0, 1, 2], "<i4").tobytes())
+    p.write_bytes(_triangle_ply("int", 2) + np.array([3, 0, 1, 2, -1, 0, 1, 2], "<i4").tobytes())
     with pytest.raises(InputError, match=re.escape(str(p)) + r".*'face'.*length -1"):
         read_ply(p)
 
 
 def test_binary_negative_char_list_count_is_refused(tmp_path):
     # a 'char' (signed) count byte 0xFF was read as 255 corners, not as the length -1 it declares
-    head = (
-        b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-        b"property float z\nelement face 1\nproperty list char int vertex_indices\nend_header\n"
-    )
-    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "<f4").tobytes()
     p = tmp_path / "neg_char.ply"
-    p.write_bytes(head + v + b"\xff" + np.zeros(300, "<i4").tobytes())
+    p.write_bytes(_triangle_ply("char", 1) + b"\xff" + np.zeros(300, "<i4").tobytes())
     with pytest.raises(InputError, match=r"'face'.*length -1"):
         read_ply(p)
     q = tmp_path / "uchar.ply"  # the same byte as an unsigned count is a face of 255 corners
-    q.write_bytes(
-        head.replace(b"list char", b"list uchar") + v + b"\xff" + (np.arange(255) % 3).astype("<i4").tobytes()
-    )
+    q.write_bytes(_triangle_ply("uchar", 1) + b"\xff" + (np.arange(255) % 3).astype("<i4").tobytes())
     assert len(read_ply_mesh(q).triangles) == 253  # one polygon of 255 corners, as a fan

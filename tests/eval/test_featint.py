@@ -116,10 +116,16 @@ def test_recall_by_place_and_the_multiview_bound():
     assert multiview_recall_bound([]) is None
 
 
-def test_v4r_recognition_rate_from_anno(tmp_path: Path):
+def _anno_dirs(tmp_path: Path) -> tuple[Path, Path]:
+    """Ground-truth and result folders of one sequence ``s0``."""
     gt, res = tmp_path / "gt", tmp_path / "res"
     (gt / "s0").mkdir(parents=True)
     (res / "s0").mkdir(parents=True)
+    return gt, res
+
+
+def test_v4r_recognition_rate_from_anno(tmp_path: Path):
+    gt, res = _anno_dirs(tmp_path)
     write_anno(
         gt / "s0" / "v0.anno",
         [
@@ -217,9 +223,7 @@ def test_v4r_pairs_a_wrong_result_with_a_hidden_object_rather_than_a_visible_one
     # with the visible box 1 cm away it is FN + FP; paired with the 98 %-occluded box 2 cm away
     # it counts neither way (translation within 5 cm), and the visible box is an FN.  Best F:
     # tp 1, fp 0, fn 1 (F 2/3), not tp 1, fp 1, fn 1 (F 1/2).
-    gt, res = tmp_path / "gt", tmp_path / "res"
-    (gt / "s0").mkdir(parents=True)
-    (res / "s0").mkdir(parents=True)
+    gt, res = _anno_dirs(tmp_path)
     write_anno(
         gt / "s0" / "v0.anno",
         [

@@ -65,7 +65,7 @@ def _load(path: Path) -> object:
     if suffix == ".json":
         return read_camera_json(path)
     if suffix == ".xml":
-        return read_pcl_calib_xml(path)
+        return read_pcl_calib_xml(path, size=(640, 480))  # the Kinect frames beside it
     if suffix == ".conf":
         return read_scan_conf(path)
     raise AssertionError(f"no mvrec reader for {path}: add one, or list it in TEXT_FILES if it is prose")

@@ -79,8 +79,13 @@ def test_redwood_sequence(data_dir):
 def test_pcl_calib_xml(data_dir):
     for xml in sorted((data_dir / "pcl_kinect_frames" / "grabber_sequence" / "calib").glob("*.xml")):
         for sensor in ("depth", "rgb"):
-            K = read_pcl_calib_xml(xml, sensor=sensor)
+            K = read_pcl_calib_xml(xml, sensor=sensor, size=(640, 480))
             assert (K.fx, K.fy, K.cx, K.cy, K.width, K.height) == (525, 525, 320, 240, 640, 480)
+            # the file has no image size: without one, the Kinect's is assumed, not silently
+            with pytest.warns(UserWarning, match=r"no image size; 640×480 assumed"):
+                assert read_pcl_calib_xml(xml, sensor=sensor) == K
+        with pytest.raises(InputError, match=r"size must be \(width, height\)"):
+            read_pcl_calib_xml(xml, size=(640,))
 
 
 def test_redwood_round_trip(tmp_path, rng):

@@ -406,7 +406,9 @@ def read_camera_json(path: str | os.PathLike[str]) -> CameraIntrinsics:
         raise InputError(exc.detail, source=src) from None
 
 
-def read_pcl_calib_xml(path: str | os.PathLike[str], *, sensor: str = "depth") -> CameraIntrinsics:
+def read_pcl_calib_xml(
+    path: str | os.PathLike[str], *, sensor: str = "depth", size: tuple[int, int] | None = None
+) -> CameraIntrinsics:
     """Read a PCL grabber calibration XML (``<rgb>`` and ``<depth>`` focal lengths, principal point).
 
     Parameters
@@ -414,8 +416,11 @@ def read_pcl_calib_xml(path: str | os.PathLike[str], *, sensor: str = "depth") -
     path : str or path-like
         PCL grabber calibration XML (focal lengths and principal point in pixels).
     sensor : {"depth", "rgb"}, default "depth"
-        Which block to read.  The file gives no image size; 640×480 (the Kinect's) is assumed
-        for a principal point inside it, otherwise twice the principal point rounded up.
+        Which block to read.
+    size : (int, int), optional
+        Image (width, height) in pixels.  The file gives none; without ``size``, 640×480 (the
+        Kinect's) is assumed for a principal point inside it, otherwise twice the principal
+        point rounded up, and a warning says so.
 
     Raises
     ------
@@ -445,8 +450,22 @@ def read_pcl_calib_xml(path: str | os.PathLike[str], *, sensor: str = "depth") -
         if vals[key] is None:
             raise InputError(f"<{sensor}> has no numeric <{key}>.", source=src)
     cx, cy = float(vals["principal_point_x"] or 0), float(vals["principal_point_y"] or 0)
-    width = 640 if cx < 640 else int(np.ceil(2 * cx))
-    height = 480 if cy < 480 else int(np.ceil(2 * cy))
+    if size is not None:
+        if (
+            not isinstance(size, tuple | list)
+            or len(size) != 2
+            or any(isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1 for v in size)
+        ):
+            raise InputError(f"size must be (width, height) in pixels; got {size!r}", source="size")
+        width, height = int(size[0]), int(size[1])
+    else:
+        width = 640 if cx < 640 else int(np.ceil(2 * cx))
+        height = 480 if cy < 480 else int(np.ceil(2 * cy))
+        warnings.warn(
+            f"{src}: the calibration gives no image size; {width}×{height} assumed (pass "
+            "size=(width, height) of your images)",
+            stacklevel=2,
+        )
     return CameraIntrinsics(
         fx=float(vals["focal_length_x"] or 0),
         fy=float(vals["focal_length_y"] or 0),

@@ -347,6 +347,13 @@ def test_bad_short_ascii(tmp_path):
     _raises(p, "3 point lines|1 point lines")
 
 
+def test_bad_ascii_points_not_one_per_line(tmp_path):
+    # two points' six values on one line passed the fast parser, which counted values only
+    p = tmp_path / "oneline.pcd"
+    p.write_text(_HEAD.format(w=2, n=2, d="ascii") + "1 2 3 4 5 6\n")
+    _raises(p, "point lines")
+
+
 def test_bad_truncated_compressed(tmp_path, rng):
     good = tmp_path / "good.pcd"
     write_pcd(good, PointCloud(points=rng.normal(size=(100, 3))))

@@ -459,7 +459,8 @@ def _ascii_fast(header: _Header, text: str) -> list[NDArray[Any]] | None:
     """Parse ascii data in C with ``np.fromstring`` when float64 holds every value exactly.
 
     Returns None (use the line-by-line parser, which also words the errors) when a field is a
-    64-bit integer or a packed float colour, the data has comments, or the count is off.
+    64-bit integer or a packed float colour, the data has comments, or the count of values or
+    of lines is off.
     """
     dts = header.dtypes()
     if "#" in text or any(
@@ -475,6 +476,8 @@ def _ascii_fast(header: _Header, text: str) -> list[NDArray[Any]] | None:
         except (ValueError, DeprecationWarning):
             return None
     if flat.size != n * total:
+        return None
+    if sum(1 for ln in text.splitlines() if ln.strip()) != n:  # one point per line, as PCD says
         return None
     table = flat.reshape(n, total)
     cols = []

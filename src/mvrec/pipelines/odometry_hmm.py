@@ -321,6 +321,12 @@ class OdometryHmmRecognizer:
     the step and from one step to the next); :meth:`reset` starts a new sequence.  A track seen
     by several observers in one step is updated by each frame in turn, and its estimate lists
     all of them in ``ObjectEstimate.observers``.
+
+    All observers share one tracker, so their poses must be in one frame.  A frame's pose is
+    its ``T_odom_cam`` if it has one, else its ``T_world_cam``; each robot's own odometry
+    starts at that robot's first pose, so with several robots give every frame
+    ``T_world_cam`` and no ``T_odom_cam``, or odometry already expressed in one shared frame
+    (the simulator's are: each starts at its robot's true first pose in the world).
     """
 
     use_hmm = True

@@ -46,7 +46,12 @@ from numpy.typing import ArrayLike
 
 from mvrec.data import ModelDatabase
 from mvrec.errors import InputError
-from mvrec.fusion.belief_net import _rescaled, _update_belief_impl, aspect_transition_matrix, initial_belief
+from mvrec.fusion.belief_net import (
+    _diagnostic_support,
+    _update_belief_impl,
+    aspect_transition_matrix,
+    initial_belief,
+)
 from mvrec.pipelines.appearance_database import AppearanceDatabase, ViewGeometry, build_database
 from mvrec.pipelines.cooperative import (
     CooperativeConfig,
@@ -368,9 +373,7 @@ def _time_belief_updates(
     times = []
     for hyps, shifts in recorded:
         t0 = time.perf_counter()
-        lam = np.ones_like(bel)
-        for h, k in zip(hyps, shifts, strict=True):
-            lam = lam * _rescaled(shift_aspects(h, k))
+        lam = _diagnostic_support([shift_aspects(h, k) for h, k in zip(hyps, shifts, strict=True)], bel.shape)
         out = _update_belief_impl(bel, ruled, low, lam, atm, cfg.tau, cfg.rule_out_below, cfg.rule_out_after)
         times.append(time.perf_counter() - t0)
         if out is not None:

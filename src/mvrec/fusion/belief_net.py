@@ -32,7 +32,7 @@ Cooperative object recognition with belief nets, ``papers/cooperative_recognitio
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -267,7 +267,7 @@ def update_belief(
                 f"shifts[{i}] must be a whole number of aspects; got {sh}: round it, or map the "
                 "hypotheses first with mvrec.pipelines.shift_aspects (fractional shifts) and pass 0"
             )
-    lam = np.ones((nm, na))
+    mapped = []
     for i, (h, s) in enumerate(zip(hypotheses, shifts, strict=True)):
         hi = check_array(h, f"hypotheses[{i}]", finite=True)
         if hi.shape != (nm, na):
@@ -277,7 +277,8 @@ def update_belief(
             )
         if np.any(hi < 0):
             raise InputError(f"hypotheses[{i}] must be non-negative")
-        lam = lam * _rescaled(map_aspects(hi, s))  # eq. 11
+        mapped.append(map_aspects(hi, s))
+    lam = _diagnostic_support(mapped, (nm, na))
     out = _update_belief_impl(
         state.belief, state.ruled_out, state.low_steps, lam, A, t, float(rule_out_below), int(rule_out_after)
     )
@@ -287,16 +288,19 @@ def update_belief(
     return BeliefState(belief=bel, ruled_out=ruled, low_steps=low, steps=state.steps + 1)
 
 
-def _rescaled(h: FloatArray) -> FloatArray:
-    """``h / max(h)`` (``h`` if all zero): one observer's factor of eq. 11 without its scale.
+def _diagnostic_support(factors: Iterable[FloatArray], shape: tuple[int, int]) -> FloatArray:
+    """λ of eq. 11: the product of the observers' hypotheses, already in the common aspect frame.
 
-    α of eq. 12 makes BEL invariant to a constant factor per observer, so this changes no
-    belief; it keeps the product over observers from underflowing to 0 when every value of
-    each is tiny (Kuiper p-values of a poor ROI reach 1e-170), which would look like a total
-    conflict.
+    Each factor is scaled to a maximum of 1 first (left as it is if all zero).  α of eq. 12
+    makes BEL invariant to a constant factor per observer, so this changes no belief; it keeps
+    the product from underflowing to 0 when every value of each is tiny (Kuiper p-values of a
+    poor ROI reach 1e-170), which would look like a total conflict.  No factors: λ = 1.
     """
-    top = float(h.max())
-    return h / top if top > 0 else h
+    lam = np.ones(shape)
+    for h in factors:
+        top = float(h.max())
+        lam = lam * (h / top if top > 0 else h)
+    return lam
 
 
 def _check_atm(atm: ArrayLike, n: int) -> FloatArray:

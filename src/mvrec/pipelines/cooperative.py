@@ -79,7 +79,7 @@ from mvrec.data.recognizer import step_frames, time_ordered
 from mvrec.errors import ConfigError, InputError
 from mvrec.fusion.belief_net import (
     BeliefState,
-    _rescaled,
+    _diagnostic_support,
     _update_belief_impl,
     aspect_transition_matrix,
     initial_belief,
@@ -674,14 +674,15 @@ class CooperativeRecognizer:
         else:  # cooperative verification
             shifts, snotes = self._shifts(frames, rois)
             notes += snotes
-            lam = np.ones((db.n_models, na))
-            for o, h in hyps.items():
+            for o in hyps:
                 if o not in shifts:
                     notes.append(
                         f"{o}: hypotheses left out of the cooperative net: their aspect shift is unknown"
                     )
-                    continue
-                lam = lam * _rescaled(shift_aspects(h, shifts[o]))  # eq. 11 in the common frame
+            # eq. 11 in the common frame
+            lam = _diagnostic_support(
+                [shift_aspects(h, shifts[o]) for o, h in hyps.items() if o in shifts], (db.n_models, na)
+            )
             self._joint, note = self._update(self._joint, lam, self._atm, cfg.tau)
             if note:
                 notes.append(note)

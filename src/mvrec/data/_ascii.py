@@ -1,12 +1,23 @@
-"""Text rows for the ASCII variants of PCD and PLY, shared by both writers."""
+"""The ASCII variants of PCD and PLY: text rows for both writers, integer checks for both readers."""
 
 from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["ascii_rows"]
+__all__ = ["ascii_rows", "unfit_integers"]
+
+
+def unfit_integers(values: NDArray[np.float64], dt: np.dtype[Any]) -> NDArray[np.bool_]:
+    """Where ascii ``values`` (parsed as float64) are no value of integer type ``dt``.
+
+    Not finite, not whole, or outside ``dt``'s range: a plain cast would wrap 300 to 44 in a
+    uint8, cut 2.7 to 2, or turn NaN into 0, without a word.
+    """
+    info = np.iinfo(dt)
+    return ~np.isfinite(values) | (values != np.round(values)) | (values < info.min) | (values > info.max)
 
 
 def ascii_rows(columns: list[NDArray[Any]]) -> bytes:

@@ -30,7 +30,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from mvrec.data._ascii import ascii_rows
+from mvrec.data._ascii import ascii_rows, unfit_integers
 from mvrec.errors import InputError
 from mvrec.geometry.mesh import PointCloud
 
@@ -448,8 +448,7 @@ def _ascii_ints(t: NDArray[np.str_], dt: np.dtype[Any]) -> NDArray[Any]:
                     raise _BadValue(v) from None
             raise
     f = t.astype(np.float64)
-    info = np.iinfo(dt)
-    bad = ~np.isfinite(f) | (f != np.round(f)) | (f < info.min) | (f > info.max)
+    bad = unfit_integers(f, dt)
     if np.any(bad):
         raise _BadValue(str(t[bad].ravel()[0]))
     return f.astype(dt)

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mvrec.data._ascii import ascii_rows
+from mvrec.data._ascii import ascii_rows, unfit_integers
 from mvrec.errors import InputError
 from mvrec.geometry.mesh import PointCloud, TriangleMesh
 
@@ -299,16 +299,14 @@ def _list_count(tokens: list[bytes], q: int) -> int | None:
 
 
 def _as_type(values: NDArray[np.float64], prop: _Property, el: _Element, src: str) -> NDArray[Any]:
-    """Ascii values (parsed as float64) in the property's type; integers must be whole and fit it.
-
-    A plain cast would wrap 300 to 44 in a ``uchar`` and cut a face index 2.7 to 2 without a word.
-    """
+    """Ascii values (parsed as float64) in the property's type; integers must be whole and fit
+    it (:func:`~mvrec.data._ascii.unfit_integers`)."""
     dt = np.dtype(prop.dtype)
     if dt.kind == "f":
         return values.astype(dt)
-    info = np.iinfo(dt)
-    bad = ~np.isfinite(values) | (values != np.round(values)) | (values < info.min) | (values > info.max)
+    bad = unfit_integers(values, dt)
     if np.any(bad):
+        info = np.iinfo(dt)
         v = values[bad].ravel()[0]
         raise InputError(
             f"PLY ascii element {el.name!r} property {prop.name!r} is declared {dt.name} "

@@ -317,6 +317,15 @@ def test_import_a_millimetre_mesh(tmp_path):
         import_mesh(tmp_path / "obj_000001.ply", units="cm")
 
 
+def test_import_a_metre_mesh_as_millimetres_is_refused(tmp_path):
+    # a 10 cm mug read as millimetres would be 0.1 mm across: the units were wrong
+    model = make_object("mug", rng=0, size=0.1)
+    write_mesh(tmp_path / "mug.ply", model.mesh)
+    with pytest.raises(InputError, match=r"millimetres, the mesh is 0.000\d+ m across .* leave units at 'm'"):
+        import_mesh(tmp_path / "mug.ply", units="mm")
+    assert import_mesh(tmp_path / "mug.ply").mesh.extent.max() > 0.05
+
+
 def test_import_untextured_gets_uniform_colour(tmp_path):
     plain = TriangleMesh(
         vertices=[[0, 0, 1.0], [1, 0, 1], [0, 1, 1], [0, 0, 2]],

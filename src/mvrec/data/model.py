@@ -13,17 +13,52 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from mvrec._checks import check_array, check_transform, readonly
 from mvrec._typing import FloatArray, Transform
 from mvrec.errors import InputError
-from mvrec.geometry import TriangleMesh
+from mvrec.geometry import TriangleMesh, bounding_diagonal
 
-__all__ = ["MODEL_EXTENT", "ContinuousSymmetry", "ModelDatabase", "ObjectModel"]
+__all__ = ["MODEL_EXTENT", "ContinuousSymmetry", "ModelDatabase", "ObjectModel", "check_model_size"]
 
 MODEL_EXTENT = (0.005, 10.0)
 """Bounding-box diagonals (m) taken as an object model's true size; outside, the file's units
 are likely wrong (a millimetre file read as metres is 1000 × too large)."""
+
+
+def check_model_size(
+    points: ArrayLike,
+    units: str,
+    *,
+    source: str,
+    what: str = "model",
+    mm_hint: str = "give units='mm' (--units mm)",
+    m_hint: str = "leave units at 'm' (drop --units mm)",
+) -> None:
+    """Refuse a model whose size, in metres, says that the file's ``units`` were wrong.
+
+    Larger than :data:`MODEL_EXTENT`'s 10 m across (bounding-box diagonal), or, read as
+    millimetres, smaller than its 5 mm; a tiny model read as metres is what the file says (its
+    training reports no keypoints).  ``points`` (n, 3) are in metres after the units were
+    applied; ``mm_hint`` and ``m_hint`` say how the caller's user switches units.
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    if not len(pts):
+        return
+    across = bounding_diagonal(pts)
+    lo, hi = MODEL_EXTENT
+    if across > hi:
+        hint = f"; if the file is in millimetres, {mm_hint}" if units == "m" else ""
+    elif across < lo and units == "mm":
+        hint = f"; if the file is in metres, {m_hint}"
+    else:
+        return
+    raise InputError(
+        f"read in {'metres' if units == 'm' else 'millimetres'}, the {what} is {across:.4g} m across "
+        f"(its bounding box diagonal), outside the {lo:g}–{hi:g} m of the objects mvrec recognises{hint}",
+        source=source,
+    )
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -66,9 +66,9 @@ from mvrec.data import (
     read_v4r_model_cloud,
     read_v4r_views,
 )
-from mvrec.data.model import MODEL_EXTENT
+from mvrec.data.model import check_model_size
 from mvrec.errors import ConfigError, Failed, InputError
-from mvrec.geometry import CameraIntrinsics, PointCloud, TriangleMesh, bounding_diagonal, voxel_downsample
+from mvrec.geometry import CameraIntrinsics, PointCloud, TriangleMesh, voxel_downsample
 from mvrec.perception.correspondences import FeatureSet
 from mvrec.perception.local_features import (
     DESCRIPTOR_SIZES,
@@ -694,7 +694,7 @@ def models_from_folder(path: str | os.PathLike[str], *, units: str = "m") -> lis
         Naming the folder or file: the folder does not exist or holds no model file (nor do its
         subfolders), a subfolder holds several, a file cannot be read, two files give the same
         name, the folder mixes both layouts, ``units`` is unknown, or a model's size says that
-        the units are wrong (:data:`MODEL_EXTENT`: larger than 10 m, or smaller than 5 mm when
+        the units are wrong (:data:`mvrec.data.model.MODEL_EXTENT`: larger than 10 m, or smaller than 5 mm when
         read in millimetres).
     """
     if units not in ("m", "mm"):
@@ -746,7 +746,7 @@ def models_from_folder(path: str | os.PathLike[str], *, units: str = "m") -> lis
 
 
 def _check_size(model: ObjectModel | CloudModel, f: Path, units: str) -> None:
-    """Refuse a model whose size, in metres, says that ``units`` is wrong (:data:`MODEL_EXTENT`)."""
+    """Refuse a model whose size, in metres, says that ``units`` is wrong (:func:`check_model_size`)."""
     pts = (
         np.asarray(model.mesh.vertices)
         if isinstance(model, ObjectModel) and model.mesh is not None
@@ -754,21 +754,8 @@ def _check_size(model: ObjectModel | CloudModel, f: Path, units: str) -> None:
         if isinstance(model, CloudModel)
         else None
     )
-    if pts is None or not len(pts):
-        return
-    across = bounding_diagonal(pts)
-    lo, hi = MODEL_EXTENT
-    if across > hi:
-        hint = "; if the file is in millimetres, give units='mm' (--units mm)" if units == "m" else ""
-    elif across < lo and units == "mm":
-        hint = "; if the file is in metres, leave units at 'm' (drop --units mm)"
-    else:
-        return  # a tiny model in metres is what the file says; its training reports no keypoints
-    raise InputError(
-        f"read in {'metres' if units == 'm' else 'millimetres'}, the model is {across:.4g} m across "
-        f"(its bounding box diagonal), outside the {lo:g}–{hi:g} m of the objects mvrec recognises{hint}",
-        source=str(f),
-    )
+    if pts is not None:
+        check_model_size(pts, units, source=str(f))
 
 
 def _model_files(folder: Path) -> list[Path]:

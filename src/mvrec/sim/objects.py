@@ -58,7 +58,7 @@ from numpy.typing import ArrayLike
 
 from mvrec._checks import as_rng, check_positive
 from mvrec._typing import FloatArray, IntArray, Transform, UInt8Array
-from mvrec.data.model import MODEL_EXTENT, ContinuousSymmetry, ObjectModel
+from mvrec.data.model import ContinuousSymmetry, ObjectModel, check_model_size
 from mvrec.errors import InputError
 from mvrec.geometry import TriangleMesh
 from mvrec.sim import textures as tx
@@ -1568,8 +1568,8 @@ def import_mesh(
         renderer uses vertex colours when there is no texture).
     units : {"m", "mm"}, default "m"
         Units of the file's coordinates (BOP models are in millimetres); the model is in
-        metres.  A model larger than 10 m across in metres is refused
-        (:data:`mvrec.data.model.MODEL_EXTENT`): it is a millimetre file read as metres.
+        metres.  A model larger than 10 m across read as metres, or smaller than 5 mm read as
+        millimetres, is refused (:func:`mvrec.data.model.check_model_size`): its units were wrong.
 
     Returns
     -------
@@ -1581,8 +1581,8 @@ def import_mesh(
     ------
     InputError
         If the file is missing, unreadable or not a mesh (from the reader), ``colour`` is
-        not an RGB triple in [0, 1], ``units`` is not "m" or "mm", or the model is larger than
-        10 m across.
+        not an RGB triple in [0, 1], ``units`` is not "m" or "mm", or the model's size says the
+        units are wrong.
     """
     from mvrec.data.meshes import read_mesh
 
@@ -1594,14 +1594,14 @@ def import_mesh(
         raise InputError("the file has no triangles; import_mesh needs a triangle mesh", source=str(p))
     if units == "mm":
         mesh = dataclasses.replace(mesh, vertices=mesh.vertices * 1e-3)
-    across = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
-    if across > MODEL_EXTENT[1]:
-        hint = "; if the file is in millimetres (as BOP models are), pass units='mm'" if units == "m" else ""
-        raise InputError(
-            f"read in {'metres' if units == 'm' else 'millimetres'}, the mesh is {across:.4g} m across "
-            f"(its bounding box diagonal), more than the {MODEL_EXTENT[1]:g} m of an object model{hint}",
-            source=str(p),
-        )
+    check_model_size(
+        mesh.vertices,
+        units,
+        source=str(p),
+        what="mesh",
+        mm_hint="pass units='mm' (as for BOP models)",
+        m_hint="leave units at 'm'",
+    )
     col = np.asarray(colour, dtype=np.float64)
     if col.shape != (3,) or not np.all(np.isfinite(col)) or col.min() < 0 or col.max() > 1:
         raise InputError(f"colour must be an RGB triple in [0, 1]; got {colour!r}")

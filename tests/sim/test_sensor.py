@@ -174,6 +174,8 @@ def test_bad_inputs():
         apply_sensor(None, np.ones(K.shape), m, rng=0)
     with pytest.raises(InputError, match="finite"):
         apply_sensor(None, np.full(K.shape, np.nan, np.float32), m, rng=0)
+    with pytest.raises(InputError, match=r"largest value is 1500, .* looks like millimetres: divide by 1000"):
+        apply_sensor(None, flat(1500.0), m, rng=0)  # was all zero: every pixel beyond max_range
     with pytest.raises(InputError, match="rgb must be"):
         apply_sensor(np.zeros((10, 10, 3), np.uint8), flat(1.0), m, rng=0)
     with pytest.raises(InputError, match="SensorModel"):

@@ -185,6 +185,9 @@ class SensorModel:
         return cls(**d)
 
 
+#: Largest ideal depth apply_sensor takes, metres (max_range's limit below).
+_MAX_DEPTH_M = 100.0
+
 #: Upper limits of the metre-valued fields (name, unit, limit): a value above is no RGB-D
 #: sensor's, and most likely millimetres typed where metres are meant.
 _METRE_LIMITS = (
@@ -296,7 +299,8 @@ def apply_sensor(
     Raises
     ------
     InputError
-        On wrong shapes or dtypes, negative or non-finite depth, a model that is not a
+        On wrong shapes or dtypes, negative or non-finite depth, depth beyond 100 m (millimetres
+        where metres are meant), a model that is not a
         :class:`SensorModel`, or intrinsics whose size does not match the images.
     """
     import cv2
@@ -307,6 +311,13 @@ def apply_sensor(
     lo, hi = (float(d.min()), float(d.max())) if d.size else (0.0, 0.0)
     if not (lo >= 0 and hi < np.inf):  # also false for NaN, which min and max propagate
         raise InputError("depth must be finite and ≥ 0 metres (0 = no data); got NaN, inf or negative values")
+    if hi > _MAX_DEPTH_M:
+        # Millimetre depth (a uint16 PNG cast to float) would otherwise come back all zero: every
+        # pixel beyond max_range is dropped, with no word said.
+        raise InputError(
+            f"depth must be in metres; its largest value is {hi:g}, beyond any RGB-D sensor's "
+            f"{_MAX_DEPTH_M:g} m, which looks like millimetres: divide by 1000 (or by the file's depth scale)"
+        )
     if rgb is not None:
         img = check_image(rgb, "rgb", channels=3, dtype=np.uint8, size=d.shape)
     if intrinsics is not None:

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import re
+import warnings
 
 import numpy as np
 import pytest
 
-from mvrec.data.obj import read_obj, write_obj
+from mvrec.data.obj import material_libraries, read_obj, texture_file, write_obj
 from mvrec.errors import InputError
 from mvrec.geometry.mesh import TriangleMesh
 
@@ -75,6 +76,38 @@ def test_kd_colours_and_two_textures(tmp_path):
     q = tmp_path / "kd.obj"
     q.write_text("mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl red\nf 1 2 3\n")
     np.testing.assert_array_equal(read_obj(q).vertex_colors, [[1, 0, 0]] * 3)
+
+
+@pytest.mark.parametrize(
+    "statement",
+    ["tex ture.png", "-s 1 1 1 tex ture.png", "-o 0.5 -clamp on tex ture.png", "-mm 0 1 -s 2 tex ture.png"],
+)
+def test_map_kd_options_and_a_name_with_spaces(tmp_path, statement):
+    import cv2
+
+    # The last token alone ("ture.png") was taken for the name, so the texture was lost with
+    # a warning; texture options before the name must still be skipped.
+    cv2.imwrite(str(tmp_path / "tex ture.png"), np.full((4, 4, 3), (10, 20, 30), np.uint8))
+    (tmp_path / "my model.mtl").write_text(f"newmtl A\nmap_Kd {statement}\n")
+    p = tmp_path / "m.obj"
+    p.write_text(
+        "mtllib my model.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nusemtl A\nf 1/1 2/2 3/3\n"
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no "does not exist" warning
+        m = read_obj(p)
+    assert m.texture is not None
+    np.testing.assert_array_equal(m.texture[0, 0], [30, 20, 10])
+    assert texture_file(statement, tmp_path) == tmp_path / "tex ture.png"
+
+
+def test_mtllib_names_several_libraries(tmp_path):
+    (tmp_path / "a.mtl").write_text("newmtl A\nKd 1 0 0\n")
+    (tmp_path / "b.mtl").write_text("newmtl B\nKd 0 0 1\n")
+    assert material_libraries("a.mtl  b.mtl", tmp_path) == [tmp_path / "a.mtl", tmp_path / "b.mtl"]
+    p = tmp_path / "m.obj"
+    p.write_text("mtllib a.mtl b.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nusemtl B\nf 1 2 3\n")
+    np.testing.assert_array_equal(read_obj(p).vertex_colors[:3], [[0, 0, 1]] * 3)
 
 
 @pytest.mark.parametrize("textured", [True, False])

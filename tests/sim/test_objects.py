@@ -304,6 +304,24 @@ def test_import_round_trip_and_hash_follows_texture_file(tmp_path):
     assert import_mesh(tmp_path / "mug.obj").content_hash() != before
 
 
+def test_import_hash_follows_a_texture_named_with_options_and_spaces(tmp_path):
+    # _companion_files took "-s 1 1 1 my tex.png" as one option and its argument, then
+    # "1 my tex.png" as the name: the texture was not in source_files, so the content hash
+    # did not change when the texture did.
+    model = make_object("mug", rng=0, size=0.1)
+    write_mesh(tmp_path / "mug.obj", model.mesh)
+    (tmp_path / "mug.png").rename(tmp_path / "my tex.png")
+    (tmp_path / "mug.mtl").write_text(
+        (tmp_path / "mug.mtl").read_text().replace("map_Kd mug.png", "map_Kd -s 1 1 1 my tex.png")
+    )
+    imported = import_mesh(tmp_path / "mug.obj")
+    assert imported.source_files[-1] == str(tmp_path / "my tex.png")
+    np.testing.assert_array_equal(imported.mesh.texture, model.mesh.texture)
+    before = imported.content_hash()
+    cv2.imwrite(str(tmp_path / "my tex.png"), np.zeros((8, 8, 3), np.uint8))
+    assert import_mesh(tmp_path / "mug.obj").content_hash() != before
+
+
 def test_import_a_millimetre_mesh(tmp_path):
     # a BOP model (millimetres) came in 1000 × too large, without a word
     model = make_object("mug", rng=0, size=0.1)

@@ -2,7 +2,8 @@
 
 Reads ``v`` (optionally ``v x y z r g b``), ``vt``, ``vn``, ``f`` with ``v``, ``v/vt``,
 ``v//vn`` and ``v/vt/vn`` corners (negative, relative indices too), fan-triangulates polygons,
-and follows ``mtllib`` / ``usemtl``.  A material's ``map_Kd`` texture is read with OpenCV and
+and follows ``mtllib`` / ``usemtl`` (file names may hold spaces; ``map_Kd``'s texture options
+such as ``-s 1 1 1`` are skipped).  A material's ``map_Kd`` texture is read with OpenCV and
 converted to RGB; its ``Kd`` becomes the vertex colour of the vertices its faces use when no
 material has a texture.  Normals are parsed but not kept (a :class:`TriangleMesh` derives
 them).
@@ -27,7 +28,55 @@ from numpy.typing import NDArray
 from mvrec.errors import InputError
 from mvrec.geometry.mesh import TriangleMesh
 
-__all__ = ["read_obj", "write_obj"]
+__all__ = ["material_libraries", "read_obj", "texture_file", "write_obj"]
+
+#: MTL texture options and how many arguments each takes (the MTL spec; ``-o``, ``-s`` and
+#: ``-t`` take one to three numbers, the others exactly this many).
+_MAP_OPTIONS = {
+    "-blendu": 1, "-blendv": 1, "-cc": 1, "-clamp": 1, "-boost": 1, "-texres": 1,
+    "-imfchan": 1, "-bm": 1, "-type": 1, "-mm": 2, "-o": 3, "-s": 3, "-t": 3,
+}  # fmt: skip
+
+
+def _is_number(token: str) -> bool:
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return True
+
+
+def texture_file(statement: str, folder: Path) -> Path:
+    """The file a ``map_Kd`` statement names, under ``folder`` (the ``.mtl``'s).
+
+    ``statement`` is the line after ``map_Kd``.  The texture options before the name (``-s 1 1
+    1``, ``-mm 0 1``, ``-clamp on`` …) are skipped; the rest of the line is the name, spaces
+    included (``map_Kd my texture.png``).
+    """
+    tokens = statement.split()
+    i = 0
+    while i < len(tokens) - 1 and tokens[i] in _MAP_OPTIONS:
+        n = _MAP_OPTIONS[tokens[i]]
+        i += 1
+        if tokens[i - 1] in ("-o", "-s", "-t"):  # one to three numbers
+            k = 0
+            while k < n and i < len(tokens) - 1 and _is_number(tokens[i]):
+                i, k = i + 1, k + 1
+        else:
+            i = min(i + n, len(tokens) - 1)
+    return folder / " ".join(tokens[i:])
+
+
+def material_libraries(statement: str, folder: Path) -> list[Path]:
+    """The files an ``mtllib`` statement names, under ``folder`` (the ``.obj``'s).
+
+    The spec separates several libraries by spaces; a name with spaces (``mtllib my
+    model.mtl``) is taken whole when that file exists.
+    """
+    whole = folder / " ".join(statement.split())
+    if whole.is_file():
+        return [whole]
+    return [folder / name for name in statement.split()]
 
 
 @dataclass(slots=True)
@@ -63,7 +112,7 @@ def _read_mtl(path: Path, obj_src: str) -> dict[str, _Material]:
             except ValueError:
                 raise InputError(f"Kd must be three numbers; got {ln!r}", source=str(path)) from None
         elif key == "map_Kd" and len(tok) >= 2:
-            cur.map_kd = path.parent / tok[-1]  # options (-s, -o …) come before the file name
+            cur.map_kd = texture_file(ln.split(None, 1)[1], path.parent)
     return mats
 
 
@@ -188,8 +237,8 @@ def read_obj(path: str | os.PathLike[str]) -> TriangleMesh:
                     tri_t.append((ti[0], ti[j], ti[j + 1]) if has_t else None)
                     tri_mat.append(cur_mat)
             elif key == "mtllib" and len(tok) >= 2:
-                for name in tok[1:]:
-                    mats.update(_read_mtl(p.parent / name, src))
+                for lib in material_libraries(ln.split(None, 1)[1], p.parent):
+                    mats.update(_read_mtl(lib, src))
             elif key == "usemtl":
                 cur_mat = " ".join(tok[1:])
         except InputError:

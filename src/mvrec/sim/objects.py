@@ -59,6 +59,7 @@ from numpy.typing import ArrayLike
 from mvrec._checks import as_rng, check_positive
 from mvrec._typing import FloatArray, IntArray, Transform, UInt8Array
 from mvrec.data.model import ContinuousSymmetry, ObjectModel, check_model_size
+from mvrec.data.obj import material_libraries, texture_file
 from mvrec.errors import InputError
 from mvrec.geometry import TriangleMesh
 from mvrec.sim import textures as tx
@@ -1521,15 +1522,15 @@ def _companion_files(path: Path) -> list[str]:
         return out
     if path.suffix.lower() == ".obj":
         for m in re.finditer(r"^\s*mtllib\s+(.+?)\s*$", head, flags=re.MULTILINE):
-            mtl = path.parent / m.group(1)
-            if not mtl.is_file():
-                continue
-            out.append(str(mtl))
-            text = mtl.read_text(encoding="utf-8", errors="replace")
-            for t in re.finditer(r"^\s*map_Kd\s+(?:-\S+\s+\S+\s+)*(.+?)\s*$", text, flags=re.MULTILINE):
-                tex = mtl.parent / t.group(1)
-                if tex.is_file() and str(tex) not in out:
-                    out.append(str(tex))
+            for mtl in material_libraries(m.group(1), path.parent):
+                if not mtl.is_file() or str(mtl) in out:
+                    continue
+                out.append(str(mtl))
+                text = mtl.read_text(encoding="utf-8", errors="replace")
+                for t in re.finditer(r"^\s*map_Kd\s+(.+?)\s*$", text, flags=re.MULTILINE):
+                    tex = texture_file(t.group(1), mtl.parent)
+                    if tex.is_file() and str(tex) not in out:
+                        out.append(str(tex))
     elif path.suffix.lower() == ".ply":
         end = head.find("end_header")
         for t in re.finditer(r"^comment\s+TextureFile\s+(.+?)\s*$", head[: max(end, 0)], flags=re.MULTILINE):

@@ -71,6 +71,11 @@ def test_python_dash_m_runs_the_cli():
         (["run", "--sequence", "src"], "not a sequence folder of a known layout"),
         (["run", "--sequence", "src", "--layout", "tum"], "--camera is needed"),
         (["run", "--sequence", "src", "--layout", "bop", "--odometry", "README.md"], "--odometry is for TUM"),
+        (["run", "--sequence", "src", "--layout", "bop", "--max-dt", "0.05"], "--max-dt is for TUM"),
+        (
+            ["run", "--sequence", "src", "--layout", "tum", "--max-gap", "0"],
+            "--max-gap: expected a finite number > 0",
+        ),
         (["run", "--sequence", "src", "--pipeline", "magic"], "invalid choice: 'magic'"),
         (
             ["recognize", "--models", ".", "--scene", "README.md", "--keypoint-spacing", "0"],
@@ -516,6 +521,32 @@ def test_run_refuses_frames_without_a_pose_before_training(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "the odometry_hmm pipeline needs one per frame: give --odometry" in err
     assert "single_view" not in err
+
+
+def test_run_takes_tum_timing_tolerances(tmp_path):
+    # Colour images 40 ms after their depth images: TUM's 20 ms pairs none; --max-dt 0.05 pairs
+    # them all, and the run goes on to the next check (no pose per frame).
+    from mvrec.data.images import write_depth_png, write_rgb
+
+    (tmp_path / "rgb").mkdir()
+    (tmp_path / "depth").mkdir()
+    for k in range(2):
+        write_rgb(tmp_path / "rgb" / f"{k}.png", np.zeros((24, 32, 3), np.uint8))
+        write_depth_png(tmp_path / "depth" / f"{k}.png", np.ones((24, 32), np.float32), depth_scale_mm=0.2)
+    (tmp_path / "rgb.txt").write_text("1.04 rgb/0.png\n2.04 rgb/1.png\n")
+    (tmp_path / "depth.txt").write_text("1.0 depth/0.png\n2.0 depth/1.png\n")
+    camera = tmp_path / "camera.json"
+    camera.write_text(
+        json.dumps({"width": 32, "height": 24, "intrinsic_matrix": [50, 0, 0, 0, 50, 0, 15.5, 11.5, 1]})
+    )
+    argv = ["run", "--sequence", str(tmp_path), "--models", "/nonexistent", "--camera", str(camera)]
+    r = _run(*argv)
+    assert r.returncode == 2 and "no depth image has a colour image within max_dt = 0.02 s" in r.stderr
+    r = _run(*argv, "--max-dt", "0.05", "--max-gap", "0.5")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert (
+        "2 of 2 frames have no camera pose" in r.stderr and "gaps over 0.5 s; --max-gap sets it" in r.stderr
+    )
 
 
 @pytest.mark.parametrize(

@@ -384,6 +384,21 @@ def test_tum_left_out_depth_images_are_reported(tmp_path):
     assert len(read_tum_sequence(tmp_path / "all", camera=K)) == 2
 
 
+def test_read_sequence_passes_the_tum_tolerances_and_refuses_them_elsewhere(tmp_path):
+    from mvrec.eval.run_sequence import read_sequence
+
+    K = _tum_folder(tmp_path / "tum", [100.0, 100.1], [100.03, 100.13], [99.9, 100.3])
+    with pytest.raises(InputError, match=r"within max_dt = 0\.02 s"):
+        read_sequence(tmp_path / "tum", camera=K)
+    seq, _ = read_sequence(tmp_path / "tum", camera=K, max_dt=0.05, max_gap=0.5)
+    assert [f.t for f in seq.frames] == [100.0, 100.1]
+    assert all(f.T_world_cam is not None for f in seq.frames)  # the 0.4 s gap is within 0.5 s
+    seq, _ = read_sequence(tmp_path / "tum", camera=K, max_dt=0.05)
+    assert all(f.T_world_cam is None for f in seq.frames)  # … and not within the default 0.1 s
+    with pytest.raises(InputError, match="max_dt is a TUM timing tolerance; this is a redwood sequence"):
+        read_sequence(tmp_path, layout="redwood", max_dt=0.05)
+
+
 def test_tum_sequence_is_in_time_order_when_the_lists_are_not(tmp_path):
     # rgb.txt / depth.txt written by hand or merged from two recordings need not be sorted;
     # the frames (and their index) must still follow time, each with its own images and pose.

@@ -210,6 +210,19 @@ def register(sub: Any) -> None:
         "--odometry", help="TUM: trajectory file (timestamp tx ty tz qx qy qz qw) of the robot's poses"
     )
     p.add_argument(
+        "--max-dt",
+        type=_positive_float,
+        metavar="S",
+        help="TUM: largest time between a depth and a colour image paired, seconds (default 0.02)",
+    )
+    p.add_argument(
+        "--max-gap",
+        type=_positive_float,
+        metavar="S",
+        help="TUM: no pose is interpolated across a gap in the --odometry or groundtruth.txt "
+        "trajectory longer than this, seconds (default 0.1)",
+    )
+    p.add_argument(
         "--compare",
         action="store_true",
         help="also run the pipeline's single-view baseline (single_view, or single_view_vfh for "
@@ -440,12 +453,23 @@ def _run(args: argparse.Namespace) -> int:
         raise InputError(
             f"--odometry is for TUM sequences; {args.sequence} is a {layout} sequence with its own poses"
         )
+    for flag, value in (("--max-dt", args.max_dt), ("--max-gap", args.max_gap)):
+        if layout != "tum" and value is not None:
+            raise InputError(
+                f"{flag} is for TUM sequences; {args.sequence} is a {layout} sequence, whose frames "
+                "and poses are paired in its own files"
+            )
     if layout == "bop" and args.camera is not None:
         raise InputError(
             f"--camera is not used: {args.sequence} is a BOP dataset, which holds its intrinsics"
         )
     sequence, shipped = read_sequence(
-        args.sequence, layout=layout, camera=args.camera, odometry=args.odometry
+        args.sequence,
+        layout=layout,
+        camera=args.camera,
+        odometry=args.odometry,
+        max_dt=args.max_dt,
+        max_gap=args.max_gap,
     )
     names = [args.pipeline] + (
         [BASELINES[args.pipeline]] if args.compare and args.pipeline in BASELINES else []
@@ -453,7 +477,8 @@ def _run(args: argparse.Namespace) -> int:
     no_pose = [f for f in sequence.frames if f.T_odom_cam is None and f.T_world_cam is None]
     if no_pose and args.pipeline != "single_view":  # fail before the database is trained
         how = {
-            "tum": "--odometry (poses are not interpolated outside the file or across gaps over 0.1 s)",
+            "tum": "--odometry (poses are not interpolated outside the file or across gaps over "
+            f"{args.max_gap or 0.1:g} s; --max-gap sets it)",
             "redwood": "odometry.log or trajectory.log in the folder",
             "bop": "scene_mvrec.json's odometry or scene_camera.json's cam_R_w2c / cam_t_w2c",
         }[layout]

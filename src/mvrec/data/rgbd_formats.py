@@ -873,8 +873,8 @@ def read_tum_sequence(
             f"{base / 'depth.txt'}: {len(lost)} of {len(depth)} depth images "
             f"{'has' if len(lost) == 1 else 'have'} no colour image within max_dt = {max_dt} s (or its "
             f"nearest went to a nearer depth image) and {'is' if len(lost) == 1 else 'are'} left out, as TUM's "
-            f"associate.py does: {_few(lost, 3)}. In Python, read_tum_sequence(max_dt=...) with a "
-            "larger tolerance pairs them.",
+            f"associate.py does: {_few(lost, 3)}. A larger tolerance pairs them: read_tum_sequence(max_dt=...), "
+            "or mvrec run --max-dt.",
             stacklevel=2,
         )
     # the lists need not be sorted (hand-written or merged): frames follow the depth times

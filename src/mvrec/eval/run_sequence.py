@@ -111,6 +111,8 @@ def read_sequence(
     layout: str = "auto",
     camera: str | os.PathLike[str] | CameraIntrinsics | None = None,
     odometry: str | os.PathLike[str] | None = None,
+    max_dt: float | None = None,
+    max_gap: float | None = None,
 ) -> tuple[Sequence, tuple[Any, ...]]:
     """Read a recorded sequence; returns it and the models it ships (a BOP dataset's; else none).
 
@@ -125,6 +127,9 @@ def read_sequence(
     odometry : path-like, optional
         TUM only: the trajectory file of the poses the robot believes (Redwood's is
         ``odometry.log`` in the folder, BOP's is in ``scene_mvrec.json``).
+    max_dt, max_gap : float, optional
+        TUM only, seconds: the colour–depth pairing tolerance and the largest gap poses are
+        interpolated across (:func:`mvrec.data.read_tum_sequence`; default 0.02 and 0.1).
 
     Raises
     ------
@@ -141,6 +146,13 @@ def read_sequence(
             "are in its own files",
             source="odometry",
         )
+    tum_only = {"max_dt": max_dt, "max_gap": max_gap}
+    for name, value in tum_only.items():
+        if value is not None and kind != "tum":
+            raise InputError(
+                f"{name} is a TUM timing tolerance; this is a {kind} sequence, whose frames are paired in its files",
+                source=name,
+            )
     if kind == "bop":
         if camera is not None:
             raise InputError("a BOP dataset holds its own intrinsics; do not pass camera", source="camera")
@@ -159,7 +171,8 @@ def read_sequence(
         )
     from mvrec.data import read_tum_sequence
 
-    return read_tum_sequence(folder, camera=camera, odometry=odometry), ()
+    given: dict[str, Any] = {k: v for k, v in tum_only.items() if v is not None}  # else the reader's defaults
+    return read_tum_sequence(folder, camera=camera, odometry=odometry, **given), ()
 
 
 def aspect_database(

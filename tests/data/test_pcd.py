@@ -412,3 +412,21 @@ def test_bad_ascii_integer_field_value(tmp_path, ftype, value):
         f"HEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3 7\n1 2 3 {value}\n"
     )
     _raises(p, rf"field 'label' is TYPE {t} SIZE {size}.*holds '{re.escape(value)}'")
+
+
+@pytest.mark.parametrize(
+    ("value", "pattern"),
+    [
+        ("nan", r"1 of 2 values \(first at point line 2\) are nan"),  # was read as (192, 0, 0)
+        ("-nan", r"1 of 2 values \(first at point line 2\) are nan"),
+        ("4294967296", r"holds '4294967296', which is not a 32-bit colour"),  # was black
+    ],
+)
+def test_bad_ascii_packed_float_rgb(tmp_path, value, pattern):
+    # PCL before 1.8 printed float rgb as a float: an opaque colour's float is a NaN
+    path = tmp_path / "rgb.pcd"
+    path.write_text(
+        "VERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\nWIDTH 2\nHEIGHT 1\n"
+        f"POINTS 2\nDATA ascii\n0 0 1 4278190335\n0 0 2 {value}\n"
+    )
+    _raises(path, rf"field 'rgb'.*{pattern}")

@@ -410,10 +410,11 @@ def _read_columns(header: _Header, body: bytes, src: str) -> list[NDArray[Any]]:
     for name, dt, c, code in zip(header.fields, dts, header.counts, header.types, strict=True):
         t = tok[:, start : start + c]
         start += c
+        if name in ("rgb", "rgba") and dt.kind == "f":
+            cols.append(_ascii_packed_float(t, name, src).reshape(n, c))
+            continue
         try:
-            if name in ("rgb", "rgba") and dt.kind == "f":
-                cols.append(_ascii_packed_float(t).reshape(n, c))
-            elif dt.kind == "f":
+            if dt.kind == "f":
                 cols.append(t.astype(dt))
             else:
                 cols.append(_ascii_ints(t, dt))
@@ -426,6 +427,14 @@ def _read_columns(header: _Header, body: bytes, src: str) -> list[NDArray[Any]]:
                 source=src,
             ) from None
     return cols
+
+
+def _is_float(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 class _BadValue(ValueError):
@@ -496,15 +505,46 @@ def _ascii_fast(header: _Header, text: str) -> list[NDArray[Any]] | None:
     return cols
 
 
-def _ascii_packed_float(t: NDArray[np.str_]) -> NDArray[np.float32]:
-    """Packed float rgb in ascii: PCL writes the uint32 bits as an integer, others the float."""
+def _ascii_packed_float(t: NDArray[np.str_], name: str, src: str) -> NDArray[np.float32]:
+    """Packed float rgb in ascii: PCL writes the uint32 bits as an integer, others the float.
+
+    A ``nan`` cannot be read back: the float of an opaque colour (alpha 255, red ≥ 128) is a
+    NaN, and its text keeps none of the bits (PCL before 1.8 wrote such files), so it is refused,
+    as is an integer beyond 32 bits.
+    """
     flat = t.ravel()
     out = np.empty(flat.shape, dtype=np.float32)
     is_int = np.char.isdigit(flat)
-    if is_int.any():
-        out[is_int] = flat[is_int].astype(np.uint64).astype(np.uint32).view(np.float32)
-    if (~is_int).any():
-        out[~is_int] = flat[~is_int].astype(np.float32)
+    try:
+        if is_int.any():
+            ints = flat[is_int].astype(np.uint64)  # OverflowError beyond 64 bits
+            if ints.max() > 0xFFFFFFFF:
+                raise _BadValue(str(flat[is_int][ints > 0xFFFFFFFF][0]))
+            out[is_int] = ints.astype(np.uint32).view(np.float32)
+        if (~is_int).any():
+            out[~is_int] = flat[~is_int].astype(np.float32)
+    except (ValueError, OverflowError) as exc:
+        shown = (
+            exc.args[0]
+            if isinstance(exc, _BadValue)
+            else next(str(v) for v in flat if not _is_float(v) or (v.isdigit() and int(v) > 0xFFFFFFFF))
+        )
+        raise InputError(
+            f"PCD ascii field {name!r} (a packed 0xAARRGGBB colour) holds {shown!r}, which is not a "
+            "32-bit colour. Fix the data or re-export the file.",
+            source=src,
+        ) from None
+    lost = np.isnan(out) & ~is_int
+    if lost.any():
+        first = int(np.flatnonzero(lost)[0]) // t.shape[1]
+        raise InputError(
+            f"PCD ascii field {name!r} is a packed float colour, but {int(lost.sum())} of {flat.size} "
+            f"values (first at point line {first + 1}) are nan: the float of an opaque colour is a NaN "
+            "and its text keeps none of the colour's bits (old PCL versions wrote such files). "
+            "Re-export the cloud as binary, or with PCL 1.8 or later (rgb as an integer); or remove "
+            "the rgb field from FIELDS/SIZE/TYPE/COUNT and the data to read the points without colour.",
+            source=src,
+        )
     return out
 
 

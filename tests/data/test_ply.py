@@ -242,6 +242,35 @@ def test_int64_field_and_missing_texture(tmp_path, rng):
     assert m.texture is None and m.triangle_uvs.shape == (1, 3, 2)
 
 
+def _two_texture_ply(tmp_path, texnumbers: tuple[int, int]):
+    # MeshLab's multi-texture PLY: one TextureFile comment per texture, a face's texnumber picks one
+    import cv2
+
+    for name, grey in (("a.png", 0), ("b.png", 255)):
+        cv2.imwrite(str(tmp_path / name), np.full((2, 2, 3), grey, np.uint8))
+    p = tmp_path / "two.ply"
+    p.write_text(
+        "ply\nformat ascii 1.0\ncomment TextureFile a.png\ncomment TextureFile b.png\nelement vertex 3\n"
+        "property float x\nproperty float y\nproperty float z\nelement face 2\n"
+        "property list uchar int vertex_indices\nproperty list uchar float texcoord\nproperty int texnumber\n"
+        "end_header\n0 0 0\n1 0 0\n0 1 0\n"
+        f"3 0 1 2 6 0 0 1 0 0 1 {texnumbers[0]}\n3 0 2 1 6 0 0 0 1 1 0 {texnumbers[1]}\n"
+    )
+    return p
+
+
+def test_texture_of_the_faces_texnumber(tmp_path):
+    m = read_ply_mesh(_two_texture_ply(tmp_path, (1, 1)))  # the first texture was taken
+    assert m.texture is not None and np.all(m.texture == 255)
+
+
+def test_several_textures_used_warn(tmp_path):
+    p = _two_texture_ply(tmp_path, (0, 1))  # the second texture was dropped unsaid
+    with pytest.warns(UserWarning, match=re.escape(str(p)) + r".*2 textures \(a\.png, b\.png\).*only a\.png"):
+        m = read_ply_mesh(p)
+    assert m.texture is not None and np.all(m.texture == 0)
+
+
 _TRI_HEAD = (
     "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
     "element face {n}\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n"

@@ -581,22 +581,39 @@ def _vertex_uv(extra: dict[str, Any]) -> NDArray[np.float64] | None:
 
 
 def _texture(ply: _Ply, path: Path) -> NDArray[np.uint8] | None:
-    for c in ply.comments:
-        tok = c.split(None, 1)
-        if len(tok) == 2 and tok[0].lower() == "texturefile":
-            tex_path = path.parent / tok[1].strip()
-            import cv2
+    """The texture a ``comment TextureFile`` names; with several (MeshLab numbers them, a face's
+    ``texnumber`` choosing one), the one all faces use, else the first, with a warning."""
+    names = [
+        tok[1].strip()
+        for tok in (c.split(None, 1) for c in ply.comments)
+        if len(tok) == 2 and tok[0].lower() == "texturefile"
+    ]
+    if not names:
+        return None
+    pick = 0
+    if len(names) > 1:
+        texnumber = ply.data.get("face", {}).get("texnumber")
+        used = np.unique(texnumber) if isinstance(texnumber, np.ndarray) and texnumber.ndim == 1 else None
+        if used is not None and used.size == 1 and 0 <= int(used[0]) < len(names):
+            pick = int(used[0])
+        else:
+            warnings.warn(
+                f"{path}: the faces use {len(names)} textures ({', '.join(names)}); a TriangleMesh holds "
+                f"one, so only {names[0]} is kept and faces of the others are coloured from it wrongly.",
+                stacklevel=4,
+            )
+    tex_path = path.parent / names[pick]
+    import cv2
 
-            img = cv2.imread(str(tex_path), cv2.IMREAD_COLOR) if tex_path.is_file() else None
-            if img is None:
-                warnings.warn(
-                    f"{path}: texture file {tex_path} named in the PLY header does not exist or cannot "
-                    "be read; loading the geometry without texture.",
-                    stacklevel=4,
-                )
-                return None
-            return np.ascontiguousarray(img[:, :, ::-1])
-    return None
+    img = cv2.imread(str(tex_path), cv2.IMREAD_COLOR) if tex_path.is_file() else None
+    if img is None:
+        warnings.warn(
+            f"{path}: texture file {tex_path} named in the PLY header does not exist or cannot "
+            "be read; loading the geometry without texture.",
+            stacklevel=4,
+        )
+        return None
+    return np.ascontiguousarray(img[:, :, ::-1])
 
 
 def _mesh_from(ply: _Ply, src: str) -> TriangleMesh:
@@ -727,7 +744,9 @@ def read_ply_mesh(path: str | os.PathLike[str]) -> TriangleMesh:
     Vertex colours become ``vertex_colors`` in [0, 1]; texture coordinates come from a face
     ``texcoord`` list or vertex ``u v`` / ``s t`` / ``texture_u texture_v``; a texture image is
     loaded from a ``comment TextureFile <name>`` header line (MeshLab's convention), with a
-    warning if that file is missing.  Normals and other vertex properties are not kept (a
+    warning if that file is missing.  Of several such lines, the one whose number every face's
+    ``texnumber`` gives is loaded; if the faces use several, the first, with a warning (a
+    :class:`TriangleMesh` holds one texture).  Normals and other vertex properties are not kept (a
     :class:`TriangleMesh` has no place for them).
 
     Parameters

@@ -114,6 +114,18 @@ def test_pgm_big_endian_and_comments(tmp_path):
     np.testing.assert_allclose(d, [[0.0, 351.3 / (1092.5 - 700)]], rtol=1e-6)
 
 
+def test_camera_json_pinhole_camera_parameters(tmp_path):
+    # Open3D's viewer and write_pinhole_camera_parameters nest the intrinsics beside an extrinsic
+    p = tmp_path / "params.json"
+    p.write_text(
+        '{"class_name": "PinholeCameraParameters", "extrinsic": [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, '
+        '0, 0, 0, 1], "intrinsic": {"height": 480, "intrinsic_matrix": [525.0, 0.0, 0.0, 0.0, 520.0, '
+        '0.0, 319.5, 239.5, 1.0], "width": 640}, "version_major": 1, "version_minor": 0}'
+    )
+    K = read_camera_json(p)  # was an InputError: 'missing width, height, intrinsic_matrix'
+    assert (K.fx, K.fy, K.cx, K.cy, K.width, K.height) == (525, 520, 319.5, 239.5, 640, 480)
+
+
 def test_bad_inputs(tmp_path):
     p = tmp_path / "short.pgm"
     p.write_bytes(b"P5 4 4 255\n" + b"\0" * 5)

@@ -369,7 +369,9 @@ def read_camera_json(path: str | os.PathLike[str]) -> CameraIntrinsics:
     Parameters
     ----------
     path : str or path-like
-        Open3D ``PinholeCameraIntrinsic`` JSON file (focal lengths and principal point in pixels).
+        Open3D ``PinholeCameraIntrinsic`` JSON file (focal lengths and principal point in pixels),
+        or a ``PinholeCameraParameters`` one (Open3D's viewer saves these), whose ``intrinsic``
+        is read and ``extrinsic`` ignored.
 
     Raises
     ------
@@ -382,6 +384,8 @@ def read_camera_json(path: str | os.PathLike[str]) -> CameraIntrinsics:
         obj = json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(f"not valid JSON ({exc}).", source=src) from None
+    if isinstance(obj, dict) and "width" not in obj and isinstance(obj.get("intrinsic"), dict):
+        obj = obj["intrinsic"]  # PinholeCameraParameters: the intrinsics beside an extrinsic
     missing = [
         k for k in ("width", "height", "intrinsic_matrix") if not isinstance(obj, dict) or k not in obj
     ]

@@ -600,3 +600,41 @@ def test_debug_after_the_subcommand_shows_the_traceback(tmp_path):
     a_file.write_text("mine")
     with pytest.raises(InputError, match="is a file, not a folder"):
         main(["bench", "sim", "--quick", "--json", str(a_file / "x.json"), "--debug"])
+
+
+def test_run_single_view_says_when_poses_are_in_the_camera_frame(tmp_path, capsys):
+    # single_view runs on frames without a camera pose, and then reports poses in the camera
+    # frame; they were printed as the world poses the other steps give, without a word.
+    from mvrec.data import read_bop_dataset
+
+    seq = _simulated(tmp_path / "seq", "tabletop_static", 2, 4)
+    (scene,) = seq.glob("test/*")
+    meta = json.loads((scene / "scene_mvrec.json").read_text())
+    for image in meta["images"].values():
+        del image["T_odom_cam"]
+    (scene / "scene_mvrec.json").write_text(json.dumps(meta))
+    cameras = json.loads((scene / "scene_camera.json").read_text())
+    for cam in cameras.values():
+        del cam["cam_R_w2c"], cam["cam_t_w2c"]
+    (scene / "scene_camera.json").write_text(json.dumps(cameras))
+    sequence, _ = read_bop_dataset(seq)
+    assert all(f.T_odom_cam is None and f.T_world_cam is None for f in sequence.frames)
+    out = tmp_path / "run.json"
+    capsys.readouterr()
+    assert main(["run", "--sequence", str(seq), "--pipeline", "single_view", "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "note: 2 of 2 frames have no camera pose" in printed and "camera frame" in printed
+    steps = [ln for ln in printed.splitlines() if ln.startswith("t=")]
+    assert len(steps) == 2 and all(
+        ln.startswith(f"t={k}.000 s (camera frame): ") for k, ln in enumerate(steps)
+    )
+    found = 0
+    for frame, step in zip(
+        sequence.frames, json.loads(out.read_text())["runs"]["single_view"]["steps"], strict=True
+    ):
+        truth = [(g.model, g.T_cam_obj[:3, 3]) for g in sequence.ground_truth_of(frame).objects]
+        for o in step["objects"]:  # the poses are indeed the camera's
+            p = np.array(o["pose"])[:3, 3]
+            assert min(np.linalg.norm(p - q) for m, q in truth if m == o["model"]) <= 0.03, o
+            found += 1
+    assert found

@@ -532,15 +532,26 @@ def _run(args: argparse.Namespace) -> int:
                 f"note: the poses' z is {a['frame_tilt_deg']:.0f}° from the floor's up; the VFH pipelines ran "
                 "in the levelled frame, and the poses below are in the sequence's own"
             )
+    # single_view takes frames without a pose: its poses there are the camera's, not the world's
+    posed = [
+        all(f.T_odom_cam is not None or f.T_world_cam is not None for f in fs) for _, fs in sequence.steps()
+    ]
+    if not all(posed):
+        print(
+            f"note: {len(no_pose)} of {len(sequence)} frames have no camera pose: the poses found in "
+            "them are in the camera frame (x right, y down, z forward), not the world's; the steps "
+            "say 'camera frame'"
+        )
     main = result["runs"][args.pipeline]
-    for step in main["steps"]:
+    for step, has_pose in zip(main["steps"], posed, strict=True):
         where = "; ".join(
             f"{o['model']} #{o['track_id']} {o['confidence']:.2f} at "
             + " ".join(f"{row[3]:.3f}" for row in o["pose"][:3])
             + ("" if o.get("aspect_deg") is None else f", aspect {o['aspect_deg']:.0f}°")
             for o in step["objects"]
         )
-        print(f"t={step['t']:.3f} s: {where or 'no known object'}")
+        frame = "" if has_pose else " (camera frame)"
+        print(f"t={step['t']:.3f} s{frame}: {where or 'no known object'}")
     for name, run in result["runs"].items():
         s = run["score"]
         mean = sum(len(st["objects"]) for st in run["steps"]) / len(run["steps"])

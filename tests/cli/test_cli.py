@@ -212,6 +212,33 @@ def test_recognize_finds_the_milk_carton(tmp_path, data_dir):
     assert "models: milk\n" in r.stdout  # which models were loaded is said
 
 
+@pytest.mark.data
+def test_recognize_prints_poses_in_metres_for_millimetre_files(tmp_path, data_dir, capsys):
+    # The milk carton and its scene written in millimetres, read with --units mm: the printed
+    # pose is the JSON's, in metres, and says so (a translation of 0.16 read as 0.16 mm).
+    from mvrec.data import read_pcd, write_pcd
+    from mvrec.geometry import PointCloud
+
+    src = data_dir / "pcl_milk_recognition"
+    files = {
+        "milk_model.pcd": tmp_path / "models" / "milk.pcd",
+        "milk_cartoon_all_small_clorox.pcd": tmp_path / "scene.pcd",
+    }
+    (tmp_path / "models").mkdir()
+    for name, to in files.items():
+        cloud = read_pcd(src / name)
+        write_pcd(to, PointCloud(points=np.asarray(cloud.points) * 1e3, colors=cloud.colors))
+    out = tmp_path / "milk.json"
+    argv = ["recognize", "--models", str(tmp_path / "models"), "--scene", str(tmp_path / "scene.pcd")]
+    assert main([*argv, "--units", "mm", "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    (d,) = json.loads(out.read_text())["detections"]
+    assert 0.05 < np.linalg.norm(np.array(d["pose"])[:3, 3]) < 1.0  # metres
+    assert "milk  confidence" in printed and "pose (model to scene, metres):" in printed
+    shown = printed.split("metres):")[1].split()[:16]
+    assert np.allclose(np.array(shown, dtype=float).reshape(4, 4), d["pose"], atol=1e-4)
+
+
 def test_recognize_scale_flags_are_read_in_the_files_units():
     # --units mm: a 10 mm keypoint spacing is 0.01 m inside; verification shares the resolution.
     import argparse

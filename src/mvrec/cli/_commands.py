@@ -653,7 +653,7 @@ def _recognize(args: argparse.Namespace) -> int:
         print("no known object found")
     for d in detections:
         pose = "\n    ".join(" ".join(f"{v: .4f}" for v in row) for row in d["pose"])
-        print(f"{d['model']}  confidence {d['confidence']:.3f}\n    {pose}")
+        print(f"{d['model']}  confidence {d['confidence']:.3f}  pose (model to scene, metres):\n    {pose}")
     if args.json is not None:
         print(f"wrote {args.json} and {anno}")
     return 0

@@ -239,6 +239,30 @@ def test_recognize_prints_poses_in_metres_for_millimetre_files(tmp_path, data_di
     assert np.allclose(np.array(shown, dtype=float).reshape(4, 4), d["pose"], atol=1e-4)
 
 
+@pytest.mark.data
+def test_recognize_takes_millimetre_models_with_a_metre_scene(tmp_path, data_dir, capsys):
+    # Millimetre meshes or clouds and a Kinect cloud in metres: --units read both files in one
+    # unit, so "give --units mm" (for the models) was followed by "drop --units mm" (for the
+    # scene), and no command could run.  --scene-units sets the scene's.
+    from mvrec.data import read_pcd, write_pcd
+    from mvrec.geometry import PointCloud
+
+    src = data_dir / "pcl_milk_recognition"
+    models = tmp_path / "models"
+    models.mkdir()
+    cloud = read_pcd(src / "milk_model.pcd")
+    write_pcd(models / "milk.pcd", PointCloud(points=np.asarray(cloud.points) * 1e3, colors=cloud.colors))
+    scene = src / "milk_cartoon_all_small_clorox.pcd"
+    argv = ["recognize", "--models", str(models), "--scene", str(scene), "--units", "mm"]
+    assert main(argv) == 2
+    assert "--scene-units m" in capsys.readouterr().err
+    out = tmp_path / "milk.json"
+    assert main([*argv, "--scene-units", "m", "--json", str(out)]) == 0
+    (d,) = json.loads(out.read_text())["detections"]
+    assert d["model"] == "milk" and d["confidence"] > 0.9
+    assert 0.05 < np.linalg.norm(np.array(d["pose"])[:3, 3]) < 1.0  # metres, the scene's frame
+
+
 def test_recognize_scale_flags_are_read_in_the_files_units():
     # --units mm: a 10 mm keypoint spacing is 0.01 m inside; verification shares the resolution.
     import argparse

@@ -176,7 +176,7 @@ def test_scene_in_millimetres_is_read_in_metres(tmp_path: Path) -> None:
     with pytest.raises(InputError, match=r"the scene is \d+ m across.*--units mm"):
         load_scene_cloud(tmp_path / "s.pcd")
     write_pcd(tmp_path / "m.pcd", PointCloud(points=pts * 1e-3))  # metres, read as millimetres
-    with pytest.raises(InputError, match="drop --units mm"):
+    with pytest.raises(InputError, match=r"mvrec recognize --scene-units m; or drop --units mm"):
         load_scene_cloud(tmp_path / "m.pcd", units="mm")
     np.testing.assert_allclose(load_scene_cloud(tmp_path / "m.pcd").points, pts * 1e-3, rtol=1e-6)
 

@@ -242,7 +242,16 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--scene", required=True, help="scene point cloud (.pcd or .ply)")
     p.add_argument(
-        "--units", choices=("m", "mm"), default="m", help="units of the model and scene files (default m)"
+        "--units",
+        choices=("m", "mm"),
+        default="m",
+        help="units of the model files, and of the scene file unless --scene-units (default m)",
+    )
+    p.add_argument(
+        "--scene-units",
+        choices=("m", "mm"),
+        help="units of the scene file when they are not the models' (default: --units), e.g. "
+        "millimetre meshes (--units mm) and a Kinect cloud in metres (--scene-units m)",
     )
     p.add_argument(
         "--viewpoint",
@@ -628,13 +637,15 @@ def _recognize(args: argparse.Namespace) -> int:
     if args.cache is not None:
         _writable_folder("--cache", Path(args.cache))
     anno = None if args.json is None else str(Path(args.json).with_suffix(".anno"))
+    scene_units = args.units if args.scene_units is None else args.scene_units
     viewpoint = None
     if args.viewpoint is not None:
-        viewpoint = tuple(v / 1000.0 if args.units == "mm" else v for v in args.viewpoint)
+        viewpoint = tuple(v / 1000.0 if scene_units == "mm" else v for v in args.viewpoint)
     result = run_recognize(
         args.models,
         args.scene,
         units=args.units,
+        scene_units=scene_units,
         json_out=args.json,
         anno_out=anno,
         progress=_progress("recognize"),

@@ -164,13 +164,14 @@ def load_scene_cloud(scene_file: str | os.PathLike[str], *, units: str = "m") ->
         raise InputError(
             f"the scene is {across:.0f} m across (its bounding box diagonal), more than a scene this "
             f"recognises ({SCENE_MAX_EXTENT:.0f} m); if the file is in millimetres, give units='mm' "
-            "(mvrec recognize --units mm)",
+            "(mvrec recognize --units mm, or --scene-units mm if the models are in metres)",
             source=str(path),
         )
     if units == "mm" and across * 1e-3 < SCENE_MIN_EXTENT:
         raise InputError(
             f"read in millimetres, the scene is {across:.2f} mm across; if the file is in "
-            "metres, leave units at 'm' (drop --units mm)",
+            "metres, give units='m' (mvrec recognize --scene-units m; or drop --units mm if the "
+            "models are in metres too)",
             source=str(path),
         )
     if units == "mm":
@@ -357,6 +358,7 @@ def run_recognize(
     scene_file: str | os.PathLike[str],
     *,
     units: str = "m",
+    scene_units: str | None = None,
     json_out: str | os.PathLike[str] | None = None,
     anno_out: str | os.PathLike[str] | None = None,
     progress: Callable[[int, int], None] | None = None,
@@ -374,7 +376,11 @@ def run_recognize(
     scene_file : path-like
         Scene cloud (``.pcd`` or ``.ply``).
     units : {"m", "mm"}, default "m"
-        Units of the model and scene files; poses are reported in metres either way.
+        Units of the model files, and of the scene file unless ``scene_units`` is given; poses
+        are reported in metres either way.
+    scene_units : {"m", "mm"}, optional
+        Units of the scene file when they are not the models' (millimetre meshes, a scene cloud
+        in metres); default ``units``.
     json_out : path-like, optional
         Write ``{"detections": [...]}`` here.
     anno_out : path-like, optional
@@ -412,7 +418,9 @@ def run_recognize(
             progress(i, n_total)
 
     t_read = time.perf_counter()
-    cloud = load_scene_cloud(scene_file, units=units)  # a bad scene fails before the training
+    cloud = load_scene_cloud(  # a bad scene fails before the training
+        scene_file, units=units if scene_units is None else scene_units
+    )
     t_scene = time.perf_counter()
     db = build_feature_database(models, config=cfg.front_end, cache_dir=cache_dir, progress=_model_progress)
     t1 = time.perf_counter()

@@ -300,6 +300,19 @@ def test_tum_poses_are_not_made_up_across_a_gap(tmp_path):
     assert all(f.T_odom_cam is None for f in seq.frames)
 
 
+def test_tum_poses_on_the_frame_times_need_no_interpolation(tmp_path):
+    # one pose per frame, 1 s apart (a robot's odometry logged with its frames): every frame
+    # lies on a pose, so none needs a pose made up across the 1 s gap; all but the first
+    # were refused
+    times = [100.0, 101.0, 102.000001, 102.5, 103.000001]
+    K = _tum_folder(tmp_path, times, times, [100.0, 101.0, 102.0, 103.0])
+    seq = read_tum_sequence(tmp_path, camera=K)
+    # 102.5 lies in a gap; 102.000001 and 103.000001 on poses, as another clock rounded them
+    assert [f.T_world_cam is not None for f in seq.frames] == [True, True, True, False, True]
+    for f in (*seq.frames[:3], seq.frames[4]):
+        np.testing.assert_allclose(f.T_world_cam, _true_pose(f.t), atol=1e-5)
+
+
 def test_tum_bad_inputs(tmp_path):
     K = CameraIntrinsics(fx=50.0, fy=50.0, cx=15.5, cy=11.5, width=32, height=24)
     with pytest.raises(InputError, match=r"no rgb\.txt: not a TUM RGB-D sequence folder"):

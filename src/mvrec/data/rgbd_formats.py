@@ -760,13 +760,18 @@ def _associate(a: list[float], b: list[float], max_dt: float) -> list[tuple[int,
     return sorted(pairs)
 
 
+#: Two times closer than this are one, seconds: TUM stamps have 6 decimals, and two files
+#: rounding the same instant may differ in the last one.
+_STAMP_RESOLUTION = 2e-6
+
+
 def _poses_at(
     times: FloatArray, track: tuple[FloatArray, list[Transform]], max_gap: float
 ) -> list[Transform | None]:
     """Poses of a trajectory interpolated at ``times`` (linear position, spherical rotation).
 
     None where a time lies outside the trajectory or between two poses more than ``max_gap``
-    seconds apart (no pose is made up across a gap).
+    seconds apart (no pose is made up across a gap); a time on a pose gets that pose.
     """
     from scipy.spatial.transform import Rotation, Slerp
 
@@ -777,9 +782,15 @@ def _poses_at(
     left = np.searchsorted(tt, times)  # tt[left - 1] < t <= tt[left]; 0 only at t = tt[0] (in range)
     k = np.clip(left, 1, len(tt) - 1)
     ok = (times >= tt[0]) & (times <= tt[-1]) & ((left == 0) | (tt[k] - tt[k - 1] <= max_gap))
-    R = Slerp(tt, Rotation.from_matrix(np.stack([T[:3, :3] for T in Ts])))(times[ok]).as_matrix()
+    # a time on a pose (within the stamps' last decimal) needs no interpolation, however far
+    # the poses are apart: one pose per frame, 1 s apart, was refused for all but the first
+    nearest = np.minimum(np.abs(tt[np.clip(left, 0, len(tt) - 1)] - times), np.abs(tt[k - 1] - times))
+    at_pose = nearest <= _STAMP_RESOLUTION
+    ok |= at_pose
+    at = np.clip(times[ok], tt[0], tt[-1])  # a time on the first or last pose may lie 2 µs beyond it
+    R = Slerp(tt, Rotation.from_matrix(np.stack([T[:3, :3] for T in Ts])))(at).as_matrix()
     P = np.stack([T[:3, 3] for T in Ts])
-    p = np.stack([np.interp(times[ok], tt, P[:, c]) for c in range(3)], axis=1)
+    p = np.stack([np.interp(at, tt, P[:, c]) for c in range(3)], axis=1)
     out: list[Transform | None] = [None] * len(times)
     for n, idx in enumerate(np.flatnonzero(ok)):
         T = np.eye(4)
@@ -823,6 +834,7 @@ def read_tum_sequence(
     max_gap : float, default 0.1
         Seconds: no pose is interpolated between two trajectory poses further apart than this,
         nor outside the trajectory; such frames get None (a multi-view pipeline then refuses them).
+        A frame whose time is a pose's (within 2 µs) gets that pose, however far apart the poses.
     observer : str, default "camera"
 
     Returns

@@ -106,6 +106,19 @@ def test_cloud_model_gets_outward_normals_without_a_viewpoint(rng: np.random.Gen
     assert np.all(f2.normals[:, 2] > 0)
 
 
+def test_a_flat_cloud_model_gets_normals_on_one_side_with_a_warning() -> None:
+    # A point grid sampled from a flat CAD part: Open3D's consistent orientation raised
+    # Qhull's RuntimeError (a traceback from `mvrec recognize`); it has no outside.
+    g = np.stack(np.meshgrid(np.linspace(0, 0.1, 25), np.linspace(0, 0.08, 20)), -1).reshape(-1, 2)
+    pts = np.c_[g, np.full(len(g), 0.3)]
+    cfg = FrontEndConfig(descriptors=("fpfh",))
+    with pytest.warns(UserWarning, match=r"tile: the model cloud is flat .* face \[0\.0, 0\.0, 1\.0\]"):
+        feats, cloud = model_features(CloudModel(name="tile", cloud=PointCloud(points=pts)), config=cfg)
+    assert cloud.normals is not None
+    np.testing.assert_allclose(cloud.normals, np.tile([0.0, 0.0, 1.0], (len(cloud.normals), 1)), atol=1e-6)
+    assert len(cloud.points) > 100 and len(feats) == 0  # a bare plane has no distinctive keypoint
+
+
 def test_models_from_folder_reads_meshes_and_clouds(
     box: ObjectModel, tmp_path: Path, rng: np.random.Generator
 ) -> None:

@@ -49,6 +49,7 @@ import hashlib
 import json
 import os
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -390,8 +391,16 @@ def _mesh_features(
     return _merge(views, cfg.descriptors), _merge_clouds(views, cfg.cloud_resolution)
 
 
-def _outward_normals(points: np.ndarray, cfg: FrontEndConfig, viewpoint: np.ndarray | None) -> np.ndarray:
-    """Normals of a model cloud, outward (module docstring)."""
+def _outward_normals(
+    points: np.ndarray, cfg: FrontEndConfig, viewpoint: np.ndarray | None, name: str = "model"
+) -> np.ndarray:
+    """Normals of a model cloud, outward (module docstring).
+
+    A cloud with no volume (a flat or straight point grid, as sampled from CAD) has no outside,
+    and Open3D's consistent orientation fails on it (Qhull's Delaunay step): its normals are
+    then made to agree with one another, on the side of its least principal axis whose first
+    nonzero component is positive, with a warning saying so.
+    """
     import open3d as o3d
 
     from mvrec.geometry import estimate_normals
@@ -402,7 +411,20 @@ def _outward_normals(points: np.ndarray, cfg: FrontEndConfig, viewpoint: np.ndar
     pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
     pc.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(cfg.normal_radius, cfg.normal_k))
     if len(points) > 3:
-        pc.orient_normals_consistent_tangent_plane(min(10, len(points) - 1))
+        try:
+            pc.orient_normals_consistent_tangent_plane(min(10, len(points) - 1))
+        except RuntimeError:  # Qhull: the points span no volume
+            axis = np.linalg.svd(points - points.mean(axis=0), full_matrices=False)[2][-1]
+            axis = axis if axis[np.flatnonzero(np.abs(axis) > 1e-9)[0]] > 0 else -axis
+            n = np.array(pc.normals, dtype=np.float64)
+            n[n @ axis < 0] *= -1.0
+            warnings.warn(
+                f"{name}: the model cloud is flat (or a line), so it has no outside to turn its "
+                f"normals to; they face {(np.round(axis, 3) + 0.0).tolist()} (its least principal axis). "
+                "If the sensor sees the other side, give the cloud a VIEWPOINT (PCD) on that side.",
+                stacklevel=3,
+            )
+            return n
     n = np.array(pc.normals, dtype=np.float64)
     if np.einsum("ij,ij->i", n, points - points.mean(axis=0)).sum() < 0:
         n = -n
@@ -418,7 +440,7 @@ def _cloud_features(model: CloudModel, cfg: FrontEndConfig) -> tuple[FeatureSet,
         )
         p = cent
         col = None if avg is None else np.clip(np.rint(avg), 0, 255).astype(np.uint8)
-        n = _outward_normals(p, cfg, model.viewpoint) if len(p) >= 3 else np.zeros((len(p), 3))
+        n = _outward_normals(p, cfg, model.viewpoint, model.name) if len(p) >= 3 else np.zeros((len(p), 3))
     if n is None:
         n = np.zeros((0, 3))
     view = analyse_cloud(p, n, col, viewpoint=None, config=cfg)

@@ -201,6 +201,14 @@ def test_models_info_known_values(tmp_path, models):
     assert (tmp_path / "obj_000007.ply").exists()
 
 
+def test_models_info_with_a_byte_order_mark(tmp_path, models):
+    # a models_info.json edited in a Windows editor starts with a BOM; json.loads refused it
+    write_bop_models(tmp_path, models)
+    info = tmp_path / "models_info.json"
+    info.write_bytes(b"\xef\xbb\xbf" + info.read_bytes())
+    assert [m.obj_id for m in read_bop_models(tmp_path)] == [1, 2, 7]
+
+
 def test_models_round_trip(tmp_path, models):
     write_bop_models(tmp_path, models)
     back = {m.name: m for m in read_bop_models(tmp_path)}

@@ -313,6 +313,26 @@ def test_tum_poses_on_the_frame_times_need_no_interpolation(tmp_path):
         np.testing.assert_allclose(f.T_world_cam, _true_pose(f.t), atol=1e-5)
 
 
+def test_text_files_with_a_byte_order_mark_or_not_utf8(tmp_path):
+    # Windows editors save UTF-8 with a BOM: it was read as part of the first time stamp or key,
+    # and a Latin-1 comment was a raw UnicodeDecodeError
+    times = [100.0, 100.1]
+    K = _tum_folder(tmp_path / "s", times, times)
+    for name in ("rgb.txt", "depth.txt"):
+        f = tmp_path / "s" / name
+        f.write_bytes(b"\xef\xbb\xbf" + f.read_bytes().replace(b"# colour images", b"# images"))
+    assert [f.t for f in read_tum_sequence(tmp_path / "s", camera=K).frames] == times
+    cam = tmp_path / "camera.json"
+    cam.write_bytes(
+        b'\xef\xbb\xbf{"width": 32, "height": 24, "intrinsic_matrix": [50, 0, 0, 0, 50, 0, 15.5, 11.5, 1]}'
+    )
+    assert read_camera_json(cam).fx == 50.0
+    latin = tmp_path / "s" / "rgb.txt"
+    latin.write_bytes(b"# cam\xe9ra\n" + latin.read_bytes()[3:])
+    with pytest.raises(InputError, match=r"rgb\.txt.*not UTF-8 text \(byte 5.*save it as UTF-8"):
+        read_tum_sequence(tmp_path / "s", camera=K)
+
+
 def test_tum_bad_inputs(tmp_path):
     K = CameraIntrinsics(fx=50.0, fy=50.0, cx=15.5, cy=11.5, width=32, height=24)
     with pytest.raises(InputError, match=r"no rgb\.txt: not a TUM RGB-D sequence folder"):

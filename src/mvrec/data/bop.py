@@ -130,7 +130,7 @@ def _reject_constant(name: str) -> float:
 def _load_json(path: Path, *, hint: str = "") -> Any:
     """Parse a JSON file, refusing NaN/Infinity and naming the file on every error."""
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise InputError(f"file not found{'; ' + hint if hint else ''}", source=str(path)) from None
     except (OSError, UnicodeDecodeError) as exc:
@@ -1442,7 +1442,7 @@ def read_bop19_csv(path: str | os.PathLike[str]) -> list[BopResult]:
     """
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        text = p.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise InputError("results file not found", source=str(p)) from None
     except (OSError, UnicodeDecodeError) as exc:

@@ -88,7 +88,7 @@ class _Material:
 def _read_mtl(path: Path, obj_src: str) -> dict[str, _Material]:
     mats: dict[str, _Material] = {}
     try:
-        text = path.read_text(encoding="utf-8", errors="replace")
+        text = path.read_text(encoding="utf-8-sig", errors="replace")
     except OSError:
         warnings.warn(
             f"{obj_src}: material library {path} named by mtllib does not exist; "
@@ -182,7 +182,7 @@ def read_obj(path: str | os.PathLike[str]) -> TriangleMesh:
     src = str(path)
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8", errors="replace")
+        text = p.read_text(encoding="utf-8-sig", errors="replace")
     except OSError as exc:
         raise InputError(f"cannot read the OBJ file ({exc.strerror}); check the path.", source=src) from None
     verts: list[list[float]] = []

@@ -72,10 +72,15 @@ NYU_DEPTH_B = 1092.5
 def _read_text(path: str | os.PathLike[str], what: str) -> str:
     """A text file's content, or an InputError naming the file and ``what`` it should be."""
     try:
-        return Path(path).read_text(encoding="utf-8")
+        return Path(path).read_text(encoding="utf-8-sig")  # a BOM (Windows editors) is dropped
     except OSError as exc:
         raise InputError(
             f"cannot read the {what} ({exc.strerror}); check the path.", source=str(path)
+        ) from None
+    except UnicodeDecodeError as exc:
+        raise InputError(
+            f"the {what} is not UTF-8 text (byte {exc.start}: {exc.reason}); save it as UTF-8 or ASCII.",
+            source=str(path),
         ) from None
 
 

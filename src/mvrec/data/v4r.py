@@ -75,7 +75,7 @@ _ROT_REJECT = 1e-3
 # ============================================================================ helpers
 def _read_text(path: Path, what: str) -> str:
     try:
-        return path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise InputError(f"{what} not found; check the path", source=str(path)) from None
     except (OSError, UnicodeDecodeError) as exc:

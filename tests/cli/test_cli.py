@@ -466,6 +466,34 @@ def test_run_reports_world_poses_of_the_simulated_objects(tmp_path, capsys):
         assert f"{name}: " in printed and f"recall {run['score']['recall']:.3f}" in printed
 
 
+def test_run_takes_a_bop_dataset_s_models_from_elsewhere(tmp_path, capsys):
+    # BOP ships a dataset's test split and its models as archives of their own
+    # (ycbv_test_bop19.zip, ycbv_models.zip): a folder with test/ but no models/ runs with
+    # --models naming the BOP models folder, read as the dataset's own models, so the ground
+    # truth is scored; without it the error names the missing file and says what to give.
+    sim = _simulated(tmp_path / "sim", "tabletop_static", 2, 4)
+    info = json.loads((sim / "dataset_info.json").read_text())
+    info["models"] = ["box_02"]  # a one-model database keeps the run short
+    (sim / "dataset_info.json").write_text(json.dumps(info))
+    models = (sim / "models").rename(tmp_path / "bop_models")
+    out = tmp_path / "run.json"
+    capsys.readouterr()
+    argv = ["run", "--sequence", str(sim), "--pipeline", "single_view"]
+    assert main([*argv, "--models", str(models), "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    result = json.loads(out.read_text())
+    assert result["database"]["models"] == ["box_02"] and "score_note" not in result
+    score = result["runs"]["single_view"]["score"]
+    assert score is not None and score["tp"] > 0 and f"recall {score['recall']:.3f}" in printed
+    r = _run(*argv)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert f"{sim / 'models' / 'models_info.json'} not found" in r.stderr
+    assert "give --models the BOP models folder (models_info.json, obj_XXXXXX.ply)" in r.stderr
+    # A folder of meshes is not one: its files' names cannot be matched to the obj_ids.
+    assert main([*argv, "--models", str(tmp_path)]) == 2
+    assert f"--models {tmp_path} is not one (it has no models_info.json" in capsys.readouterr().err
+
+
 def test_run_odometry_hmm_on_a_simulated_floor_run(tmp_path, capsys):
     # `mvrec run --pipeline odometry_hmm --compare` on the BOP folder of `mvrec simulate
     # --scenario floor_multi`: the aspect database is learnt from the camera mount measured on

@@ -488,6 +488,38 @@ def test_missing_scene_folder_and_split(tmp_path):
         read_bop_dataset(tmp_path)
 
 
+def test_dataset_with_its_models_elsewhere(tmp_path, sequence, models):
+    # BOP ships a dataset's test split and its models as archives of their own
+    # (ycbv_test_bop19.zip, ycbv_models.zip), which may be unpacked apart: models_dir names the
+    # models folder of a dataset without models/, and the scenes read as with models/ in place.
+    root = write_bop_dataset(tmp_path / "ds", sequence, models)
+    moved = shutil.move(root / "models", tmp_path / "ds_models")
+    with pytest.raises(
+        InputError,
+        match=r"ds/models/models_info\.json: file not found.*pass the BOP models folder.*as models_dir=",
+    ):
+        read_bop_dataset(root)
+    back, back_models = read_bop_dataset(root, models_dir=moved)
+    _assert_sequences_equal(sequence, back)
+    assert [(m.name, m.obj_id) for m in back_models] == [("mug", 1), ("clutter", 2), ("box", 7)]
+    with pytest.raises(InputError, match=r"nowhere/models_info\.json: file not found"):
+        read_bop_dataset(root, models_dir=tmp_path / "nowhere")
+    # Plain BOP scenes name their objects by obj_id only (mug 1, clutter 2, box 7): the models
+    # read from models_dir name them, by obj_id and not by place.
+    (root / "dataset_info.json").unlink()
+    for ext in root.glob("test/*/scene_mvrec.json"):
+        ext.unlink()
+    plain, _ = read_bop_dataset(root, models_dir=moved)
+    assert len(plain.frames) == 6 and set(plain.models) == {"mug", "box", "clutter"}
+    for gt in plain.ground_truth:
+        assert [o.model for o in gt.objects] == ["mug", "box", "clutter"]
+    (moved / "models_mvrec.json").unlink()  # BOP's own models: named obj_000001 …
+    bare, bare_models = read_bop_dataset(root, models_dir=moved)
+    assert [m.name for m in bare_models] == ["obj_000001", "obj_000002", "obj_000007"]
+    for gt in bare.ground_truth:
+        assert [o.model for o in gt.objects] == ["obj_000001", "obj_000007", "obj_000002"]
+
+
 def test_dataset_missing_listed_scene(tmp_path, sequence, models):
     root = write_bop_dataset(tmp_path / "ds", sequence, models)
     shutil.rmtree(root / "test" / "000002")

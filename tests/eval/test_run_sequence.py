@@ -91,3 +91,37 @@ def test_ground_truth_is_counted_by_the_database_the_run_used(floor_run):
     assert _truth_of_database(seq, ["obj_000001", "obj_000002"]) is None
     no_truth = replace(seq, ground_truth=None)
     assert _truth_of_database(no_truth, names) is None
+
+
+def test_read_sequence_takes_a_bop_dataset_s_models_from_elsewhere(tmp_path):
+    # A BOP test split unpacked without its models/ (BOP ships them as an archive of their
+    # own): models_dir reads them, and the plain scene's obj_id 5 names the box; other layouts
+    # ship no models and refuse it.
+    import shutil
+
+    from mvrec.data import CameraIntrinsics, Frame, FrameGroundTruth, ObjectGroundTruth, write_bop_dataset
+    from mvrec.errors import InputError
+    from mvrec.eval.run_sequence import read_sequence
+    from mvrec.sim.objects import make_object
+
+    K = CameraIntrinsics(fx=50.0, fy=50.0, cx=15.5, cy=11.5, width=32, height=24)
+    box = replace(make_object("box", name="box", rng=0, size=0.1), obj_id=5)
+    T_cam_obj = np.eye(4)
+    T_cam_obj[2, 3] = 0.5
+    frame = Frame(
+        t=0.0, observer="r", intrinsics=K, depth=np.ones((24, 32), np.float32), T_world_cam=np.eye(4)
+    )
+    gt = FrameGroundTruth(objects=(ObjectGroundTruth(instance_id=1, model="box", T_cam_obj=T_cam_obj),))
+    root = write_bop_dataset(
+        tmp_path / "ds", Sequence(frames=(frame,), ground_truth=(gt,), models=("box",)), [box]
+    )
+    (root / "dataset_info.json").unlink()
+    (root / "test" / "000001" / "scene_mvrec.json").unlink()
+    moved = shutil.move(root / "models", tmp_path / "models")
+    with pytest.raises(InputError, match=r"models_info\.json: file not found.*as models_dir="):
+        read_sequence(root)
+    seq, models = read_sequence(root, models_dir=moved)
+    assert [(m.name, m.obj_id) for m in models] == [("box", 5)]
+    assert [o.model for o in seq.ground_truth[0].objects] == ["box"]
+    with pytest.raises(InputError, match="models_dir is a BOP models folder, read for the BOP layout only"):
+        read_sequence(root, layout="redwood", models_dir=moved)

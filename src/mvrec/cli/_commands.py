@@ -188,7 +188,9 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--models",
         help="folder of model meshes or clouds, or of one folder per model (default: a BOP dataset's "
-        "own database models)",
+        "own database models); for a BOP dataset without models/, its BOP models folder "
+        "(models_info.json, obj_XXXXXX.ply), read as the dataset's models (in BOP's millimetres, "
+        "whatever --units)",
     )
     p.add_argument(
         "--pipeline",
@@ -432,6 +434,32 @@ def _bench_ignorance(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bop_models_of(sequence: str, models: str | None) -> str | None:
+    """The BOP models folder to read a BOP dataset's models from instead of its own ``models/``:
+    ``models`` (``--models``) if the dataset has no ``models/models_info.json`` and ``models``
+    has one; None if the dataset has its own (``--models`` then replaces them as a model folder).
+
+    Raises InputError, naming the missing file, if the dataset has no models and ``models`` is
+    not a BOP models folder; a folder that is no BOP dataset at all is left to the reader."""
+    base = Path(sequence)
+    own = base / "models" / "models_info.json"
+    if not base.is_dir() or own.is_file() or not ((base / "models").is_dir() or (base / "test").is_dir()):
+        return None
+    if models is not None and (Path(models) / "models_info.json").is_file():
+        return models
+    given = (
+        ""
+        if models is None
+        else f"; --models {models} is not one (it has no models_info.json, so its files' names "
+        "cannot be matched to the ground truth's obj_ids)"
+    )
+    raise InputError(
+        f"{own} not found: the BOP dataset {sequence} has no models of its own. BOP ships them as an "
+        "archive of their own (e.g. ycbv_models.zip beside ycbv_test_bop19.zip): give --models the BOP "
+        f"models folder (models_info.json, obj_XXXXXX.ply){given}"
+    )
+
+
 def _run(args: argparse.Namespace) -> int:
     from mvrec.eval.run_sequence import BASELINES, detect_layout, read_sequence, run_sequence
     from mvrec.pipelines.feature_database import models_from_folder
@@ -472,6 +500,7 @@ def _run(args: argparse.Namespace) -> int:
         raise InputError(
             f"--camera is not used: {args.sequence} is a BOP dataset, which holds its intrinsics"
         )
+    bop_models = _bop_models_of(args.sequence, args.models) if layout == "bop" else None
     sequence, shipped = read_sequence(
         args.sequence,
         layout=layout,
@@ -479,6 +508,7 @@ def _run(args: argparse.Namespace) -> int:
         odometry=args.odometry,
         max_dt=args.max_dt,
         max_gap=args.max_gap,
+        models_dir=bop_models,
     )
     names = [args.pipeline] + (
         [BASELINES[args.pipeline]] if args.compare and args.pipeline in BASELINES else []
@@ -510,8 +540,10 @@ def _run(args: argparse.Namespace) -> int:
             f"which is in another reference frame. Give {how}, or no odometry at all to run on the "
             "ground-truth poses"
         )
-    if args.models is not None:
-        models: Any = models_from_folder(args.models, units=args.units)
+    if bop_models is not None:  # the dataset's models, read by read_bop_dataset in BOP's mm
+        models: Any = shipped
+    elif args.models is not None:
+        models = models_from_folder(args.models, units=args.units)
     elif shipped:
         models = shipped
     else:

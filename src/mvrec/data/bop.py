@@ -1215,18 +1215,29 @@ def write_bop_dataset(
 
 
 def read_bop_dataset(
-    root: str | os.PathLike[str], *, split: str = "test", with_ground_truth: bool = True
+    root: str | os.PathLike[str],
+    *,
+    split: str = "test",
+    with_ground_truth: bool = True,
+    models_dir: str | os.PathLike[str] | None = None,
 ) -> tuple[Sequence, tuple[ObjectModel, ...]]:
     """Read a BOP dataset as one Sequence (all scenes merged) and its object models.
 
     Parameters
     ----------
     root : path-like
-        Dataset folder with ``models/`` and ``SPLIT/<scene id>/``.
+        Dataset folder with ``SPLIT/<scene id>/`` and, unless ``models_dir`` is given,
+        ``models/``.
     split : str, default "test"
         Split folder to read.
     with_ground_truth : bool, default True
         Read the ground truth of every scene.
+    models_dir : path-like, optional
+        A BOP models folder (``models_info.json`` and ``obj_OBJID.ply``, as
+        :func:`read_bop_models` reads) used instead of ``ROOT/models``: BOP ships the models as
+        an archive of their own (``ycbv_models.zip`` beside ``ycbv_test_bop19.zip``), which may
+        be unpacked elsewhere.  The ground truth's obj_ids name its models as with
+        ``ROOT/models``.  Default: ``ROOT/models``.
 
     Returns
     -------
@@ -1236,13 +1247,14 @@ def read_bop_dataset(
         every numeric scene folder is read (observer = folder name) and all models count as the
         database.
     models : tuple of ObjectModel
-        From ``models/`` (:func:`read_bop_models`).
+        From ``models_dir``, else ``models/`` (:func:`read_bop_models`).
 
     Raises
     ------
     InputError
         Naming the file, as :func:`read_bop_models` and :func:`read_bop_scene`; also if the
-        split folder or a listed scene is missing.
+        split folder or a listed scene is missing, or if ``models_dir`` is not given and
+        ``ROOT/models/models_info.json`` does not exist (saying to pass ``models_dir``).
     """
     base = Path(root)
     if not base.is_dir():
@@ -1251,13 +1263,22 @@ def read_bop_dataset(
             f"{what}; expected a BOP dataset folder (models/, {split}/, as `mvrec simulate` writes)",
             source=str(base),
         )
-    if not (base / "models").is_dir() and not (base / split).is_dir():
+    if models_dir is None and not (base / "models").is_dir() and not (base / split).is_dir():
         raise InputError(
             f"not a BOP dataset folder: it has neither models/ nor {split}/ "
             "(as `mvrec simulate` or write_bop_dataset writes)",
             source=str(base),
         )
-    models = read_bop_models(base / "models")
+    if models_dir is None:
+        own_info = base / "models" / "models_info.json"
+        if not own_info.is_file():
+            raise InputError(
+                "file not found, so the dataset's models cannot be read; BOP ships them as an archive "
+                "of their own (e.g. ycbv_models.zip beside ycbv_test_bop19.zip): pass the BOP models "
+                "folder (models_info.json, obj_XXXXXX.ply) as models_dir= (--models of mvrec run)",
+                source=str(own_info),
+            )
+    models = read_bop_models(base / "models" if models_dir is None else Path(models_dir))
     split_dir = base / split
     if not split_dir.is_dir():
         raise InputError(

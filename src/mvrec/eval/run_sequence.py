@@ -113,12 +113,17 @@ def read_sequence(
     odometry: str | os.PathLike[str] | None = None,
     max_dt: float | None = None,
     max_gap: float | None = None,
+    models_dir: str | os.PathLike[str] | None = None,
 ) -> tuple[Sequence, tuple[Any, ...]]:
     """Read a recorded sequence; returns it and the models it ships (a BOP dataset's; else none).
+
+    A BOP dataset's models are its database models (``Sequence.models``), read from its
+    ``models/`` or from ``models_dir``.
 
     Parameters
     ----------
     folder : path-like
+        The sequence folder.
     layout : {"auto", "bop", "redwood", "tum"}, default "auto"
         "auto": :func:`detect_layout`.
     camera : path-like or CameraIntrinsics, optional
@@ -130,6 +135,10 @@ def read_sequence(
     max_dt, max_gap : float, optional
         TUM only, seconds: the colour–depth pairing tolerance and the largest gap poses are
         interpolated across (:func:`mvrec.data.read_tum_sequence`; default 0.02 and 0.1).
+    models_dir : path-like, optional
+        BOP only: a BOP models folder (``models_info.json``, ``obj_OBJID.ply``) read instead of
+        the dataset's ``models/``, for a test split unpacked apart from its models
+        (:func:`mvrec.data.read_bop_dataset`).  Default: the dataset's ``models/``.
 
     Raises
     ------
@@ -153,12 +162,18 @@ def read_sequence(
                 f"{name} is a TUM timing tolerance; this is a {kind} sequence, whose frames are paired in its files",
                 source=name,
             )
+    if models_dir is not None and kind != "bop":
+        raise InputError(
+            f"models_dir is a BOP models folder, read for the BOP layout only; this is a {kind} sequence, "
+            "which ships no models (give them to run_sequence, e.g. from models_from_folder)",
+            source="models_dir",
+        )
     if kind == "bop":
         if camera is not None:
             raise InputError("a BOP dataset holds its own intrinsics; do not pass camera", source="camera")
         from mvrec.data import read_bop_dataset
 
-        seq, models = read_bop_dataset(folder)
+        seq, models = read_bop_dataset(folder, models_dir=models_dir)
         return seq, tuple(m for m in models if not seq.models or m.name in seq.models)
     if kind == "redwood":
         from mvrec.data import read_redwood_sequence

@@ -120,6 +120,18 @@ def test_an_unwritable_output_fails_before_the_work(tmp_path, capsys, command, f
     assert a_file.read_text() == "mine"
 
 
+def test_a_refused_simulation_leaves_no_empty_folder(tmp_path, capsys):
+    # the --out folder was created before the scenario refused --frames 1, so a user found an
+    # empty folder named like a result; a folder that was there already stays
+    out = tmp_path / "new" / "sim"
+    assert main(["simulate", "--scenario", "tabletop_static", "--frames", "1", "--out", str(out)]) == 2
+    assert "frames must be an integer ≥ 2" in capsys.readouterr().err
+    assert not out.exists()
+    out.mkdir()
+    assert main(["simulate", "--scenario", "tabletop_static", "--frames", "1", "--out", str(out)]) == 2
+    assert out.is_dir()
+
+
 def test_an_output_file_that_is_a_folder_is_refused(tmp_path, capsys):
     assert main(["bench", "sim", "--quick", "--json", str(tmp_path)]) == 2
     assert "is a folder; give a file name" in capsys.readouterr().err

@@ -343,10 +343,16 @@ def _simulate(args: argparse.Namespace) -> int:
         raise InputError(
             f"--out {out} exists and is not an empty folder; choose a new folder or delete it first"
         )
+    created = not out.exists()
     _writable_folder("--out", out)
-    path = run_simulate(
-        args.scenario, frames=args.frames, seed=args.seed, out=out, progress=_progress("simulate")
-    )
+    try:
+        path = run_simulate(
+            args.scenario, frames=args.frames, seed=args.seed, out=out, progress=_progress("simulate")
+        )
+    except BaseException:
+        if created and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()  # refused before anything was written (e.g. --frames): leave no empty folder
+        raise
     print(f"wrote {path}")
     return 0
 

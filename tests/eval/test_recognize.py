@@ -145,6 +145,17 @@ def test_run_recognize_writes_json_and_anno(milk: dict, data_dir: Path, tmp_path
     assert [e.name for e in entries] == ["milk"]
     np.testing.assert_allclose(entries[0].T_cam_obj, T, atol=1e-9)
     assert seen and seen[-1] == (2, 2)
+    # the same detection under a stricter min_confidence: nothing reported, and a note says
+    # what was dropped (the CLI printed only "no known object found")
+    strict = RecognizeConfig(min_confidence=min(1.0, det["confidence"] + 1e-6))
+    res = run_recognize(models, data_dir / MILK / "milk_cartoon_all_small_clorox.pcd", config=strict)
+    assert res["detections"] == []
+    assert any(
+        n.startswith(
+            f"1 verified detection under min_confidence {strict.min_confidence:g} dropped (the best: milk at"
+        )
+        for n in res["notes"]
+    ), res["notes"]
 
 
 def test_run_recognize_nothing_found_gives_empty_list(milk: dict, tmp_path: Path) -> None:

@@ -430,6 +430,19 @@ def run_recognize(
         progress(n_total, n_total)
     detections = detections_from_result(result)
     notes = list(result.notes)
+    low = sorted(
+        (
+            h
+            for h in result.hypotheses
+            if h.reason.startswith("confidence ") and "< min_confidence" in h.reason
+        ),
+        key=lambda h: -h.score,
+    )
+    if low:  # else "no known object found" would hide that something was found and dropped
+        notes.append(
+            f"{len(low)} verified {'detection' if len(low) == 1 else 'detections'} under min_confidence "
+            f"{cfg.min_confidence:g} dropped (the best: {low[0].model} at {low[0].score:.3f})"
+        )
     if db.summary.no_keypoints:
         notes.append(f"models without keypoints (cannot be recognised): {', '.join(db.summary.no_keypoints)}")
     if json_out is not None:

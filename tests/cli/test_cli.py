@@ -66,6 +66,10 @@ def test_python_dash_m_runs_the_cli():
             ["recognize", "--models", ".", "--scene", "README.md", "--min-confidence", "1.5"],
             "--min-confidence",
         ),
+        (
+            ["recognize", "--models", ".", "--scene", "README.md", "--viewpoint", "0", "nan", "0"],
+            "argument --viewpoint: expected a finite number, got nan",
+        ),
         (["run", "--sequence", "/nonexistent/seq"], "/nonexistent/seq: does not exist"),
         (["run", "--sequence", "README.md"], "--sequence README.md is a file; give a folder"),
         (["run", "--sequence", "src"], "not a sequence folder of a known layout"),

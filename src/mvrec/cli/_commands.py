@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 from collections.abc import Callable
@@ -53,6 +54,16 @@ def _positive_int(text: str) -> int:
 
 def _seed(text: str) -> int:
     return _whole_number(text, 0, " (NumPy's seeds)")
+
+
+def _finite_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text}")
+    return v
 
 
 def _positive_float(text: str) -> float:
@@ -258,7 +269,7 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--viewpoint",
         nargs=3,
-        type=float,
+        type=_finite_float,
         metavar=("X", "Y", "Z"),
         help="sensor position in the scene's frame (scene units), towards which scene normals are "
         "turned; default: the PCD file's VIEWPOINT, else the origin (wrong for registered laser scans)",

@@ -7,7 +7,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["ascii_rows", "unfit_integers"]
+__all__ = ["ascii_rows", "is_number", "unfit_integers"]
+
+
+def is_number(text: str) -> bool:
+    """Whether ``text`` reads as a Python float (``nan`` and ``inf`` too)."""
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def unfit_integers(values: NDArray[np.float64], dt: np.dtype[Any]) -> NDArray[np.bool_]:

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mvrec.data._ascii import is_number
 from mvrec.errors import InputError
 from mvrec.geometry.mesh import TriangleMesh
 
@@ -36,14 +37,6 @@ _MAP_OPTIONS = {
     "-blendu": 1, "-blendv": 1, "-cc": 1, "-clamp": 1, "-boost": 1, "-texres": 1,
     "-imfchan": 1, "-bm": 1, "-type": 1, "-mm": 2, "-o": 3, "-s": 3, "-t": 3,
 }  # fmt: skip
-
-
-def _is_number(token: str) -> bool:
-    try:
-        float(token)
-    except ValueError:
-        return False
-    return True
 
 
 def texture_file(statement: str, folder: Path) -> Path:
@@ -60,7 +53,7 @@ def texture_file(statement: str, folder: Path) -> Path:
         i += 1
         if tokens[i - 1] in ("-o", "-s", "-t"):  # one to three numbers
             k = 0
-            while k < n and i < len(tokens) - 1 and _is_number(tokens[i]):
+            while k < n and i < len(tokens) - 1 and is_number(tokens[i]):
                 i, k = i + 1, k + 1
         else:
             i = min(i + n, len(tokens) - 1)

@@ -30,7 +30,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from mvrec.data._ascii import ascii_rows, unfit_integers
+from mvrec.data._ascii import ascii_rows, is_number, unfit_integers
 from mvrec.errors import InputError
 from mvrec.geometry.mesh import PointCloud
 
@@ -429,14 +429,6 @@ def _read_columns(header: _Header, body: bytes, src: str) -> list[NDArray[Any]]:
     return cols
 
 
-def _is_float(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
-
-
 class _BadValue(ValueError):
     """An ascii value that does not fit its field's type; ``args[0]`` is the text."""
 
@@ -527,7 +519,7 @@ def _ascii_packed_float(t: NDArray[np.str_], name: str, src: str) -> NDArray[np.
         shown = (
             exc.args[0]
             if isinstance(exc, _BadValue)
-            else next(str(v) for v in flat if not _is_float(v) or (v.isdigit() and int(v) > 0xFFFFFFFF))
+            else next(str(v) for v in flat if not is_number(v) or (v.isdigit() and int(v) > 0xFFFFFFFF))
         )
         raise InputError(
             f"PCD ascii field {name!r} (a packed 0xAARRGGBB colour) holds {shown!r}, which is not a "

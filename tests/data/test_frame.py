@@ -65,6 +65,12 @@ def test_a_sequence_puts_its_frames_in_time_order_with_their_ground_truth():
         ({"rgb": np.zeros((6, 8), np.uint8)}, r"rgb must have shape \(H, W, 3\)"),
         ({"T_world_cam": np.eye(3)}, r"T_world_cam must have shape \(4, 4\)"),
         ({"rois": ((0, 0, 0, 4),)}, "w, h > 0"),
+        # were a raw TypeError / ValueError, or cut to whole pixels without a word
+        ({"rois": (1, 1, 2, 2)}, r"rois\[0\] must be \(x, y, w, h\); got 1 \(one box not in a tuple\?"),
+        ({"rois": None}, r"rois must be a tuple of \(x, y, w, h\); got NoneType"),
+        ({"rois": ((1.6, 1, 2.7, 2),)}, r"rois\[0\] must be \(x, y, w, h\) in whole pixels; got \(1.6"),
+        ({"rois": ((np.nan, 1, 2, 2),)}, "in whole pixels"),
+        ({"rois": (("a", 1, 2, 2),)}, "in whole pixels"),
     ],
 )
 def test_frame_validation(kw, match):

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -17,6 +17,32 @@ __all__ = ["Frame", "FrameGroundTruth", "ObjectGroundTruth", "SceneEvent", "Sequ
 
 def _opt_transform(value: object, name: str) -> Transform | None:
     return None if value is None else readonly(check_transform(value, name))  # type: ignore[arg-type]
+
+
+def _check_rois(value: object) -> tuple[tuple[int, int, int, int], ...]:
+    """``Frame.rois`` as a tuple of whole-pixel (x, y, w, h), or an InputError saying what came."""
+    hint = "give a tuple of (x, y, w, h) boxes in whole pixels, e.g. rois=((10, 20, 30, 40),)"
+    if isinstance(value, str | bytes) or not isinstance(value, Iterable):
+        raise InputError(f"rois must be a tuple of (x, y, w, h); got {type(value).__name__}: {hint}")
+    rois = []
+    for i, r in enumerate(value):
+        if isinstance(r, str | bytes) or not isinstance(r, Iterable):
+            raise InputError(
+                f"rois[{i}] must be (x, y, w, h); got {r!r} (one box not in a tuple? pass rois=(box,)): {hint}",
+            )
+        box = tuple(r)
+        if len(box) != 4 or not all(
+            not isinstance(x, bool)
+            and isinstance(x, int | np.integer | float | np.floating)
+            and float(x).is_integer()
+            for x in box
+        ):
+            raise InputError(f"rois[{i}] must be (x, y, w, h) in whole pixels; got {box!r}: {hint}")
+        x, y, w, h = (int(v) for v in box)
+        if w <= 0 or h <= 0:
+            raise InputError(f"each roi must be (x, y, w, h) with w, h > 0; got {(x, y, w, h)}")
+        rois.append((x, y, w, h))
+    return tuple(rois)
 
 
 MAX_MEDIAN_DEPTH = 100.0
@@ -54,7 +80,7 @@ class Frame:
         Region labels from an upstream tracker or segmenter (0 = background), kept as int32.
         Default None.
     rois : tuple of (x, y, w, h), optional
-        Regions of interest from an upstream tracker, in pixels.  Default ().
+        Regions of interest from an upstream tracker, in whole pixels (w, h > 0).  Default ().
     index : int
         Frame number within its observer's stream.  Default 0.
     """
@@ -113,11 +139,7 @@ class Frame:
             object.__setattr__(self, "mask", readonly(m))
         object.__setattr__(self, "T_world_cam", _opt_transform(self.T_world_cam, "T_world_cam"))
         object.__setattr__(self, "T_odom_cam", _opt_transform(self.T_odom_cam, "T_odom_cam"))
-        rois = tuple(tuple(int(x) for x in r) for r in self.rois)
-        for r in rois:
-            if len(r) != 4 or r[2] <= 0 or r[3] <= 0:
-                raise InputError(f"each roi must be (x, y, w, h) with w, h > 0; got {r}")
-        object.__setattr__(self, "rois", rois)
+        object.__setattr__(self, "rois", _check_rois(self.rois))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)

@@ -79,6 +79,24 @@ def test_frame_validation(kw, match):
         Frame(**{**base, **kw})
 
 
+def test_a_sequence_names_a_field_given_the_wrong_kind():
+    # Each was a raw TypeError or AttributeError, or (models="mug") the letters of the name.
+    f = _frame(0)
+    with pytest.raises(InputError, match="frames must be a tuple or list of Frame; got one Frame: put it in"):
+        Sequence(frames=f)
+    with pytest.raises(InputError, match="frames must be a tuple or list of Frame; got NoneType"):
+        Sequence(frames=None)
+    with pytest.raises(InputError, match="ground_truth must be a tuple or list of FrameGroundTruth; got one"):
+        Sequence(frames=(f,), ground_truth=FrameGroundTruth())
+    with pytest.raises(InputError, match=r"ground_truth\[0\] must be a FrameGroundTruth; got NoneType"):
+        Sequence(frames=(f,), ground_truth=[None])
+    with pytest.raises(InputError, match=r"events\[0\] must be a SceneEvent; got float"):
+        Sequence(frames=(f,), events=[1.0])
+    with pytest.raises(InputError, match=r"models must be a tuple or list of str; got 'mug': pass \['mug'\]"):
+        Sequence(frames=(f,), models="mug")
+    assert Sequence(frames=[f], models=["mug"]).models == ("mug",)
+
+
 def test_ground_truth_and_events():
     gt = ObjectGroundTruth(instance_id=1, model="mug", T_cam_obj=np.eye(4), visible_fraction=0.5)
     fgt = FrameGroundTruth(objects=(gt,))

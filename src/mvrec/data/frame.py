@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 
@@ -13,6 +14,8 @@ from mvrec.errors import InputError
 from mvrec.geometry import CameraIntrinsics
 
 __all__ = ["Frame", "FrameGroundTruth", "ObjectGroundTruth", "SceneEvent", "Sequence"]
+
+_T = TypeVar("_T")
 
 
 def _opt_transform(value: object, name: str) -> Transform | None:
@@ -264,6 +267,33 @@ class SceneEvent:
         object.__setattr__(self, "T_world_obj", _opt_transform(self.T_world_obj, "T_world_obj"))
 
 
+def _items(value: object, name: str, kind: type[_T]) -> tuple[_T, ...]:
+    """``value`` as a tuple of ``kind``, or an InputError naming ``name`` and what came instead:
+    one item not in a list, or a string (``tuple`` would split it into its letters)."""
+    what = kind.__name__
+    if isinstance(value, kind | str | bytes) or not isinstance(value, Iterable):
+        got = (
+            f"{value!r}"
+            if isinstance(value, str | bytes)
+            else f"one {what}"
+            if isinstance(value, kind)
+            else type(value).__name__
+        )
+        fix = (
+            f": pass [{value!r}]"
+            if isinstance(value, str)
+            else ": put it in a list"
+            if isinstance(value, kind)
+            else ""
+        )
+        raise InputError(f"{name} must be a tuple or list of {what}; got {got}{fix}", source=name)
+    items = tuple(value)
+    for i, x in enumerate(items):
+        if not isinstance(x, kind):
+            raise InputError(f"{name}[{i}] must be a {what}; got {type(x).__name__}", source=name)
+    return items
+
+
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class Sequence:
     """Frames of one or more observers, in time order, with ground truth if any.
@@ -288,19 +318,17 @@ class Sequence:
     name: str = ""
 
     def __post_init__(self) -> None:
-        frames = tuple(self.frames)
-        for i, f in enumerate(frames):
-            if not isinstance(f, Frame):
-                raise InputError(f"frames[{i}] must be a Frame; got {type(f).__name__}", source="frames")
+        frames = _items(self.frames, "frames", Frame)
         order = sorted(range(len(frames)), key=lambda i: frames[i].t)  # stable
         object.__setattr__(self, "frames", tuple(frames[i] for i in order))
         if self.ground_truth is not None:
-            gt = tuple(self.ground_truth)
+            gt = _items(self.ground_truth, "ground_truth", FrameGroundTruth)
             if len(gt) != len(frames):
                 raise InputError(f"ground_truth must have one entry per frame ({len(frames)}); got {len(gt)}")
             object.__setattr__(self, "ground_truth", tuple(gt[i] for i in order))
-        object.__setattr__(self, "events", tuple(sorted(self.events, key=lambda e: e.t)))
-        object.__setattr__(self, "models", tuple(self.models))
+        events = _items(self.events, "events", SceneEvent)
+        object.__setattr__(self, "events", tuple(sorted(events, key=lambda e: e.t)))
+        object.__setattr__(self, "models", _items(self.models, "models", str))
 
     def __len__(self) -> int:
         return len(self.frames)

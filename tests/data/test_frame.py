@@ -65,6 +65,12 @@ def test_a_sequence_puts_its_frames_in_time_order_with_their_ground_truth():
         ({"rgb": np.zeros((6, 8), np.uint8)}, r"rgb must have shape \(H, W, 3\)"),
         ({"T_world_cam": np.eye(3)}, r"T_world_cam must have shape \(4, 4\)"),
         ({"rois": ((0, 0, 0, 4),)}, "w, h > 0"),
+        # said what was wrong, not how to convert it
+        ({"rgb": np.full((6, 8, 3), 0.5)}, r"got float64 \(colours in 0..1\? use \(rgb \* 255\)"),
+        ({"rgb": np.zeros((6, 8, 3), np.uint16)}, r"16-bit colour\? use \(rgb // 257\)"),
+        ({"rgb": np.zeros((6, 8, 4), np.uint8)}, r"RGBA\? use rgb\[\.\.\., :3\]"),
+        ({"rgb": np.zeros((3, 6, 8), np.uint8)}, r"channels first\? use rgb.transpose\(1, 2, 0\)"),
+        ({"intrinsics": K.K}, r"3×3 camera matrix\? use CameraIntrinsics.from_matrix\(K, width, height\)"),
         # were a raw TypeError / ValueError, or cut to whole pixels without a word
         ({"rois": (1, 1, 2, 2)}, r"rois\[0\] must be \(x, y, w, h\); got 1 \(one box not in a tuple\?"),
         ({"rois": None}, r"rois must be a tuple of \(x, y, w, h\); got NoneType"),

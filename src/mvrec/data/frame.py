@@ -48,6 +48,28 @@ def _check_rois(value: object) -> tuple[tuple[int, int, int, int], ...]:
     return tuple(rois)
 
 
+def _check_rgb_layout(rgb: np.ndarray) -> None:
+    """Raise an InputError that says how to convert a colour image given in a common wrong
+    layout (float 0..1, 16-bit, RGBA, grey, channels first); :func:`check_image` does the rest."""
+    if rgb.ndim == 3 and rgb.shape[2] == 3 and rgb.dtype != np.uint8:
+        if np.issubdtype(rgb.dtype, np.floating):
+            hint = "colours in 0..1? use (rgb * 255).round().astype(np.uint8)"
+        elif rgb.dtype == np.uint16:
+            hint = "16-bit colour? use (rgb // 257).astype(np.uint8)"
+        else:
+            hint = "convert it to 0..255 uint8"
+        raise InputError(f"rgb must be uint8 R, G, B in 0..255; got {rgb.dtype} ({hint})")
+    if rgb.ndim == 2:
+        hint = "grey? use np.repeat(grey[..., None], 3, axis=2)"
+    elif rgb.ndim == 3 and rgb.shape[2] == 4:
+        hint = "RGBA? use rgb[..., :3]"
+    elif rgb.ndim == 3 and rgb.shape[0] == 3 and rgb.shape[2] != 3:
+        hint = "channels first? use rgb.transpose(1, 2, 0)"
+    else:
+        return
+    raise InputError(f"rgb must have shape (H, W, 3); got {rgb.shape} ({hint})")
+
+
 MAX_MEDIAN_DEPTH = 100.0
 """Largest median of a frame's valid depth taken as metres (m); a depth camera's millimetres
 are thousands.  (A median of 100 m is beyond every RGB-D sensor mvrec is for.)"""
@@ -104,9 +126,17 @@ class Frame:
         if not isinstance(self.observer, str) or not self.observer:
             raise InputError(f"observer must be a non-empty string; got {self.observer!r}")
         if not isinstance(self.intrinsics, CameraIntrinsics):
-            raise InputError(f"intrinsics must be a CameraIntrinsics; got {type(self.intrinsics).__name__}")
+            hint = (
+                " (a 3×3 camera matrix? use CameraIntrinsics.from_matrix(K, width, height))"
+                if isinstance(self.intrinsics, np.ndarray) and self.intrinsics.shape == (3, 3)
+                else ""
+            )
+            raise InputError(
+                f"intrinsics must be a CameraIntrinsics; got {type(self.intrinsics).__name__}{hint}"
+            )
         size = self.intrinsics.shape
         if self.rgb is not None:
+            _check_rgb_layout(np.asarray(self.rgb))
             object.__setattr__(
                 self, "rgb", readonly(check_image(self.rgb, "rgb", channels=3, dtype=np.uint8, size=size))
             )

@@ -71,6 +71,9 @@ def test_a_sequence_puts_its_frames_in_time_order_with_their_ground_truth():
         ({"rgb": np.zeros((6, 8, 4), np.uint8)}, r"RGBA\? use rgb\[\.\.\., :3\]"),
         ({"rgb": np.zeros((3, 6, 8), np.uint8)}, r"channels first\? use rgb.transpose\(1, 2, 0\)"),
         ({"intrinsics": K.K}, r"3×3 camera matrix\? use CameraIntrinsics.from_matrix\(K, width, height\)"),
+        # kept as given: errors named "frame x", and write_bop_dataset failed on int(f.index)
+        ({"index": "x"}, r"index must be an integer ≥ 0; got 'x'"),
+        ({"index": 1.5}, r"index must be an integer ≥ 0; got 1.5"),
         # were a raw TypeError / ValueError, or cut to whole pixels without a word
         ({"rois": (1, 1, 2, 2)}, r"rois\[0\] must be \(x, y, w, h\); got 1 \(one box not in a tuple\?"),
         ({"rois": None}, r"rois must be a tuple of \(x, y, w, h\); got NoneType"),

@@ -8,7 +8,7 @@ from typing import TypeVar
 
 import numpy as np
 
-from mvrec._checks import check_finite, check_image, check_transform, readonly
+from mvrec._checks import check_count, check_finite, check_image, check_transform, readonly
 from mvrec._typing import DepthImage, FloatArray, Image, Transform
 from mvrec.errors import InputError
 from mvrec.geometry import CameraIntrinsics
@@ -173,6 +173,7 @@ class Frame:
         object.__setattr__(self, "T_world_cam", _opt_transform(self.T_world_cam, "T_world_cam"))
         object.__setattr__(self, "T_odom_cam", _opt_transform(self.T_odom_cam, "T_odom_cam"))
         object.__setattr__(self, "rois", _check_rois(self.rois))
+        object.__setattr__(self, "index", check_count(self.index, "index"))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)

@@ -483,6 +483,28 @@ def test_config_and_input_errors(knowledge):
         train_ignorance(office_models(0), [])
 
 
+def test_a_switch_between_odometry_and_ground_truth_poses_is_refused(knowledge):
+    # The tracks are kept in the world of the poses integrated so far; a frame with odometry
+    # after frames with ground truth only (or the other way) was fused in the other frame.
+    K = CameraIntrinsics.default(32, 24)
+    truth = Frame(
+        t=0.0, observer="r", intrinsics=K, depth=np.ones((24, 32), np.float32), T_world_cam=np.eye(4)
+    )
+    odometry = replace(truth, t=1.0, T_odom_cam=np.eye(4))
+    rec = IgnoranceRecognizer(knowledge)
+    with pytest.raises(
+        InputError, match=r"frames\[1\] .* pose from odometry, the frames before it from ground"
+    ):
+        rec.step([truth, replace(odometry, observer="s")])
+    assert rec._n_views == 0
+    rec.step([truth])
+    with pytest.raises(InputError, match="two different reference frames"):
+        rec.step([odometry])
+    assert rec._n_views == 1
+    rec.reset()  # a new sequence may use the other kind
+    rec.step([odometry])
+
+
 def test_rendered_scene_end_to_end():
     """Train on two labelled scenes, run a two-view hard scene through step(): a valid estimate."""
     db = office_models(0)

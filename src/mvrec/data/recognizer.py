@@ -9,7 +9,7 @@ from mvrec.data.estimate import SceneEstimate
 from mvrec.data.frame import Frame
 from mvrec.errors import InputError
 
-__all__ = ["Recognizer", "step_frames", "time_ordered"]
+__all__ = ["Recognizer", "one_pose_source", "pose_source", "step_frames", "time_ordered"]
 
 
 def step_frames(frames: Any) -> list[Frame]:
@@ -53,6 +53,39 @@ def time_ordered(frames: Sequence[Frame], last_t: Mapping[str, float]) -> dict[s
             )
         out[f.observer] = t
     return out
+
+
+def pose_source(frame: Frame) -> str:
+    """Which camera pose the pipelines take of ``frame``: ``"odometry"`` (``T_odom_cam``, first
+    if both are given), ``"ground truth"`` (``T_world_cam``) or ``"none"``."""
+    if frame.T_odom_cam is not None:
+        return "odometry"
+    return "ground truth" if frame.T_world_cam is not None else "none"
+
+
+def one_pose_source(frames: Sequence[Frame], before: str | None) -> str | None:
+    """The :func:`pose_source` that ``frames`` share with the frames integrated ``before``
+    (None: none yet), or an InputError naming the first frame that takes the other kind.
+
+    Odometry and ground truth are two reference frames: a recogniser that keeps a world (a
+    memory, tracks) in one and is given a pose in the other puts that view's evidence in the
+    wrong place.  Frames without a pose are passed over (the pipelines that need one say so).
+    """
+    source = before
+    for i, f in enumerate(frames):
+        kind = pose_source(f)
+        if kind == "none":
+            continue
+        if source is not None and kind != source:
+            raise InputError(
+                f"frames[{i}] (frame {f.index} of observer {f.observer!r} at t={f.t}) has its camera "
+                f"pose from {kind}, the frames before it from {source}: two different "
+                "reference frames. Give every frame the same kind of pose (T_odom_cam for all frames "
+                "or for none), or reset() the recogniser between sequences",
+                source="frames",
+            )
+        source = kind
+    return source
 
 
 @runtime_checkable

@@ -80,7 +80,7 @@ import numpy as np
 from mvrec._checks import check_positive, fresh_rng, replayable_seed
 from mvrec._typing import FloatArray, IntArray, Transform
 from mvrec.data import Frame, ObjectEstimate, SceneEstimate
-from mvrec.data.recognizer import step_frames, time_ordered
+from mvrec.data.recognizer import one_pose_source, pose_source, step_frames, time_ordered
 from mvrec.errors import ConfigError, Failed, InputError
 from mvrec.fusion.correspondence_memory import (
     MemoryConfig,
@@ -522,13 +522,6 @@ def camera_pose_of(frame: Frame) -> Transform:
     return np.eye(4)
 
 
-def pose_source(frame: Frame) -> str:
-    """Which pose :func:`camera_pose_of` takes: ``"odometry"``, ``"ground truth"`` or ``"none"``."""
-    if frame.T_odom_cam is not None:
-        return "odometry"
-    return "ground truth" if frame.T_world_cam is not None else "none"
-
-
 def _union(estimates: SequenceABC[SceneEstimate]) -> SceneEstimate:
     """One estimate of what several frames of one time step found: every object any of them
     reported; an object (track id) found in several, once, with its most confident pose and
@@ -934,7 +927,6 @@ class _Base:
         """
         fs = step_frames(frames)
         last_t = time_ordered(fs, self._last_t) if self.needs_pose else self._last_t
-        source = self._pose_source
         for i, f in enumerate(fs):
             if f.depth is None:
                 raise InputError(
@@ -945,17 +937,9 @@ class _Base:
             if not self.needs_pose:
                 continue
             _require_pose(f, self.name)
-            if source is not None and pose_source(f) != source:
-                # odometry and ground truth are two reference frames: chaining one into the
-                # other moves every correspondence kept so far
-                raise InputError(
-                    f"frames[{i}] (frame {f.index} of observer {f.observer!r} at t={f.t}) has its camera "
-                    f"pose from {pose_source(f)}, the frames before it from {source}: two different "
-                    "reference frames. Give every frame the same kind of pose (T_odom_cam for all frames "
-                    "or for none), or reset() the recogniser between sequences",
-                    source="frames",
-                )
-            source = pose_source(f)
+        if self.needs_pose:
+            # chaining odometry into ground truth would move every correspondence kept so far
+            one_pose_source(fs, self._pose_source)
         self._last_t = last_t
         return _union([self._step_frame(f) for f in fs])
 

@@ -93,7 +93,7 @@ import numpy as np
 from mvrec._checks import as_rng, fresh_rng, replayable_seed
 from mvrec._typing import DepthImage, FloatArray, Transform
 from mvrec.data import UNKNOWN, Frame, FrameGroundTruth, ObjectEstimate, ObjectModel, SceneEstimate
-from mvrec.data.recognizer import step_frames, time_ordered
+from mvrec.data.recognizer import one_pose_source, step_frames, time_ordered
 from mvrec.errors import ConfigError, InputError
 from mvrec.fusion.dempster_shafer import BinaryCombination, BinaryMass, combine_binary
 from mvrec.fusion.part_masses import (
@@ -1094,6 +1094,7 @@ class IgnoranceRecognizer:
         self._next_track = 1
         self._n_views = 0
         self._last_t: dict[str, float] = {}  # latest t per observer integrated by step()
+        self._pose_source: str | None = None  # the kind of pose of the frames step() integrated
 
     @property
     def tracks(self) -> tuple[ObjectTrack, ...]:
@@ -1631,11 +1632,16 @@ class IgnoranceRecognizer:
         ------
         InputError
             A frame without depth or pose, or older than a frame of its observer already
-            integrated (:func:`~mvrec.data.recognizer.time_ordered`); checked before any frame
-            changes the state.
+            integrated (:func:`~mvrec.data.recognizer.time_ordered`), or with another kind of
+            pose (odometry, ground truth) than the frames before it
+            (:func:`~mvrec.data.recognizer.one_pose_source`); checked before any frame changes
+            the state.
         """
         fs = step_frames(frames)
         for i, f in enumerate(fs):  # before observe() counts any view
             _require_depth_and_pose(f, f"frames[{i}]")
+        # the tracks are in the world of the first poses: odometry and ground truth are two
+        source = one_pose_source(fs, self._pose_source)
         self._last_t = time_ordered(fs, self._last_t)
+        self._pose_source = source
         return self.integrate([self.observe(f) for f in fs], t=max(float(f.t) for f in fs))

@@ -275,6 +275,25 @@ def test_the_same_observer_twice_in_one_step_is_refused(database, chair_run):
     assert rec.step([f]).to_dict() == fresh.step([f]).to_dict()
 
 
+def test_a_switch_between_odometry_and_ground_truth_poses_is_refused(database, chair_run):
+    # The tracks are in the pose frame of the frames so far; a frame with ground truth only
+    # after odometry frames was tracked in the other frame (its object placed elsewhere).
+    f0, f1 = chair_run.frames[0], chair_run.frames[1]
+    assert f0.T_odom_cam is not None and f1.T_world_cam is not None
+    truth_only = dataclasses.replace(f1, T_odom_cam=None)
+    rec = OdometryHmmRecognizer(database, config=CFG)
+    with pytest.raises(
+        InputError, match=r"frames\[1\] .* pose from ground truth, the frames before it from odom"
+    ):
+        rec.step([f0, dataclasses.replace(truth_only, observer="other")])
+    assert rec.tracker.t is None  # nothing was integrated
+    rec.step([f0])
+    with pytest.raises(InputError, match="two different reference frames"):
+        rec.step([truth_only])
+    rec.reset()  # a new sequence may use the other kind
+    rec.step([truth_only])
+
+
 def test_a_track_seen_by_two_observers_lists_both(database, chair_run, high_chair_run):
     # Two robots see the chair at the same time: the estimate is the track's, after both frames.
     a, b = _as(chair_run.frames[0], "A"), _as(high_chair_run.frames[0], "B")

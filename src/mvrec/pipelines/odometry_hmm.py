@@ -70,7 +70,7 @@ import numpy as np
 from mvrec._checks import as_rng, check_positive
 from mvrec._typing import FloatArray, Transform
 from mvrec.data import UNKNOWN, Frame, ObjectEstimate, SceneEstimate
-from mvrec.data.recognizer import step_frames
+from mvrec.data.recognizer import one_pose_source, step_frames
 from mvrec.errors import ConfigError, Failed, InputError
 from mvrec.fusion.hmm import (
     BlockTransitions,
@@ -387,6 +387,7 @@ class OdometryHmmRecognizer:
         self.planes: dict[str, SupportPlane] = dict(self._initial_planes)
         """Floor plane (camera frame) of each observer seen so far, by ``Frame.observer``."""
         self.tracker: TrackerState = tracker_start()
+        self._pose_source: str | None = None  # the kind of pose of the frames integrated
         self._rng = np.random.default_rng(self._seed)
         self._n_new = 0
 
@@ -396,8 +397,10 @@ class OdometryHmmRecognizer:
         Raises
         ------
         InputError
-            No frame, a frame without depth or pose, two frames of one observer, or a ``t``
-            before the previous frame's; checked before any frame changes the state.  A pose
+            No frame, a frame without depth or pose, two frames of one observer, a ``t``
+            before the previous frame's, or a frame with another kind of pose (odometry, ground
+            truth) than the frames before it (:func:`~mvrec.data.recognizer.one_pose_source`);
+            checked before any frame changes the state.  A pose
             frame whose +z is more than :data:`MAX_UP_TILT` from the floor's up (checked when
             the frame's floor is known, before that frame changes the state).
         """
@@ -405,6 +408,8 @@ class OdometryHmmRecognizer:
 
         frames = step_frames(frames)
         self._check_frames(frames)
+        # the tracks are in the pose frame of the first steps: odometry and ground truth are two
+        self._pose_source = one_pose_source(frames, self._pose_source)
         t0 = time.perf_counter()
         notes: list[str] = []
         estimates: dict[int, ObjectEstimate] = {}

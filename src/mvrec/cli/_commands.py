@@ -190,10 +190,11 @@ def register(sub: Any) -> None:
         "run",
         help="run a multi-view pipeline on a recorded RGB-D sequence (BOP, Open3D or TUM layout)",
         description="Run a multi-view pipeline over a recorded sequence and print, after each step, the "
-        "objects found with their world poses: issue 6's feature-correspondence pipelines (6-DoF poses of "
-        "table-top objects) or issue 4's odometry HMM (objects on a floor, their aspect). Every pipeline "
-        "but single_view needs a camera pose per frame (BOP: scene_mvrec.json or scene_camera.json; "
-        "Open3D: odometry.log or trajectory.log; TUM: --odometry or groundtruth.txt).",
+        "objects found with their world poses: the feature-correspondence pipelines (pipeline 2: 6-DoF "
+        "poses of table-top objects) or the odometry HMM (pipeline 3: objects on a floor, their aspect). "
+        "Every pipeline but single_view needs a camera pose per frame (BOP: scene_mvrec.json or "
+        "scene_camera.json; Open3D: odometry.log or trajectory.log; TUM: --odometry or groundtruth.txt); "
+        "in a frame without one, single_view's poses are in the camera frame, and the step says so.",
     )
     p.add_argument("--sequence", required=True, help="the sequence folder")
     p.add_argument(
@@ -241,9 +242,19 @@ def register(sub: Any) -> None:
         help="also run the pipeline's single-view baseline (single_view, or single_view_vfh for "
         "odometry_hmm) on the same database and print both (scored, if the sequence has ground truth)",
     )
-    p.add_argument("--units", choices=("m", "mm"), default="m", help="units of the model files (default m)")
+    p.add_argument(
+        "--units",
+        choices=("m", "mm"),
+        default="m",
+        help="units of the --models files (default m); a BOP dataset's models (its models/, or the BOP "
+        "models folder given as --models) are read in BOP's millimetres, whatever --units",
+    )
     p.add_argument("--cache", metavar="DIR", help="keep the models' features here for the next run")
-    p.add_argument("--json", help="write every step's objects as JSON here")
+    p.add_argument(
+        "--json",
+        help="write the run as JSON here: the database, and each pipeline's steps (objects with 4×4 "
+        "poses, metres), time and score",
+    )
     p.set_defaults(handler=_run)
 
     p = sub.add_parser("recognize", help="find known objects (model folder) in one scene cloud (PCD/PLY)")

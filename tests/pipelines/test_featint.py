@@ -265,6 +265,17 @@ def test_a_switch_between_odometry_and_ground_truth_poses_is_an_input_error(data
     rec.step([dataclasses.replace(f1, T_odom_cam=None)])
 
 
+@pytest.mark.parametrize("name", ["featint", "hypothesis_projection"])
+def test_the_same_observer_twice_in_one_step_is_refused(database, sequence, name):
+    # Both went through the memory as two views: one view's correspondences counted twice.
+    f = sequence.frames[0]
+    rec = make_recognizer(name, database, rng=0)
+    with pytest.raises(InputError, match=r"frames\[1\]: observer 'robot1' has a second frame in one step"):
+        rec.step([f, f])
+    assert rec.view_index == -1
+    make_recognizer("single_view", database, rng=0).step([f, f])  # one view at a time: no memory
+
+
 def test_a_frame_older_than_one_integrated_is_refused(database, sequence):
     # featint took an older frame for the newest view: its correspondences went to the front of
     # the memory and its scene was verified as the current one.

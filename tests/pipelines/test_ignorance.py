@@ -505,6 +505,16 @@ def test_a_switch_between_odometry_and_ground_truth_poses_is_refused(knowledge):
     rec.step([odometry])
 
 
+def test_the_same_observer_twice_in_one_step_is_refused(knowledge):
+    # Both frames were fused as independent views: one view's evidence counted twice.
+    K = CameraIntrinsics.default(32, 24)
+    f = Frame(t=0.0, observer="r", intrinsics=K, depth=np.ones((24, 32), np.float32), T_world_cam=np.eye(4))
+    rec = IgnoranceRecognizer(knowledge)
+    with pytest.raises(InputError, match=r"frames\[1\]: observer 'r' has a second frame in one step"):
+        rec.step([f, f])
+    assert rec._n_views == 0
+
+
 def test_rendered_scene_end_to_end():
     """Train on two labelled scenes, run a two-view hard scene through step(): a valid estimate."""
     db = office_models(0)

@@ -9,7 +9,14 @@ from mvrec.data.estimate import SceneEstimate
 from mvrec.data.frame import Frame
 from mvrec.errors import InputError
 
-__all__ = ["Recognizer", "one_pose_source", "pose_source", "step_frames", "time_ordered"]
+__all__ = [
+    "Recognizer",
+    "one_frame_per_observer",
+    "one_pose_source",
+    "pose_source",
+    "step_frames",
+    "time_ordered",
+]
 
 
 def step_frames(frames: Any) -> list[Frame]:
@@ -53,6 +60,24 @@ def time_ordered(frames: Sequence[Frame], last_t: Mapping[str, float]) -> dict[s
             )
         out[f.observer] = t
     return out
+
+
+def one_frame_per_observer(frames: Sequence[Frame]) -> None:
+    """Raise an InputError if two of the frames of one step have the same ``Frame.observer``.
+
+    A step holds each observer's frame of time t; a multi-view recogniser given one observer's
+    view twice (the same frame, or two robots given one name) counts its evidence twice.
+    """
+    seen: dict[str, int] = {}
+    for i, f in enumerate(frames):
+        if f.observer in seen:
+            raise InputError(
+                f"observer {f.observer!r} has a second frame in one step (also frames"
+                f"[{seen[f.observer]}]); its evidence would count twice: give one frame per "
+                "observer per step (and each robot its own observer name)",
+                source=f"frames[{i}]",
+            )
+        seen[f.observer] = i
 
 
 def pose_source(frame: Frame) -> str:

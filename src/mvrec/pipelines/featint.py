@@ -80,7 +80,13 @@ import numpy as np
 from mvrec._checks import check_positive, fresh_rng, replayable_seed
 from mvrec._typing import FloatArray, IntArray, Transform
 from mvrec.data import Frame, ObjectEstimate, SceneEstimate
-from mvrec.data.recognizer import one_pose_source, pose_source, step_frames, time_ordered
+from mvrec.data.recognizer import (
+    one_frame_per_observer,
+    one_pose_source,
+    pose_source,
+    step_frames,
+    time_ordered,
+)
 from mvrec.errors import ConfigError, Failed, InputError
 from mvrec.fusion.correspondence_memory import (
     MemoryConfig,
@@ -921,9 +927,10 @@ class _Base:
         ------
         InputError
             ``frames`` empty or not a sequence of :class:`Frame`; a frame without depth; for the
-            multi-view pipelines a frame without a camera pose, or with a pose of another kind
-            (odometry, ground truth) than the frames before it, or older than a frame of its
-            observer already integrated (:func:`~mvrec.data.recognizer.time_ordered`).
+            multi-view pipelines a frame without a camera pose, two frames of one observer
+            (:func:`~mvrec.data.recognizer.one_frame_per_observer`), a frame with a pose of
+            another kind (odometry, ground truth) than the frames before it, or older than a
+            frame of its observer already integrated (:func:`~mvrec.data.recognizer.time_ordered`).
         """
         fs = step_frames(frames)
         last_t = time_ordered(fs, self._last_t) if self.needs_pose else self._last_t
@@ -938,6 +945,7 @@ class _Base:
                 continue
             _require_pose(f, self.name)
         if self.needs_pose:
+            one_frame_per_observer(fs)  # the memory would hold its correspondences twice
             # chaining odometry into ground truth would move every correspondence kept so far
             one_pose_source(fs, self._pose_source)
         self._last_t = last_t

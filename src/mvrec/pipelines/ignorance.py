@@ -93,7 +93,7 @@ import numpy as np
 from mvrec._checks import as_rng, fresh_rng, replayable_seed
 from mvrec._typing import DepthImage, FloatArray, Transform
 from mvrec.data import UNKNOWN, Frame, FrameGroundTruth, ObjectEstimate, ObjectModel, SceneEstimate
-from mvrec.data.recognizer import one_pose_source, step_frames, time_ordered
+from mvrec.data.recognizer import one_frame_per_observer, one_pose_source, step_frames, time_ordered
 from mvrec.errors import ConfigError, InputError
 from mvrec.fusion.dempster_shafer import BinaryCombination, BinaryMass, combine_binary
 from mvrec.fusion.part_masses import (
@@ -1631,7 +1631,9 @@ class IgnoranceRecognizer:
         Raises
         ------
         InputError
-            A frame without depth or pose, or older than a frame of its observer already
+            A frame without depth or pose, two frames of one observer
+            (:func:`~mvrec.data.recognizer.one_frame_per_observer`), or older than a frame of
+            its observer already
             integrated (:func:`~mvrec.data.recognizer.time_ordered`), or with another kind of
             pose (odometry, ground truth) than the frames before it
             (:func:`~mvrec.data.recognizer.one_pose_source`); checked before any frame changes
@@ -1640,6 +1642,7 @@ class IgnoranceRecognizer:
         fs = step_frames(frames)
         for i, f in enumerate(fs):  # before observe() counts any view
             _require_depth_and_pose(f, f"frames[{i}]")
+        one_frame_per_observer(fs)  # Dempster's rule takes the views as independent sources
         # the tracks are in the world of the first poses: odometry and ground truth are two
         source = one_pose_source(fs, self._pose_source)
         self._last_t = time_ordered(fs, self._last_t)

@@ -70,7 +70,7 @@ import numpy as np
 from mvrec._checks import as_rng, check_positive
 from mvrec._typing import FloatArray, Transform
 from mvrec.data import UNKNOWN, Frame, ObjectEstimate, SceneEstimate
-from mvrec.data.recognizer import one_pose_source, step_frames
+from mvrec.data.recognizer import one_frame_per_observer, one_pose_source, step_frames
 from mvrec.errors import ConfigError, Failed, InputError
 from mvrec.fusion.hmm import (
     BlockTransitions,
@@ -432,7 +432,7 @@ class OdometryHmmRecognizer:
     # ------------------------------------------------------------------ internals
     def _check_frames(self, frames: list[Frame]) -> None:
         """Raise InputError for a bad frame of a step, before any of them changes the state."""
-        seen: dict[str, int] = {}
+        one_frame_per_observer(frames)
         previous = self.tracker.t  # time of the last frame integrated, None after reset()
         where = "the previous step"
         for i, frame in enumerate(frames):  # Frames: step_frames checked that
@@ -440,14 +440,6 @@ class OdometryHmmRecognizer:
                 raise InputError(
                     f"frame {frame.index} of {frame.observer!r} has no depth image", source=f"frames[{i}]"
                 )
-            if frame.observer in seen:
-                raise InputError(
-                    f"observer {frame.observer!r} has a second frame in one step (also frames"
-                    f"[{seen[frame.observer]}]); its evidence would count twice: give one frame per "
-                    "observer per step",
-                    source=f"frames[{i}]",
-                )
-            seen[frame.observer] = i
             _pose_of(frame)  # raises for a frame without a pose
             if previous is not None and frame.t < previous:
                 raise InputError(

@@ -338,7 +338,10 @@ def test_tum_bad_inputs(tmp_path):
     with pytest.raises(InputError, match=r"no rgb\.txt: not a TUM RGB-D sequence folder"):
         read_tum_sequence(tmp_path, camera=K)
     _tum_folder(tmp_path / "s", [100.0], [100.5])
-    with pytest.raises(InputError, match=r"no depth image has a colour image within max_dt = 0.02 s"):
+    with pytest.raises(
+        InputError,
+        match=r"no depth image has a colour image within max_dt = 0.02 s .*0\.500 s apart.*--max-dt",
+    ):
         read_tum_sequence(tmp_path / "s", camera=K)
     with pytest.raises(InputError, match="max_dt must be a positive number"):
         read_tum_sequence(tmp_path / "s", camera=K, max_dt=-1)

@@ -743,6 +743,19 @@ def _read_stamped_list(path: Path) -> list[tuple[float, Path]]:
     return out
 
 
+def _nearest_gap(a: list[float], b: list[float]) -> float:
+    """Smallest time difference between an element of ``a`` and one of ``b``, seconds (inf if one is empty)."""
+    if not a or not b:
+        return math.inf
+    tb = np.sort(np.asarray(b, dtype=np.float64))
+    ta = np.asarray(a, dtype=np.float64)
+    j = np.clip(np.searchsorted(tb, ta), 1, len(tb) - 1) if len(tb) > 1 else np.zeros(len(ta), dtype=np.int64)
+    gaps = np.abs(tb[j] - ta)
+    if len(tb) > 1:
+        gaps = np.minimum(gaps, np.abs(tb[j - 1] - ta))
+    return float(gaps.min())
+
+
 def _associate(a: list[float], b: list[float], max_dt: float) -> list[tuple[int, int]]:
     """One-to-one pairs (i, j) of times within ``max_dt``, closest first; sorted by ``a``'s index."""
     ta, tb = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
@@ -880,7 +893,9 @@ def read_tum_sequence(
     pairs = _associate([t for t, _ in depth], [t for t, _ in rgb], float(max_dt))
     if not pairs:
         raise InputError(
-            f"no depth image has a colour image within max_dt = {max_dt} s ({len(depth)} depth, {len(rgb)} colour)",
+            f"no depth image has a colour image within max_dt = {max_dt} s ({len(depth)} depth, {len(rgb)} colour; "
+            f"the nearest pair is {_nearest_gap([t for t, _ in depth], [t for t, _ in rgb]):.3f} s apart). "
+            "A larger tolerance pairs them: read_tum_sequence(max_dt=...), or mvrec run --max-dt.",
             source=str(base),
         )
     if len(pairs) < len(depth):

@@ -743,17 +743,13 @@ def _read_stamped_list(path: Path) -> list[tuple[float, Path]]:
     return out
 
 
-def _nearest_gap(a: list[float], b: list[float]) -> float:
-    """Smallest time difference between an element of ``a`` and one of ``b``, seconds (inf if one is empty)."""
-    if not a or not b:
-        return math.inf
-    tb = np.sort(np.asarray(b, dtype=np.float64))
-    ta = np.asarray(a, dtype=np.float64)
-    j = np.clip(np.searchsorted(tb, ta), 1, len(tb) - 1) if len(tb) > 1 else np.zeros(len(ta), dtype=np.int64)
-    gaps = np.abs(tb[j] - ta)
-    if len(tb) > 1:
-        gaps = np.minimum(gaps, np.abs(tb[j - 1] - ta))
-    return float(gaps.min())
+def _gap_to_nearest(sorted_times: FloatArray, times: FloatArray) -> FloatArray:
+    """For each of ``times``, its distance to the nearest of ``sorted_times`` (ascending, not
+    empty), seconds."""
+    j = np.searchsorted(sorted_times, times)  # sorted_times[j - 1] < t <= sorted_times[j]
+    after = np.abs(sorted_times[np.minimum(j, len(sorted_times) - 1)] - times)
+    before = np.abs(sorted_times[np.maximum(j - 1, 0)] - times)
+    return np.asarray(np.minimum(after, before), dtype=np.float64)
 
 
 def _associate(a: list[float], b: list[float], max_dt: float) -> list[tuple[int, int]]:
@@ -802,9 +798,7 @@ def _poses_at(
     ok = (times >= tt[0]) & (times <= tt[-1]) & ((left == 0) | (tt[k] - tt[k - 1] <= max_gap))
     # a time on a pose (within the stamps' last decimal) needs no interpolation, however far
     # the poses are apart: one pose per frame, 1 s apart, was refused for all but the first
-    nearest = np.minimum(np.abs(tt[np.clip(left, 0, len(tt) - 1)] - times), np.abs(tt[k - 1] - times))
-    at_pose = nearest <= _STAMP_RESOLUTION
-    ok |= at_pose
+    ok |= _gap_to_nearest(tt, times) <= _STAMP_RESOLUTION
     at = np.clip(times[ok], tt[0], tt[-1])  # a time on the first or last pose may lie 2 µs beyond it
     R = Slerp(tt, Rotation.from_matrix(np.stack([T[:3, :3] for T in Ts])))(at).as_matrix()
     P = np.stack([T[:3, 3] for T in Ts])
@@ -890,11 +884,15 @@ def read_tum_sequence(
             )
     rgb = _read_stamped_list(base / "rgb.txt")
     depth = _read_stamped_list(base / "depth.txt")
-    pairs = _associate([t for t, _ in depth], [t for t, _ in rgb], float(max_dt))
+    depth_t, rgb_t = [t for t, _ in depth], [t for t, _ in rgb]
+    pairs = _associate(depth_t, rgb_t, float(max_dt))
     if not pairs:
+        nearest = (
+            float(_gap_to_nearest(np.sort(rgb_t), np.asarray(depth_t)).min()) if rgb and depth else math.inf
+        )
         raise InputError(
             f"no depth image has a colour image within max_dt = {max_dt} s ({len(depth)} depth, {len(rgb)} colour; "
-            f"the nearest pair is {_nearest_gap([t for t, _ in depth], [t for t, _ in rgb]):.3f} s apart). "
+            f"the nearest pair is {nearest:.3f} s apart). "
             "A larger tolerance pairs them: read_tum_sequence(max_dt=...), or mvrec run --max-dt.",
             source=str(base),
         )

@@ -305,6 +305,11 @@ def recognize_scene(
     )
 
 
+def _low_confidence(h: Hypothesis, cfg: RecognizeConfig) -> str:
+    """The reason a verified hypothesis under ``min_confidence`` is reported rejected."""
+    return f"confidence {h.score:.3f} < min_confidence {cfg.min_confidence}"
+
+
 def _reported(
     hypotheses: tuple[Hypothesis, ...], models: dict[str, ModelCloud], cfg: RecognizeConfig
 ) -> tuple[Hypothesis, ...]:
@@ -318,7 +323,7 @@ def _reported(
     for h in hypotheses:
         if h.verified and id(h) not in kept:
             why = (
-                f"confidence {h.score:.3f} < min_confidence {cfg.min_confidence}"
+                _low_confidence(h, cfg)
                 if h.score < cfg.min_confidence
                 else f"interpenetrates a higher-scored {h.model} (centroids < {cfg.nms_fraction} × radius apart)"
             )
@@ -430,18 +435,12 @@ def run_recognize(
         progress(n_total, n_total)
     detections = detections_from_result(result)
     notes = list(result.notes)
-    low = sorted(
-        (
-            h
-            for h in result.hypotheses
-            if h.reason.startswith("confidence ") and "< min_confidence" in h.reason
-        ),
-        key=lambda h: -h.score,
-    )
+    low = [h for h in result.hypotheses if h.reason == _low_confidence(h, cfg)]
     if low:  # else "no known object found" would hide that something was found and dropped
+        best = max(low, key=lambda h: h.score)
         notes.append(
             f"{len(low)} verified {'detection' if len(low) == 1 else 'detections'} under min_confidence "
-            f"{cfg.min_confidence:g} dropped (the best: {low[0].model} at {low[0].score:.3f})"
+            f"{cfg.min_confidence:g} dropped (the best: {best.model} at {best.score:.3f})"
         )
     if db.summary.no_keypoints:
         notes.append(f"models without keypoints (cannot be recognised): {', '.join(db.summary.no_keypoints)}")

@@ -147,6 +147,30 @@ def test_extend_adds_states():
     assert state_posterior(st2).sum() == pytest.approx(1.0)
 
 
+def test_extend_keeps_log_likelihood_plus_log_forward_the_joint_probability(rng):
+    # log_likelihood + log_forward[k] is log P(y_1..t, x_t = k).  hmm_extend renormalised
+    # log_forward over the new states but left log_likelihood as it was, so every old state's
+    # joint probability dropped by the new states' share (and log_likelihood was no longer
+    # log P(y_1..t) of the extended chain).  Reference: a chain that had the new state from the
+    # start, with prior × emission equal to the floor mass hmm_extend gives it.
+    n = len(OBJ)
+    log_e = [np.log(rng.uniform(0.05, 1.0, n + 1)) for _ in range(3)]
+    fl = math.log(0.2)
+    st = hmm_start(OBJ, ANG, log_e[0][:n])
+    ext = hmm_extend(st, [3], [0.0], log_floor=fl)
+    assert np.allclose((ext.log_likelihood + ext.log_forward)[:n], st.log_likelihood + st.log_forward)
+    obj, ang = np.r_[OBJ, 3], np.r_[ANG, 0.0]
+    first = np.r_[log_e[0][:n], np.max(log_e[0][:n]) + fl]  # the new state's floor mass
+    ref = hmm_start(obj, ang, first, log_prior=np.full(n + 1, -math.log(n)))
+    assert ext.log_likelihood == pytest.approx(ref.log_likelihood)
+    for e in log_e[1:]:
+        A = transition_matrix(obj, ang, 0.3)
+        ext, ref = hmm_step(ext, e, A), hmm_step(ref, e, A)
+        assert ext.log_likelihood == pytest.approx(ref.log_likelihood)
+        assert np.allclose(ext.log_forward, ref.log_forward)
+        assert np.allclose(ext.log_viterbi, ref.log_viterbi)
+
+
 def test_bad_input():
     with pytest.raises(InputError, match="no states"):
         transition_matrix([], [], 0.0)

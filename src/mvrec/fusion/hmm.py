@@ -381,9 +381,13 @@ class HmmState:
     log_viterbi : ndarray, shape (n,)
         ``log V_t,k`` of eq. 3 minus ``log_scale`` (the maximum is 0).
     log_forward : ndarray, shape (n,)
-        ``log P(y_1..t, x_t = k)`` minus its own running normaliser (log-sum-exp is 0).
+        ``log P(x_t = k | y_1..t)``: ``log P(y_1..t, x_t = k)`` minus ``log_likelihood``
+        (log-sum-exp is 0).
     log_likelihood : float
-        ``log P(y_1..t)`` under the joint chain.
+        ``log P(y_1..t)`` under the joint chain, so that ``log_likelihood + log_forward[k]`` is
+        ``log P(y_1..t, x_t = k)``.  After :func:`hmm_extend` the chain is the extended one:
+        the new states' floor mass counts in it.  Diagnostic (the decisions use
+        ``log_viterbi`` and ``log_forward``).
     backpointers : tuple of ndarray (n,)
         ``backpointers[t−2][k]`` = best predecessor at step t−1 of state k at step t.
     object_of, angle_of : ndarray, shape (n,)
@@ -557,7 +561,9 @@ def hmm_extend(state: HmmState, object_of: ArrayLike, angle_of: ArrayLike, *, lo
     """Add states (an object learnt on the fly, open set, odometry HMM paper §II-A) to a running chain.
 
     The new states start with score ``log_floor`` relative to the best state (e.g. log of the
-    emission floor), and back-point to themselves.
+    emission floor), and back-point to themselves.  The result is the chain that had the new
+    states from the start with that mass: the old states keep their joint probabilities
+    ``log P(y_1..t, x_t = k)``, and ``log_likelihood`` grows by the new states' share.
 
     Parameters
     ----------
@@ -577,12 +583,12 @@ def hmm_extend(state: HmmState, object_of: ArrayLike, angle_of: ArrayLike, *, lo
     n = state.n_states
     lf = state.log_forward + 0.0
     new_f = np.concatenate([lf, np.full(m, float(np.max(lf)) + fl)])
-    norm = _logsumexp(new_f)
+    norm = _logsumexp(new_f)  # log P(y_1..t) of the extended chain minus that of the old one
     backs = tuple(np.concatenate([b, np.arange(n, n + m)]) for b in state.backpointers)
     return HmmState(
         log_viterbi=readonly(np.concatenate([state.log_viterbi, np.full(m, fl)])),
         log_forward=readonly(new_f - norm),
-        log_likelihood=state.log_likelihood,
+        log_likelihood=state.log_likelihood + norm,  # the old states' joint P(y_1..t, x_t) stay
         backpointers=tuple(readonly(b.astype(np.int64)) for b in backs),
         object_of=readonly(np.concatenate([state.object_of, obj])),
         angle_of=readonly(np.concatenate([state.angle_of, ang])),

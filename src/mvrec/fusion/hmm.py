@@ -341,14 +341,9 @@ def transition_blocks(
 
     Parameters
     ----------
-    object_of : array-like of int, shape (n,)
-        Object index of each state.
-    angle_of : array-like, shape (n,)
-        View azimuth of each state (radians).
-    delta : float
-        Robot motion around the object, :func:`odometry_delta` (radians).
-    kappa : float, default 6.5
-        Von Mises concentration (1/rad²), as in :func:`transition_matrix`.
+    object_of, angle_of, delta, kappa
+        As in :func:`transition_matrix` (the states' objects and azimuths, δ in radians, κ in
+        1/rad², default 6.5).
 
     Returns
     -------

@@ -310,19 +310,49 @@ def test_time_going_backwards_names_the_frame_and_the_fix(database, chair_run):
     rec.step([f1])
     with pytest.raises(
         InputError,
-        match=rf"frames\[0\]\.t: t must not go backwards: got t = 0\.0 \(observer 'robot1'\) after "
-        rf"t = {f1.t} of the previous step; .*call reset\(\) before a new sequence",
+        match=rf"frames\[0\]\.t: frames\[0\] \(frame 0 of observer 'robot1'\) has t = 0 s, earlier "
+        rf"than t = {f1.t:g} s of frame 1 of observer 'robot1', already integrated; .*call reset\(\) "
+        "before a new sequence",
     ):
         rec.step([f0])
-    # Within one step too, and before any frame of the step is integrated.
-    rec.reset()
-    with pytest.raises(InputError, match=rf"frames\[1\]\.t: .*after t = {f1.t} of frames\[0\]"):
-        rec.step([_as(f1, "A"), _as(f0, "B")])
-    assert rec.tracker.t is None and rec.planes == {}
+    assert rec.tracker.t == f1.t  # refused before anything was integrated
     rec.reset()
     rec.step([f0])
     rec.step([f1])  # forwards is fine, and so is the same t from another observer
     rec.step([_as(f1, "B")])
+
+
+def test_a_steps_frames_are_integrated_in_time_order_whatever_their_list_order(database, chair_run):
+    # The order of the observers in a step's list means nothing (the other pipelines take any);
+    # the shared tracker needs the frames in time order, so the step sorts them.  It used to
+    # refuse [A at t1, B at t0] as time going backwards.
+    f0, f1, f2 = chair_run.frames[:3]
+    rec = OdometryHmmRecognizer(database, config=CFG)
+    shuffled = rec.step([_as(f1, "A"), _as(f0, "B")])
+    after = rec.step([_as(f2, "A")])
+    ordered = OdometryHmmRecognizer(database, config=CFG)
+    assert shuffled.to_dict() == ordered.step([_as(f0, "B"), _as(f1, "A")]).to_dict()
+    assert after.to_dict() == ordered.step([_as(f2, "A")]).to_dict()
+    assert rec.tracker.t == f2.t and shuffled.t == f1.t
+    assert shuffled.objects[0].observers == ("B", "A")  # in the order they were integrated
+
+
+def test_observers_whose_times_interleave_across_steps_are_refused_with_the_fix(database, chair_run):
+    # One tracker serves every observer, and its Kalman filter only moves forward in time: a
+    # frame of B older than a frame of A integrated in an earlier step cannot be integrated
+    # (the per-observer order the other pipelines check is not enough here).
+    f0, f1, f2 = chair_run.frames[:3]
+    rec = OdometryHmmRecognizer(database, config=CFG)
+    rec.step([_as(f0, "A")])
+    rec.step([_as(f2, "A")])
+    with pytest.raises(
+        InputError,
+        match=rf"frames\[1\]\.t: frames\[1\] \(frame 1 of observer 'B'\) has t = {f1.t:g} s, earlier "
+        rf"than t = {f2.t:g} s of frame 2 of observer 'A', already integrated; all observers share "
+        r"one tracker.*same step.*Sequence\.steps\(\).*reset\(\)",
+    ):
+        rec.step([_as(f2, "C", t=f2.t + 0.1), _as(f1, "B")])
+    assert rec.tracker.t == f2.t and "C" not in rec.planes  # nothing of the step was integrated
 
 
 def test_zero_emission_floor_restarts_a_chain_instead_of_nan(database, chair_run):

@@ -317,10 +317,14 @@ class OdometryHmmRecognizer:
 
     Notes
     -----
-    A step takes at most one frame per observer, in time order (``t`` never decreasing, within
-    the step and from one step to the next); :meth:`reset` starts a new sequence.  A track seen
-    by several observers in one step is updated by each frame in turn, and its estimate lists
-    all of them in ``ObjectEstimate.observers``.
+    A step takes at most one frame per observer, in any list order: its frames are integrated
+    in time order (equal ``t`` in list order).  All observers share one tracker, whose Kalman
+    filter only moves forward in time, so no frame may be earlier than a frame of a step before
+    (of any observer: stricter than the per-observer order of
+    :func:`~mvrec.data.recognizer.time_ordered` that the pipelines with per-observer memory
+    check); :meth:`reset` starts a new sequence.  A track seen by several observers in one step
+    is updated by each frame in turn, and its estimate lists all of them in
+    ``ObjectEstimate.observers``, in that order.
 
     All observers share one tracker, so their poses must be in one frame.  A frame's pose is
     its ``T_odom_cam`` if it has one, else its ``T_world_cam``; each robot's own odometry
@@ -388,6 +392,7 @@ class OdometryHmmRecognizer:
         """Floor plane (camera frame) of each observer seen so far, by ``Frame.observer``."""
         self.tracker: TrackerState = tracker_start()
         self._pose_source: str | None = None  # the kind of pose of the frames integrated
+        self._last_frame: tuple[float, str, int] | None = None  # t, observer, index of the latest
         self._rng = np.random.default_rng(self._seed)
         self._n_new = 0
 
@@ -398,9 +403,10 @@ class OdometryHmmRecognizer:
         ------
         InputError
             No frame, a frame without depth or pose, two frames of one observer, a ``t``
-            before the previous frame's, or a frame with another kind of pose (odometry, ground
-            truth) than the frames before it (:func:`~mvrec.data.recognizer.one_pose_source`);
-            checked before any frame changes the state.  A pose
+            before that of a frame of an earlier step (any observer's: see Notes of the class),
+            or a frame with another kind of pose (odometry, ground truth) than the frames before
+            it (:func:`~mvrec.data.recognizer.one_pose_source`); checked before any frame
+            changes the state.  A pose
             frame whose +z is more than :data:`MAX_UP_TILT` from the floor's up (checked when
             the frame's floor is known, before that frame changes the state).
         """
@@ -413,8 +419,11 @@ class OdometryHmmRecognizer:
         t0 = time.perf_counter()
         notes: list[str] = []
         estimates: dict[int, ObjectEstimate] = {}
-        for frame in frames:
-            for est in self._integrate(frame, notes):
+        # The one tracker moves forward in time: the frames in time order, whatever the list's.
+        for frame in sorted(frames, key=lambda f: f.t):
+            integrated = self._integrate(frame, notes)
+            self._last_frame = (float(frame.t), frame.observer, frame.index)
+            for est in integrated:
                 # A track seen by several observers: the last frame's estimate (it has integrated
                 # them all), crediting every observer that contributed in this step.
                 prev = estimates.get(est.track_id)
@@ -433,22 +442,25 @@ class OdometryHmmRecognizer:
     def _check_frames(self, frames: list[Frame]) -> None:
         """Raise InputError for a bad frame of a step, before any of them changes the state."""
         one_frame_per_observer(frames)
-        previous = self.tracker.t  # time of the last frame integrated, None after reset()
-        where = "the previous step"
         for i, frame in enumerate(frames):  # Frames: step_frames checked that
             if frame.depth is None:
                 raise InputError(
                     f"frame {frame.index} of {frame.observer!r} has no depth image", source=f"frames[{i}]"
                 )
             _pose_of(frame)  # raises for a frame without a pose
-            if previous is not None and frame.t < previous:
+            if self._last_frame is not None and frame.t < self._last_frame[0]:
+                t, observer, index = self._last_frame
                 raise InputError(
-                    f"t must not go backwards: got t = {frame.t} (observer {frame.observer!r}) after "
-                    f"t = {previous} of {where}; give each step's frames, and the steps, in time "
-                    "order, and call reset() before a new sequence",
+                    f"frames[{i}] (frame {frame.index} of observer {frame.observer!r}) has t = "
+                    f"{float(frame.t):g} s, earlier than t = {t:g} s of frame {index} of observer "
+                    f"{observer!r}, already integrated; all observers share one tracker, whose "
+                    "Kalman filter only moves forward in time, so every frame must be no earlier "
+                    "than the frames of the steps before it.  A step's frames may come in any "
+                    "order: put frames whose times interleave in the same step, or step through "
+                    "Sequence.steps(), which orders every observer's frames by t; and call "
+                    "reset() before a new sequence",
                     source=f"frames[{i}].t",
                 )
-            previous, where = frame.t, f"frames[{i}]"
 
     def _observe(self, frame: Frame, notes: list[str]) -> tuple[list[_Observation], Transform]:
         cfg = self.config

@@ -589,3 +589,48 @@ def test_bop19_bad_header(tmp_path):
     p.write_text("scene_id,im_id,obj_id,score,R,t\n")
     with pytest.raises(InputError, match=r"r\.csv: line 1 must be the header"):
         read_bop19_csv(p)
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "match"),
+    [
+        ("aspects", ["x"], "aspects must be a list of 3-vectors"),
+        ("aspects", [[1, 2], [3]], "aspects must be a list of 3-vectors"),
+        ("triangle_parts", ["x"] * 12, "triangle_parts must be a list of whole numbers"),
+        ("triangle_parts", [0.5] * 12, "triangle_parts must be a list of whole numbers"),
+    ],
+)
+def test_bad_sidecar_values_name_the_file(tmp_path, models, field, value, match):
+    # A malformed models_mvrec.json was a raw ValueError from NumPy naming no file, and
+    # fractional part labels were truncated to whole ones without a word.
+    write_bop_models(tmp_path, models)
+
+    def edit(d):
+        d["models"]["1"][field] = value
+
+    _edit_json(tmp_path / "models_mvrec.json", edit)
+    with pytest.raises(InputError, match=rf"models_mvrec\.json: obj_id 1: {match}"):
+        read_bop_models(tmp_path)
+
+
+def test_dataset_without_scenes_is_refused(tmp_path, models):
+    # An empty split folder read as a sequence of no frames, so a run failed later on
+    # something else; it is named at once.
+    write_bop_models(tmp_path / "models", models)
+    (tmp_path / "test").mkdir()
+    (tmp_path / "test" / "not_a_scene").mkdir()
+    with pytest.raises(InputError, match=r"test: no scene folder \(000001, …\) in the split"):
+        read_bop_dataset(tmp_path)
+
+
+def test_models_dir_without_models_info_says_why_it_is_needed(tmp_path, sequence, models):
+    # A folder of meshes as models_dir: its files' names cannot be matched to the obj_ids.
+    root = write_bop_dataset(tmp_path / "ds", sequence, models)
+    shutil.move(root / "models", tmp_path / "meshes")
+    (tmp_path / "meshes" / "models_info.json").unlink()
+    with pytest.raises(
+        InputError,
+        match=r"meshes/models_info\.json: file not found, so models_dir is not a BOP models folder: "
+        r"its files cannot be matched to the ground truth's obj_ids",
+    ):
+        read_bop_dataset(root, models_dir=tmp_path / "meshes")

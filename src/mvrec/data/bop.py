@@ -223,6 +223,27 @@ def _numbers(value: Any, n: int, what: str) -> NDArray[np.float64]:
     return arr
 
 
+def _vectors3(value: Any, what: str) -> NDArray[np.float64]:
+    """A list of 3-vectors (lists of 3 numbers) as an (n, 3) array."""
+    if not isinstance(value, list) or any(
+        not isinstance(r, list)
+        or len(r) != 3
+        or any(isinstance(x, bool) or not isinstance(x, int | float) for x in r)
+        for r in value
+    ):
+        raise InputError(f"{what} must be a list of 3-vectors (lists of 3 numbers); got {value!r:.80}")
+    return np.asarray(value, dtype=np.float64).reshape(-1, 3)
+
+
+def _whole_numbers(value: Any, what: str) -> NDArray[np.int64]:
+    """A list of whole numbers (2.0 passes; 2.5, true and "2" do not)."""
+    if not isinstance(value, list) or any(
+        isinstance(x, bool) or not isinstance(x, int | float) or int(x) != x for x in value
+    ):
+        raise InputError(f"{what} must be a list of whole numbers; got {value!r:.80}")
+    return np.asarray(value, dtype=np.int64)
+
+
 def _int_keyed(mapping: Mapping[str, Any], what: str) -> dict[int, Any]:
     """``{"3": v}`` → ``{3: v}``, sorted by key; keys must be distinct integers."""
     out: dict[int, Any] = {}
@@ -436,7 +457,9 @@ def read_bop_models(models_dir: str | os.PathLike[str]) -> tuple[ObjectModel, ..
     Raises
     ------
     InputError
-        If ``models_info.json`` or a PLY is missing or malformed, or a symmetry is not rigid.
+        If ``models_info.json`` or a PLY is missing or malformed, a symmetry is not rigid, or
+        ``models_mvrec.json`` holds aspects that are not 3-vectors or part labels that are not
+        whole numbers.
     """
     root = Path(models_dir)
     info_path = root / "models_info.json"
@@ -494,10 +517,10 @@ def read_bop_models(models_dir: str | os.PathLike[str]) -> tuple[ObjectModel, ..
                 name = str(_key(e, "name", "entry"))
                 kind = str(e.get("kind", kind))
                 if e.get("aspects") is not None:
-                    aspects = np.asarray(e["aspects"], dtype=np.float64)
+                    aspects = _vectors3(e["aspects"], "aspects")
                 parts = e.get("triangle_parts")
                 if parts is not None:
-                    tp = np.asarray(_list(parts, "triangle_parts"), dtype=np.int64)
+                    tp = _whole_numbers(parts, "triangle_parts")
                     if tp.shape != (mesh.n_triangles,):
                         raise InputError(
                             f"triangle_parts has {tp.size} entries but obj_{oid:06d}.ply has "
@@ -1253,8 +1276,10 @@ def read_bop_dataset(
     ------
     InputError
         Naming the file, as :func:`read_bop_models` and :func:`read_bop_scene`; also if the
-        split folder or a listed scene is missing, or if ``models_dir`` is not given and
-        ``ROOT/models/models_info.json`` does not exist (saying to pass ``models_dir``).
+        split folder or a listed scene is missing, if the split holds no scene folder, if
+        ``models_dir`` is not given and ``ROOT/models/models_info.json`` does not exist (saying
+        to pass ``models_dir``), or if ``models_dir`` holds no ``models_info.json`` (without it
+        its files cannot be matched to the ground truth's obj_ids).
     """
     base = Path(root)
     if not base.is_dir():
@@ -1273,10 +1298,19 @@ def read_bop_dataset(
         own_info = base / "models" / "models_info.json"
         if not own_info.is_file():
             raise InputError(
-                "file not found, so the dataset's models cannot be read; BOP ships them as an archive "
+                "file not found: the dataset has no models of its own. BOP ships them as an archive "
                 "of their own (e.g. ycbv_models.zip beside ycbv_test_bop19.zip): pass the BOP models "
                 "folder (models_info.json, obj_XXXXXX.ply) as models_dir= (--models of mvrec run)",
                 source=str(own_info),
+            )
+    else:
+        given_info = Path(models_dir) / "models_info.json"
+        if not given_info.is_file():
+            raise InputError(
+                "file not found, so models_dir is not a BOP models folder: its files cannot be matched "
+                "to the ground truth's obj_ids without it; pass the BOP models folder (models_info.json, "
+                "obj_XXXXXX.ply) as models_dir= (--models of mvrec run)",
+                source=str(given_info),
             )
     models = read_bop_models(base / "models" if models_dir is None else Path(models_dir))
     split_dir = base / split
@@ -1318,6 +1352,12 @@ def read_bop_dataset(
         scene_dirs = sorted(
             (d for d in split_dir.iterdir() if d.is_dir() and d.name.isdigit()), key=lambda d: int(d.name)
         )
+        if not scene_dirs:
+            raise InputError(
+                "no scene folder (000001, …) in the split; a BOP split holds one folder per scene, "
+                "named by its scene id",
+                source=str(split_dir),
+            )
     frames: list[Frame] = []
     gts: list[FrameGroundTruth | None] = []
     for d in scene_dirs:

@@ -77,8 +77,8 @@ def test_python_dash_m_runs_the_cli():
         (["run", "--sequence", "src", "--layout", "bop", "--odometry", "README.md"], "--odometry is for TUM"),
         (["run", "--sequence", "src", "--layout", "bop", "--max-dt", "0.05"], "--max-dt is for TUM"),
         (
-            ["run", "--sequence", "src", "--layout", "tum", "--max-gap", "0"],
-            "--max-gap: expected a finite number > 0",
+            ["run", "--sequence", "src", "--layout", "tum", "--camera", "README.md", "--max-gap", "0"],
+            "--max-gap must be a positive number of seconds; got 0.0",
         ),
         (["run", "--sequence", "src", "--pipeline", "magic"], "invalid choice: 'magic'"),
         (
@@ -503,11 +503,16 @@ def test_run_takes_a_bop_dataset_s_models_from_elsewhere(tmp_path, capsys):
     assert score is not None and score["tp"] > 0 and f"recall {score['recall']:.3f}" in printed
     r = _run(*argv)
     assert r.returncode == 2 and "Traceback" not in r.stderr
-    assert f"{sim / 'models' / 'models_info.json'} not found" in r.stderr
-    assert "give --models the BOP models folder (models_info.json, obj_XXXXXX.ply)" in r.stderr
+    # The reader's message, the one source (the CLI had a second, worded otherwise).
+    assert f"{sim / 'models' / 'models_info.json'}: file not found: the dataset has no models" in r.stderr
+    assert (
+        "pass the BOP models folder (models_info.json, obj_XXXXXX.ply) as models_dir= (--models" in r.stderr
+    )
     # A folder of meshes is not one: its files' names cannot be matched to the obj_ids.
     assert main([*argv, "--models", str(tmp_path)]) == 2
-    assert f"--models {tmp_path} is not one (it has no models_info.json" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert f"{tmp_path / 'models_info.json'}: file not found, so models_dir is not a BOP models folder" in err
+    assert "cannot be matched to the ground truth's obj_ids" in err
 
 
 def test_run_odometry_hmm_on_a_simulated_floor_run(tmp_path, capsys):
@@ -733,3 +738,90 @@ def test_run_single_view_says_when_poses_are_in_the_camera_frame(tmp_path, capsy
             assert min(np.linalg.norm(p - q) for m, q in truth if m == o["model"]) <= 0.03, o
             found += 1
     assert found
+
+
+def test_run_refuses_units_where_bop_fixes_them(tmp_path, capsys, monkeypatch):
+    # BOP models are millimetres by the format, and the reader converts them: --units had no
+    # effect on a BOP dataset's own models (--units m was taken without a word, and so was
+    # either unit with --models naming a BOP models folder).  It is refused, before any work.
+    import mvrec.eval.run_sequence as rs
+
+    def no_run(*args, **kwargs):
+        raise AssertionError("the run started")
+
+    monkeypatch.setattr(rs, "run_sequence", no_run)
+    sim = _simulated(tmp_path / "sim", "tabletop_static", 2, 4)
+    capsys.readouterr()
+    argv = ["run", "--sequence", str(sim), "--pipeline", "single_view"]
+    assert main([*argv, "--units", "m"]) == 2
+    err = capsys.readouterr().err
+    assert "--units is the unit of the --models files, and no --models was given" in err
+    assert "BOP fixes its models' units (millimetres" in err and "drop --units" in err
+    bop_models = (sim / "models").rename(tmp_path / "bop_models")
+    for units in ("m", "mm"):
+        assert main([*argv, "--models", str(bop_models), "--units", units]) == 2
+        err = capsys.readouterr().err
+        assert f"--units {units} does not apply: --models {bop_models} is read as the BOP dataset's" in err
+        assert "BOP fixes its models' units (millimetres" in err and "drop --units" in err
+
+
+def test_run_units_still_apply_to_a_folder_of_meshes(tmp_path, capsys, monkeypatch):
+    # --models replacing a BOP dataset's own models with a folder of meshes reads them in --units.
+    import mvrec.pipelines.feature_database as fd
+
+    asked = []
+
+    def models_from_folder(path, *, units="m"):
+        asked.append(units)
+        raise InputError("stop here")
+
+    monkeypatch.setattr(fd, "models_from_folder", models_from_folder)
+    sim = _simulated(tmp_path / "sim", "tabletop_static", 2, 4)
+    (tmp_path / "meshes").mkdir()
+    argv = ["run", "--sequence", str(sim), "--pipeline", "single_view", "--models", str(tmp_path / "meshes")]
+    assert main([*argv, "--units", "mm"]) == 2
+    assert main(argv) == 2
+    assert asked == ["mm", "m"]
+
+
+def test_bench_featint_refuses_units_without_models(tmp_path, capsys, monkeypatch):
+    # `bench featint --units m` without --models: the simulated objects have no files to read
+    # in a unit; the explicit default was taken without a word.
+    import mvrec.eval.featint as featint
+
+    def no_bench(**kwargs):
+        raise AssertionError("the bench started")
+
+    monkeypatch.setattr(featint, "bench_featint", no_bench)
+    assert main(["bench", "featint", "--quick", "--units", "m", "--json", str(tmp_path / "f.json")]) == 2
+    assert "--units is the unit of the --models files, and no --models was given" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "nan", "inf"])
+@pytest.mark.parametrize(("flag", "name"), [("--max-dt", "max_dt"), ("--max-gap", "max_gap")])
+def test_run_checks_tum_tolerances_as_read_sequence_does(tmp_path, capsys, flag, name, value):
+    # The CLI had its own range check for --max-dt / --max-gap, with another message than
+    # read_tum_sequence's; the reader's check is the one, and the CLI names its flag in it.
+    from mvrec.eval.run_sequence import read_sequence
+
+    camera = tmp_path / "camera.json"
+    camera.write_text("{}")
+    with pytest.raises(InputError) as exc:
+        read_sequence(tmp_path, layout="tum", camera=camera, **{name: float(value)})
+    assert exc.value.source == name
+    expected = f"{flag} must be a positive number of seconds; got {float(value)!r}"
+    assert exc.value.detail == expected.replace(flag, name)
+    argv = ["run", "--sequence", str(tmp_path), "--layout", "tum", "--camera", str(camera), flag, value]
+    try:
+        code = main(argv)
+    except SystemExit as stop:  # argparse's refusal (the old, second check)
+        code = stop.code
+    assert code == 2
+    assert capsys.readouterr().err == f"mvrec: error: {expected}\n"
+
+
+def test_run_tum_tolerance_that_is_no_number(capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(["run", "--sequence", "src", "--max-dt", "fast"])
+    assert stop.value.code == 2
+    assert "argument --max-dt: expected a number of seconds, got 'fast'" in capsys.readouterr().err

@@ -66,6 +66,21 @@ def _finite_float(text: str) -> float:
     return v
 
 
+def _seconds(text: str) -> float:
+    """Any number: the range is the reader's to check (``read_tum_sequence``), named by ``_run``."""
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+
+
+_TUM_FLAGS = {"max_dt": "--max-dt", "max_gap": "--max-gap"}
+"""read_sequence's tolerance arguments and the flags of ``mvrec run`` that give them."""
+
+_BOP_UNITS = "BOP fixes its models' units (millimetres, which the reader converts to metres)"
+"""Why ``--units`` has no effect on a BOP dataset's models."""
+
+
 def _positive_float(text: str) -> float:
     try:
         v = float(text)
@@ -177,7 +192,7 @@ def register(sub: Any) -> None:
         help="folder of model meshes (PLY/OBJ), or of one folder per model, replacing the simulated object set",
     )
     b.add_argument(
-        "--units", choices=("m", "mm"), default="m", help="units of the --models files (default m)"
+        "--units", choices=("m", "mm"), help="units of the --models files (default m); only with --models"
     )
     _add_bench(
         bench,
@@ -201,8 +216,8 @@ def register(sub: Any) -> None:
         "--models",
         help="folder of model meshes or clouds, or of one folder per model (default: a BOP dataset's "
         "own database models); for a BOP dataset without models/, its BOP models folder "
-        "(models_info.json, obj_XXXXXX.ply), read as the dataset's models (in BOP's millimetres, "
-        "whatever --units)",
+        "(models_info.json, obj_XXXXXX.ply), read as the dataset's models (in BOP's millimetres; "
+        "--units is refused there)",
     )
     p.add_argument(
         "--pipeline",
@@ -225,16 +240,16 @@ def register(sub: Any) -> None:
     )
     p.add_argument(
         "--max-dt",
-        type=_positive_float,
+        type=_seconds,
         metavar="S",
-        help="TUM: largest time between a depth and a colour image paired, seconds (default 0.02)",
+        help="TUM: largest time between a depth and a colour image paired, seconds > 0 (default 0.02)",
     )
     p.add_argument(
         "--max-gap",
-        type=_positive_float,
+        type=_seconds,
         metavar="S",
         help="TUM: no pose is interpolated across a gap in the --odometry or groundtruth.txt "
-        "trajectory longer than this, seconds (default 0.1)",
+        "trajectory longer than this, seconds > 0 (default 0.1)",
     )
     p.add_argument(
         "--compare",
@@ -245,9 +260,9 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--units",
         choices=("m", "mm"),
-        default="m",
-        help="units of the --models files (default m); a BOP dataset's models (its models/, or the BOP "
-        "models folder given as --models) are read in BOP's millimetres, whatever --units",
+        help="units of the --models files (default m); refused where it has no effect: without "
+        "--models, and for a BOP dataset's models (its models/, or the BOP models folder given as "
+        "--models), which BOP fixes in millimetres",
     )
     p.add_argument("--cache", metavar="DIR", help="keep the models' features here for the next run")
     p.add_argument(
@@ -436,14 +451,17 @@ def _bench_featint(args: argparse.Namespace) -> int:
 
     if args.models is not None and not Path(args.models).is_dir():
         raise InputError(f"--models {args.models} is not a folder; give a folder of PLY/OBJ meshes")
-    if args.units != "m" and args.models is None:
-        raise InputError("--units is the unit of the --models files, and no --models was given")
+    if args.units is not None and args.models is None:
+        raise InputError(
+            "--units is the unit of the --models files, and no --models was given; the simulated "
+            "objects are in metres: drop --units"
+        )
     figures = bench_featint(
         quick=args.quick,
         seed=args.seed,
         models_dir=args.models,
         json_path=args.json,
-        units=args.units,
+        units=args.units or "m",
         progress=_progress("bench featint"),
     )
     print(json.dumps(figures, indent=2))
@@ -463,29 +481,13 @@ def _bench_ignorance(args: argparse.Namespace) -> int:
 
 
 def _bop_models_of(sequence: str, models: str | None) -> str | None:
-    """The BOP models folder to read a BOP dataset's models from instead of its own ``models/``:
-    ``models`` (``--models``) if the dataset has no ``models/models_info.json`` and ``models``
-    has one; None if the dataset has its own (``--models`` then replaces them as a model folder).
+    """The ``models_dir`` to read a BOP dataset with: ``models`` (``--models``) if the dataset has
+    no ``models/models_info.json`` of its own, else None (``--models`` then replaces its models
+    as a folder of meshes or clouds, read in ``--units``).
 
-    Raises InputError, naming the missing file, if the dataset has no models and ``models`` is
-    not a BOP models folder; a folder that is no BOP dataset at all is left to the reader."""
-    base = Path(sequence)
-    own = base / "models" / "models_info.json"
-    if not base.is_dir() or own.is_file() or not ((base / "models").is_dir() or (base / "test").is_dir()):
-        return None
-    if models is not None and (Path(models) / "models_info.json").is_file():
-        return models
-    given = (
-        ""
-        if models is None
-        else f"; --models {models} is not one (it has no models_info.json, so its files' names "
-        "cannot be matched to the ground truth's obj_ids)"
-    )
-    raise InputError(
-        f"{own} not found: the BOP dataset {sequence} has no models of its own. BOP ships them as an "
-        "archive of their own (e.g. ycbv_models.zip beside ycbv_test_bop19.zip): give --models the BOP "
-        f"models folder (models_info.json, obj_XXXXXX.ply){given}"
-    )
+    Whether ``models`` is a BOP models folder, and what to do if the dataset has no models and
+    none is given, is :func:`mvrec.data.read_bop_dataset`'s to say: one check, one message."""
+    return None if (Path(sequence) / "models" / "models_info.json").is_file() else models
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -504,10 +506,10 @@ def _run(args: argparse.Namespace) -> int:
             f"--compare runs a pipeline's single-view baseline beside it, and {args.pipeline} is itself "
             f"a baseline; drop --compare, or choose --pipeline {' or '.join(sorted(BASELINES))}"
         )
-    if args.units != "m" and args.models is None:
+    if args.units is not None and args.models is None:
         raise InputError(
-            "--units is the unit of the --models files, and no --models was given; a BOP dataset's own "
-            "models are read in BOP's millimetres without it"
+            "--units is the unit of the --models files, and no --models was given: drop --units (a BOP "
+            f"dataset's own models need none: {_BOP_UNITS})"
         )
     layout = detect_layout(args.sequence) if args.layout == "auto" else args.layout
     if layout == "tum" and args.camera is None:
@@ -529,15 +531,25 @@ def _run(args: argparse.Namespace) -> int:
             f"--camera is not used: {args.sequence} is a BOP dataset, which holds its intrinsics"
         )
     bop_models = _bop_models_of(args.sequence, args.models) if layout == "bop" else None
-    sequence, shipped = read_sequence(
-        args.sequence,
-        layout=layout,
-        camera=args.camera,
-        odometry=args.odometry,
-        max_dt=args.max_dt,
-        max_gap=args.max_gap,
-        models_dir=bop_models,
-    )
+    if bop_models is not None and args.units is not None:
+        raise InputError(
+            f"--units {args.units} does not apply: --models {bop_models} is read as the BOP dataset's "
+            f"models folder (the dataset has no models/ of its own), and {_BOP_UNITS}; drop --units"
+        )
+    try:
+        sequence, shipped = read_sequence(
+            args.sequence,
+            layout=layout,
+            camera=args.camera,
+            odometry=args.odometry,
+            max_dt=args.max_dt,
+            max_gap=args.max_gap,
+            models_dir=bop_models,
+        )
+    except InputError as exc:  # the reader owns the tolerances' range; the user gave them as flags
+        if exc.source not in _TUM_FLAGS:
+            raise
+        raise InputError(exc.detail.replace(exc.source, _TUM_FLAGS[exc.source], 1)) from None
     names = [args.pipeline] + (
         [BASELINES[args.pipeline]] if args.compare and args.pipeline in BASELINES else []
     )
@@ -571,7 +583,7 @@ def _run(args: argparse.Namespace) -> int:
     if bop_models is not None:  # the dataset's models, read by read_bop_dataset in BOP's mm
         models: Any = shipped
     elif args.models is not None:
-        models = models_from_folder(args.models, units=args.units)
+        models = models_from_folder(args.models, units=args.units or "m")
     elif shipped:
         models = shipped
     else:

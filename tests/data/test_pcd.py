@@ -354,6 +354,41 @@ def test_bad_ascii_points_not_one_per_line(tmp_path):
     _raises(p, "point lines")
 
 
+# "# ..." lines send the ascii data past the fast (np.fromstring) parser to the line-by-line one;
+# both must count point lines and values per line alike
+_PARSERS = pytest.mark.parametrize("comment", ["", "# a comment line\n"], ids=["fast", "line_by_line"])
+
+
+@_PARSERS
+def test_bad_ascii_fewer_lines_than_points(tmp_path, comment):
+    p = tmp_path / "fewer.pcd"
+    p.write_text(_HEAD.format(w=3, n=3, d="ascii") + comment + "1 2 3\n4 5 6\n")
+    _raises(p, r"has 2 point lines; the header declares 3 \(POINTS.*truncated.*set POINTS")
+
+
+@_PARSERS
+def test_bad_ascii_more_lines_than_points(tmp_path, comment):
+    # the third point was dropped without a word
+    p = tmp_path / "more.pcd"
+    p.write_text(_HEAD.format(w=2, n=2, d="ascii") + comment + "1 2 3\n4 5 6\n7 8 9\n")
+    _raises(p, r"has 3 point lines; the header declares 2 \(POINTS.*first extra one is point line 3")
+
+
+@_PARSERS
+def test_ascii_trailing_blank_lines_accepted(tmp_path, comment):
+    p = tmp_path / "blank.pcd"
+    p.write_text(_HEAD.format(w=2, n=2, d="ascii") + comment + "1 2 3\n\n4 5 6\n\n  \n\t\n\n")
+    np.testing.assert_array_equal(read_pcd(p).points, [[1, 2, 3], [4, 5, 6]])
+
+
+@_PARSERS
+def test_bad_ascii_values_split_across_lines(tmp_path, comment):
+    # right number of values and of lines, wrongly split: the fast parser read (1 2 3) (4 5 6)
+    p = tmp_path / "split.pcd"
+    p.write_text(_HEAD.format(w=2, n=2, d="ascii") + comment + "1 2\n3 4 5 6\n")
+    _raises(p, r"point line 1 has 2 values; 3 \(the sum of COUNT\)")
+
+
 def test_bad_truncated_compressed(tmp_path, rng):
     good = tmp_path / "good.pcd"
     write_pcd(good, PointCloud(points=rng.normal(size=(100, 3))))

@@ -385,26 +385,12 @@ def _read_columns(header: _Header, body: bytes, src: str) -> list[NDArray[Any]]:
         return cols
     # ascii
     text = body.decode("ascii", errors="replace")
+    lines = _point_lines(header, text, src)
     fast = _ascii_fast(header, text)
     if fast is not None:
         return fast
-    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
     total = sum(header.counts)
-    if len(lines) < n:
-        raise InputError(
-            f"PCD ascii data has {len(lines)} point lines; the header declares {n}. "
-            "The file is truncated; re-export it.",
-            source=src,
-        )
-    tokens = [ln.split() for ln in lines[:n]]
-    bad = next((k for k, t in enumerate(tokens) if len(t) != total), None)
-    if bad is not None:
-        raise InputError(
-            f"PCD ascii point line {bad + 1} has {len(tokens[bad])} values; {total} (the sum of COUNT) "
-            "were expected. Fix or re-export the file.",
-            source=src,
-        )
-    tok = np.array(tokens, dtype=str).reshape(n, total)
+    tok = np.array([ln.split() for ln in lines], dtype=str).reshape(n, total)
     cols = []
     start = 0
     for name, dt, c, code in zip(header.fields, dts, header.counts, header.types, strict=True):
@@ -427,6 +413,38 @@ def _read_columns(header: _Header, body: bytes, src: str) -> list[NDArray[Any]]:
                 source=src,
             ) from None
     return cols
+
+
+def _point_lines(header: _Header, text: str, src: str) -> list[str]:
+    """The point lines of ascii data, checked: one per point, each with one value per COUNT.
+
+    A point line is a line that is neither blank nor a ``#`` comment; both ascii parsers rely
+    on this one count, so they accept and refuse the same files.
+    """
+    n, total = header.points, sum(header.counts)
+    lines = [ln for ln in text.splitlines() if ln and not ln.isspace()]
+    if "#" in text:
+        lines = [ln for ln in lines if not ln.lstrip().startswith("#")]
+    if len(lines) != n:
+        declared = f"{n} (POINTS {n}, WIDTH {header.width} × HEIGHT {header.height})"
+        if len(lines) < n:
+            why = "The file is truncated: re-export it"
+        else:
+            why = f"The first extra one is point line {n + 1}: remove the extra lines"
+        raise InputError(
+            f"PCD ascii data has {len(lines)} point lines; the header declares {declared}. {why}, or, "
+            f"if the header's count is what is wrong, set POINTS (and WIDTH × HEIGHT) to {len(lines)}. "
+            "Blank lines and # comment lines are not counted.",
+            source=src,
+        )
+    if set(map(len, map(str.split, lines))) - {total}:
+        bad = next(k for k, ln in enumerate(lines) if len(ln.split()) != total)
+        raise InputError(
+            f"PCD ascii point line {bad + 1} has {len(lines[bad].split())} values; {total} (the sum of "
+            "COUNT) were expected. Each point is one line; fix or re-export the file.",
+            source=src,
+        )
+    return lines
 
 
 class _BadValue(ValueError):
@@ -458,9 +476,10 @@ def _ascii_ints(t: NDArray[np.str_], dt: np.dtype[Any]) -> NDArray[Any]:
 def _ascii_fast(header: _Header, text: str) -> list[NDArray[Any]] | None:
     """Parse ascii data in C with ``np.fromstring`` when float64 holds every value exactly.
 
-    Returns None (use the line-by-line parser, which also words the errors) when a field is a
-    64-bit integer or a packed float colour, the data has comments, or the count of values or
-    of lines is off.
+    Called after :func:`_point_lines` has checked the lines.  Returns None (use the
+    line-by-line parser, which also words the errors) when a field is a 64-bit integer or a
+    packed float colour, the data has comments, or ``np.fromstring`` reads another count of
+    values than ``str.split`` did.
     """
     dts = header.dtypes()
     if "#" in text or any(
@@ -476,8 +495,6 @@ def _ascii_fast(header: _Header, text: str) -> list[NDArray[Any]] | None:
         except (ValueError, DeprecationWarning):
             return None
     if flat.size != n * total:
-        return None
-    if sum(1 for ln in text.splitlines() if ln.strip()) != n:  # one point per line, as PCD says
         return None
     table = flat.reshape(n, total)
     cols = []

@@ -414,6 +414,28 @@ def test_bad_declared_size(tmp_path):
     _raises(p, "declares 20 uncompressed bytes")
 
 
+def test_bad_duplicate_field(tmp_path):
+    # the second x overwrote the first: the point read as (9, 2, 3)
+    p = tmp_path / "dup.pcd"
+    p.write_text(
+        "VERSION 0.7\nFIELDS x y z x\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\nWIDTH 1\nHEIGHT 1\n"
+        "POINTS 1\nDATA ascii\n1 2 3 9\n"
+    )
+    _raises(p, r"FIELDS names 'x' twice \(FIELDS x y z x\)")
+
+
+def test_repeated_padding_fields(tmp_path):
+    # "_" marks padding, and a file may have several padding fields
+    p = tmp_path / "pad.pcd"
+    p.write_text(
+        "VERSION 0.7\nFIELDS x _ y z _\nSIZE 4 1 4 4 1\nTYPE F U F F U\nCOUNT 1 2 1 1 4\nWIDTH 1\n"
+        "HEIGHT 1\nPOINTS 1\nDATA ascii\n1 0 0 2 3 0 0 0 0\n"
+    )
+    c = read_pcd(p)
+    np.testing.assert_array_equal(c.points, [[1, 2, 3]])
+    assert c.fields == {}
+
+
 def test_bad_no_xyz(tmp_path):
     p = tmp_path / "noxyz.pcd"
     p.write_text(_HEAD.format(w=1, n=1, d="ascii").replace("FIELDS x y z", "FIELDS a b c") + "1 2 3\n")

@@ -264,6 +264,13 @@ def _parse_header(raw: bytes, src: str) -> tuple[_Header, int]:
         )
     fields = tuple(entries["FIELDS"])
     nf = len(fields)
+    twice = next((f for k, f in enumerate(fields) if f != "_" and f in fields[:k]), None)
+    if twice is not None:
+        raise InputError(
+            f"PCD header FIELDS names {twice!r} twice (FIELDS {' '.join(fields)}); one of them would "
+            "overwrite the other. Rename one (only the padding name _ may repeat).",
+            source=src,
+        )
 
     def ints(key: str, default: list[str] | None = None) -> tuple[int, ...]:
         vals = entries.get(key, default)

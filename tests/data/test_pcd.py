@@ -436,6 +436,56 @@ def test_repeated_padding_fields(tmp_path):
     assert c.fields == {}
 
 
+def _compressed(path: Path, fields: str, sizes: str, types: str, counts: str, n: int, raw: bytes) -> None:
+    comp = lzf_compress(raw)
+    path.write_bytes(
+        f"VERSION 0.7\nFIELDS {fields}\nSIZE {sizes}\nTYPE {types}\nCOUNT {counts}\nWIDTH {n}\n"
+        f"HEIGHT 1\nPOINTS {n}\nDATA binary_compressed\n".encode()
+        + struct.pack("<II", len(comp), len(raw))
+        + comp
+    )
+
+
+_XYZ = np.arange(6, dtype=np.float32).reshape(3, 2)  # x, y, z of two points, field after field
+
+
+def test_compressed_padding_fields_left_out_of_the_stream(tmp_path):
+    # PCL's reader and writer leave the padding fields _ out of the compressed stream; this
+    # was refused as "declares 24 uncompressed bytes; ... 32 were expected"
+    p = tmp_path / "pcl_pad.pcd"
+    _compressed(p, "x y z _", "4 4 4 1", "F F F U", "1 1 1 4", 2, _XYZ.tobytes())
+    np.testing.assert_array_equal(read_pcd(p).points, _XYZ.T)
+
+
+def test_compressed_padding_fields_in_the_stream(tmp_path):
+    p = tmp_path / "o3d_pad.pcd"
+    _compressed(p, "x y z _", "4 4 4 1", "F F F U", "1 1 1 4", 2, _XYZ.tobytes() + bytes(8))
+    np.testing.assert_array_equal(read_pcd(p).points, _XYZ.T)
+
+
+def test_compressed_page_padding_after_the_stream(tmp_path):
+    # PCL stretches the file to whole memory pages: bytes after the stream are not data
+    p = tmp_path / "page.pcd"
+    _compressed(p, "x y z", "4 4 4", "F F F", "1 1 1", 2, _XYZ.tobytes())
+    p.write_bytes(p.read_bytes() + bytes(4000) + b"\n")
+    np.testing.assert_array_equal(read_pcd(p).points, _XYZ.T)
+
+
+def test_bad_declared_size_with_padding(tmp_path):
+    p = tmp_path / "usize_pad.pcd"
+    _compressed(p, "x y z _", "4 4 4 1", "F F F U", "1 1 1 4", 2, _XYZ.tobytes() + bytes(4))
+    _raises(p, r"declares 28 uncompressed bytes; 2 points × 16 bytes = 32, or 24 without the padding")
+
+
+def test_bad_compressed_stream_longer_than_declared(tmp_path):
+    # a stream that goes on past the declared size was called "truncated"
+    head = _HEAD.format(w=2, n=2, d="binary_compressed").encode()
+    stream = lzf_compress(bytes(24)) + bytes([3]) + b"more"
+    p = tmp_path / "long.pcd"
+    p.write_bytes(head + struct.pack("<II", len(stream), 24) + stream)
+    _raises(p, rf"decodes to more than the 24 bytes declared.*input byte \d+ of {len(stream)}\)")
+
+
 def test_bad_no_xyz(tmp_path):
     p = tmp_path / "noxyz.pcd"
     p.write_text(_HEAD.format(w=1, n=1, d="ascii").replace("FIELDS x y z", "FIELDS a b c") + "1 2 3\n")

@@ -1,8 +1,11 @@
 """PCD (Point Cloud Data, PCL) reader and writer, with the LZF codec of ``binary_compressed``.
 
 Supports PCD v0.5–v0.7 headers and the three encodings ``DATA ascii``, ``binary`` (records
-row by row) and ``binary_compressed`` (two little-endian uint32 sizes, then an LZF stream of the
-fields stored one after another, i.e. column-major by field).
+row by row) and ``binary_compressed`` (two little-endian uint32 sizes, compressed then
+uncompressed, then an LZF stream of the fields stored one after another, i.e. column-major by
+field; padding fields ``_`` are in the stream or, as PCL's reader and writer have it, left out,
+which the uncompressed size tells apart).  Bytes after the binary data are ignored: PCL pads its
+files to whole memory pages.
 
 No maintained Python LZF binding is among mvrec's dependencies, so the LZF decompressor and a
 simple compressor are written here by hand (STYLE §15).  The decompressor is a loop over LZF
@@ -69,7 +72,8 @@ def lzf_decompress(data: bytes, size: int, *, source: str | None = None) -> byte
     ------
     InputError
         If the stream is corrupt (a run beyond the end of the input, a back-reference before the
-        start of the output) or does not decompress to ``size`` bytes.
+        start of the output, runs that go on past ``size`` bytes) or decompresses to fewer than
+        ``size`` bytes.
 
     Examples
     --------
@@ -90,34 +94,41 @@ def lzf_decompress(data: bytes, size: int, *, source: str | None = None) -> byte
                 out += d[i + 1 : j]
                 op += c + 1
                 i = j
-                continue
-            # back-reference: length (c >> 5) + 2, or 9 + next byte; distance 13 bits + 1
-            if c < 224:
-                length = base[c]
-                start = op - hi[c] - d[i + 1]
-                i += 2
-            else:
-                length = 9 + d[i + 1]
-                start = op - hi[c] - d[i + 2]
-                i += 3
-            if start < 0:
-                raise InputError(
-                    f"corrupt LZF stream: a back-reference at output byte {op} points {op - start} bytes "
-                    "back, before the start of the data. The file is damaged; re-export it.",
-                    source=source,
-                )
-            dist = op - start
-            if dist >= length:
-                out += out[start : start + length]
-            else:  # overlapping copy: the last `dist` bytes repeat
-                out += (out[start:] * (length // dist + 1))[:length]
-            op += length
+            else:  # back-reference: length (c >> 5) + 2, or 9 + next byte; distance 13 bits + 1
+                if c < 224:
+                    length = base[c]
+                    start = op - hi[c] - d[i + 1]
+                    i += 2
+                else:
+                    length = 9 + d[i + 1]
+                    start = op - hi[c] - d[i + 2]
+                    i += 3
+                if start < 0:
+                    raise InputError(
+                        f"corrupt LZF stream: a back-reference at output byte {op} points {op - start} "
+                        "bytes back, before the start of the data. The file is damaged; re-export it.",
+                        source=source,
+                    )
+                dist = op - start
+                if dist >= length:
+                    out += out[start : start + length]
+                else:  # overlapping copy: the last `dist` bytes repeat
+                    out += (out[start:] * (length // dist + 1))[:length]
+                op += length
+            if op > size:  # stop: the rest cannot be data the caller expects
+                break
     except IndexError:
         i = n + 1
     if i > n:
         raise InputError(
             f"corrupt LZF stream: its last run goes past the end of the {n}-byte stream. "
             "The file is truncated or damaged; re-export it.",
+            source=source,
+        )
+    if op > size:
+        raise InputError(
+            f"corrupt LZF stream: it decodes to more than the {size} bytes declared (past them in the "
+            f"run that ends at input byte {i} of {n}). The file is damaged; re-export it.",
             source=source,
         )
     if len(out) != size:
@@ -377,16 +388,23 @@ def _read_columns(header: _Header, body: bytes, src: str) -> list[NDArray[Any]]:
                 "The file is truncated; re-export it.",
                 source=src,
             )
-        if usize != n * rec:
+        # PCL leaves the padding fields _ out of the stream, Open3D keeps them: the size says which
+        pad = sum(w for name, w in zip(header.fields, widths, strict=True) if name == "_")
+        if usize != n * rec and not (pad and usize == n * (rec - pad)):
+            unpadded = f", or {n * (rec - pad)} without the padding fields _," if pad else ""
             raise InputError(
                 f"PCD binary_compressed declares {usize} uncompressed bytes; {n} points × {rec} bytes "
-                f"= {n * rec} were expected from the header. The file is damaged; re-export it.",
+                f"= {n * rec}{unpadded} were expected from the header. The file is damaged; re-export it.",
                 source=src,
             )
+        stored = [usize == n * rec or name != "_" for name in header.fields]
         raw = lzf_decompress(body[8 : 8 + csize], usize, source=src) if usize else b""
         cols = []
         off = 0
-        for dt, c, w in zip(dts, header.counts, widths, strict=True):
+        for dt, c, w, kept in zip(dts, header.counts, widths, stored, strict=True):
+            if not kept:  # padding, dropped by read_pcd
+                cols.append(np.zeros((n, c), dtype=dt))
+                continue
             cols.append(np.frombuffer(raw, dtype=dt, count=n * c, offset=off).reshape(n, c))
             off += n * w
         return cols

@@ -509,6 +509,7 @@ def test_write_bad_encoding(tmp_path, rng):
         ("U 1", "300"),  # was read as 44
         ("I 4", "2.5"),  # was read as 2
         ("U 8", "-1"),  # was a raw OverflowError
+        ("U 2", "x7"),  # the message showed the first values of the column, not this one
     ],
 )
 def test_bad_ascii_integer_field_value(tmp_path, ftype, value):
@@ -519,6 +520,21 @@ def test_bad_ascii_integer_field_value(tmp_path, ftype, value):
         f"HEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3 7\n1 2 3 {value}\n"
     )
     _raises(p, rf"field 'label' is TYPE {t} SIZE {size}.*holds '{re.escape(value)}'")
+
+
+def test_bad_ascii_float_value_named(tmp_path):
+    # the message showed the column's first three values ('3', '3', '3'), not the bad one
+    p = tmp_path / "oops.pcd"
+    p.write_text(_HEAD.format(w=5, n=5, d="ascii") + "1 2 3\n" * 4 + "1 2 oops\n")
+    _raises(p, r"field 'z' is TYPE F SIZE 4 \(float32\) but holds 'oops' \(point line 5\)")
+
+
+@_PARSERS
+def test_bad_ascii_float32_overflow(tmp_path, comment):
+    # 1e39 became inf, with a RuntimeWarning from numpy's cast; an "inf" in the text stays inf
+    p = tmp_path / "big.pcd"
+    p.write_text(_HEAD.format(w=2, n=2, d="ascii") + comment + "1 2 inf\n1 2 1e39\n")
+    _raises(p, r"field 'z' is TYPE F SIZE 4 \(float32\) but holds '1e39' \(point line 2\)")
 
 
 @pytest.mark.parametrize(

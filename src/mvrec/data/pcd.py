@@ -425,16 +425,15 @@ def _read_columns(header: _Header, body: bytes, src: str) -> list[NDArray[Any]]:
             cols.append(_ascii_packed_float(t, name, src).reshape(n, c))
             continue
         try:
-            if dt.kind == "f":
-                cols.append(t.astype(dt))
-            else:
-                cols.append(_ascii_ints(t, dt))
+            cols.append(_ascii_floats(t, dt) if dt.kind == "f" else _ascii_ints(t, dt))
         except (ValueError, OverflowError) as exc:
-            shown = exc.args[0] if isinstance(exc, _BadValue) else t.ravel()[:3].tolist()
+            values = t.ravel().tolist()
+            shown = exc.args[0] if isinstance(exc, _BadValue) else next(v for v in values if not is_number(v))
+            line = values.index(shown) // c + 1
             raise InputError(
-                f"PCD ascii field {name!r} is TYPE {code} SIZE "
-                f"{dt.itemsize} ({dt.name}) but holds {shown!r}, which is not such a number. Fix the "
-                "data or the TYPE/SIZE line.",
+                f"PCD ascii field {name!r} is TYPE {code} SIZE {dt.itemsize} ({dt.name}) but holds "
+                f"{shown!r} (point line {line}), which is not such a number. Fix the data or the "
+                "TYPE/SIZE line.",
                 source=src,
             ) from None
     return cols
@@ -474,6 +473,20 @@ def _point_lines(header: _Header, text: str, src: str) -> list[str]:
 
 class _BadValue(ValueError):
     """An ascii value that does not fit its field's type; ``args[0]`` is the text."""
+
+
+def _ascii_floats(t: NDArray[np.str_], dt: np.dtype[Any]) -> NDArray[Any]:
+    """Ascii floats in type ``dt``; a finite value beyond its range is refused, not made inf."""
+    try:
+        f = t.astype(np.float64)
+    except ValueError:
+        raise _BadValue(next(v for v in t.ravel().tolist() if not is_number(v))) from None
+    with np.errstate(over="ignore"):
+        out = f.astype(dt)
+    over = np.isinf(out) & np.isfinite(f)
+    if np.any(over):
+        raise _BadValue(str(t[over][0]))
+    return out
 
 
 def _ascii_ints(t: NDArray[np.str_], dt: np.dtype[Any]) -> NDArray[Any]:
@@ -535,7 +548,11 @@ def _ascii_fast(header: _Header, text: str) -> list[NDArray[Any]] | None:
                 and part.max(initial=0) <= info.max
             ):
                 return None
-        cols.append(part.astype(dt))
+        with np.errstate(over="ignore"):
+            cast = part.astype(dt)
+        if dt.kind == "f" and np.any(np.isinf(cast) & np.isfinite(part)):
+            return None  # beyond float32: the line-by-line parser words the error
+        cols.append(cast)
     return cols
 
 

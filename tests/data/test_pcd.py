@@ -537,6 +537,16 @@ def test_bad_ascii_float32_overflow(tmp_path, comment):
     _raises(p, r"field 'z' is TYPE F SIZE 4 \(float32\) but holds '1e39' \(point line 2\)")
 
 
+def test_bad_rgba_and_alpha_fields(tmp_path):
+    # the alpha field silently replaced the alpha channel of rgba in fields["alpha"]
+    p = tmp_path / "alpha.pcd"
+    p.write_text(
+        "VERSION 0.7\nFIELDS x y z rgba alpha\nSIZE 4 4 4 4 1\nTYPE F F F U U\nCOUNT 1 1 1 1 1\n"
+        "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3 4278190335 7\n"
+    )
+    _raises(p, r"both an 'rgba' and an 'alpha' field")
+
+
 @pytest.mark.parametrize(
     ("value", "pattern"),
     [

@@ -662,6 +662,13 @@ def read_pcd(path: str | os.PathLike[str]) -> PointCloud:
                 np.uint8
             )
             if key == "rgba":
+                if "alpha" in by_name:
+                    raise InputError(
+                        "PCD file has both an 'rgba' and an 'alpha' field; the alpha channel of rgba "
+                        "is returned as fields['alpha'], so one would overwrite the other. Rename "
+                        "the alpha field in FIELDS.",
+                        source=src,
+                    )
                 fields["alpha"] = (packed >> 24).astype(np.uint8)
     for k, v in by_name.items():
         fields[k] = np.array(v)

@@ -428,7 +428,11 @@ def _read_columns(header: _Header, body: bytes, src: str) -> list[NDArray[Any]]:
             cols.append(_ascii_floats(t, dt) if dt.kind == "f" else _ascii_ints(t, dt))
         except (ValueError, OverflowError) as exc:
             values = t.ravel().tolist()
-            shown = exc.args[0] if isinstance(exc, _BadValue) else next(v for v in values if not is_number(v))
+            shown = (
+                exc.args[0]
+                if isinstance(exc, _BadValue)
+                else next((v for v in values if not is_number(v)), values[0])
+            )
             line = values.index(shown) // c + 1
             raise InputError(
                 f"PCD ascii field {name!r} is TYPE {code} SIZE {dt.itemsize} ({dt.name}) but holds "
@@ -480,7 +484,8 @@ def _ascii_floats(t: NDArray[np.str_], dt: np.dtype[Any]) -> NDArray[Any]:
     try:
         f = t.astype(np.float64)
     except ValueError:
-        raise _BadValue(next(v for v in t.ravel().tolist() if not is_number(v))) from None
+        values = t.ravel().tolist()
+        raise _BadValue(next((v for v in values if not is_number(v)), values[0])) from None
     with np.errstate(over="ignore"):
         out = f.astype(dt)
     over = np.isinf(out) & np.isfinite(f)

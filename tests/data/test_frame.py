@@ -192,3 +192,68 @@ def test_time_ordered_is_per_observer_and_names_the_frame():
     b = dataclasses.replace(a0, observer="robot2")
     assert time_ordered([b], last) == {a0.observer: a1.t, "robot2": a0.t}
     assert last == {a0.observer: a1.t}  # not changed in place
+
+
+# ------------------------------------------------------------------------------- label masks
+_BASE = {"t": 0.0, "observer": "a", "intrinsics": K}
+
+
+def _labels(dtype, value):
+    m = np.zeros((6, 8), dtype)
+    m[2, 3] = value
+    return m
+
+
+@pytest.mark.parametrize(
+    ("mask", "match"),
+    [
+        # were cast with astype(np.int32): 2**31 came back as −2**31, 2**32 + 5 as label 5
+        (_labels(np.uint32, 2**31), r"mask labels must fit int32 .*; got uint32 labels from 0 to 2147483648"),
+        (_labels(np.int64, 2**32 + 5), r"mask labels .*; got int64 labels from 0 to 4294967301: renumber"),
+        (_labels(np.uint64, 2**63), r"mask labels .*; got uint64 labels from 0 to 9223372036854775808"),
+        (_labels(np.int64, -(2**31) - 1), r"mask labels .*; got int64 labels from -2147483649 to 0"),
+        # a label image with fractions (or NaN) is no label image
+        (
+            _labels(np.float32, 2.5),
+            r"mask labels must be whole numbers .*; got float32 values from 0 to 2\.5",
+        ),
+        (_labels(np.float64, np.nan), r"mask labels must be whole numbers .*; got float64 values .*NaN"),
+        (
+            _labels(np.float64, 2.0**40),
+            r"mask labels must fit int32 .*; got float64 labels from 0 to 1099511627776",
+        ),
+        (np.full((6, 8), "1"), r"mask must hold integer region labels .*; got <U1"),
+    ],
+)
+def test_a_frame_mask_with_labels_int32_cannot_hold_is_refused(mask, match):
+    with pytest.raises(InputError, match=match):
+        Frame(**_BASE, mask=mask)
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16, np.int32, np.int64, np.uint32, np.uint64, bool])
+def test_a_frame_mask_in_range_keeps_its_labels(dtype):
+    value = True if dtype is bool else np.iinfo(dtype).max if np.iinfo(dtype).max < 2**31 else 2**31 - 1
+    m = Frame(**_BASE, mask=_labels(dtype, value)).mask
+    assert m.dtype == np.int32 and int(m[2, 3]) == int(value) and int(m.sum()) == int(value)
+    # whole-valued floats (a 0/1 mask from cv2 in float32) are labels, exactly
+    assert Frame(**_BASE, mask=_labels(np.float32, 7.0)).mask[2, 3] == 7
+
+
+@pytest.mark.parametrize("name", ["instance_mask", "part_mask"])
+def test_ground_truth_masks_refuse_labels_int32_cannot_hold(name):
+    # were cast with astype(np.int32): uint32 2**32 - 1 became −1, float 2.7 became 2
+    with pytest.raises(
+        InputError, match=rf"{name} labels must fit int32 .*; got uint32 labels from 0 to 4294967295"
+    ):
+        FrameGroundTruth(**{name: _labels(np.uint32, 2**32 - 1)})
+    with pytest.raises(
+        InputError, match=rf"{name} labels must be whole numbers .*; got float64 values from 0 to 2\.7"
+    ):
+        FrameGroundTruth(**{name: _labels(np.float64, 2.7)})
+    with pytest.raises(InputError, match=rf"{name} must hold integer labels"):
+        FrameGroundTruth(**{name: np.full((6, 8), "3")})
+    # in range, any integer dtype keeps its labels (a BOP part id is instance * 1000 + part + 1)
+    g = FrameGroundTruth(**{name: _labels(np.int64, 5003)})
+    m = getattr(g, name)
+    assert m.dtype == np.int32 and m[2, 3] == 5003 and m.sum() == 5003
+    assert getattr(FrameGroundTruth(**{name: _labels(np.float32, 4.0)}), name)[2, 3] == 4

@@ -48,6 +48,54 @@ def _check_rois(value: object) -> tuple[tuple[int, int, int, int], ...]:
     return tuple(rois)
 
 
+_INT32 = np.iinfo(np.int32)
+
+
+def _number(v: float) -> str:
+    """``v`` as a whole number if it is one (``4294967295``, not ``4.29497e+09``), else ``:g``."""
+    return str(int(v)) if float(v).is_integer() else f"{v:g}"
+
+
+def _check_labels(value: object, name: str) -> np.ndarray:
+    """A label image (region, instance or part ids) as int32, or an InputError naming ``name``.
+
+    Bool and integer masks whose labels fit int32 are kept exactly, whatever their dtype
+    (uint8 … uint64); so are floats that are whole numbers (a 0/1 mask from OpenCV in float32).
+    Labels beyond int32 (a segmenter's uint32 or int64 ids) and floats with fractions are
+    refused: ``astype(np.int32)`` would wrap the first to other labels and cut the second.
+    """
+    m = np.asarray(value)
+    if m.dtype == np.bool_ or np.can_cast(m.dtype, np.int32, casting="safe"):
+        return m.astype(np.int32)
+    is_int = np.issubdtype(m.dtype, np.integer)
+    if not (is_int or np.issubdtype(m.dtype, np.floating)):
+        raise InputError(f"{name} must hold integer labels (0 = background) or bool; got {m.dtype}")
+    if not m.size:
+        return m.astype(np.int32)
+    lo, hi = m.min(), m.max()  # exact on NumPy integers, uint64 too; NaN if any is NaN
+    if not is_int:
+        finite = m[np.isfinite(m)]
+        if finite.size < m.size or np.any(finite != np.round(finite)):
+            span = f" from {_number(finite.min())} to {_number(finite.max())}" if finite.size else ""
+            what = (
+                ", NaN or inf among them: give unlabelled pixels 0"
+                if finite.size < m.size
+                else ", with fractions: a soft mask would be cut to 0 — threshold it first (mask > 0.5)"
+            )
+            raise InputError(
+                f"{name} labels must be whole numbers (0 = background); got {m.dtype} values{span}{what}"
+            )
+    if lo < _INT32.min or hi > _INT32.max:
+        raise InputError(
+            f"{name} labels must fit int32 ({_INT32.min} to {_INT32.max}, 0 = background); got "
+            f"{m.dtype} labels from {int(lo) if is_int else _number(lo)} to "
+            f"{int(hi) if is_int else _number(hi)}: renumber them, e.g. "
+            "np.unique(mask, return_inverse=True)[1].reshape(mask.shape) (which keeps 0 as 0 "
+            "when the labels are ≥ 0 and 0 is among them)"
+        )
+    return m.astype(np.int32)
+
+
 def _check_rgb_layout(rgb: np.ndarray) -> None:
     """Raise an InputError that says how to convert a colour image given in a common wrong
     layout (float 0..1, 16-bit, RGBA, grey, channels first); :func:`check_image` does the rest."""
@@ -102,8 +150,10 @@ class Frame:
         pipelines that reason about the floor (odometry HMM, Dempster–Shafer) take the frame's
         z as up and, for the DS altitudes, the floor at z = 0.  Default None.
     mask : ndarray, shape (H, W), integer or bool, optional
-        Region labels from an upstream tracker or segmenter (0 = background), kept as int32.
-        Default None.
+        Region labels from an upstream tracker or segmenter (0 = background), kept as int32:
+        labels of any integer dtype (or whole-valued floats) that fit int32 are kept exactly;
+        labels beyond int32 (renumber them) and floats with fractions (a soft mask: threshold
+        it) are refused.  Default None.
     rois : tuple of (x, y, w, h), optional
         Regions of interest from an upstream tracker, in whole pixels (w, h > 0).  Default ().
     index : int
@@ -163,12 +213,12 @@ class Frame:
             object.__setattr__(self, "depth", readonly(d))
         if self.mask is not None:
             raw_mask = np.asarray(self.mask)
-            if not (np.issubdtype(raw_mask.dtype, np.integer) or raw_mask.dtype == np.bool_):
+            if not (np.issubdtype(raw_mask.dtype, np.number) or raw_mask.dtype == np.bool_):
                 raise InputError(
-                    f"mask must hold integer region labels (0 = background) or bool; got {raw_mask.dtype}: "
-                    "a soft mask would be cut to 0 — threshold it first (mask > 0.5)"
+                    f"mask must hold integer region labels (0 = background) or bool; got {raw_mask.dtype}"
                 )
-            m = check_image(raw_mask.astype(np.int32), "mask", channels=None, dtype=np.int32, size=size)
+            check_image(raw_mask, "mask", channels=None, dtype=raw_mask.dtype, size=size)
+            m = _check_labels(raw_mask, "mask")
             object.__setattr__(self, "mask", readonly(m))
         object.__setattr__(self, "T_world_cam", _opt_transform(self.T_world_cam, "T_world_cam"))
         object.__setattr__(self, "T_odom_cam", _opt_transform(self.T_odom_cam, "T_odom_cam"))
@@ -229,9 +279,10 @@ class FrameGroundTruth:
     ----------
     objects : tuple of ObjectGroundTruth
     instance_mask : ndarray, shape (H, W), int32, optional
-        Visible instance id per pixel, 0 = background.
+        Visible instance id per pixel, 0 = background.  Labels of any integer dtype that fit
+        int32 are kept exactly, as :attr:`Frame.mask`'s; others are refused.
     part_mask : ndarray, shape (H, W), int32, optional
-        Visible part per pixel as ``instance_id * 1000 + part_index + 1``, 0 = none.
+        Visible part per pixel as ``instance_id * 1000 + part_index + 1``, 0 = none (same rule).
     part_names : mapping of model name to tuple of part names
     """
 
@@ -248,7 +299,7 @@ class FrameGroundTruth:
                 m = np.asarray(m)
                 if m.ndim != 2:
                     raise InputError(f"{name} must be (H, W); got {m.shape}")
-                object.__setattr__(self, name, readonly(m.astype(np.int32)))
+                object.__setattr__(self, name, readonly(_check_labels(m, name)))
 
     def by_instance(self, instance_id: int) -> ObjectGroundTruth:
         for o in self.objects:

@@ -257,3 +257,26 @@ def test_ground_truth_masks_refuse_labels_int32_cannot_hold(name):
     m = getattr(g, name)
     assert m.dtype == np.int32 and m[2, 3] == 5003 and m.sum() == 5003
     assert getattr(FrameGroundTruth(**{name: _labels(np.float32, 4.0)}), name)[2, 3] == 4
+
+
+# ------------------------------------------------------------------------------------- rois
+def test_a_roi_partly_outside_the_image_is_clipped_to_it():
+    # Was kept as given: x + w beyond the width, negative x, y.  A tracker's box of an object
+    # leaving the view is clipped to the image, as the simulated tracker's ROI is
+    # (mvrec.sim.tracker_roi: what is shifted out of the image is lost).
+    f = Frame(**_BASE, rois=((6, 1, 5, 2), (-3, -2, 5, 4), (0, 0, 8, 6), (-1, -1, 10, 8)))
+    assert f.rois == ((6, 1, 2, 2), (0, 0, 2, 2), (0, 0, 8, 6), (0, 0, 8, 6))
+
+
+@pytest.mark.parametrize(
+    ("box", "match"),
+    [
+        ((8, 0, 2, 2), r"rois\[1\] \(8, 0, 2, 2\) lies wholly outside the 8×6 image"),
+        ((0, 6, 2, 2), r"rois\[1\] \(0, 6, 2, 2\) lies wholly outside the 8×6 image"),
+        ((-4, 0, 4, 2), r"rois\[1\] \(-4, 0, 4, 2\) lies wholly outside the 8×6 image \(width×height\)"),
+        ((100, 100, 5, 5), r"\(x, y\) is its top-left corner in pixels: columns 0\.\.7, rows 0\.\.5"),
+    ],
+)
+def test_a_roi_wholly_outside_the_image_is_refused(box, match):
+    with pytest.raises(InputError, match=match):
+        Frame(**_BASE, rois=((0, 0, 1, 1), box))

@@ -22,8 +22,9 @@ def _opt_transform(value: object, name: str) -> Transform | None:
     return None if value is None else readonly(check_transform(value, name))  # type: ignore[arg-type]
 
 
-def _check_rois(value: object) -> tuple[tuple[int, int, int, int], ...]:
-    """``Frame.rois`` as a tuple of whole-pixel (x, y, w, h), or an InputError saying what came."""
+def _check_rois(value: object, size: tuple[int, int]) -> tuple[tuple[int, int, int, int], ...]:
+    """``Frame.rois`` as a tuple of whole-pixel (x, y, w, h) clipped to the (height, width)
+    ``size``, or an InputError saying what came (a box wholly outside the image among it)."""
     hint = "give a tuple of (x, y, w, h) boxes in whole pixels, e.g. rois=((10, 20, 30, 40),)"
     if isinstance(value, str | bytes) or not isinstance(value, Iterable):
         raise InputError(f"rois must be a tuple of (x, y, w, h); got {type(value).__name__}: {hint}")
@@ -44,7 +45,14 @@ def _check_rois(value: object) -> tuple[tuple[int, int, int, int], ...]:
         x, y, w, h = (int(v) for v in box)
         if w <= 0 or h <= 0:
             raise InputError(f"each roi must be (x, y, w, h) with w, h > 0; got {(x, y, w, h)}")
-        rois.append((x, y, w, h))
+        height, width = size
+        x0, y0, x1, y1 = max(x, 0), max(y, 0), min(x + w, width), min(y + h, height)
+        if x1 <= x0 or y1 <= y0:
+            raise InputError(
+                f"rois[{i}] {(x, y, w, h)} lies wholly outside the {width}×{height} image (width×height): "
+                f"(x, y) is its top-left corner in pixels: columns 0..{width - 1}, rows 0..{height - 1}"
+            )
+        rois.append((x0, y0, x1 - x0, y1 - y0))
     return tuple(rois)
 
 
@@ -155,7 +163,10 @@ class Frame:
         labels beyond int32 (renumber them) and floats with fractions (a soft mask: threshold
         it) are refused.  Default None.
     rois : tuple of (x, y, w, h), optional
-        Regions of interest from an upstream tracker, in whole pixels (w, h > 0).  Default ().
+        Regions of interest from an upstream tracker, in whole pixels (w, h > 0), (x, y) the
+        top-left corner (column, row).  A box partly outside the image is clipped to it (its
+        part inside is kept, as a tracker's box of an object leaving the view; the clipped box
+        touches the border); a box wholly outside is refused.  Default ().
     index : int
         Frame number within its observer's stream.  Default 0.
     """
@@ -222,7 +233,7 @@ class Frame:
             object.__setattr__(self, "mask", readonly(m))
         object.__setattr__(self, "T_world_cam", _opt_transform(self.T_world_cam, "T_world_cam"))
         object.__setattr__(self, "T_odom_cam", _opt_transform(self.T_odom_cam, "T_odom_cam"))
-        object.__setattr__(self, "rois", _check_rois(self.rois))
+        object.__setattr__(self, "rois", _check_rois(self.rois, size))
         object.__setattr__(self, "index", check_count(self.index, "index"))
 
 

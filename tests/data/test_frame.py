@@ -280,3 +280,37 @@ def test_a_roi_partly_outside_the_image_is_clipped_to_it():
 def test_a_roi_wholly_outside_the_image_is_refused(box, match):
     with pytest.raises(InputError, match=match):
         Frame(**_BASE, rois=((0, 0, 1, 1), box))
+
+
+# --------------------------------------------------------------------- millimetre poses
+def _at(*xyz):
+    T = np.eye(4)
+    T[:3, 3] = xyz
+    return T
+
+
+@pytest.mark.parametrize("name", ["T_world_cam", "T_odom_cam"])
+def test_a_camera_pose_in_millimetres_is_refused(name):
+    # Was taken as metres: a camera 1.5 m up, in millimetres, was 1.5 km up.
+    with pytest.raises(InputError, match=rf"{name} translation is 2500 m from the origin, beyond the 1000 m"):
+        Frame(**_BASE, **{name: _at(1500.0, 0.0, 2000.0)})
+    with pytest.raises(
+        InputError, match=r"looks like millimetres: divide its translation by 1000 \(T\[:3, 3\] /= 1000\)"
+    ):
+        Frame(**_BASE, **{name: _at(0.0, 0.0, -1200.0)})
+    # a large building's map frame, or a long odometry run, is still metres
+    assert Frame(**_BASE, **{name: _at(650.0, -700.0, 1.2)}) is not None
+
+
+def test_ground_truth_and_event_poses_in_millimetres_are_refused():
+    with pytest.raises(InputError, match=r"T_cam_obj translation is 800 m from the camera, beyond the 100 m"):
+        ObjectGroundTruth(instance_id=1, model="mug", T_cam_obj=_at(0.0, 0.0, 800.0))
+    with pytest.raises(InputError, match=r"T_world_obj translation is 1300 m from the origin.*millimetres"):
+        ObjectGroundTruth(instance_id=1, model="mug", T_cam_obj=np.eye(4), T_world_obj=_at(1300.0, 0, 0))
+    with pytest.raises(InputError, match=r"T_world_obj translation is 5000 m from the origin.*millimetres"):
+        SceneEvent(t=0.0, kind="add", instance_id=1, T_world_obj=_at(3000.0, 4000.0, 0.0))
+    # farther than any RGB-D sensor sees is refused; 99 m is still metres
+    assert (
+        ObjectGroundTruth(instance_id=1, model="mug", T_cam_obj=_at(0.0, 0.0, 99.0)).T_cam_obj[2, 3] == 99.0
+    )
+

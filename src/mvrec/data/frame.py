@@ -18,8 +18,39 @@ __all__ = ["Frame", "FrameGroundTruth", "ObjectGroundTruth", "SceneEvent", "Sequ
 _T = TypeVar("_T")
 
 
+MAX_MEDIAN_DEPTH = 100.0
+"""Largest median of a frame's valid depth taken as metres (m); a depth camera's millimetres
+are thousands.  (A median of 100 m is beyond every RGB-D sensor mvrec is for.)"""
+
+
+MAX_WORLD_TRANSLATION = 1000.0
+"""Largest distance (m) of a camera or object pose from its world or odometry origin taken as
+metres: more than a large building's map frame (a ROS map's origin is a corner of it) or a
+long odometry run spans; a camera a metre or more from the origin, given in millimetres, is
+beyond it.  (The bound of object poses in the camera frame is :data:`MAX_MEDIAN_DEPTH`'s.)"""
+
+
+def _check_pose(value: object, name: str) -> Transform:
+    """A rigid transform in metres (:func:`check_transform`), or an InputError when its
+    translation says millimetres: beyond :data:`MAX_MEDIAN_DEPTH` from the camera for
+    ``T_cam_*``, beyond :data:`MAX_WORLD_TRANSLATION` from the origin otherwise."""
+    T = check_transform(value, name)  # type: ignore[arg-type]
+    camera = name.startswith("T_cam_")
+    bound = MAX_MEDIAN_DEPTH if camera else MAX_WORLD_TRANSLATION
+    far = float(np.linalg.norm(T[:3, 3]))
+    if far > bound:
+        where, what = (
+            ("the camera", "any RGB-D sensor's range") if camera else ("the origin", "any building's map")
+        )
+        raise InputError(
+            f"{name} translation is {far:.0f} m from {where}, beyond the {bound:g} m of {what}, "
+            "which looks like millimetres: divide its translation by 1000 (T[:3, 3] /= 1000)"
+        )
+    return readonly(T)
+
+
 def _opt_transform(value: object, name: str) -> Transform | None:
-    return None if value is None else readonly(check_transform(value, name))  # type: ignore[arg-type]
+    return None if value is None else _check_pose(value, name)
 
 
 def _check_rois(value: object, size: tuple[int, int]) -> tuple[tuple[int, int, int, int], ...]:
@@ -126,11 +157,6 @@ def _check_rgb_layout(rgb: np.ndarray) -> None:
     raise InputError(f"rgb must have shape (H, W, 3); got {rgb.shape} ({hint})")
 
 
-MAX_MEDIAN_DEPTH = 100.0
-"""Largest median of a frame's valid depth taken as metres (m); a depth camera's millimetres
-are thousands.  (A median of 100 m is beyond every RGB-D sensor mvrec is for.)"""
-
-
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class Frame:
     """One observer's image pair at time ``t``.
@@ -152,11 +178,12 @@ class Frame:
         as millimetres.  Default None.
     T_world_cam : ndarray, shape (4, 4), optional
         True camera pose, if known: camera-to-world (a camera-frame point ``p`` is at
-        ``T_world_cam @ p`` in the world), metres.  Default None.
+        ``T_world_cam @ p`` in the world), metres.  A translation beyond
+        :data:`MAX_WORLD_TRANSLATION` (1 km) is refused as millimetres.  Default None.
     T_odom_cam : ndarray, shape (4, 4), optional
         Camera pose the robot believes (odometry), camera-to-odometry frame, metres.  The
         pipelines that reason about the floor (odometry HMM, Dempster–Shafer) take the frame's
-        z as up and, for the DS altitudes, the floor at z = 0.  Default None.
+        z as up and, for the DS altitudes, the floor at z = 0.  Same 1 km bound.  Default None.
     mask : ndarray, shape (H, W), integer or bool, optional
         Region labels from an upstream tracker or segmenter (0 = background), kept as int32:
         labels of any integer dtype (or whole-valued floats) that fit int32 are kept exactly;
@@ -248,9 +275,11 @@ class ObjectGroundTruth:
     model : str
         Name of the object model.
     T_cam_obj : ndarray, shape (4, 4)
-        Pose of the object in the camera frame (metres).
+        Pose of the object in the camera frame (metres; farther than :data:`MAX_MEDIAN_DEPTH`
+        is refused as millimetres).
     T_world_obj : ndarray, shape (4, 4), optional
-        Pose in the world frame, where the camera pose is known.
+        Pose in the world frame, where the camera pose is known (metres; beyond
+        :data:`MAX_WORLD_TRANSLATION` is refused as millimetres).
     visible_fraction : float
         Visible pixels over pixels of the object rendered alone, in [0, 1] (BOP's visib_fract).
     px_count_all : int
@@ -274,7 +303,7 @@ class ObjectGroundTruth:
     in_database: bool = True
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "T_cam_obj", readonly(check_transform(self.T_cam_obj, "T_cam_obj")))
+        object.__setattr__(self, "T_cam_obj", _check_pose(self.T_cam_obj, "T_cam_obj"))
         object.__setattr__(self, "T_world_obj", _opt_transform(self.T_world_obj, "T_world_obj"))
         vf = check_finite(self.visible_fraction, "visible_fraction")
         if not 0.0 <= vf <= 1.0:
@@ -335,7 +364,7 @@ class SceneEvent:
     model : str
         Its model's name; "" lets :func:`mvrec.sim.scene.with_event` fill it in for a move.
     T_world_obj : ndarray (4, 4), optional
-        New pose, for "move" and "add".
+        New pose, for "move" and "add" (metres, within :data:`MAX_WORLD_TRANSLATION`).
     """
 
     t: float

@@ -314,3 +314,42 @@ def test_ground_truth_and_event_poses_in_millimetres_are_refused():
         ObjectGroundTruth(instance_id=1, model="mug", T_cam_obj=_at(0.0, 0.0, 99.0)).T_cam_obj[2, 3] == 99.0
     )
 
+
+# ------------------------------------------------------------------------ ground truth
+@pytest.mark.parametrize("iid", [0, -2, 1.5, "1", True, None])
+def test_a_ground_truth_instance_id_must_be_an_integer_from_1(iid):
+    # Each was kept as given: instance 0 then matched the background of instance masks
+    # (mask == 0), 1.5 no pixel at all; SceneEvent already refused them.
+    with pytest.raises(
+        InputError, match=rf"instance_id must be an integer ≥ 1 \(0 is background\); got {iid!r}"
+    ):
+        ObjectGroundTruth(instance_id=iid, model="mug", T_cam_obj=np.eye(4))
+    o = ObjectGroundTruth(instance_id=np.int64(7), model="mug", T_cam_obj=np.eye(4))
+    assert type(o.instance_id) is int and o.instance_id == 7
+
+
+def test_frame_ground_truth_names_objects_given_the_wrong_kind():
+    o = ObjectGroundTruth(instance_id=1, model="mug", T_cam_obj=np.eye(4))
+    # were a raw TypeError ("object is not iterable"), or kept: a dict, or a string's letters
+    with pytest.raises(
+        InputError,
+        match="objects must be a tuple or list of ObjectGroundTruth; got one ObjectGroundTruth: put it in a list",
+    ):
+        FrameGroundTruth(objects=o)
+    with pytest.raises(
+        InputError, match="objects must be a tuple or list of ObjectGroundTruth; got NoneType"
+    ):
+        FrameGroundTruth(objects=None)
+    with pytest.raises(InputError, match=r"objects\[0\] must be a ObjectGroundTruth; got dict"):
+        FrameGroundTruth(objects=[{"instance_id": 1}])
+    assert FrameGroundTruth(objects=[o]).objects == (o,)
+
+
+def test_frame_ground_truth_refuses_two_objects_with_one_instance_id():
+    # by_instance gave the first of them, and an instance mask cannot tell them apart
+    a = ObjectGroundTruth(instance_id=3, model="mug", T_cam_obj=np.eye(4))
+    b = ObjectGroundTruth(instance_id=3, model="bowl", T_cam_obj=np.eye(4))
+    with pytest.raises(
+        InputError, match=r"objects\[1\] \('bowl'\) has instance_id 3, as objects\[0\] \('mug'\) has"
+    ):
+        FrameGroundTruth(objects=(a, b))

@@ -264,6 +264,13 @@ class Frame:
         object.__setattr__(self, "index", check_count(self.index, "index"))
 
 
+def _check_instance_id(value: object, what: str = "instance_id", *, source: str | None = None) -> int:
+    """An instance id as int (≥ 1: 0 is the background of instance masks), or an InputError."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+        raise InputError(f"{what} must be an integer ≥ 1 (0 is background); got {value!r}", source=source)
+    return int(value)
+
+
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class ObjectGroundTruth:
     """Ground truth of one object instance in one frame.
@@ -271,7 +278,8 @@ class ObjectGroundTruth:
     Attributes
     ----------
     instance_id : int
-        Instance number, stable over the sequence (≥ 1; 0 is background in masks).
+        Instance number, stable over the sequence (≥ 1; 0 is background in masks), unique
+        within the frame's :class:`FrameGroundTruth`.
     model : str
         Name of the object model.
     T_cam_obj : ndarray, shape (4, 4)
@@ -303,6 +311,7 @@ class ObjectGroundTruth:
     in_database: bool = True
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "instance_id", _check_instance_id(self.instance_id))
         object.__setattr__(self, "T_cam_obj", _check_pose(self.T_cam_obj, "T_cam_obj"))
         object.__setattr__(self, "T_world_obj", _opt_transform(self.T_world_obj, "T_world_obj"))
         vf = check_finite(self.visible_fraction, "visible_fraction")
@@ -332,7 +341,18 @@ class FrameGroundTruth:
     part_names: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "objects", tuple(self.objects))
+        objects = _items(self.objects, "objects", ObjectGroundTruth)
+        first: dict[int, int] = {}
+        for i, o in enumerate(objects):
+            j = first.setdefault(o.instance_id, i)
+            if j != i:
+                raise InputError(
+                    f"objects[{i}] ({o.model!r}) has instance_id {o.instance_id}, as objects[{j}] "
+                    f"({objects[j].model!r}) has: each object of a frame needs its own id (masks and "
+                    "by_instance tell them apart by it)",
+                    source="objects",
+                )
+        object.__setattr__(self, "objects", objects)
         for name in ("instance_mask", "part_mask"):
             m = getattr(self, name)
             if m is not None:
@@ -375,13 +395,11 @@ class SceneEvent:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "t", check_finite(self.t, "t"))
-        iid = self.instance_id
-        if isinstance(iid, bool) or not isinstance(iid, int | np.integer) or iid < 1:
-            raise InputError(
-                f"event instance_id must be an integer ≥ 1 (0 is background); got {iid!r}",
-                source="instance_id",
-            )
-        object.__setattr__(self, "instance_id", int(iid))
+        object.__setattr__(
+            self,
+            "instance_id",
+            _check_instance_id(self.instance_id, "event instance_id", source="instance_id"),
+        )
         if self.kind not in ("move", "add", "remove"):
             raise InputError(f"event kind must be 'move', 'add' or 'remove'; got {self.kind!r}")
         if self.kind != "remove" and self.T_world_obj is None:

@@ -345,6 +345,8 @@ def test_tum_bad_inputs(tmp_path):
         read_tum_sequence(tmp_path / "s", camera=K)
     with pytest.raises(InputError, match="max_dt must be a positive number"):
         read_tum_sequence(tmp_path / "s", camera=K, max_dt=-1)
+    with pytest.raises(InputError, match=r"max_gap must be a positive number of seconds; got True"):
+        read_tum_sequence(tmp_path / "s", camera=K, max_gap=True)  # a flag is no time (it was 1 s)
     (tmp_path / "s" / "depth.txt").write_text("100.0\n")
     with pytest.raises(InputError, match=r"line 1: expected 'timestamp filename'") as e:
         read_tum_sequence(tmp_path / "s", camera=K)

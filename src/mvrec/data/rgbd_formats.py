@@ -873,7 +873,7 @@ def read_tum_sequence(
     if not base.is_dir():
         raise InputError("not an existing folder; give the sequence folder", source=str(base))
     for name, v in (("max_dt", max_dt), ("max_gap", max_gap)):
-        if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+        if isinstance(v, bool) or not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
             raise InputError(f"{name} must be a positive number of seconds; got {v!r}", source=name)
     K = camera if isinstance(camera, CameraIntrinsics) else read_camera_json(camera)
     for name in ("rgb.txt", "depth.txt"):

@@ -615,6 +615,8 @@ def test_run_refuses_frames_without_a_pose_before_training(tmp_path, capsys):
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert "1 of 1 frames have no camera pose" in r.stderr and "give --odometry" in r.stderr
     assert "or use --pipeline single_view" in r.stderr
+    # without --max-gap the message gives the reader's default tolerance (the CLI kept a copy)
+    assert "gaps over 0.1 s; --max-gap sets it" in r.stderr
     # The odometry HMM has no pose-free baseline to point to: single_view_vfh needs poses too.
     argv = ["run", "--sequence", str(tmp_path), "--models", "/nonexistent", "--camera", str(camera)]
     assert main([*argv, "--pipeline", "odometry_hmm"]) == 2

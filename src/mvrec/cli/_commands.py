@@ -480,6 +480,17 @@ def _bench_ignorance(args: argparse.Namespace) -> int:
     return 0
 
 
+def _tum_max_gap(given: float | None) -> float:
+    """The pose-gap tolerance a TUM sequence was read with: ``--max-gap``, else the reader's default."""
+    if given is not None:
+        return given
+    import inspect
+
+    from mvrec.data import read_tum_sequence
+
+    return float(inspect.signature(read_tum_sequence).parameters["max_gap"].default)
+
+
 def _bop_models_of(sequence: str, models: str | None) -> str | None:
     """The ``models_dir`` to read a BOP dataset with: ``models`` (``--models``) if the dataset has
     no ``models/models_info.json`` of its own, else None (``--models`` then replaces its models
@@ -557,7 +568,7 @@ def _run(args: argparse.Namespace) -> int:
     if no_pose and args.pipeline != "single_view":  # fail before the database is trained
         how = {
             "tum": "--odometry (poses are not interpolated outside the file or across gaps over "
-            f"{args.max_gap or 0.1:g} s; --max-gap sets it)",
+            f"{_tum_max_gap(args.max_gap):g} s; --max-gap sets it)",
             "redwood": "odometry.log or trajectory.log in the folder",
             "bop": "scene_mvrec.json's odometry or scene_camera.json's cam_R_w2c / cam_t_w2c",
         }[layout]

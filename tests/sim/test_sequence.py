@@ -301,3 +301,42 @@ def test_events_outside_the_frames_times_are_refused(world: World, observers: li
     with pytest.raises(InputError, match=r"outside.*t=-1 s"):
         simulate(early, observers, rng=0)
     # The world's own event (t = 0.15 s) lies inside the span: fine, as the sequence tests show.
+
+
+def test_a_hand_built_scenario_checks_its_fields(world: World, observers: list[Observer]) -> None:
+    # A user's own Scenario: a seed NumPy cannot use used to fail only in simulate(), with
+    # NumPy's "expected non-negative integer" or "seed must be integer"; a wrong lighting
+    # with an AttributeError deep in the renderer; a wrong sensor was only caught when run.
+    from mvrec.sim.scene import Lighting
+    from mvrec.sim.sequence import Scenario
+
+    ok = {"name": "mine", "world": world, "observers": tuple(observers), "sensor": SensorModel(), "seed": 0}
+    sc = Scenario(**ok)
+    assert sc.seed == 0 and sc.observers == tuple(observers)
+    assert Scenario(**{**ok, "seed": np.int64(3)}).seed == 3
+    assert type(Scenario(**{**ok, "seed": np.int64(3)}).seed) is int
+    assert Scenario(**{**ok, "observers": list(observers)}).observers == tuple(observers)
+    for seed in (-1, 1.5, "a", True, None):
+        with pytest.raises(InputError, match=r"^seed: seed must be an integer ≥ 0; got"):
+            Scenario(**{**ok, "seed": seed})
+    with pytest.raises(InputError, match="lighting must be a mvrec.sim.scene.Lighting or None; got int"):
+        Scenario(**ok, lighting=3)  # type: ignore[arg-type]
+    assert Scenario(**ok, lighting=Lighting()).lighting == Lighting()
+    with pytest.raises(InputError, match="sensor must be a SensorModel; got str"):
+        Scenario(**{**ok, "sensor": "kinect"})
+    with pytest.raises(InputError, match="world must be a mvrec.sim.scene.World; got str"):
+        Scenario(**{**ok, "world": "office"})
+    with pytest.raises(InputError, match=r"observers\[1\] must be an Observer; got int"):
+        Scenario(**{**ok, "observers": (observers[0], 7)})
+    with pytest.raises(InputError, match="observers is empty"):
+        Scenario(**{**ok, "observers": ()})
+    with pytest.raises(InputError, match="observers must be a tuple or list of Observer; got one Observer"):
+        Scenario(**{**ok, "observers": observers[0]})
+    with pytest.raises(InputError, match="name must be a non-empty string; got 3"):
+        Scenario(**{**ok, "name": 3})
+
+
+def test_scenario_builders_refuse_a_wrong_sensor_when_built() -> None:
+    # It was accepted and stored; only simulate() said so, perhaps an hour into a benchmark.
+    with pytest.raises(InputError, match="sensor must be a SensorModel; got str"):
+        scenario_tabletop(frames=1, seed=0, width=32, height=24, sensor="kinect")  # type: ignore[arg-type]

@@ -305,6 +305,14 @@ class Scenario:
         The seed it was built from; :meth:`simulate` derives the sensor noise from it.
     lighting : Lighting, optional
         The scenario's light; default None (the renderer's default light).
+
+    Raises
+    ------
+    InputError
+        If a field is not of its kind: ``seed`` not an integer ≥ 0, ``observers`` not a
+        non-empty tuple or list of :class:`Observer`, ``sensor`` not a :class:`SensorModel`,
+        ``lighting`` not a :class:`Lighting` or None.  A scenario built by hand is checked
+        when built, not when :meth:`simulate` runs.
     """
 
     name: str
@@ -313,6 +321,41 @@ class Scenario:
     sensor: SensorModel
     seed: int
     lighting: Lighting | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise InputError(f"name must be a non-empty string; got {self.name!r}", source="name")
+        if not isinstance(self.world, World):
+            raise InputError(
+                f"world must be a mvrec.sim.scene.World; got {type(self.world).__name__}", source="world"
+            )
+        obs = self.observers
+        if isinstance(obs, Observer) or not isinstance(obs, tuple | list):
+            got = "one Observer: put it in a tuple" if isinstance(obs, Observer) else type(obs).__name__
+            raise InputError(f"observers must be a tuple or list of Observer; got {got}", source="observers")
+        if not obs:
+            raise InputError("observers is empty; give at least one Observer", source="observers")
+        for i, o in enumerate(obs):
+            if not isinstance(o, Observer):
+                raise InputError(
+                    f"observers[{i}] must be an Observer; got {type(o).__name__}", source="observers"
+                )
+        object.__setattr__(self, "observers", tuple(obs))
+        if not isinstance(self.sensor, SensorModel):
+            raise InputError(
+                f"sensor must be a SensorModel; got {type(self.sensor).__name__} (SensorModel() is the "
+                "Kinect-like default, SensorModel.ideal() noise-free)",
+                source="sensor",
+            )
+        seed = self.seed
+        if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+            raise InputError(f"seed must be an integer ≥ 0; got {seed!r}", source="seed")
+        object.__setattr__(self, "seed", int(seed))
+        if self.lighting is not None and not isinstance(self.lighting, Lighting):
+            raise InputError(
+                f"lighting must be a mvrec.sim.scene.Lighting or None; got {type(self.lighting).__name__}",
+                source="lighting",
+            )
 
     @property
     def n_frames(self) -> int:

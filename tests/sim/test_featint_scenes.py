@@ -78,3 +78,16 @@ def test_bad_arguments():
     for bad in ((1.2, 0.9), (0.0, 1.0), (1.0,), "far"):
         with pytest.raises(InputError, match="camera_radius"):
             featint_tabletop_run(featint_models(0), frames=7, seed=0, dynamic=False, camera_radius=bad)
+
+
+@pytest.mark.parametrize("seed", [1.5, -1, "a", True])
+def test_models_refuse_a_seed_that_is_not_a_whole_number(seed):
+    # 1.5 used to be cut to 1 (seed 1's database, with no word said); -1 and "a" raised
+    # NumPy's or int()'s ValueError.
+    with pytest.raises(InputError, match=r"^seed: seed must be an integer ≥ 0; got"):
+        featint_models(seed)
+
+
+def test_models_take_a_numpy_integer_seed():
+    a, b = featint_models(np.int64(2)), featint_models(2)
+    assert [m.content_hash() for m in a] == [m.content_hash() for m in b]

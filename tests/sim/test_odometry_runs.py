@@ -52,3 +52,19 @@ def test_bad_arguments():
         SCENARIOS["floor_circle"](frames=3, seed=-1)
     with pytest.raises(InputError, match="frames must be an integer"):
         SCENARIOS["floor_multi"](frames=0, seed=0)
+
+
+@pytest.mark.parametrize("seed", [2.5, -1, "a", True])
+def test_models_and_runs_refuse_a_seed_that_is_not_a_whole_number(seed):
+    # 2.5 used to be cut to 2 (another database, or another run's drift and noise, with no word
+    # said); -1 and "a" raised NumPy's or int()'s ValueError.
+    with pytest.raises(InputError, match=r"^seed: seed must be an integer ≥ 0; got"):
+        odometry_models(seed)
+    model = odometry_models(0)[0]
+    with pytest.raises(InputError, match=r"^seed: seed must be an integer ≥ 0; got"):
+        floor_circle_run(model, n_frames=2, start_angle=0.0, seed=seed, width=32, height=24)
+
+
+def test_floor_circle_run_refuses_a_model_that_is_not_an_object_model():
+    with pytest.raises(InputError, match="model must be a mvrec.data.ObjectModel; got str 'box_00'"):
+        floor_circle_run("box_00", n_frames=2, start_angle=0.0)  # type: ignore[arg-type]

@@ -91,9 +91,15 @@ def featint_models(seed: int = 0) -> tuple[ObjectModel, ...]:
     """The database of the experiment: :data:`FEATINT_KINDS`, textured, named ``<kind>_<nn>``.
 
     The same seed gives the same objects (meshes and textures), numbered ``obj_id`` 1..8.
+
+    Raises
+    ------
+    InputError
+        If ``seed`` is not an integer ≥ 0.
     """
     import dataclasses
 
+    _check_seed(seed)
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 60]))
     count: dict[str, int] = {}
     out = []
@@ -112,6 +118,11 @@ def _intrinsics(width: int, height: int) -> CameraIntrinsics:
     return CameraIntrinsics(fx=f, fy=f, cx=(width - 1) / 2, cy=(height - 1) / 2, width=width, height=height)
 
 
+def _check_seed(seed: int) -> None:
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise InputError(f"seed must be an integer ≥ 0; got {seed!r}", source="seed")
+
+
 def _check_args(frames: int, seed: int, width: int, height: int) -> None:
     lo, hi = FEATINT_VIEWS
     if isinstance(frames, bool) or not isinstance(frames, int | np.integer) or frames < 2:
@@ -119,8 +130,7 @@ def _check_args(frames: int, seed: int, width: int, height: int) -> None:
             f"frames must be an integer ≥ 2 views (the paper's sequences have {lo}–{hi}); got {frames!r}",
             source="frames",
         )
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise InputError(f"seed must be an integer ≥ 0; got {seed!r}", source="seed")
+    _check_seed(seed)
     for label, v in (("width", width), ("height", height)):
         if isinstance(v, bool) or not isinstance(v, int | np.integer) or not 16 <= v <= 4096:
             raise InputError(f"{label} must be an integer in 16..4096 pixels; got {v!r}", source=label)

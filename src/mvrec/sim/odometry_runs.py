@@ -110,7 +110,13 @@ def odometry_models(seed: int = 0) -> tuple[ObjectModel, ...]:
     """The twenty database objects (§III-A), named ``<kind>_<nn>``, the same for the same seed.
 
     Untextured (uniform part colours), so each model lists its geometric symmetries.
+
+    Raises
+    ------
+    InputError
+        If ``seed`` is not an integer ≥ 0.
     """
+    _check_seed(seed)
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 40]))
     children = rng.spawn(len(ODOMETRY_KINDS))
     count: dict[str, int] = {}
@@ -135,6 +141,11 @@ def _with_id(model: ObjectModel, obj_id: int) -> ObjectModel:
 def _intrinsics(width: int, height: int) -> CameraIntrinsics:
     f = 525.0 * width / 640.0
     return CameraIntrinsics(fx=f, fy=f, cx=(width - 1) / 2, cy=(height - 1) / 2, width=width, height=height)
+
+
+def _check_seed(seed: int) -> None:
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise InputError(f"seed must be an integer ≥ 0; got {seed!r}", source="seed")
 
 
 def _check_size(width: int, height: int) -> None:
@@ -185,9 +196,20 @@ def floor_circle_run(
         Default Kinect-like.
     trans_noise_per_m, heading_noise_per_m : float, default 0.02, 0.01
         Odometry drift (m/√m, rad/√m; :func:`mvrec.sim.trajectory.odometry`).
+
+    Raises
+    ------
+    InputError
+        If ``model`` is not an :class:`~mvrec.data.ObjectModel` with a mesh, ``seed`` is not an
+        integer ≥ 0, or another argument is out of range.
     """
     from mvrec.sim.sequence import Scenario
 
+    if not isinstance(model, ObjectModel):
+        raise InputError(
+            f"model must be a mvrec.data.ObjectModel; got {type(model).__name__} {model!r}", source="model"
+        )
+    _check_seed(seed)
     _check_size(width, height)
     r = check_positive(radius, "radius")
     if model.mesh is None:
@@ -235,8 +257,7 @@ def scenario_floor_circle(
 ) -> Scenario:
     """Registry entry: object ``seed mod 20`` of :func:`odometry_models` (seed 0), random start,
     direction, object yaw and speed in 0.35 ± 0.1 m/s, ``frames`` frames (§III-B)."""
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise InputError(f"seed must be an integer ≥ 0; got {seed!r}", source="seed")
+    _check_seed(seed)
     models = odometry_models(0)
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 43]))
     speed = float(rng.uniform(*SPEED_RANGE)) * (1 if rng.random() < 0.5 else -1)
@@ -282,8 +303,7 @@ def scenario_floor_multi(
     _check_size(width, height)
     if isinstance(frames, bool) or not isinstance(frames, int | np.integer) or frames < 1:
         raise InputError(f"frames must be an integer ≥ 1; got {frames!r}", source="frames")
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise InputError(f"seed must be an integer ≥ 0; got {seed!r}", source="seed")
+    _check_seed(seed)
     models = odometry_models(0)
     r_choice, r_layout, r_odo = (
         np.random.default_rng(s) for s in np.random.SeedSequence([int(seed), 44]).spawn(3)

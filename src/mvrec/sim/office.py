@@ -51,7 +51,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from collections.abc import Sequence as SequenceABC
 from types import MappingProxyType
 from typing import TYPE_CHECKING
@@ -207,6 +207,37 @@ def relations_by_name(world: World, t: float = 0.0) -> tuple[tuple[str, str, str
 def _check_seed(seed: int) -> None:
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise InputError(f"seed must be an integer ≥ 0; got {seed!r}", source="seed")
+
+
+def _check_database(models: SequenceABC[ObjectModel] | None) -> list[ObjectModel]:
+    """``models`` (default :func:`office_models` ``(0)``) as a list holding the nine classes."""
+    if models is None:
+        return list(office_models(0))
+    if isinstance(models, ObjectModel | str) or not isinstance(models, Iterable):
+        got = "one ObjectModel: put it in a list" if isinstance(models, ObjectModel) else repr(models)
+        raise InputError(f"models must be a sequence of ObjectModel; got {got}", source="models")
+    db = list(models)
+    for i, m in enumerate(db):
+        if not isinstance(m, ObjectModel):
+            raise InputError(f"models[{i}] must be an ObjectModel; got {type(m).__name__}", source="models")
+    missing = sorted(set(OFFICE_CLASSES) - {m.name for m in db})
+    if missing:
+        raise InputError(
+            f"models must contain the nine office classes; missing {missing} (office_models() has them all)",
+            source="models",
+        )
+    return db
+
+
+def _check_n_scenes(n_scenes: int, top: int | None = None) -> int:
+    span = f"in 1..{top}" if top is not None else "≥ 1"
+    if (
+        isinstance(n_scenes, bool)
+        or not isinstance(n_scenes, int | np.integer)
+        or not 1 <= n_scenes <= (n_scenes if top is None else top)
+    ):
+        raise InputError(f"n_scenes must be an integer {span}; got {n_scenes!r}", source="n_scenes")
+    return int(n_scenes)
 
 
 def _check_args(frames: int, seed: int, width: int, height: int) -> None:
@@ -543,10 +574,7 @@ def office_scene(
     if difficulty not in ("easy", "hard"):
         raise InputError(f"difficulty must be 'easy' or 'hard'; got {difficulty!r}", source="difficulty")
     _check_args(frames, seed, width, height)
-    db = list(office_models(0) if models is None else models)
-    missing = sorted(set(OFFICE_CLASSES) - {m.name for m in db})
-    if missing:
-        raise InputError(f"models must contain the nine office classes; missing {missing}", source="models")
+    db = _check_database(models)
     hard = difficulty == "hard"
     r_world, r_cam, r_odo = _rng(seed, 51 if hard else 52).spawn(3)
     unrelated = hard and int(seed) % 4 == 3
@@ -622,9 +650,7 @@ def office_set(
     """
     _check_seed(seed)
     full = EASY_SCENES if difficulty == "easy" else HARD_SCENES
-    n = full if n_scenes is None else int(n_scenes)
-    if not 1 <= n <= full:
-        raise InputError(f"n_scenes must lie in 1..{full}; got {n_scenes!r}", source="n_scenes")
+    n = full if n_scenes is None else _check_n_scenes(n_scenes, full)
     return tuple(
         office_scene(
             difficulty, frames=frames, seed=100 * int(seed) + i, width=width, height=height, models=models
@@ -663,9 +689,8 @@ def office_training_scenarios(
     from mvrec.sim.sequence import Scenario
 
     _check_args(1, seed, width, height)
-    if isinstance(n_scenes, bool) or int(n_scenes) != n_scenes or n_scenes < 1:
-        raise InputError(f"n_scenes must be an integer ≥ 1; got {n_scenes!r}", source="n_scenes")
-    db = list(office_models(0) if models is None else models)
+    n_scenes = _check_n_scenes(n_scenes)
+    db = _check_database(models)
     by_name = {m.name: m for m in db}
     out = []
     K = _intrinsics(width, height)

@@ -354,3 +354,71 @@ def test_an_event_must_name_the_model_of_its_instance(tabletop: World) -> None:
 def test_an_event_instance_id_is_an_integer_of_at_least_one(bad) -> None:
     with pytest.raises(InputError, match="event instance_id must be an integer ≥ 1"):
         SceneEvent(t=1.0, kind="remove", instance_id=bad)
+
+
+def _one_box_world_args() -> dict:
+    m = ObjectModel(name="box_a", mesh=_box_mesh(0.1, 0.1, 0.1))
+    p = Placement(instance_id=1, model="box_a", T_world_obj=np.eye(4), in_database=True)
+    return {"models": (m,), "placements": (p,), "database": ("box_a",)}
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        # were AttributeError: 'int' object has no attribute 'name' / 't'
+        ("models", [1], r"^models: models\[0\] must be an ObjectModel; got int"),
+        ("events", [1], r"^events: events\[0\] must be a SceneEvent; got int"),
+        # were TypeError: '...' object is not iterable
+        ("models", "MODEL", "models must be a tuple or list of ObjectModel; got one ObjectModel: put it in a tuple"),
+        ("placements", "PLACEMENT", "placements must be a tuple or list of Placement; got one Placement"),
+        # were accepted as they came, to fail far from here
+        ("relations", [1], r"^relations: relations\[0\] must be a SupportRelation; got int"),
+        ("surfaces", [1], r"^surfaces: surfaces\[0\] must be a SupportSurface; got int"),
+        # was split into its letters: "database names models not in the world: ['b', 'o', 'x', ...]"
+        ("database", "box_a", r"database must be a tuple or list of str; got 'box_a': pass \['box_a'\]"),
+    ],
+)
+def test_world_fields_of_the_wrong_kind_are_named(field, value, message) -> None:
+    args = _one_box_world_args()
+    if value == "MODEL":
+        value = args["models"][0]
+    elif value == "PLACEMENT":
+        value = args["placements"][0]
+    with pytest.raises(InputError, match=message):
+        World(**{**args, field: value})
+
+
+def test_world_refuses_supports_relations_and_surfaces_of_instances_it_does_not_have() -> None:
+    # All three were kept as given: a support 5 failed only when the object was moved
+    # ("support instance 5 is not in the world"), the others never said a word.
+    import dataclasses
+
+    from mvrec.sim.scene import SupportSurface
+
+    args = _one_box_world_args()
+    p = args["placements"][0]
+    with pytest.raises(InputError, match=r"placement 1 stands on instance 5, which is not in the world; instances: \[1\]"):
+        World(**{**args, "placements": (dataclasses.replace(p, support=5),)})
+    with pytest.raises(InputError, match=r"relations\[0\] \(1 beside 7\) names instance 7, which is not in the world"):
+        World(**args, relations=(SupportRelation(1, "beside", 7),))
+    square = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
+    with pytest.raises(InputError, match=r"surfaces\[0\] belongs to instance 9, which is not in the world"):
+        World(**args, surfaces=(SupportSurface(instance_id=9, height=0.1, polygon=square),))
+    # an instance that an event adds later may own a surface and be named in relations
+    add = SceneEvent(t=1.0, kind="add", instance_id=2, model="box_a", T_world_obj=yaw_transform(0, (1, 0, 0)))
+    w = World(
+        **args,
+        events=(add,),
+        relations=(SupportRelation(1, "beside", 2),),
+        surfaces=(SupportSurface(instance_id=2, height=0.1, polygon=square),),
+    )
+    assert w.surface(2).instance_id == 2
+
+
+@pytest.mark.parametrize("bad", ["a", 1.5, True])
+def test_placement_ids_and_supports_are_whole_numbers(bad) -> None:
+    # instance_id "a" and support "a" raised int()'s ValueError; support 1.5 was cut to 1.
+    with pytest.raises(InputError, match=r"^instance_id must be an integer ≥ 1 \(0 is background\); got"):
+        Placement(instance_id=bad, model="box_a", T_world_obj=np.eye(4))
+    with pytest.raises(InputError, match=r"^support must be None or an instance id \(an integer ≥ 1\); got"):
+        Placement(instance_id=2, model="box_a", T_world_obj=np.eye(4), support=bad)

@@ -26,6 +26,7 @@ import math
 from collections.abc import Iterable, Mapping
 from collections.abc import Sequence as SequenceABC
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -43,6 +44,8 @@ from mvrec._typing import FloatArray, Transform
 from mvrec.data import ObjectModel, SceneEvent
 from mvrec.errors import InputError
 from mvrec.geometry import TriangleMesh, yaw_transform
+
+_T = TypeVar("_T")
 
 __all__ = [
     "RELATIONS",
@@ -80,6 +83,36 @@ _HEIGHT_TOL = 1e-6
 
 
 # ------------------------------------------------------------------------------------- values
+def _is_id(value: object) -> bool:
+    """An instance id: a whole number ≥ 1 (2.0 passes, as it always did; 1.5, "1" and True do not)."""
+    return (
+        not isinstance(value, bool)
+        and isinstance(value, int | np.integer | float | np.floating)
+        and bool(np.isfinite(value))
+        and int(value) == value
+        and value >= 1
+    )
+
+
+def _items(value: object, name: str, kind: type[_T]) -> tuple[_T, ...]:
+    """``value`` as a tuple of ``kind``, or an InputError naming ``name`` and what came instead."""
+    what = kind.__name__
+    if isinstance(value, kind | str | bytes) or not isinstance(value, Iterable):
+        if isinstance(value, str):
+            got = f"{value!r}: pass [{value!r}]"
+        elif isinstance(value, kind):
+            got = f"one {what}: put it in a tuple"
+        else:
+            got = type(value).__name__
+        raise InputError(f"{name} must be a tuple or list of {what}; got {got}", source=name)
+    items = tuple(value)
+    for i, x in enumerate(items):
+        if not isinstance(x, kind):
+            article = "an" if what[0] in "AEIOU" else "a"
+            raise InputError(f"{name}[{i}] must be {article} {what}; got {type(x).__name__}", source=name)
+    return items
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Lighting:
     """How a world is lit: one directional light plus an ambient share (:class:`~mvrec.sim.render.Renderer`).
@@ -139,11 +172,7 @@ class Placement:
     background: bool = False
 
     def __post_init__(self) -> None:
-        if (
-            isinstance(self.instance_id, bool)
-            or int(self.instance_id) != self.instance_id
-            or self.instance_id < 1
-        ):
+        if not _is_id(self.instance_id):
             raise InputError(
                 f"instance_id must be an integer ≥ 1 (0 is background); got {self.instance_id!r}"
             )
@@ -152,6 +181,10 @@ class Placement:
         object.__setattr__(self, "in_database", bool(self.in_database))
         object.__setattr__(self, "background", bool(self.background))
         if self.support is not None:
+            if not _is_id(self.support):
+                raise InputError(
+                    f"support must be None or an instance id (an integer ≥ 1); got {self.support!r}"
+                )
             object.__setattr__(self, "support", int(self.support))
 
 
@@ -244,7 +277,7 @@ class World:
     _by_name: dict[str, ObjectModel] = field(init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
-        models = tuple(self.models)
+        models = _items(self.models, "models", ObjectModel)
         names = [m.name for m in models]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
@@ -255,12 +288,12 @@ class World:
                 raise InputError(f"model {m.name!r} has no mesh; the simulator needs one to render it")
         object.__setattr__(self, "models", models)
         object.__setattr__(self, "_by_name", by_name)
-        db = tuple(dict.fromkeys(self.database))
+        db = tuple(dict.fromkeys(_items(self.database, "database", str)))
         unknown = [n for n in db if n not in by_name]
         if unknown:
             raise InputError(f"database names models not in the world: {unknown}")
         object.__setattr__(self, "database", db)
-        placements = tuple(self.placements)
+        placements = _items(self.placements, "placements", Placement)
         ids = [p.instance_id for p in placements]
         dup_ids = sorted({i for i in ids if ids.count(i) > 1})
         if dup_ids:
@@ -268,13 +301,40 @@ class World:
         for p in placements:
             self._check_placement(p)
         object.__setattr__(self, "placements", placements)
-        object.__setattr__(self, "relations", tuple(self.relations))
-        object.__setattr__(self, "surfaces", tuple(self.surfaces))
+        relations = _items(self.relations, "relations", SupportRelation)
+        surfaces = _items(self.surfaces, "surfaces", SupportSurface)
+        events_in = _items(self.events, "events", SceneEvent)
+        initial = set(ids)
+        ever = initial | {e.instance_id for e in events_in if e.kind == "add"}
+        for p in placements:
+            if p.support is not None and p.support not in initial:
+                raise InputError(
+                    f"placement {p.instance_id} stands on instance {p.support}, which is not in the world; "
+                    f"instances: {sorted(initial)}.  Give the id of its table or floor placement, or None",
+                    source="placements",
+                )
+        for k, r in enumerate(relations):
+            for iid in (r.a, r.b):
+                if iid not in ever:
+                    raise InputError(
+                        f"relations[{k}] ({r.a} {r.relation} {r.b}) names instance {iid}, which is not in the "
+                        f"world; instances: {sorted(ever)}",
+                        source="relations",
+                    )
+        for k, sf in enumerate(surfaces):
+            if sf.instance_id not in ever:
+                raise InputError(
+                    f"surfaces[{k}] belongs to instance {sf.instance_id}, which is not in the world; "
+                    f"instances: {sorted(ever)}",
+                    source="surfaces",
+                )
+        object.__setattr__(self, "relations", relations)
+        object.__setattr__(self, "surfaces", surfaces)
         object.__setattr__(self, "margin", check_positive(self.margin, "margin", strict=False))
         object.__setattr__(
             self, "beside_distance", check_positive(self.beside_distance, "beside_distance", strict=False)
         )
-        events = tuple(sorted(self.events, key=lambda e: e.t))
+        events = tuple(sorted(events_in, key=lambda e: e.t))
         object.__setattr__(self, "events", events)
         live = {p.instance_id: p.model for p in placements}  # instance → model, as events apply
         for e in events:

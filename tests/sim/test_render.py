@@ -305,3 +305,34 @@ def test_bench_render_quick_smoke():
     assert calls[-1] == (5, 5)
     with pytest.raises(InputError, match="scene must be"):
         bench_render(scene="kitchen")
+
+
+@pytest.mark.parametrize("ambient", ["bright", None])
+def test_ambient_that_is_not_a_number_is_named(ambient):
+    # "bright" and None raised float()'s ValueError / TypeError, without the argument's name.
+    with pytest.raises(InputError, match=r"^ambient must be a number; got"):
+        Renderer([], ambient=ambient)
+
+
+@pytest.mark.parametrize(
+    ("visibility", "message"),
+    [
+        (5, r"visibility must be True, False or a collection of instance ids; got int 5"),  # was TypeError
+        (["a"], r"visibility\[0\] must be an instance id \(an integer ≥ 1\); got 'a'"),  # was ValueError
+        ([1.5], r"visibility\[0\] must be an instance id \(an integer ≥ 1\); got 1.5"),  # was cut to 1
+        ("1", r"visibility must be True, False or a collection of instance ids; got str '1'"),
+    ],
+)
+def test_visibility_of_the_wrong_kind_is_named(visibility, message):
+    r = Renderer([RenderInstance(1, quad(0.5), pose(t=(0, 0, 1)))], nthreads=1)
+    with pytest.raises(InputError, match=message):
+        r.render(K_SMALL, CAM, visibility=visibility)
+    # ids as numpy integers (from an array of instance ids) are fine
+    assert r.render(K_SMALL, CAM, visibility=np.array([1])).visibility[1].px_count_all is not None
+
+
+def test_with_poses_needs_a_mapping():
+    # A list raised IndexError: list index out of range.
+    r = Renderer([RenderInstance(1, quad(0.5), pose(t=(0, 0, 1)))], nthreads=1)
+    with pytest.raises(InputError, match=r"poses must be a mapping of instance id to a \(4, 4\) T_world_obj; got list"):
+        r.with_poses([pose(t=(0, 0, 2))])  # type: ignore[arg-type]

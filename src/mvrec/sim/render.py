@@ -66,7 +66,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mvrec._checks import check_array, check_transform, readonly
+from mvrec._checks import check_array, check_finite, check_transform, readonly
 from mvrec._typing import DepthImage, Image, Transform
 from mvrec.errors import InputError
 from mvrec.geometry import CameraIntrinsics, TriangleMesh
@@ -409,7 +409,7 @@ class Renderer:
         dup = sorted({i for i in ids if ids.count(i) > 1})
         if dup:
             raise InputError(f"instance ids must be unique; ids {dup} appear more than once")
-        a = float(ambient)
+        a = check_finite(ambient, "ambient")
         if not 0.0 <= a <= 1.0:
             raise InputError(f"ambient must lie in [0, 1]; got {ambient}")
         light = check_array(light_dir_world, "light_dir_world", shape=(3,), finite=True)
@@ -555,6 +555,12 @@ class Renderer:
         InputError
             On an unknown instance id or a non-rigid transform.
         """
+        if not isinstance(poses, Mapping):
+            raise InputError(
+                "poses must be a mapping of instance id to a (4, 4) T_world_obj; got "
+                f"{type(poses).__name__} (write {{instance_id: T_world_obj}})",
+                source="poses",
+            )
         known = {i.instance_id for i in self.instances}
         unknown = sorted(set(poses) - known)
         if unknown:
@@ -655,7 +661,25 @@ class Renderer:
         if isinstance(visibility, bool | np.bool_):
             full_ids = known if visibility else set()
         else:
-            full_ids = {int(i) for i in visibility}
+            if isinstance(visibility, str | bytes) or not isinstance(visibility, Collection):
+                raise InputError(
+                    "visibility must be True, False or a collection of instance ids; got "
+                    f"{type(visibility).__name__} {visibility!r}",
+                    source="visibility",
+                )
+            full_ids = set()
+            for k, i in enumerate(visibility):
+                if (
+                    isinstance(i, bool | np.bool_)
+                    or not isinstance(i, int | np.integer | float | np.floating)
+                    or not np.isfinite(i)
+                    or int(i) != i
+                    or i < 1
+                ):
+                    raise InputError(
+                        f"visibility[{k}] must be an instance id (an integer ≥ 1); got {i!r}", source="visibility"
+                    )
+                full_ids.add(int(i))
             if full_ids - known:
                 raise InputError(
                     f"visibility names unknown instance ids {sorted(full_ids - known)}; "

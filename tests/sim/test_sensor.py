@@ -184,3 +184,36 @@ def test_bad_inputs():
         apply_sensor(None, flat(1.0), m, rng=0, intrinsics=K.K)  # type: ignore[arg-type]
     with pytest.raises(InputError, match="intrinsics are for"):
         apply_sensor(None, flat(1.0), m, rng=0, intrinsics=K.scaled(0.5))
+
+
+def _step(h: int = 24, w: int = 32) -> np.ndarray:
+    d = np.full((h, w), 1.0, dtype=np.float32)
+    d[:, w // 2 :] = 2.0  # a depth step: an edge down the middle
+    return d
+
+
+def test_an_edge_band_wider_than_the_image_drops_every_pixel_without_a_huge_kernel():
+    # edge_band_px=100000 built a 200001 × 200001 kernel: MemoryError (37 GiB).  A band wider
+    # than the image reaches every pixel, as a band of the image's size does.
+    model = dict(depth_noise=False, quantise=False, range_dropout=False, edge_dropout_prob=1.0, rgb_noise=False)
+    d = _step()
+    _, wide = apply_sensor(None, d, SensorModel(edge_band_px=100_000, **model), rng=0)
+    _, exact = apply_sensor(None, d, SensorModel(edge_band_px=32, **model), rng=0)
+    assert not wide.any()
+    np.testing.assert_array_equal(wide, exact)
+    _, one = apply_sensor(None, d, SensorModel(edge_band_px=1, **model), rng=0)
+    assert np.count_nonzero(one == 0) == 24 * 4  # columns 14..17: the edge pixels and 1 px either side
+
+
+def test_an_empty_depth_image_is_refused():
+    # It reached OpenCV: "error: (-215:Assertion failed) !_src.empty() in function 'morphologyEx'".
+    with pytest.raises(InputError, match=r"^depth is empty \(shape \(0, 0\)\); a frame needs at least one pixel"):
+        apply_sensor(None, np.zeros((0, 0), np.float32), SensorModel(), rng=0)
+
+
+def test_a_blur_of_more_than_25_px_is_refused():
+    # rgb_blur_sigma_px=1e4 made cv2.GaussianBlur run for minutes on a 32 × 24 image; 50 typed for
+    # 0.5 blurs the whole frame to a smear.
+    with pytest.raises(ConfigError, match=r"SensorModel.rgb_blur_sigma_px must be ≤ 25 px; got 10000"):
+        SensorModel(rgb_blur_sigma_px=1e4)
+    assert SensorModel(rgb_blur_sigma_px=25.0).rgb_blur_sigma_px == 25.0

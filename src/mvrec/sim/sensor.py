@@ -113,7 +113,8 @@ class SensorModel:
     """Standard deviation of the additive noise, intensity levels (0..255).  Default 2.0
     (mvrec's choice, a well-lit webcam-class sensor)."""
     rgb_blur_sigma_px: float = 0.5
-    """Gaussian blur σ, pixels; 0 = no blur.  Default 0.5 px (Kinect RGB is slightly soft)."""
+    """Gaussian blur σ, pixels, in [0, 25]; 0 = no blur.  Default 0.5 px (Kinect RGB is slightly
+    soft).  The limit keeps OpenCV's kernel (≈ 8σ + 1 taps) to a fraction of a second per frame."""
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -148,6 +149,11 @@ class SensorModel:
                     f"SensorModel.{name} must be ≤ {top:g} {unit}; got {getattr(self, name):g}, which "
                     f"looks like millimetres: the unit is metres (Kinect default {_DEFAULTS[name]:g} {unit})"
                 )
+        if self.rgb_blur_sigma_px > _MAX_BLUR_PX:
+            raise ConfigError(
+                f"SensorModel.rgb_blur_sigma_px must be ≤ {_MAX_BLUR_PX:g} px; got {self.rgb_blur_sigma_px:g} "
+                f"(a lens blur of a pixel or two; Kinect default {_DEFAULTS['rgb_blur_sigma_px']:g} px)"
+            )
         if self.min_range >= self.max_range:
             raise ConfigError(
                 f"SensorModel.min_range ({self.min_range} m) must be below max_range ({self.max_range} m)"
@@ -184,6 +190,10 @@ class SensorModel:
             raise ConfigError(f"unknown SensorModel fields {bad}; known fields: {sorted(known)}")
         return cls(**d)
 
+
+#: Largest rgb_blur_sigma_px, pixels: OpenCV's kernel has about 8σ + 1 taps, ~0.3 s per
+#: 640 × 480 frame at this σ (σ = 10⁴ ran for minutes).
+_MAX_BLUR_PX = 25.0
 
 #: Largest ideal depth apply_sensor takes, metres (max_range's limit below).
 _MAX_DEPTH_M = 100.0
@@ -299,7 +309,7 @@ def apply_sensor(
     Raises
     ------
     InputError
-        On wrong shapes or dtypes, negative or non-finite depth, depth beyond 100 m (millimetres
+        On wrong shapes or dtypes, an empty image, negative or non-finite depth, depth beyond 100 m (millimetres
         where metres are meant), a model that is not a
         :class:`SensorModel`, or intrinsics whose size does not match the images.
     """
@@ -308,7 +318,9 @@ def apply_sensor(
     if not isinstance(model, SensorModel):
         raise InputError(f"model must be a SensorModel; got {type(model).__name__}")
     d = check_image(depth, "depth", channels=None, dtype=np.float32)
-    lo, hi = (float(d.min()), float(d.max())) if d.size else (0.0, 0.0)
+    if d.size == 0:
+        raise InputError(f"depth is empty (shape {d.shape}); a frame needs at least one pixel")
+    lo, hi = float(d.min()), float(d.max())
     if not (lo >= 0 and hi < np.inf):  # also false for NaN, which min and max propagate
         raise InputError("depth must be finite and ≥ 0 metres (0 = no data); got NaN, inf or negative values")
     if hi > _MAX_DEPTH_M:
@@ -344,7 +356,9 @@ def apply_sensor(
         spread = cv2.morphologyEx(disp, cv2.MORPH_GRADIENT, np.ones((3, 3), np.uint8))
         edge = (spread > model.edge_disparity_threshold_px).view(np.uint8)
         if model.edge_band_px > 0:
-            k = 2 * int(model.edge_band_px) + 1
+            # A band reaching beyond the image covers what one of the image's size does: the
+            # same output, without a kernel of (2·band + 1)² bytes.
+            k = 2 * min(int(model.edge_band_px), max(d.shape)) + 1
             edge = np.asarray(cv2.dilate(edge, np.ones((k, k), np.uint8)), dtype=np.uint8)
         band = edge.view(bool)
         band &= valid

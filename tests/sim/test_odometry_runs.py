@@ -66,5 +66,5 @@ def test_models_and_runs_refuse_a_seed_that_is_not_a_whole_number(seed):
 
 
 def test_floor_circle_run_refuses_a_model_that_is_not_an_object_model():
-    with pytest.raises(InputError, match="model must be a mvrec.data.ObjectModel; got str 'box_00'"):
+    with pytest.raises(InputError, match=r"model must be a mvrec\.data\.ObjectModel; got str 'box_00'"):
         floor_circle_run("box_00", n_frames=2, start_angle=0.0)  # type: ignore[arg-type]

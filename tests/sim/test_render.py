@@ -334,5 +334,7 @@ def test_visibility_of_the_wrong_kind_is_named(visibility, message):
 def test_with_poses_needs_a_mapping():
     # A list raised IndexError: list index out of range.
     r = Renderer([RenderInstance(1, quad(0.5), pose(t=(0, 0, 1)))], nthreads=1)
-    with pytest.raises(InputError, match=r"poses must be a mapping of instance id to a \(4, 4\) T_world_obj; got list"):
+    with pytest.raises(
+        InputError, match=r"poses must be a mapping of instance id to a \(4, 4\) T_world_obj; got list"
+    ):
         r.with_poses([pose(t=(0, 0, 2))])  # type: ignore[arg-type]

@@ -369,7 +369,11 @@ def _one_box_world_args() -> dict:
         ("models", [1], r"^models: models\[0\] must be an ObjectModel; got int"),
         ("events", [1], r"^events: events\[0\] must be a SceneEvent; got int"),
         # were TypeError: '...' object is not iterable
-        ("models", "MODEL", "models must be a tuple or list of ObjectModel; got one ObjectModel: put it in a tuple"),
+        (
+            "models",
+            "MODEL",
+            "models must be a tuple or list of ObjectModel; got one ObjectModel: put it in a tuple",
+        ),
         ("placements", "PLACEMENT", "placements must be a tuple or list of Placement; got one Placement"),
         # were accepted as they came, to fail far from here
         ("relations", [1], r"^relations: relations\[0\] must be a SupportRelation; got int"),
@@ -397,9 +401,13 @@ def test_world_refuses_supports_relations_and_surfaces_of_instances_it_does_not_
 
     args = _one_box_world_args()
     p = args["placements"][0]
-    with pytest.raises(InputError, match=r"placement 1 stands on instance 5, which is not in the world; instances: \[1\]"):
+    with pytest.raises(
+        InputError, match=r"placement 1 stands on instance 5, which is not in the world; instances: \[1\]"
+    ):
         World(**{**args, "placements": (dataclasses.replace(p, support=5),)})
-    with pytest.raises(InputError, match=r"relations\[0\] \(1 beside 7\) names instance 7, which is not in the world"):
+    with pytest.raises(
+        InputError, match=r"relations\[0\] \(1 beside 7\) names instance 7, which is not in the world"
+    ):
         World(**args, relations=(SupportRelation(1, "beside", 7),))
     square = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
     with pytest.raises(InputError, match=r"surfaces\[0\] belongs to instance 9, which is not in the world"):

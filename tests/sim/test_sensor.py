@@ -195,7 +195,9 @@ def _step(h: int = 24, w: int = 32) -> np.ndarray:
 def test_an_edge_band_wider_than_the_image_drops_every_pixel_without_a_huge_kernel():
     # edge_band_px=100000 built a 200001 × 200001 kernel: MemoryError (37 GiB).  A band wider
     # than the image reaches every pixel, as a band of the image's size does.
-    model = dict(depth_noise=False, quantise=False, range_dropout=False, edge_dropout_prob=1.0, rgb_noise=False)
+    model = dict(
+        depth_noise=False, quantise=False, range_dropout=False, edge_dropout_prob=1.0, rgb_noise=False
+    )
     d = _step()
     _, wide = apply_sensor(None, d, SensorModel(edge_band_px=100_000, **model), rng=0)
     _, exact = apply_sensor(None, d, SensorModel(edge_band_px=32, **model), rng=0)
@@ -207,7 +209,9 @@ def test_an_edge_band_wider_than_the_image_drops_every_pixel_without_a_huge_kern
 
 def test_an_empty_depth_image_is_refused():
     # It reached OpenCV: "error: (-215:Assertion failed) !_src.empty() in function 'morphologyEx'".
-    with pytest.raises(InputError, match=r"^depth is empty \(shape \(0, 0\)\); a frame needs at least one pixel"):
+    with pytest.raises(
+        InputError, match=r"^depth is empty \(shape \(0, 0\)\); a frame needs at least one pixel"
+    ):
         apply_sensor(None, np.zeros((0, 0), np.float32), SensorModel(), rng=0)
 
 

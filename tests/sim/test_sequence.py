@@ -319,12 +319,12 @@ def test_a_hand_built_scenario_checks_its_fields(world: World, observers: list[O
     for seed in (-1, 1.5, "a", True, None):
         with pytest.raises(InputError, match=r"^seed: seed must be an integer ≥ 0; got"):
             Scenario(**{**ok, "seed": seed})
-    with pytest.raises(InputError, match="lighting must be a mvrec.sim.scene.Lighting or None; got int"):
+    with pytest.raises(InputError, match=r"lighting must be a mvrec\.sim\.scene\.Lighting or None; got int"):
         Scenario(**ok, lighting=3)  # type: ignore[arg-type]
     assert Scenario(**ok, lighting=Lighting()).lighting == Lighting()
     with pytest.raises(InputError, match="sensor must be a SensorModel; got str"):
         Scenario(**{**ok, "sensor": "kinect"})
-    with pytest.raises(InputError, match="world must be a mvrec.sim.scene.World; got str"):
+    with pytest.raises(InputError, match=r"world must be a mvrec\.sim\.scene\.World; got str"):
         Scenario(**{**ok, "world": "office"})
     with pytest.raises(InputError, match=r"observers\[1\] must be an Observer; got int"):
         Scenario(**{**ok, "observers": (observers[0], 7)})

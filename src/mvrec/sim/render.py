@@ -677,7 +677,8 @@ class Renderer:
                     or i < 1
                 ):
                     raise InputError(
-                        f"visibility[{k}] must be an instance id (an integer ≥ 1); got {i!r}", source="visibility"
+                        f"visibility[{k}] must be an instance id (an integer ≥ 1); got {i!r}",
+                        source="visibility",
                     )
                 full_ids.add(int(i))
             if full_ids - known:

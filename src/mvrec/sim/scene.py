@@ -85,10 +85,10 @@ _HEIGHT_TOL = 1e-6
 # ------------------------------------------------------------------------------------- values
 def _is_id(value: object) -> bool:
     """An instance id: a whole number ≥ 1 (2.0 passes, as it always did; 1.5, "1" and True do not)."""
-    return (
+    return bool(
         not isinstance(value, bool)
         and isinstance(value, int | np.integer | float | np.floating)
-        and bool(np.isfinite(value))
+        and np.isfinite(value)
         and int(value) == value
         and value >= 1
     )

@@ -50,3 +50,57 @@ def test_bad_input():
         mg.transform_from_quaternion([0, 0, 0, 0])
     with pytest.raises(InputError, match="finite"):
         mg.invert(np.full((4, 4), np.nan))
+
+
+def _scaled(s: float) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] *= s
+    return T
+
+
+@pytest.mark.parametrize(
+    ("T", "match"),
+    [
+        (_scaled(1000.0), "orthonormal"),  # a pose in millimetres-per-metre scale
+        (np.diag([1.0, 1.0, -1.0, 1.0]), r"det = -1"),  # a reflection, not a rotation
+        (np.vstack([np.eye(4)[:3], [1.0, 0.0, 0.0, 1.0]]), r"last row \[0, 0, 0, 1\]"),
+    ],
+)
+def test_pose_functions_refuse_non_rigid_matrices(T, match):
+    # Each of these used to answer: invert() of a ×1000 matrix returned it unchanged (Rᵀ, not
+    # R⁻¹), rotation_error() called it 0 rad, quaternion_from_transform() the identity.
+    for f in (
+        mg.invert,
+        mg.rotvec_from_transform,
+        mg.quaternion_from_transform,
+        lambda T: mg.compose(np.eye(4), T),
+        lambda T: mg.rotation_error(np.eye(4), T),
+        lambda T: mg.transform_points(T, [[0.0, 0.0, 1.0]]),
+    ):
+        with pytest.raises(InputError, match=match):
+            f(T)
+
+
+def test_transform_from_rotation_translation_refuses_non_rotations():
+    with pytest.raises(InputError, match=r"R must be a rotation: .* det = 8"):
+        mg.transform_from_rotation_translation(2 * np.eye(3), [0, 0, 0])
+    with pytest.raises(InputError, match=r"R must be a rotation: .* det = -1"):
+        mg.transform_from_rotation_translation(np.diag([1.0, 1.0, -1.0]), [0, 0, 0])
+    # a rotation read from a file with 9 printed digits is still one
+    R = np.round(mg.yaw_transform(0.3)[:3, :3], 9)
+    assert np.allclose(mg.transform_from_rotation_translation(R, [1, 2, 3])[:3, :3], R)
+
+
+def test_transform_points_refuses_a_nan_pose():
+    # NaN *points* stay NaN; a NaN pose turned every point into NaN without a word
+    with pytest.raises(InputError, match="T_to_from must be finite"):
+        mg.transform_points(np.full((4, 4), np.nan), [[0.0, 0.0, 0.0]])
+    with pytest.raises(InputError, match=r"points_from must have shape \(\.\.\., 3\); got \(\)"):
+        mg.transform_points(np.eye(4), 5.0)  # was a raw IndexError
+
+
+def test_yaw_must_be_a_number():
+    with pytest.raises(InputError, match="yaw must be a number; got 'a'"):
+        mg.yaw_transform("a")
+    with pytest.raises(InputError, match="yaw must be finite"):
+        mg.yaw_transform(float("nan"))

@@ -3,6 +3,11 @@
 Rotations go through :class:`scipy.spatial.transform.Rotation`.  Quaternions are ordered
 (w, x, y, z) inside mvrec; ``quaternion_xyzw_*`` converters exist for file formats that store
 (x, y, z, w).
+
+Every function that reads a pose checks that it is one (:func:`mvrec._checks.check_transform`:
+finite, rotation part orthonormal with det +1 within 1e-6, last row 0 0 0 1), so a scaled,
+reflected or projective 4×4 matrix raises :class:`~mvrec.errors.InputError` instead of giving
+a wrong inverse, angle or quaternion.
 """
 
 from __future__ import annotations
@@ -11,8 +16,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
-from mvrec._checks import check_array
+from mvrec._checks import check_array, check_finite, check_transform, det3
 from mvrec._typing import FloatArray, Points3D, Transform
+from mvrec.errors import InputError
 
 __all__ = [
     "compose",
@@ -30,8 +36,22 @@ __all__ = [
 
 
 def transform_from_rotation_translation(R: ArrayLike, t: ArrayLike) -> Transform:
-    """Build ``T`` from a 3×3 rotation ``R`` and a translation ``t`` (metres)."""
+    """Build ``T`` from a 3×3 rotation ``R`` and a translation ``t`` (metres).
+
+    Raises
+    ------
+    InputError
+        If ``R`` is not orthonormal with det +1 (tolerance 1e-6), e.g. scaled or a reflection.
+    """
     R = check_array(R, "R", shape=(3, 3), finite=True)
+    err = float(np.abs(R @ R.T - np.eye(3)).max())
+    det = det3(R.tolist())
+    if err > 1e-6 or abs(det - 1.0) > 1e-6:
+        raise InputError(
+            f"R must be a rotation: orthonormal with det +1 (tolerance 1e-6); got max |R Rᵀ − I| = "
+            f"{err:.3g}, det = {det:.6g}. Re-orthonormalise it (e.g. scipy Rotation.from_matrix) "
+            "before passing it."
+        )
     t = check_array(t, "t", shape=(3,), finite=True)
     T = np.eye(4)
     T[:3, :3] = R
@@ -51,13 +71,13 @@ def compose(*transforms: ArrayLike) -> Transform:
     """
     out = np.eye(4)
     for i, T in enumerate(transforms):
-        out = out @ check_array(T, f"transforms[{i}]", shape=(4, 4), finite=True)
+        out = out @ check_transform(T, f"transforms[{i}]")
     return out
 
 
 def invert(T: ArrayLike) -> Transform:
     """Invert a rigid transform exactly: ``invert(T_a_b) == T_b_a``."""
-    T = check_array(T, "T", shape=(4, 4), finite=True)
+    T = check_transform(T, "T")
     R = T[:3, :3]
     out = np.eye(4)
     out[:3, :3] = R.T
@@ -73,7 +93,7 @@ def transform_from_rotvec(rotvec: ArrayLike, t: ArrayLike = (0.0, 0.0, 0.0)) -> 
 
 def rotvec_from_transform(T: ArrayLike) -> FloatArray:
     """Rotation vector (radians) of the rotation part of ``T``."""
-    T = check_array(T, "T", shape=(4, 4), finite=True)
+    T = check_transform(T, "T")
     return np.asarray(Rotation.from_matrix(T[:3, :3]).as_rotvec(), dtype=np.float64)
 
 
@@ -85,8 +105,6 @@ def transform_from_quaternion(q_wxyz: ArrayLike, t: ArrayLike = (0.0, 0.0, 0.0))
     q = check_array(q_wxyz, "q_wxyz", shape=(4,), finite=True)
     n = np.linalg.norm(q)
     if n < 1e-12:
-        from mvrec.errors import InputError
-
         raise InputError("q_wxyz must be a non-zero quaternion; got all zeros")
     w, x, y, z = q / n
     return transform_from_rotation_translation(Rotation.from_quat([x, y, z, w]).as_matrix(), t)
@@ -94,7 +112,7 @@ def transform_from_quaternion(q_wxyz: ArrayLike, t: ArrayLike = (0.0, 0.0, 0.0))
 
 def quaternion_from_transform(T: ArrayLike) -> FloatArray:
     """Unit quaternion (w, x, y, z) of ``T``'s rotation, with w ≥ 0."""
-    T = check_array(T, "T", shape=(4, 4), finite=True)
+    T = check_transform(T, "T")
     x, y, z, w = Rotation.from_matrix(T[:3, :3]).as_quat()
     q = np.array([w, x, y, z])
     return -q if q[0] < 0 else q
@@ -102,24 +120,22 @@ def quaternion_from_transform(T: ArrayLike) -> FloatArray:
 
 def yaw_transform(yaw: float, t: ArrayLike = (0.0, 0.0, 0.0)) -> Transform:
     """Rotation by ``yaw`` radians about the world z axis (up), then translation ``t``."""
-    return transform_from_rotvec([0.0, 0.0, float(yaw)], t)
+    return transform_from_rotvec([0.0, 0.0, check_finite(yaw, "yaw")], t)
 
 
 def transform_points(T_to_from: ArrayLike, points_from: ArrayLike) -> Points3D:
     """Map (..., 3) points from frame ``from`` to frame ``to``; NaN points stay NaN."""
-    T = check_array(T_to_from, "T_to_from", shape=(4, 4))
+    T = check_transform(T_to_from, "T_to_from")
     p = check_array(points_from, "points_from")
-    if p.shape[-1] != 3:
-        from mvrec.errors import InputError
-
+    if p.ndim == 0 or p.shape[-1] != 3:
         raise InputError(f"points_from must have shape (..., 3); got {p.shape}")
     return np.asarray(p @ T[:3, :3].T + T[:3, 3], dtype=np.float64)
 
 
 def rotation_error(T_a: ArrayLike, T_b: ArrayLike) -> float:
     """Angle (radians, in [0, π]) of the relative rotation between two transforms."""
-    A = check_array(T_a, "T_a", shape=(4, 4), finite=True)[:3, :3]
-    B = check_array(T_b, "T_b", shape=(4, 4), finite=True)[:3, :3]
+    A = check_transform(T_a, "T_a")[:3, :3]
+    B = check_transform(T_b, "T_b")[:3, :3]
     c = (np.trace(A.T @ B) - 1.0) / 2.0
     return float(np.arccos(np.clip(c, -1.0, 1.0)))
 

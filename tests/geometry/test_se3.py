@@ -104,3 +104,29 @@ def test_yaw_must_be_a_number():
         mg.yaw_transform("a")
     with pytest.raises(InputError, match="yaw must be finite"):
         mg.yaw_transform(float("nan"))
+
+
+@pytest.mark.parametrize("angle", [1e-10, 1e-8, 1e-6, 1e-4])
+def test_rotation_error_keeps_its_digits_near_zero_and_pi(angle):
+    # arccos((tr − 1) / 2) lost the angle to rounding: 1e-8 rad came out as 0, and 1e-4 rad
+    # short of π as π − 1.0000000414e-4 (both ends of the range; refinement and symmetric
+    # objects live there).
+    axis = np.array([1.0, 2.0, -2.0]) / 3.0
+    assert mg.rotation_error(np.eye(4), mg.transform_from_rotvec(angle * axis)) == pytest.approx(
+        angle, rel=1e-6
+    )
+    near_pi = mg.transform_from_rotvec((np.pi - angle) * axis)
+    assert np.pi - mg.rotation_error(np.eye(4), near_pi) == pytest.approx(angle, rel=1e-6)
+    # and it is the same angle as the rotation vector's norm (the log map)
+    assert mg.rotation_error(np.eye(4), near_pi) == pytest.approx(
+        np.linalg.norm(mg.rotvec_from_transform(near_pi)), abs=1e-15
+    )
+
+
+@given(vec3, vec3)
+@settings(max_examples=60, deadline=None)
+def test_rotation_error_is_the_relative_rotation_angle(rv_a, rv_b):
+    A, B = mg.transform_from_rotvec(rv_a), mg.transform_from_rotvec(rv_b)
+    want = np.linalg.norm(mg.rotvec_from_transform(mg.invert(A) @ B))
+    assert mg.rotation_error(A, B) == pytest.approx(want, abs=1e-9)
+    assert mg.rotation_error(A, B) == mg.rotation_error(B, A)

@@ -133,11 +133,21 @@ def transform_points(T_to_from: ArrayLike, points_from: ArrayLike) -> Points3D:
 
 
 def rotation_error(T_a: ArrayLike, T_b: ArrayLike) -> float:
-    """Angle (radians, in [0, π]) of the relative rotation between two transforms."""
+    """Angle (radians, in [0, π]) of the relative rotation between two transforms.
+
+    ``θ = arccos((tr(Aᵀ B) − 1) / 2)``.  Within about 1.4e-4 rad of 0 or π, where the cosine is
+    flat and arccos turns its rounding into an error of up to 1e-8 rad (two equal rotations
+    gave 2e-8), the angle is taken as ``atan2(sin θ, cos θ)`` instead, with ``sin θ`` the norm
+    of the skew-symmetric part of ``Aᵀ B`` (the log map's), which keeps full relative precision.
+    """
     A = check_transform(T_a, "T_a")[:3, :3]
     B = check_transform(T_b, "T_b")[:3, :3]
-    c = (np.trace(A.T @ B) - 1.0) / 2.0
-    return float(np.arccos(np.clip(c, -1.0, 1.0)))
+    M = A.T @ B
+    c = (np.trace(M) - 1.0) / 2.0
+    if abs(c) <= 1.0 - 1e-8:  # arccos is well conditioned here: error ≤ 2e-12 rad
+        return float(np.arccos(c))
+    s = 0.5 * float(np.linalg.norm([M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]]))
+    return float(np.arctan2(s, c))
 
 
 def translation_error(T_a: ArrayLike, T_b: ArrayLike) -> float:

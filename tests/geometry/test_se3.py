@@ -130,3 +130,23 @@ def test_rotation_error_is_the_relative_rotation_angle(rv_a, rv_b):
     want = np.linalg.norm(mg.rotvec_from_transform(mg.invert(A) @ B))
     assert mg.rotation_error(A, B) == pytest.approx(want, abs=1e-9)
     assert mg.rotation_error(A, B) == mg.rotation_error(B, A)
+
+
+@pytest.mark.parametrize("axis", [[1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 0], [0.6, -0.8, 0]])
+def test_quaternion_of_a_half_turn_does_not_depend_on_rounding(axis):
+    # At π, w = cos(π/2) ≈ 6e-17 and "w ≥ 0" no longer picks one of ±q: yaw π and yaw −π
+    # (the same matrix to 1e-16, e.g. either side of the ±π wrap) gave (0, 0, 0, 1) and
+    # (0, 0, 0, −1).  The tie is now broken by the largest of x, y, z being positive.
+    a = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    q_plus = mg.quaternion_from_transform(mg.transform_from_rotvec(np.pi * a))
+    q_minus = mg.quaternion_from_transform(mg.transform_from_rotvec(-np.pi * a))
+    assert np.allclose(q_plus, q_minus, rtol=0, atol=1e-15)
+    assert q_plus[0] >= 0 and q_plus[1:][np.argmax(np.abs(q_plus[1:]))] > 0
+    assert np.allclose(np.abs(q_plus[1:]), np.abs(a))
+    assert np.allclose(mg.transform_from_quaternion(q_plus), mg.transform_from_rotvec(np.pi * a), atol=1e-12)
+
+
+def test_quaternion_across_the_yaw_wrap():
+    q = [mg.quaternion_from_transform(mg.yaw_transform(y)) for y in (np.pi, -np.pi, 3 * np.pi)]
+    assert np.allclose(q[0], q[1], rtol=0, atol=1e-15) and np.allclose(q[0], q[2], rtol=0, atol=1e-15)
+    assert np.allclose(q[0], [0, 0, 0, 1])

@@ -111,10 +111,21 @@ def transform_from_quaternion(q_wxyz: ArrayLike, t: ArrayLike = (0.0, 0.0, 0.0))
 
 
 def quaternion_from_transform(T: ArrayLike) -> FloatArray:
-    """Unit quaternion (w, x, y, z) of ``T``'s rotation, with w ≥ 0."""
+    """Unit quaternion (w, x, y, z) of ``T``'s rotation, with w ≥ 0.
+
+    For a half turn (|w| < 1e-12, within 2e-12 rad of π) both ±q have w ≈ 0 and the sign of
+    w is rounding noise, so the largest of |x|, |y|, |z| is made positive instead: the same
+    rotation gives the same quaternion whichever side of the ±π wrap it was built from.
+    """
     T = check_transform(T, "T")
     x, y, z, w = Rotation.from_matrix(T[:3, :3]).as_quat()
     q = np.array([w, x, y, z])
+    if abs(w) < 1e-12:
+        v = q[1:]
+        if v[int(np.argmax(np.abs(v)))] < 0:
+            q = -q
+        q[0] = abs(q[0])
+        return q
     return -q if q[0] < 0 else q
 
 

@@ -51,3 +51,36 @@ def test_bad_intrinsics(kwargs, match):
 def test_depth_size_must_match():
     with pytest.raises(InputError, match=r"depth must have shape \(480, 640\)"):
         points_from_depth(np.zeros((10, 10), np.float32), CameraIntrinsics.default())
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        # each of these used to raise a raw TypeError / ValueError, or pass as 1 pixel
+        ({"width": None}, r"width must be a positive integer \(pixels\); got None"),
+        ({"height": float("nan")}, r"height must be a positive integer \(pixels\); got nan"),
+        ({"width": True}, r"width must be a positive integer \(pixels\); got True"),
+        ({"cx": None}, "cx must be a number; got None"),
+        ({"cy": "239.5px"}, "cy must be a number; got '239.5px'"),
+    ],
+)
+def test_intrinsics_name_the_bad_field(kwargs, match):
+    base = {"fx": 525.0, "fy": 525.0, "cx": 319.5, "cy": 239.5, "width": 640, "height": 480}
+    with pytest.raises(InputError, match=match):
+        CameraIntrinsics(**{**base, **kwargs})
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"cx": 959.5}, r"cx .* must lie in the image, −0\.5 ≤ cx ≤ width − 0\.5 = 639\.5; got 959\.5"),  # a 1920-px K
+        ({"cy": -3.0}, r"cy .* must lie in the image, −0\.5 ≤ cy ≤ height − 0\.5 = 479\.5; got -3\.0"),
+    ],
+)
+def test_principal_point_outside_the_image_is_refused(kwargs, match):
+    base = {"fx": 525.0, "fy": 525.0, "cx": 319.5, "cy": 239.5, "width": 640, "height": 480}
+    with pytest.raises(InputError, match=match):
+        CameraIntrinsics(**{**base, **kwargs})
+    # the edges of the image (pixel centres at 0 … width − 1, borders at ±0.5) are fine
+    K = CameraIntrinsics(**{**base, "cx": -0.5, "cy": 479.5})
+    assert (K.cx, K.cy) == (-0.5, 479.5)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, check_positive
+from mvrec._checks import check_array, check_finite, check_positive
 from mvrec._typing import DepthImage, FloatArray, Points3D
 from mvrec.errors import InputError
 
@@ -32,7 +32,8 @@ class CameraIntrinsics:
     fx, fy : float
         Focal lengths in pixels.
     cx, cy : float
-        Principal point in pixels (column, row).
+        Principal point in pixels (column, row), inside the image: −0.5 ≤ cx ≤ width − 0.5
+        and −0.5 ≤ cy ≤ height − 0.5.
     width, height : int
         Image size in pixels.
     """
@@ -46,18 +47,28 @@ class CameraIntrinsics:
 
     def __post_init__(self) -> None:
         for name in ("fx", "fy"):
-            check_positive(getattr(self, name), name)
-        for name in ("cx", "cy"):
-            v = getattr(self, name)
-            if not np.isfinite(v):
-                raise InputError(f"{name} must be finite; got {v}")
+            object.__setattr__(self, name, check_positive(getattr(self, name), name))
         for name in ("width", "height"):
             v = getattr(self, name)
-            if int(v) != v or v <= 0:
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, int | np.integer | float | np.floating)
+                or not np.isfinite(v)
+                or int(v) != v
+                or v <= 0
+            ):
                 raise InputError(f"{name} must be a positive integer (pixels); got {v!r}")
             object.__setattr__(self, name, int(v))
-        for name in ("fx", "fy", "cx", "cy"):
-            object.__setattr__(self, name, float(getattr(self, name)))
+        for name, size, side in (("cx", self.width, "width"), ("cy", self.height, "height")):
+            v = check_finite(getattr(self, name), name)
+            # Pixel centres sit at 0 … size − 1, so the image spans −0.5 … size − 0.5.
+            if not -0.5 <= v <= size - 0.5:
+                raise InputError(
+                    f"{name} (principal point, pixels) must lie in the image, −0.5 ≤ {name} ≤ "
+                    f"{side} − 0.5 = {size - 0.5:g}; got {v}. Are the intrinsics for another image "
+                    "size? Use CameraIntrinsics.scaled() for a resized image."
+                )
+            object.__setattr__(self, name, v)
 
     @classmethod
     def from_matrix(cls, K: ArrayLike, width: int, height: int) -> CameraIntrinsics:

@@ -84,3 +84,37 @@ def test_principal_point_outside_the_image_is_refused(kwargs, match):
     # the edges of the image (pixel centres at 0 … width − 1, borders at ±0.5) are fine
     K = CameraIntrinsics(**{**base, "cx": -0.5, "cy": 479.5})
     assert (K.cx, K.cy) == (-0.5, 479.5)
+
+
+@pytest.mark.parametrize(
+    ("points", "match"),
+    [
+        # (3, 4) homogeneous points were reshaped to (4, 3) rows of mixed coordinates, an
+        # all-empty depth image and no word; (4, 2) raised numpy's "cannot reshape".
+        (np.ones((3, 4)), r"points_cam must have shape \(n, 3\) or \(H, W, 3\); got \(3, 4\)"),
+        (np.ones((4, 2)), r"points_cam must have shape \(n, 3\) or \(H, W, 3\); got \(4, 2\)"),
+        (np.ones(3), r"points_cam must have shape \(n, 3\) or \(H, W, 3\); got \(3,\)"),
+        ("abc", "points_cam must be convertible to a float64 array"),
+    ],
+)
+def test_depth_from_points_refuses_other_shapes(points, match):
+    with pytest.raises(InputError, match=match):
+        depth_from_points(points, CameraIntrinsics.default(64, 48))
+
+
+def test_depth_from_points_takes_flat_and_organised_clouds():
+    K = CameraIntrinsics.default(64, 48)
+    pts = points_from_depth(np.full((48, 64), 1.5, np.float32), K)
+    assert np.allclose(depth_from_points(pts, K), 1.5)
+    assert np.allclose(depth_from_points(pts.reshape(-1, 3), K), 1.5)
+    assert not depth_from_points(np.zeros((0, 3)), K).any()
+
+
+def test_points_from_depth_wants_metres_not_sensor_units():
+    # a raw 16-bit depth PNG (millimetres) became a cloud 1000 times too large
+    K = CameraIntrinsics.default(64, 48)
+    with pytest.raises(InputError, match=r"depth must be a float image in metres; got uint16\. .*divide by its depth scale .*1000"):
+        points_from_depth(np.full((48, 64), 1500, np.uint16), K)
+    with pytest.raises(InputError, match="depth must be a float image in metres; got bool"):
+        points_from_depth(np.ones((48, 64), bool), K)
+    assert np.nanmax(points_from_depth(np.full((48, 64), 1.5, np.float64), K)[..., 2]) == 1.5

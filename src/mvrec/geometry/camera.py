@@ -122,7 +122,7 @@ def project_points(points_cam: ArrayLike, intrinsics: CameraIntrinsics) -> Float
 
 
 def points_from_depth(depth: ArrayLike, intrinsics: CameraIntrinsics) -> Points3D:
-    """Back-project a depth image (metres, 0 = no data) to an organised (H, W, 3) cloud.
+    """Back-project a float depth image (metres, 0 = no data) to an organised (H, W, 3) cloud.
 
     Pixels without depth become NaN, so the cloud stays organised.
 
@@ -135,6 +135,11 @@ def points_from_depth(depth: ArrayLike, intrinsics: CameraIntrinsics) -> Points3
     ((2, 2, 3), True, [0.5, 0.5, 2.0])
     """
     d = np.asarray(depth)
+    if not np.issubdtype(d.dtype, np.floating):
+        raise InputError(
+            f"depth must be a float image in metres; got {d.dtype}. A raw sensor depth image holds "
+            "integer units: divide by its depth scale first (1000 for millimetres, e.g. a 16-bit PNG)"
+        )
     if d.shape != intrinsics.shape:
         raise InputError(
             f"depth must have shape {intrinsics.shape} (H, W) to match the intrinsics; got {d.shape}"
@@ -158,7 +163,10 @@ def depth_from_points(points_cam: ArrayLike, intrinsics: CameraIntrinsics) -> De
     Each point lands in the pixel it projects into; the nearest wins.  An organised (H, W, 3)
     cloud is accepted too.
     """
-    p = np.asarray(points_cam, dtype=np.float64).reshape(-1, 3)
+    p = check_array(points_cam, "points_cam")
+    if p.ndim not in (2, 3) or p.shape[-1] != 3:
+        raise InputError(f"points_cam must have shape (n, 3) or (H, W, 3); got {p.shape}")
+    p = p.reshape(-1, 3)
     ok = np.all(np.isfinite(p), axis=1) & (p[:, 2] > 0)
     p = p[ok]
     uv = np.rint(project_points(p, intrinsics)).astype(np.int64)

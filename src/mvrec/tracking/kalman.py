@@ -36,11 +36,59 @@ class KalmanState:
 
     def __post_init__(self) -> None:
         x = check_array(self.x, "x", shape=(None,), finite=True)
-        P = check_array(self.P, "P", shape=(len(x), len(x)), finite=True)
-        if not np.allclose(P, P.T, atol=1e-9):
-            raise InputError("P must be symmetric")
+        P = _check_covariance(self.P, "P", len(x))
         object.__setattr__(self, "x", readonly(x))
         object.__setattr__(self, "P", readonly(P))
+
+
+def _check_covariance(value: ArrayLike, name: str, n: int) -> FloatArray:
+    """A finite, symmetric, positive semi-definite (n, n) covariance.
+
+    The eigenvalue test allows rounding: λ_min ≥ −1e-9 · max(1, |λ_max|, |λ_min|).
+    """
+    C = check_array(value, name, shape=(n, n), finite=True)
+    asym = np.abs(C - C.T)
+    if np.any(asym > 1e-9 + 1e-5 * np.abs(C.T)):  # np.allclose(C, Cᵀ, atol=1e-9), 10× cheaper
+        raise InputError(f"{name} must be symmetric; max |{name} − {name}ᵀ| = {asym.max():.3g}")
+    if n:
+        low, high = _eigenvalue_range(C)
+        if low < -1e-9 * max(1.0, abs(high), abs(low)):
+            raise InputError(
+                f"{name} must be positive semi-definite; smallest eigenvalue {low:.6g}. A covariance "
+                "holds variances (standard deviations squared), which cannot be negative."
+            )
+    return C
+
+
+def _eigenvalue_range(C: FloatArray) -> tuple[float, float]:
+    """Smallest and largest eigenvalue of a symmetric matrix; read off the diagonal of a
+    diagonal one (the tracker's Q, R and P are), which saves an ``eigvalsh`` per call."""
+    d = np.diagonal(C)
+    if not np.any(C - np.diag(d)):
+        return float(d.min()), float(d.max())
+    eig = np.linalg.eigvalsh(0.5 * (C + C.T))
+    return float(eig[0]), float(eig[-1])
+
+
+def _derived(x: FloatArray, P: FloatArray) -> KalmanState:
+    """The state that predict / update computed from checked inputs.
+
+    Symmetric by construction and PSD by the Joseph form, so only finiteness (overflow) is
+    checked again; the full check added half again to the tracker's time per step (six
+    tracks, 1.0 → 1.6 ms).
+    """
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(P))):
+        raise InputError("the Kalman step overflowed (non-finite mean or covariance); check the units of F, Q, R")
+    out = object.__new__(KalmanState)
+    object.__setattr__(out, "x", readonly(x))
+    object.__setattr__(out, "P", readonly(P))
+    return out
+
+
+def _check_state(state: object) -> KalmanState:
+    if not isinstance(state, KalmanState):
+        raise InputError(f"state must be a KalmanState; got {type(state).__name__}")
+    return state
 
 
 def kalman_predict(state: KalmanState, F: ArrayLike, Q: ArrayLike) -> KalmanState:
@@ -54,23 +102,33 @@ def kalman_predict(state: KalmanState, F: ArrayLike, Q: ArrayLike) -> KalmanStat
         State transition matrix (identity for the tracker's constant-position model).
     Q : array-like, shape (n, n)
         Process noise covariance over the time step, in the state's units squared (m² for
-        the tracker: ``process_noise² · dt``).
+        the tracker: ``process_noise² · dt``); symmetric positive semi-definite.
     """
-    n = len(state.x)
+    n = len(_check_state(state).x)
     F_ = check_array(F, "F", shape=(n, n), finite=True)
-    Q_ = check_array(Q, "Q", shape=(n, n), finite=True)
+    Q_ = _check_covariance(Q, "Q", n)
     P = F_ @ state.P @ F_.T + Q_
-    return KalmanState(x=F_ @ state.x, P=0.5 * (P + P.T))
+    return _derived(F_ @ state.x, 0.5 * (P + P.T))
 
 
 def _innovation(state: KalmanState, z: ArrayLike, H: ArrayLike, R: ArrayLike) -> tuple[FloatArray, ...]:
-    n = len(state.x)
+    n = len(_check_state(state).x)
     z_ = check_array(z, "z", shape=(None,), finite=True)
     m = len(z_)
     H_ = check_array(H, "H", shape=(m, n), finite=True)
-    R_ = check_array(R, "R", shape=(m, m), finite=True)
+    R_ = _check_covariance(R, "R", m)
     y = z_ - H_ @ state.x  # innovation
     S = H_ @ state.P @ H_.T + R_  # innovation covariance
+    # S is PSD (P and R are); the gain and the gate also need it invertible, which a solve
+    # reports only for exact zeros (a raw LinAlgError) and otherwise answers with noise.
+    if m:
+        low, high = _eigenvalue_range(S)
+        if high <= 0 or low <= 1e-14 * high:
+            raise InputError(
+                f"innovation covariance S = H P Hᵀ + R is singular (eigenvalues {low:.3g} … "
+                f"{high:.3g}): the state is certain along H and the measurement noise R is zero "
+                "there. Give R a positive variance on every measured axis."
+            )
     return y, S, H_, R_
 
 
@@ -87,12 +145,17 @@ def kalman_update(state: KalmanState, z: ArrayLike, H: ArrayLike, R: ArrayLike) 
         Measurement matrix.
     R : array-like, shape (m, m)
         Measurement noise covariance, in the measurement's units squared (m² for centroids).
+
+    Raises
+    ------
+    InputError
+        If a covariance is not symmetric positive semi-definite, or ``H P Hᵀ + R`` is singular.
     """
     y, S, H_, R_ = _innovation(state, z, H, R)
     K = np.linalg.solve(S.T, (state.P @ H_.T).T).T  # K = P Hᵀ S⁻¹
     I_KH = np.eye(len(state.x)) - K @ H_
     P = I_KH @ state.P @ I_KH.T + K @ R_ @ K.T  # Joseph form
-    return KalmanState(x=state.x + K @ y, P=0.5 * (P + P.T))
+    return _derived(state.x + K @ y, 0.5 * (P + P.T))
 
 
 def mahalanobis_squared(state: KalmanState, z: ArrayLike, H: ArrayLike, R: ArrayLike) -> float:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mvrec.errors import InputError
+from mvrec.errors import ConfigError, InputError
 from mvrec.tracking import TrackerConfig, tracker_start, tracker_step, with_payload
 
 
@@ -79,3 +79,45 @@ def test_payload_and_bad_input():
         tracker_step(st, [[0.0, 0.0]], 1.0)
     with pytest.raises(InputError, match="max_misses"):
         TrackerConfig(max_misses=0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        # None and NaN raised raw TypeError / ValueError from int()
+        ({"max_misses": None}, r"TrackerConfig\.max_misses must be an integer ≥ 1; got None"),
+        ({"max_misses": float("nan")}, r"TrackerConfig\.max_misses must be an integer ≥ 1; got nan"),
+        ({"max_misses": 2.5}, r"TrackerConfig\.max_misses must be an integer ≥ 1; got 2\.5"),
+        ({"gate_distance": -1.0}, r"TrackerConfig\.gate_distance must be > 0; got -1\.0"),
+    ],
+)
+def test_config_errors_are_config_errors(kwargs, match):
+    with pytest.raises(ConfigError, match=match):
+        TrackerConfig(**kwargs)
+
+
+def test_config_whole_numbers_become_ints():
+    assert TrackerConfig(max_misses=3.0).max_misses == 3
+    assert type(TrackerConfig(max_misses=3.0).max_misses) is int
+
+
+def test_step_checks_config_and_empty_measurement_shapes():
+    with pytest.raises(ConfigError, match="config must be a TrackerConfig; got dict"):
+        tracker_step(tracker_start(), [[0.0, 0.0, 0.0]], 0.0, config={"gate_distance": 1.0})  # was AttributeError
+    with pytest.raises(InputError, match=r"measurements must have shape \(m, 3\); got \(0, 2\)"):
+        tracker_step(tracker_start(), np.zeros((0, 2)), 0.0)  # 2-D centroids, none this frame
+    # an empty list and an empty (0, 3) array are no measurements
+    for empty in ([], np.zeros((0, 3))):
+        st, tid = tracker_step(tracker_start(), empty, 0.0)
+        assert st.tracks == () and tid.shape == (0,)
+
+
+def test_single_frame_and_repeated_time():
+    st, tid = tracker_step(tracker_start(), [[1.0, 0.0, 0.0], [3.0, 0.0, 0.0]], 5.0)
+    assert tid.tolist() == [1, 2] and st.t == 5.0
+    # dt = 0 (two sensors in one instant): no process noise is added, the update still happens
+    st2, tid2 = tracker_step(st, [[1.05, 0.0, 0.0]], 5.0)
+    assert tid2.tolist() == [1]
+    P0, P1 = st.tracks[0].kalman.P, st2.tracks[0].kalman.P
+    assert np.all(np.diag(P1) < np.diag(P0)) and st2.tracks[0].hits == 2
+    assert np.array_equal(st2.tracks[1].kalman.P, st.tracks[1].kalman.P)  # unmeasured, not grown

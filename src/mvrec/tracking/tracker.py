@@ -34,9 +34,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import linear_sum_assignment
 
-from mvrec._checks import check_array, check_finite, check_positive
+from mvrec._checks import check_array, check_count, check_finite, check_positive
 from mvrec._typing import FloatArray, IntArray
-from mvrec.errors import InputError
+from mvrec.errors import ConfigError, InputError
 from mvrec.tracking.kalman import KalmanState, kalman_predict, kalman_update, mahalanobis_squared
 
 __all__ = ["Track", "TrackerConfig", "TrackerState", "tracker_start", "tracker_step", "with_payload"]
@@ -88,24 +88,22 @@ class TrackerConfig:
     max_misses: int = 10
 
     def __post_init__(self) -> None:
-        for name in (
-            "measurement_sigma",
-            "vertical_sigma",
-            "initial_sigma",
-            "gate_distance",
-            "gate_chi2",
-            "new_track_distance",
-        ):
-            object.__setattr__(self, name, check_positive(getattr(self, name), name))
-        object.__setattr__(
-            self, "process_noise", check_positive(self.process_noise, "process_noise", strict=False)
-        )
-        if (
-            isinstance(self.max_misses, bool)
-            or int(self.max_misses) != self.max_misses
-            or self.max_misses < 1
-        ):
-            raise InputError(f"max_misses must be an integer ≥ 1; got {self.max_misses!r}")
+        try:
+            for name in (
+                "measurement_sigma",
+                "vertical_sigma",
+                "initial_sigma",
+                "gate_distance",
+                "gate_chi2",
+                "new_track_distance",
+            ):
+                object.__setattr__(self, name, check_positive(getattr(self, name), name))
+            object.__setattr__(
+                self, "process_noise", check_positive(self.process_noise, "process_noise", strict=False)
+            )
+            object.__setattr__(self, "max_misses", check_count(self.max_misses, "max_misses", minimum=1))
+        except InputError as exc:
+            raise ConfigError(f"TrackerConfig.{exc}") from None
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -183,10 +181,12 @@ def tracker_step(
         Track id each measurement went to (new or existing), −1 if it was dropped.
     """
     cfg = TrackerConfig() if config is None else config
+    if not isinstance(cfg, TrackerConfig):
+        raise ConfigError(f"config must be a TrackerConfig; got {type(cfg).__name__}")
     if not isinstance(state, TrackerState):
         raise InputError(f"state must be a TrackerState; got {type(state).__name__}")
     z = check_array(measurements, "measurements", finite=True)
-    if z.size == 0:
+    if z.shape == (0,):  # [] : no measurements this frame
         z = z.reshape(0, 3)
     if z.ndim != 2 or z.shape[1] != 3:
         raise InputError(f"measurements must have shape (m, 3); got {z.shape}")

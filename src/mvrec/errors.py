@@ -3,14 +3,16 @@
 Invalid input raises :class:`InputError` (a :class:`ValueError`), whose message names the file
 or argument, what was expected, what arrived and how to fix it.  A legal but degenerate outcome
 (total conflict, zero posterior mass, too few correspondences) is not an exception: it is
-returned as a falsy :class:`Failed` value (STYLE §6).
+returned as a falsy :class:`Failed` value (STYLE §6).  A frame that carries no usable data
+(a dropped or blank depth frame) is such an outcome too; the pipelines say so with a
+:class:`NoDepthWarning` and go on.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["ConfigError", "DependencyError", "Failed", "InputError", "MVRecError"]
+__all__ = ["ConfigError", "DependencyError", "Failed", "InputError", "MVRecError", "NoDepthWarning"]
 
 
 class MVRecError(Exception):
@@ -40,6 +42,15 @@ class ConfigError(InputError):
 
 class DependencyError(MVRecError, ImportError):
     """An optional dependency is missing; the message names what to install."""
+
+
+class NoDepthWarning(UserWarning):
+    """A frame has no depth pixel a pipeline can use (all zero, or all beyond its range).
+
+    Real recordings drop frames (USB hiccups, sensor saturation), so the step adds no new
+    evidence and the run goes on; ``warnings.simplefilter("error", NoDepthWarning)`` makes such
+    a frame stop the run instead.
+    """
 
 
 @dataclass(frozen=True, slots=True)

@@ -2,15 +2,20 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any, Protocol, runtime_checkable
 
+import numpy as np
+
 from mvrec.data.estimate import SceneEstimate
 from mvrec.data.frame import Frame
-from mvrec.errors import InputError
+from mvrec.errors import InputError, NoDepthWarning
 
 __all__ = [
     "Recognizer",
+    "check_depth_seen",
+    "frames_with_depth",
     "one_frame_per_observer",
     "one_pose_source",
     "pose_source",
@@ -36,6 +41,100 @@ def step_frames(frames: Any) -> list[Frame]:
         if not isinstance(f, Frame):
             raise InputError(f"frames[{i}] must be a Frame; got {type(f).__name__}", source="frames")
     return fs
+
+
+def _range_text(max_depth: float | None, parameter: str | None) -> str:
+    if max_depth is None:
+        return ""
+    return f" within {max_depth:g} m" + (f" ({parameter})" if parameter else "")
+
+
+def frames_with_depth(
+    frames: Sequence[Frame],
+    *,
+    pipeline: str,
+    max_depth: float | None = None,
+    parameter: str | None = None,
+    stride: int = 1,
+) -> tuple[list[Frame], list[str]]:
+    """The frames of a step that have depth the pipeline can use, and a note for each other one.
+
+    A depth pixel is usable when it is > 0 (0 is "no data") and, with ``max_depth`` given, at
+    most ``max_depth`` metres along the optical axis; the pipeline reads every ``stride``-th row
+    and column.  A frame without any (a dropped or saturated frame: all 0; or everything beyond
+    the range) is legal input that brings no evidence (STYLE §6): it is left out, with a
+    :class:`~mvrec.errors.NoDepthWarning` and a note that name the frame (index, ``t``,
+    observer), why, and ``parameter``, the config field that sets the range.  Frames without a
+    depth image (None) are kept: refusing them is the caller's check.  Malformed depth never
+    gets here: :class:`~mvrec.data.Frame` refuses it.
+
+    Examples
+    --------
+    >>> import warnings
+    >>> from mvrec.geometry import CameraIntrinsics
+    >>> K = CameraIntrinsics.default(4, 3)
+    >>> blank = Frame(t=0.5, observer="cam", intrinsics=K, depth=np.zeros((3, 4), np.float32), index=7)
+    >>> with warnings.catch_warnings(record=True):
+    ...     warnings.simplefilter("always")
+    ...     kept, notes = frames_with_depth([blank], pipeline="demo", max_depth=2.5)
+    >>> kept
+    []
+    >>> print(notes[0])
+    frame 7 of observer 'cam' at t=0.5 s skipped: it has no depth pixel within 2.5 m; every pixel is 0 (no data: a dropped or blank frame)
+    """
+    kept: list[Frame] = []
+    notes: list[str] = []
+    for f in frames:
+        if f.depth is None:
+            kept.append(f)
+            continue
+        d = np.asarray(f.depth)[::stride, ::stride]
+        seen = d[d > 0]
+        if len(seen) and (max_depth is None or float(seen.min()) <= max_depth):
+            kept.append(f)
+            continue
+        why = (
+            "every pixel is 0 (no data: a dropped or blank frame)"
+            if not len(seen)
+            else f"all its {len(seen)} pixels with depth are farther (the nearest at {float(seen.min()):.3g} m)"
+        )
+        note = (
+            f"frame {f.index} of observer {f.observer!r} at t={float(f.t):g} s skipped: it has no depth "
+            f"pixel{_range_text(max_depth, parameter)}; {why}"
+        )
+        notes.append(note)
+        warnings.warn(
+            f"{pipeline}: {note}. The step adds no new evidence; the run goes on with what was accumulated",
+            NoDepthWarning,
+            stacklevel=3,
+        )
+    return kept, notes
+
+
+def check_depth_seen(
+    n_with_depth: int,
+    n_without_depth: int,
+    *,
+    pipeline: str,
+    max_depth: float | None = None,
+    parameter: str | None = None,
+) -> None:
+    """Raise an InputError if frames were given and none had usable depth (:func:`frames_with_depth`).
+
+    One blank frame is a dropout; a whole sequence of them is almost always a unit or scale
+    mistake, which the error says.  Run it after a sequence (the pipelines'
+    ``check_depth_seen()``), with the counts of frames kept and left out so far.
+    """
+    if n_with_depth or not n_without_depth:
+        return
+    raise InputError(
+        f"{pipeline}: none of the {n_without_depth} frames had a depth pixel"
+        f"{_range_text(max_depth, parameter)}, so nothing could be recognised. A whole sequence without "
+        "depth is most likely a unit or scale mistake: depth in millimetres read as metres, or the "
+        "wrong depth scale for the 16-bit depth images (1000 per metre for most RGB-D sensors, 5000 "
+        "for TUM); check the depth images and their scale",
+        source="frames",
+    )
 
 
 def time_ordered(frames: Sequence[Frame], last_t: Mapping[str, float]) -> dict[str, float]:

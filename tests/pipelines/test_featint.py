@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from mvrec.data import Recognizer
-from mvrec.errors import ConfigError, InputError
+from mvrec.errors import ConfigError, InputError, NoDepthWarning
 from mvrec.eval.featint import camera_detections, model_centroid, score_frame, summarise
 from mvrec.fusion.correspondence_memory import SemanticRegion
 from mvrec.perception.correspondences import Correspondences
@@ -117,9 +117,6 @@ def test_bad_input(database, sequence):
     no_keypoints = dataclasses.replace(database, features={}, clouds={})
     with pytest.raises(InputError, match="no model with keypoints"):
         make_recognizer("featint", no_keypoints)
-    empty = dataclasses.replace(sequence.frames[0], depth=np.zeros_like(sequence.frames[0].depth))
-    with pytest.raises(InputError, match="no valid depth"):
-        make_recognizer("single_view", database).step([empty])
     with pytest.raises(ConfigError, match="min_confidence"):
         FeatIntConfig(min_confidence=1.5)
     r = SemanticRegion(name="table", centre=(0.0, 0.0, 0.8))
@@ -343,3 +340,63 @@ def test_reset_replays_the_run_from_a_generator(database, sequence):
         )
     assert runs[0] == runs[1]
     assert make_recognizer("featint", database).step([sequence.frames[0]]).objects  # default seed 0
+
+
+def _found(est):
+    return [(o.model, o.track_id, round(o.confidence, 9)) for o in est.objects]
+
+
+@pytest.mark.parametrize("name", ["featint", "single_view", "hypothesis_projection"])
+def test_a_blank_depth_frame_is_skipped_with_a_warning_and_the_run_goes_on(database, sequence, name):
+    # One all-zero depth frame (a dropped frame) raised an InputError that ended the whole run.
+    # Now it is no view: a warning and a note name it, the step reports nothing, and the frames
+    # after it give what they give without it.
+    f0, f1, f2 = sequence.frames[:3]
+    blank = dataclasses.replace(f1, depth=np.zeros_like(f1.depth))
+    ref = make_recognizer(name, database, rng=0)
+    expected = [_found(ref.step([f0])), _found(ref.step([f2]))]
+    rec = make_recognizer(name, database, rng=0)
+    first = _found(rec.step([f0]))
+    with pytest.warns(NoDepthWarning) as caught:
+        est = rec.step([blank])
+    assert len(caught) == 1
+    msg = str(caught[0].message)
+    assert f"frame {f1.index} of observer {f1.observer!r} at t={f1.t:g} s" in msg
+    assert "within 2.5 m (FeatIntConfig.front_end.max_depth)" in msg and "every pixel is 0" in msg
+    assert est.objects == () and est.t == f1.t and any("skipped" in n for n in est.notes)
+    assert rec.view_index == 0  # not a view
+    got = [first, _found(rec.step([f2]))]
+    # hypothesis_projection's confidences vary by ~1e-4 between identical runs (Open3D threads)
+    assert [[o[:2] for o in e] for e in got] == [[o[:2] for o in e] for e in expected]
+    assert [o[2] for e in got for o in e] == pytest.approx([o[2] for e in expected for o in e], abs=1e-3)
+    assert (rec.n_frames_with_depth, rec.n_frames_without_depth) == (2, 1)
+    rec.check_depth_seen()  # some frames had depth: no error
+
+
+def test_a_frame_beyond_the_range_is_skipped_and_a_blank_sequence_is_an_error(database, sequence):
+    f0 = sequence.frames[0]
+    far = dataclasses.replace(f0, depth=np.where(f0.depth > 0, f0.depth + 3.0, 0.0).astype(np.float32))
+    rec = make_recognizer("featint", database, rng=0)
+    for f in (far, dataclasses.replace(far, t=far.t + 1.0, index=far.index + 1)):
+        with pytest.warns(NoDepthWarning, match=r"pixels with depth are farther \(the nearest at \d"):
+            assert rec.step([f]).objects == ()
+    # every frame without depth: most likely millimetres read as metres, and the error says so
+    with pytest.raises(
+        InputError, match=r"featint: none of the 2 frames had a depth pixel within 2\.5 m .*unit or scale"
+    ):
+        rec.check_depth_seen()
+    rec.reset()
+    rec.check_depth_seen()  # nothing seen yet: nothing to complain about
+
+
+def test_a_blank_frame_among_the_frames_of_a_step_is_left_out(database, sequence):
+    a = sequence.frames[0]
+    b = dataclasses.replace(a, depth=np.zeros_like(a.depth), observer="other", t=a.t + 0.5)
+    alone = _found(make_recognizer("featint", database, rng=0).step([a]))
+    rec = make_recognizer("featint", database, rng=0)
+    with pytest.warns(NoDepthWarning, match="observer 'other'"):
+        est = rec.step([b, a])
+    assert alone and _found(est) == alone
+    assert est.t == b.t and any("'other'" in n and "skipped" in n for n in est.notes)
+    with pytest.raises(InputError, match="no depth image"):  # a missing image is still refused
+        rec.step([dataclasses.replace(a, depth=None, t=a.t + 1.0)])

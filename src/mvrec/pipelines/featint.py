@@ -30,6 +30,13 @@ jumps farther than :attr:`FeatIntConfig.camera_icp_max_jump` from odometry is re
 odometry kept (the step's notes say so).  The chained poses define the memory's reference
 frame.  A multi-view pipeline given a frame with neither pose raises :class:`InputError`.
 
+**Blank frames**.  A frame with no depth pixel within ``FeatIntConfig.front_end.max_depth``
+(a dropped frame, all zero, or everything beyond the range) is skipped with a
+:class:`~mvrec.errors.NoDepthWarning` and a note (:func:`~mvrec.data.recognizer.frames_with_depth`):
+it is not a view (the memory, the camera chain and the view counter are as before it), and a
+step of only such frames reports no object.  :meth:`FeatIntRecognizer.check_depth_seen` raises
+after a sequence none of whose frames had depth (a unit or scale mistake).
+
 **Output**.  ``ObjectEstimate.T_world_obj = T_world_cam · T_cam_obj`` with ``T_world_cam``
 the frame's own pose (:func:`camera_pose_of`: odometry if present, else the true pose; the
 identity for a single-view frame without any, noted), so an evaluation can recover the
@@ -81,6 +88,8 @@ from mvrec._checks import check_positive, fresh_rng, replayable_seed
 from mvrec._typing import FloatArray, IntArray, Transform
 from mvrec.data import Frame, ObjectEstimate, SceneEstimate
 from mvrec.data.recognizer import (
+    check_depth_seen,
+    frames_with_depth,
     one_frame_per_observer,
     one_pose_source,
     pose_source,
@@ -634,10 +643,10 @@ def _view(frame: Frame, cfg: FeatIntConfig, rng: np.random.Generator) -> _View:
     notes: list[str] = []
     org = distance_filter(points_from_depth(frame.depth, frame.intrinsics), cfg.front_end.max_depth)  # §III-C
     valid = np.all(np.isfinite(org), axis=2)
-    if not valid.any():
+    if not valid.any():  # step() leaves such frames out (frames_with_depth) before they get here
         raise InputError(
             f"frame {frame.index} of {frame.observer!r} has no valid depth within "
-            f"{cfg.front_end.max_depth} m; check the depth image and the distance filter",
+            f"{cfg.front_end.max_depth} m (FeatIntConfig.front_end.max_depth); check the depth image",
             source="frames",
         )
     pose = frame.T_odom_cam if frame.T_odom_cam is not None else frame.T_world_cam
@@ -843,6 +852,20 @@ class _Base:
         self._tracks = _Tracks(self.config.track_radius)
         self.n_correspondences: list[int] = []
         self.timings: list[dict[str, float]] = []
+        self.n_frames_with_depth = 0  # frames integrated / skipped for no depth (frames_with_depth)
+        self.n_frames_without_depth = 0
+
+    def check_depth_seen(self) -> None:
+        """Raise InputError if every frame so far was skipped for no depth (call after a sequence)."""
+        check_depth_seen(
+            self.n_frames_with_depth, self.n_frames_without_depth, pipeline=self.name, **self._depth_range()
+        )
+
+    def _depth_range(self) -> dict[str, Any]:
+        return {
+            "max_depth": self.config.front_end.max_depth,
+            "parameter": "FeatIntConfig.front_end.max_depth",
+        }
 
     def _observe(
         self, frame: Frame, tm: dict[str, float]
@@ -921,7 +944,10 @@ class _Base:
 
         Every frame is checked before any is used, so a refused step leaves the recogniser as
         it was.  Several frames are processed in turn, in the given order, through the same
-        memory; the estimate holds what any of them found (:func:`_union`).
+        memory; the estimate holds what any of them found (:func:`_union`).  A frame without
+        depth within ``FeatIntConfig.front_end.max_depth`` is skipped with a
+        :class:`~mvrec.errors.NoDepthWarning` and a note; a step of only such frames reports no
+        object and changes nothing but the observers' latest ``t``.
 
         Raises
         ------
@@ -949,7 +975,16 @@ class _Base:
             # chaining odometry into ground truth would move every correspondence kept so far
             one_pose_source(fs, self._pose_source)
         self._last_t = last_t
-        return _union([self._step_frame(f) for f in fs])
+        usable, skipped = frames_with_depth(fs, pipeline=self.name, **self._depth_range())
+        self.n_frames_with_depth += len(usable)
+        self.n_frames_without_depth += len(fs) - len(usable)
+        if not skipped:
+            return _union([self._step_frame(f) for f in usable])
+        t = max(float(f.t) for f in fs)
+        if not usable:
+            return SceneEstimate(t=t, objects=(), notes=tuple(skipped))
+        est = _union([self._step_frame(f) for f in usable])
+        return dataclasses.replace(est, t=t, notes=(*est.notes, *skipped))
 
     def _step_frame(self, frame: Frame) -> SceneEstimate:  # pragma: no cover - overridden
         raise NotImplementedError

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mvrec.data import Frame, Recognizer
-from mvrec.errors import ConfigError, InputError
+from mvrec.errors import ConfigError, InputError, NoDepthWarning
 from mvrec.geometry import CameraIntrinsics, yaw_transform
 from mvrec.perception.segmentation import SegmentationConfig
 from mvrec.pipelines.odometry_hmm import (
@@ -392,3 +392,40 @@ def test_a_pose_frame_whose_z_is_not_up_is_refused(database, chair_run):
         calibrated.step([tilted[1]])
     # Level poses (the drifting odometry of the run, a few degrees at most) are accepted.
     assert len(OdometryHmmRecognizer(database, config=CFG).step([chair_run.frames[1]]).objects) == 1
+
+
+@pytest.mark.parametrize("cls", [OdometryHmmRecognizer, SingleViewVfhRecognizer])
+def test_a_blank_depth_frame_is_no_evidence_and_is_warned_about(database, chair_run, cls):
+    # A dropped (all-zero) depth frame went through silently: no floor, no cluster, and every
+    # track in view counted a miss, as if the objects had gone.  Now it is skipped with a
+    # warning, and the frames after it give what they give without it.
+    f0, f1, f2, f3 = chair_run.frames[:4]
+    blank = dataclasses.replace(f1, depth=np.zeros_like(f1.depth))
+    ref = cls(database, config=CFG)
+    expected = [ref.step([f]).to_dict() for f in (f0, f2, f3)]
+    rec = cls(database, config=CFG)
+    got = [rec.step([f0]).to_dict()]
+    tracks = [(tr.track_id, tr.hits, tr.misses, tr.last_t) for tr in rec.tracker.tracks]
+    with pytest.warns(NoDepthWarning) as caught:
+        est = rec.step([blank])
+    msg = str(caught[0].message)
+    assert len(caught) == 1 and msg.startswith(f"{cls.name}: frame {f1.index} of observer 'robot1' at t=")
+    assert "within 3 m (OdometryHmmConfig.segmentation.max_range); every pixel is 0" in msg
+    assert est.objects == () and est.t == f1.t and any("skipped" in n for n in est.notes)
+    assert [(tr.track_id, tr.hits, tr.misses, tr.last_t) for tr in rec.tracker.tracks] == tracks  # no miss
+    got += [rec.step([f]).to_dict() for f in (f2, f3)]
+    assert got == expected
+    rec.check_depth_seen()
+
+
+def test_a_sequence_without_depth_ends_in_an_error_naming_the_scale(database, chair_run):
+    rec = OdometryHmmRecognizer(database, config=CFG)
+    for f in chair_run.frames[:2]:
+        far = dataclasses.replace(f, depth=np.where(f.depth > 0, f.depth + 5.0, 0.0).astype(np.float32))
+        with pytest.warns(NoDepthWarning, match=r"farther \(the nearest at 5\.\d+ m\)"):
+            rec.step([far])
+    assert rec.planes == {} and rec.tracker.tracks == ()
+    with pytest.raises(
+        InputError, match=r"none of the 2 frames had a depth pixel within 3 m .*unit or scale"
+    ):
+        rec.check_depth_seen()

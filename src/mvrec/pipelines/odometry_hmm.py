@@ -64,13 +64,20 @@ import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
 from mvrec._checks import as_rng, check_positive
 from mvrec._typing import FloatArray, Transform
 from mvrec.data import UNKNOWN, Frame, ObjectEstimate, SceneEstimate
-from mvrec.data.recognizer import one_frame_per_observer, one_pose_source, step_frames
+from mvrec.data.recognizer import (
+    check_depth_seen,
+    frames_with_depth,
+    one_frame_per_observer,
+    one_pose_source,
+    step_frames,
+)
 from mvrec.errors import ConfigError, Failed, InputError
 from mvrec.fusion.hmm import (
     BlockTransitions,
@@ -331,8 +338,15 @@ class OdometryHmmRecognizer:
     starts at that robot's first pose, so with several robots give every frame
     ``T_world_cam`` and no ``T_odom_cam``, or odometry already expressed in one shared frame
     (the simulator's are: each starts at its robot's true first pose in the world).
+
+    A frame with no depth pixel within ``OdometryHmmConfig.segmentation.max_range`` (along the
+    optical axis; a dropped frame is all zero) is skipped with a
+    :class:`~mvrec.errors.NoDepthWarning` and a note
+    (:func:`~mvrec.data.recognizer.frames_with_depth`): it is no evidence, so no track counts a
+    miss for it.  :meth:`check_depth_seen` raises after a sequence none of whose frames had depth.
     """
 
+    name = "odometry_hmm"
     use_hmm = True
 
     def __init__(
@@ -395,6 +409,20 @@ class OdometryHmmRecognizer:
         self._last_frame: tuple[float, str, int] | None = None  # t, observer, index of the latest
         self._rng = np.random.default_rng(self._seed)
         self._n_new = 0
+        self.n_frames_with_depth = 0  # frames integrated / skipped for no depth (frames_with_depth)
+        self.n_frames_without_depth = 0
+
+    def check_depth_seen(self) -> None:
+        """Raise InputError if every frame so far was skipped for no depth (call after a sequence)."""
+        check_depth_seen(
+            self.n_frames_with_depth, self.n_frames_without_depth, pipeline=self.name, **self._depth_range()
+        )
+
+    def _depth_range(self) -> dict[str, Any]:
+        return {
+            "max_depth": self.config.segmentation.max_range,
+            "parameter": "OdometryHmmConfig.segmentation.max_range",
+        }
 
     def step(self, frames: Sequence[Frame]) -> SceneEstimate:
         """Integrate the frames of one time step (each observer's) and return the estimate.
@@ -417,11 +445,16 @@ class OdometryHmmRecognizer:
         # the tracks are in the pose frame of the first steps: odometry and ground truth are two
         self._pose_source = one_pose_source(frames, self._pose_source)
         t0 = time.perf_counter()
-        notes: list[str] = []
+        usable, notes = frames_with_depth(
+            frames, pipeline=self.name, stride=self.config.pixel_stride, **self._depth_range()
+        )
+        self.n_frames_with_depth += len(usable)
+        self.n_frames_without_depth += len(frames) - len(usable)
+        with_depth = {id(f) for f in usable}
         estimates: dict[int, ObjectEstimate] = {}
         # The one tracker moves forward in time: the frames in time order, whatever the list's.
         for frame in sorted(frames, key=lambda f: f.t):
-            integrated = self._integrate(frame, notes)
+            integrated = self._integrate(frame, notes) if id(frame) in with_depth else []
             self._last_frame = (float(frame.t), frame.observer, frame.index)
             for est in integrated:
                 # A track seen by several observers: the last frame's estimate (it has integrated
@@ -639,4 +672,5 @@ class SingleViewVfhRecognizer(OdometryHmmRecognizer):
     no HMM.  The estimate is the view with the highest eq. 2 probability, i.e. the nearest one.
     """
 
+    name = "single_view_vfh"
     use_hmm = False

@@ -10,7 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mvrec.data import UNKNOWN, Frame, Recognizer, SceneEstimate
-from mvrec.errors import ConfigError, InputError
+from mvrec.errors import ConfigError, InputError, NoDepthWarning
 from mvrec.fusion.dempster_shafer import BinaryMass
 from mvrec.fusion.part_masses import AbsentPart, PresentPart
 from mvrec.geometry import CameraIntrinsics, invert, yaw_transform
@@ -680,3 +680,31 @@ def test_a_track_whose_twin_was_found_in_a_view_is_not_missed_in_it(knowledge):
     assert twin_miss(twin_not_missed=False) > 0.0
     # without the shared box (rule off), the twin is missed as any unseen track
     assert twin_miss(same_model_overlap=0.0) > 0.0
+
+
+def test_a_blank_depth_frame_is_skipped_with_a_warning(knowledge):
+    # A dropped (all-zero) depth frame was fused as a view that saw nothing, silently.
+    K = CameraIntrinsics.default(32, 24)
+    good = Frame(
+        t=0.0, observer="r", intrinsics=K, depth=np.ones((24, 32), np.float32), T_world_cam=np.eye(4)
+    )
+    blank = replace(good, t=1.0, index=1, depth=np.zeros((24, 32), np.float32))
+    rec = IgnoranceRecognizer(knowledge)
+    rec.step([good])
+    with pytest.warns(
+        NoDepthWarning, match=r"ignorance: frame 1 of observer 'r' at t=1 s .* every pixel is 0"
+    ):
+        est = rec.step([blank])
+    assert est.objects == () and est.t == 1.0 and any("skipped" in n for n in est.notes)
+    assert rec._n_views == 1  # not a view
+    with pytest.warns(NoDepthWarning, match="observer 's'"):  # left out of a step, the rest fused
+        est = rec.step([replace(good, t=2.0), replace(blank, t=2.0, observer="s")])
+    assert rec._n_views == 2 and any("'s'" in n for n in est.notes)
+    rec.check_depth_seen()
+    rec.reset()
+    with pytest.warns(NoDepthWarning):
+        rec.step([blank])
+    with pytest.raises(
+        InputError, match=r"ignorance: none of the 1 frames had a depth pixel, .*unit or scale"
+    ):
+        rec.check_depth_seen()

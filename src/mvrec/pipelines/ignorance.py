@@ -93,7 +93,14 @@ import numpy as np
 from mvrec._checks import as_rng, fresh_rng, replayable_seed
 from mvrec._typing import DepthImage, FloatArray, Transform
 from mvrec.data import UNKNOWN, Frame, FrameGroundTruth, ObjectEstimate, ObjectModel, SceneEstimate
-from mvrec.data.recognizer import one_frame_per_observer, one_pose_source, step_frames, time_ordered
+from mvrec.data.recognizer import (
+    check_depth_seen,
+    frames_with_depth,
+    one_frame_per_observer,
+    one_pose_source,
+    step_frames,
+    time_ordered,
+)
 from mvrec.errors import ConfigError, InputError
 from mvrec.fusion.dempster_shafer import BinaryCombination, BinaryMass, combine_binary
 from mvrec.fusion.part_masses import (
@@ -1048,7 +1055,15 @@ class IgnoranceRecognizer:
     :meth:`step` = :meth:`observe` on each frame (the front end, variant-independent) then
     :meth:`integrate` (masses of the configured variant, tracks, scene theory).  The bench runs
     :meth:`observe` once and :meth:`integrate` for each variant.
+
+    :meth:`step` skips a frame without any depth pixel (a dropped frame, all zero) with a
+    :class:`~mvrec.errors.NoDepthWarning` and a note
+    (:func:`~mvrec.data.recognizer.frames_with_depth`): it is not a view, so no track is fused
+    with it; a step of only such frames reports no object.  :meth:`check_depth_seen` raises
+    after a sequence none of whose frames had depth.
     """
+
+    name = "ignorance"
 
     def __init__(
         self,
@@ -1095,6 +1110,12 @@ class IgnoranceRecognizer:
         self._n_views = 0
         self._last_t: dict[str, float] = {}  # latest t per observer integrated by step()
         self._pose_source: str | None = None  # the kind of pose of the frames step() integrated
+        self.n_frames_with_depth = 0  # frames step() integrated / skipped for no depth
+        self.n_frames_without_depth = 0
+
+    def check_depth_seen(self) -> None:
+        """Raise InputError if every frame so far was skipped for no depth (call after a sequence)."""
+        check_depth_seen(self.n_frames_with_depth, self.n_frames_without_depth, pipeline=self.name)
 
     @property
     def tracks(self) -> tuple[ObjectTrack, ...]:
@@ -1647,4 +1668,11 @@ class IgnoranceRecognizer:
         source = one_pose_source(fs, self._pose_source)
         self._last_t = time_ordered(fs, self._last_t)
         self._pose_source = source
-        return self.integrate([self.observe(f) for f in fs], t=max(float(f.t) for f in fs))
+        usable, skipped = frames_with_depth(fs, pipeline=self.name, stride=self.config.pixel_stride)
+        self.n_frames_with_depth += len(usable)
+        self.n_frames_without_depth += len(fs) - len(usable)
+        t = max(float(f.t) for f in fs)
+        if not usable:
+            return SceneEstimate(t=t, objects=(), notes=tuple(skipped))
+        est = self.integrate([self.observe(f) for f in usable], t=t)
+        return replace(est, notes=(*est.notes, *skipped)) if skipped else est

@@ -82,6 +82,14 @@ def test_python_dash_m_runs_the_cli():
         ),
         (["run", "--sequence", "src", "--pipeline", "magic"], "invalid choice: 'magic'"),
         (
+            ["run", "--sequence", "src", "--max-frames", "0"],
+            "argument --max-frames: expected a whole number ≥ 1, got 0",
+        ),
+        (
+            ["run", "--sequence", "src", "--max-frames", "2.5"],
+            "argument --max-frames: expected a whole number ≥ 1, got '2.5'",
+        ),
+        (
             ["recognize", "--models", ".", "--scene", "README.md", "--keypoint-spacing", "0"],
             "--keypoint-spacing: expected a finite number > 0, got 0",
         ),
@@ -513,6 +521,30 @@ def test_run_takes_a_bop_dataset_s_models_from_elsewhere(tmp_path, capsys):
     err = capsys.readouterr().err
     assert f"{tmp_path / 'models_info.json'}: file not found, so models_dir is not a BOP models folder" in err
     assert "cannot be matched to the ground truth's obj_ids" in err
+
+
+def test_run_max_frames_runs_and_scores_the_first_frames_only(tmp_path, capsys):
+    # A long recording tried on a few frames: --max-frames 2 of a 3-frame BOP folder runs two
+    # steps, scored against those two frames' ground truth only (the score's counts are the
+    # steps'), and says that it left frames out.
+    sim = _simulated(tmp_path / "sim", "tabletop_static", 3, 4)
+    info = json.loads((sim / "dataset_info.json").read_text())
+    info["models"] = ["box_02"]  # a one-model database keeps the run short
+    (sim / "dataset_info.json").write_text(json.dumps(info))
+    out = tmp_path / "run.json"
+    capsys.readouterr()
+    argv = ["run", "--sequence", str(sim), "--pipeline", "single_view", "--json", str(out)]
+    assert main([*argv, "--max-frames", "2"]) == 0
+    printed = capsys.readouterr().out
+    run = json.loads(out.read_text())["runs"]["single_view"]
+    assert len(run["steps"]) == 2 and printed.count("t=") == 2
+    assert "the first 2 of 3 frames (--max-frames), database: box_02" in printed
+    for key in ("tp", "fp", "fn"):
+        assert run["score"][key] == sum(step[key] for step in run["steps"])
+    assert run["score"]["tp"] + run["score"]["fn"] > 0  # box_02 is seen in those frames
+    assert main([*argv, "--max-frames", "5"]) == 0  # more than there are: all of them
+    printed = capsys.readouterr().out
+    assert printed.count("t=") == 3 and "3 frames, database: box_02" in printed
 
 
 def test_run_odometry_hmm_on_a_simulated_floor_run(tmp_path, capsys):

@@ -125,3 +125,27 @@ def test_read_sequence_takes_a_bop_dataset_s_models_from_elsewhere(tmp_path):
     assert [o.model for o in seq.ground_truth[0].objects] == ["box"]
     with pytest.raises(InputError, match="models_dir is a BOP models folder, read for the BOP layout only"):
         read_sequence(root, layout="redwood", models_dir=moved)
+
+
+def test_first_frames_keeps_the_first_frames_with_their_ground_truth_and_events(floor_run):
+    # `mvrec run --max-frames`: a long recording cut to its first frames, the ground truth (and
+    # so the score) and the events cut with them; n beyond the length keeps the sequence.
+    from mvrec.data import SceneEvent
+    from mvrec.errors import InputError
+    from mvrec.eval.run_sequence import first_frames
+
+    seq, _ = floor_run
+    t = [f.t for f in seq.frames]
+    events = (
+        SceneEvent(t=t[1], kind="remove", instance_id=1),
+        SceneEvent(t=t[3], kind="remove", instance_id=2),
+    )
+    seq = replace(seq, events=events)
+    cut = first_frames(seq, 2)
+    assert cut.frames == seq.frames[:2] and cut.ground_truth == seq.ground_truth[:2]
+    assert cut.events == events[:1] and cut.models == seq.models
+    assert len(list(cut.steps())) == 2
+    assert first_frames(seq, len(seq)) is seq and first_frames(seq, 99) is seq
+    for bad in (0, -1, 2.0, True, "2"):
+        with pytest.raises(InputError, match=r"n must be an integer ≥ 1 \(frames to keep\)"):
+            first_frames(seq, bad)

@@ -264,6 +264,13 @@ def register(sub: Any) -> None:
         "--models, and for a BOP dataset's models (its models/, or the BOP models folder given as "
         "--models), which BOP fixes in millimetres",
     )
+    p.add_argument(
+        "--max-frames",
+        type=_positive_int,
+        metavar="N",
+        help="run on the first N frames only (after reading, in time order; the ground truth and "
+        "the scores are those frames'), e.g. a quick try of a long recording (default: all)",
+    )
     p.add_argument("--cache", metavar="DIR", help="keep the models' features here for the next run")
     p.add_argument(
         "--json",
@@ -502,7 +509,7 @@ def _bop_models_of(sequence: str, models: str | None) -> str | None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from mvrec.eval.run_sequence import BASELINES, detect_layout, read_sequence, run_sequence
+    from mvrec.eval.run_sequence import BASELINES, detect_layout, first_frames, read_sequence, run_sequence
     from mvrec.pipelines.feature_database import models_from_folder
 
     _input_path("--sequence", args.sequence, "folder", must_exist=False)  # detect_layout names it
@@ -561,6 +568,10 @@ def _run(args: argparse.Namespace) -> int:
         if exc.source not in _TUM_FLAGS:
             raise
         raise InputError(exc.detail.replace(exc.source, _TUM_FLAGS[exc.source], 1)) from None
+    counted = f"{len(sequence)} frames"
+    if args.max_frames is not None and args.max_frames < len(sequence):
+        counted = f"the first {args.max_frames} of {len(sequence)} frames (--max-frames)"
+        sequence = first_frames(sequence, args.max_frames)  # before the pose checks: only these need one
     names = [args.pipeline] + (
         [BASELINES[args.pipeline]] if args.compare and args.pipeline in BASELINES else []
     )
@@ -601,7 +612,7 @@ def _run(args: argparse.Namespace) -> int:
         raise InputError("--models is needed: this sequence ships no models (only a BOP dataset does)")
     result = run_sequence(sequence, models, pipelines=names, cache_dir=args.cache, progress=_progress("run"))
     if "database" in result:
-        print(f"{len(sequence)} frames, database: {', '.join(result['database']['models'])}")
+        print(f"{counted}, database: {', '.join(result['database']['models'])}")
         if result["database"]["no_keypoints"]:
             print(
                 "note: models without keypoints (not recognised): "
@@ -610,7 +621,7 @@ def _run(args: argparse.Namespace) -> int:
     if "aspect_database" in result:
         a = result["aspect_database"]
         print(
-            f"{len(sequence)} frames, aspect database: {', '.join(a['models'])} ({a['views']} views, "
+            f"{counted}, aspect database: {', '.join(a['models'])} ({a['views']} views, "
             f"rendered from {a['camera_height']:.2f} m, tilted {a['camera_tilt_deg']:.1f}° down: the "
             "first frame's floor)"
         )

@@ -43,6 +43,7 @@ __all__ = [
     "PIPELINES",
     "aspect_database",
     "detect_layout",
+    "first_frames",
     "levelling",
     "read_sequence",
     "run_sequence",
@@ -291,6 +292,32 @@ def _levelled(frame: Frame, level: FloatArray) -> Frame:
         frame,
         T_odom_cam=None if frame.T_odom_cam is None else level @ np.asarray(frame.T_odom_cam),
         T_world_cam=None if frame.T_world_cam is None else level @ np.asarray(frame.T_world_cam),
+    )
+
+
+def first_frames(sequence: Sequence, n: int) -> Sequence:
+    """The first ``n`` frames of ``sequence`` (in time order), with their ground truth.
+
+    For a quick run on a long recording: frames are counted over all observers, as
+    :attr:`Sequence.frames` lists them, and the events kept are those up to the last frame
+    kept.  A sequence of ``n`` frames or fewer is returned as it is.
+
+    Raises
+    ------
+    InputError
+        If ``n`` is not an integer ≥ 1.
+    """
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+        raise InputError(f"n must be an integer ≥ 1 (frames to keep); got {n!r}", source="n")
+    if len(sequence) <= n:
+        return sequence
+    frames = sequence.frames[:n]
+    last_t = frames[-1].t
+    return dataclasses.replace(
+        sequence,
+        frames=frames,
+        ground_truth=None if sequence.ground_truth is None else sequence.ground_truth[:n],
+        events=tuple(e for e in sequence.events if e.t <= last_t),
     )
 
 

@@ -714,6 +714,23 @@ def test_arguments_that_would_lose_or_misread_output_are_refused(tmp_path, capsy
     assert not (tmp_path / "sim").exists()  # nothing left behind
 
 
+@pytest.mark.parametrize(
+    ("command", "usage"),
+    [
+        (["run", "--sequence", "x", "--unknown-flag"], "usage: mvrec run [-h] --sequence SEQUENCE"),
+        (["recognize", "--models", "a", "--scene", "b", "extra"], "usage: mvrec recognize [-h]"),
+        (["bench", "sim", "--json", "x.json", "--unknown-flag"], "usage: mvrec bench sim [-h]"),
+    ],
+)
+def test_an_unknown_argument_shows_the_subcommand_s_usage(capsys, command, usage):
+    # `mvrec run ... --unknown-flag` showed `usage: mvrec [-h] ...`, which lists no flag of run's.
+    with pytest.raises(SystemExit) as exc:
+        main(command)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith(usage) and f"mvrec: error: unrecognized arguments: {command[-1]}" in err
+
+
 def test_run_refuses_odometry_for_some_frames_only(tmp_path, capsys):
     # A BOP folder whose scene_mvrec.json lost one image's odometry: that frame would take the
     # ground-truth pose, another reference frame, so the run stops before training.

@@ -19,6 +19,19 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"mvrec: error: {message}\n")
 
 
+class _SubcommandParser(_Parser):
+    """A subcommand's parser: it refuses the arguments it does not know itself, so the usage
+    shown is the subcommand's (argparse would pass them up to ``mvrec``'s, which shows its own)."""
+
+    def parse_known_args(  # type: ignore[override]
+        self, args: list[str] | None = None, namespace: argparse.Namespace | None = None
+    ) -> tuple[argparse.Namespace, list[str]]:
+        parsed, extras = super().parse_known_args(args, namespace)
+        if extras:
+            self.error(f"unrecognized arguments: {' '.join(extras)}")
+        return parsed, extras
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="mvrec",
@@ -26,7 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"mvrec {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_SubcommandParser)
     from mvrec.cli import _commands
 
     _commands.register(sub)

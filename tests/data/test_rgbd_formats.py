@@ -126,6 +126,34 @@ def test_camera_json_pinhole_camera_parameters(tmp_path):
     assert (K.fx, K.fy, K.cx, K.cy, K.width, K.height) == (525, 520, 319.5, 239.5, 640, 480)
 
 
+def test_a_camera_file_that_is_not_json_says_what_is_expected_and_how_to_make_it(tmp_path):
+    # A user gave Open3D's trajectory.log as --camera: the error said only 'not valid JSON
+    # (Extra data: line 1 column 3 (char 2))', not what a camera file is nor how to write one.
+    log = tmp_path / "trajectory.log"
+    log.write_text("0 0 1\n1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n")
+    form = (
+        r"expected Open3D's camera intrinsics JSON, a PinholeCameraIntrinsic "
+        + re.escape('{"width": W, "height": H, "intrinsic_matrix": [fx, 0, 0, 0, fy, 0, cx, cy, 1]}')
+        + r" \(the 3×3 matrix column-major, pixels\), or a PinholeCameraParameters file.*"
+        + re.escape("open3d.io.write_pinhole_camera_intrinsic(path, open3d.camera.PinholeCameraIntrinsic(")
+    )
+    with pytest.raises(
+        InputError,
+        match=re.escape(str(log)) + r": not valid JSON \(Extra data.*\); a \.log file is a camera "
+        r"trajectory \(odometry\.log, trajectory\.log\), not intrinsics; " + form,
+    ):
+        read_camera_json(log)
+    text = tmp_path / "camera.txt"
+    text.write_text("fx 525 fy 525 cx 319.5 cy 239.5\n")
+    with pytest.raises(InputError, match=r"not valid JSON \(Expecting value[^;]*\); " + form) as exc:
+        read_camera_json(text)
+    assert "trajectory" not in str(exc.value)
+    wrong = tmp_path / "wrong.json"
+    wrong.write_text('{"fx": 525}')
+    with pytest.raises(InputError, match=r"missing width, height, intrinsic_matrix: " + form):
+        read_camera_json(wrong)
+
+
 def test_bad_inputs(tmp_path):
     p = tmp_path / "short.pgm"
     p.write_bytes(b"P5 4 4 255\n" + b"\0" * 5)

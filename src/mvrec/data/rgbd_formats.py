@@ -368,6 +368,16 @@ def write_redwood_log(
     Path(path).write_text("\n".join(out) + "\n", encoding="utf-8")
 
 
+_CAMERA_JSON_FORM = (
+    "expected Open3D's camera intrinsics JSON, a PinholeCameraIntrinsic "
+    '{"width": W, "height": H, "intrinsic_matrix": [fx, 0, 0, 0, fy, 0, cx, cy, 1]} '
+    "(the 3×3 matrix column-major, pixels), or a PinholeCameraParameters file of Open3D's viewer "
+    '(its "intrinsic" is read); write one by hand, or with open3d.io.write_pinhole_camera_intrinsic'
+    "(path, open3d.camera.PinholeCameraIntrinsic(W, H, fx, fy, cx, cy))"
+)
+"""What :func:`read_camera_json` reads, and how to make one: said when a file is not that."""
+
+
 def read_camera_json(path: str | os.PathLike[str]) -> CameraIntrinsics:
     """Read Open3D's pinhole camera JSON (``width``, ``height``, column-major ``intrinsic_matrix``).
 
@@ -388,7 +398,12 @@ def read_camera_json(path: str | os.PathLike[str]) -> CameraIntrinsics:
     try:
         obj = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise InputError(f"not valid JSON ({exc}).", source=src) from None
+        log = (  # a Redwood trajectory given for the camera (the Open3D layout has both)
+            "; a .log file is a camera trajectory (odometry.log, trajectory.log), not intrinsics"
+            if Path(path).suffix.lower() == ".log"
+            else ""
+        )
+        raise InputError(f"not valid JSON ({exc}){log}; {_CAMERA_JSON_FORM}.", source=src) from None
     if isinstance(obj, dict) and "width" not in obj and isinstance(obj.get("intrinsic"), dict):
         obj = obj["intrinsic"]  # PinholeCameraParameters: the intrinsics beside an extrinsic
     missing = [
@@ -396,7 +411,8 @@ def read_camera_json(path: str | os.PathLike[str]) -> CameraIntrinsics:
     ]
     if missing:
         raise InputError(
-            f"camera JSON must have keys width, height, intrinsic_matrix; missing {', '.join(missing)}.",
+            f"camera JSON must have keys width, height, intrinsic_matrix; missing {', '.join(missing)}: "
+            f"{_CAMERA_JSON_FORM}.",
             source=src,
         )
     try:

@@ -226,6 +226,7 @@ def test_recognize_finds_the_milk_carton(tmp_path, data_dir):
         str(out),
     )
     assert r.returncode == 0, r.stderr
+    assert "SIFT" not in r.stdout  # "note: 0 SIFT keypoints" was printed, though SIFT is never used
     detections = json.loads(out.read_text())["detections"]
     assert [d["model"] for d in detections] == ["milk"]
     pose = detections[0]["pose"]

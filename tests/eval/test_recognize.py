@@ -201,6 +201,24 @@ def test_a_scene_beyond_the_distance_filter_says_so() -> None:
     assert any("farther than the 2.5 m distance filter" in n and "4.00 m" in n for n in notes), notes
 
 
+def test_the_notes_do_not_count_sift_keypoints_that_recognize_never_detects() -> None:
+    # `mvrec recognize` printed "note: 0 SIFT keypoints, N uniform 3-D keypoints" for every
+    # scene, an organised coloured Kinect cloud too: its front end has no SIFT by design (a file
+    # has no image), so the count read as a failure and told nothing.
+    v, u = np.mgrid[0:60, 0:80].astype(float)
+    z = 1.0 + 0.1 * np.sin(u / 7.0) * np.cos(v / 5.0)
+    organised = np.stack([(u - 40) * z / 100, (v - 30) * z / 100, z], axis=-1)
+    colours = np.random.default_rng(0).integers(0, 256, (60, 80, 3), dtype=np.uint8)
+    cloud = PointCloud(points=organised, colors=colours)
+    analysis = analyse_scene(cloud, viewpoint=(0.0, 0.0, 0.0))
+    assert len(analysis.view.features) > 0
+    assert not any("SIFT" in n or "keypoints" in n for n in analysis.notes), analysis.notes
+    # A front end configured with SIFT keeps the front end's notes: SIFT off, and the counts.
+    with_sift = RecognizeConfig(front_end=FrontEndConfig(descriptors=("sift", "shot")))
+    notes = analyse_scene(cloud, viewpoint=(0.0, 0.0, 0.0), config=with_sift).notes
+    assert any(n.startswith("0 SIFT keypoints, ") for n in notes), notes
+
+
 def test_run_recognize_bad_input(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="models folder not found"):
         run_recognize(tmp_path / "nope", tmp_path / "scene.pcd")

@@ -9,8 +9,9 @@ scene (``.pcd`` or ``.ply``).  :func:`run_recognize`
    stays organised and gets the 2.5 m distance filter; anything else (a laser scan) is used as
    an unorganised cloud; normals face the sensor — the PCD ``VIEWPOINT`` when it is set, the
    origin otherwise, or the ``viewpoint`` given (DESIGN §4.2);
-3. extracts the scene's geometric features (a file has no image: SIFT is off and the result's
-   notes say so), matches them to every model (L1 nearest neighbour), and runs the single-view
+3. extracts the scene's geometric features (a file has no image, so the default front end has
+   no SIFT, and the notes do not count its keypoints), matches them to every model (L1 nearest
+   neighbour), and runs the single-view
    recognition core (:func:`mvrec.perception.local_recognition.recognize`: grouping, RANSAC,
    ICP, verification against this view, global choice); of two accepted instances of one model
    closer than ``nms_fraction`` × its radius only the higher-scored is kept, and those below
@@ -239,6 +240,12 @@ def analyse_scene(
         points, colors = pts[fin], None if cloud.colors is None else np.asarray(cloud.colors)[fin]
     view = analyse_cloud(points, None, colors, viewpoint=vp, config=cfg.front_end)
     notes = tuple(view.features.notes)
+    if "sift" not in cfg.front_end.descriptors:
+        # The front end counts its SIFT and 3-D keypoints, for RGB-D frames; without SIFT by
+        # design that is always "0 SIFT keypoints, …", which read as a failure (and no 3-D
+        # keypoint at all is said by recognize_scene: "no keypoints to match").
+        counts = f"0 SIFT keypoints, {len(view.features)} {cfg.front_end.keypoints} 3-D keypoints"
+        notes = tuple(n for n in notes if n != counts)
     guessed = viewpoint is None and not cloud.has_viewpoint and np.any(fin)
     if guessed and float(np.percentile(pts[fin][:, 2], 5)) <= _CAMERA_MIN_Z:
         notes = (*notes, _ORIGIN_NOTE)

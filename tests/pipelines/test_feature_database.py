@@ -195,6 +195,39 @@ def test_a_model_whose_size_says_the_units_are_wrong_is_refused(box: ObjectModel
     assert len(models_from_folder(tmp_path)) == 1
 
 
+def test_a_model_too_large_in_either_units_is_said_to_be_no_object(tmp_path: Path) -> None:
+    # A BOP models folder with the simulator's 8 m floor (obj_000011.ply, in millimetres), read
+    # with --units mm: 11.3 m across, refused without advice, while dropping --units mm (the
+    # advice for a model too small in millimetres) would make it 1000 × larger still.
+    floor = TriangleMesh(
+        vertices=np.array(
+            [[-4000.0, -4000.0, 0.0], [4000.0, -4000.0, 0.0], [4000.0, 4000.0, 0.0], [-4000.0, 4000.0, 0.0]]
+        ),
+        triangles=np.array([[0, 1, 2], [0, 2, 3]]),
+    )
+    write_ply(tmp_path / "obj_000011.ply", floor)
+    no_object = (
+        r"so the units are not what is wrong: it is no object \(a floor, a room or a whole scene\?\); "
+        r"leave it out$"
+    )
+    with pytest.raises(
+        InputError,
+        match=r"obj_000011\.ply: read in millimetres, the model is 11\.31 m across \(its bounding box "
+        r"diagonal\), outside the 0\.005–10 m of the objects mvrec recognises; in metres it would be "
+        r"1000 × larger, " + no_object,
+    ) as e:
+        models_from_folder(tmp_path, units="mm")
+    assert "--units" not in str(e.value)
+    # 11.3 km read in metres: millimetres (--units mm) would still give 11.3 m
+    with pytest.raises(
+        InputError,
+        match=r"read in metres, the model is 1\.131e\+04 m across .*; even in millimetres it would be "
+        r"11\.31 m across, " + no_object,
+    ) as e:
+        models_from_folder(tmp_path)
+    assert "--units" not in str(e.value)
+
+
 def test_bad_models_and_configs() -> None:
     with pytest.raises(InputError, match="no mesh"):
         model_features(ObjectModel(name="ghost"))

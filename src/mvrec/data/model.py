@@ -41,15 +41,27 @@ def check_model_size(
     Larger than :data:`MODEL_EXTENT`'s 10 m across (bounding-box diagonal), or, read as
     millimetres, smaller than its 5 mm; a tiny model read as metres is what the file says (its
     training reports no keypoints).  ``points`` (n, 3) are in metres after the units were
-    applied; ``mm_hint`` and ``m_hint`` say how the caller's user switches units.
+    applied; ``mm_hint`` and ``m_hint`` say how the caller's user switches units.  A model too
+    large in either units (a floor, a room: read in millimetres, or over 10 km in metres) is
+    said to be no object, since switching the units would not help.
     """
     pts = np.asarray(points, dtype=np.float64)
     if not len(pts):
         return
     across = bounding_diagonal(pts)
     lo, hi = MODEL_EXTENT
-    if across > hi:
-        hint = f"; if the file is in millimetres, {mm_hint}" if units == "m" else ""
+    not_object = (
+        ", so the units are not what is wrong: it is no object (a floor, a room or a whole scene?); "
+        "leave it out"
+    )
+    if across > hi and units == "m" and across * 1e-3 > hi:
+        hint = f"; even in millimetres it would be {across * 1e-3:.4g} m across{not_object}"
+    elif across > hi:
+        hint = (
+            f"; if the file is in millimetres, {mm_hint}"
+            if units == "m"
+            else f"; in metres it would be 1000 × larger{not_object}"
+        )
     elif across < lo and units == "mm":
         hint = f"; if the file is in metres, {m_hint}"
     else:

@@ -58,3 +58,48 @@ def test_dempster_shafer_example_runs(capsys):
         t, _s, model, _b, belief, _d, disbelief, _i, ignorance = line.split()
         assert t in {"t=0", "t=1", "t=2"} and model in OFFICE_CLASSES
         assert abs(float(belief) + float(disbelief) + float(ignorance) - 1.0) <= 0.015
+
+
+def _command_flags() -> dict[str, set[str]]:
+    """Each subcommand of the CLI (``"run"``, ``"bench sim"``, ...) and its long flags."""
+    import argparse
+
+    from mvrec.cli._main import build_parser
+
+    found: dict[str, set[str]] = {}
+
+    def walk(parser: argparse.ArgumentParser, name: str) -> None:
+        subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+        if not subs:
+            found[name] = {o for a in parser._actions for o in a.option_strings if o.startswith("--")}
+            found[name].discard("--help")
+        for sub in subs:
+            for word, child in sub.choices.items():
+                walk(child, f"{name} {word}".strip())
+
+    walk(build_parser(), "")
+    return found
+
+
+def test_the_command_line_block_lists_every_command_with_its_flags():
+    # The README's usage block is what users copy from: a flag it names must exist, and every
+    # flag of every command must be in it (`run --max-frames` was missing from it once). The
+    # synopses are checked, not the comments, which may name other commands' flags.
+    text = README.read_text()
+    block = re.search(r"## Command line\n+```\n(.*?)```", text, re.S)
+    assert block is not None
+    flags = _command_flags()
+    listed: dict[str, set[str]] = {}
+    current = None
+    for line in block.group(1).splitlines():
+        synopsis = line.split("#")[0]
+        if synopsis.startswith("mvrec "):
+            words = synopsis.split()[1:]
+            current = " ".join(words[:2]) if " ".join(words[:2]) in flags else words[0]
+            assert current in flags, line
+            listed.setdefault(current, set())
+        assert current is not None, line
+        listed[current] |= set(re.findall(r"--[a-z][a-z-]*", synopsis))
+    assert sorted(listed) == sorted(flags)
+    for command, known in flags.items():
+        assert listed[command] == known, (command, listed[command] ^ known)

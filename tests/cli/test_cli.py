@@ -182,6 +182,25 @@ def test_simulate_then_show(tmp_path):
     assert sheet.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.parametrize(
+    ("files", "folders", "layout"),
+    [(("rgb.txt", "depth.txt"), (), "TUM RGB-D"), ((), ("color", "depth"), "Open3D (Redwood)")],
+)
+def test_show_names_run_for_a_recording_that_is_not_bop(tmp_path, capsys, files, folders, layout):
+    # A user tried `mvrec show` on a Redwood and a TUM folder first: it said only that the
+    # folder has neither models/ nor test/. It reads BOP datasets only, and now says which
+    # command reads the folder given.
+    for name in files:
+        (tmp_path / name).write_text("")
+    for name in folders:
+        (tmp_path / name).mkdir()
+    assert main(["show", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert f"{tmp_path} is a recording in the {layout} layout, and show reads BOP datasets only" in err
+    assert f"`mvrec run --sequence {tmp_path}` reads this one" in err
+    assert not (tmp_path / "contact_sheet.png").exists()
+
+
 def test_bench_sim_quick_writes_its_figures(tmp_path):
     path = tmp_path / "sim.json"
     assert main(["bench", "sim", "--quick", "--json", str(path)]) == 0

@@ -155,8 +155,14 @@ def register(sub: Any) -> None:
     p.add_argument("--out", required=True, help="output folder (created; must be empty or absent)")
     p.set_defaults(handler=_simulate)
 
-    p = sub.add_parser("show", help="write a PNG contact sheet of a sequence folder (RGB, depth, masks)")
-    p.add_argument("dir", help="a folder written by `mvrec simulate` (BOP layout)")
+    p = sub.add_parser(
+        "show", help="write a PNG contact sheet of a BOP dataset folder (RGB, depth, instance masks)"
+    )
+    p.add_argument(
+        "dir",
+        help="a BOP dataset folder, as `mvrec simulate` writes (BOP only: Open3D's and TUM's "
+        "layouts are read by `mvrec run`)",
+    )
     p.add_argument("--out", help="PNG to write (default DIR/contact_sheet.png)")
     p.add_argument("--max-frames", type=_positive_int, default=12, help="frames to show (default 12)")
     p.set_defaults(handler=_show)
@@ -403,8 +409,19 @@ def _simulate(args: argparse.Namespace) -> int:
 
 def _show(args: argparse.Namespace) -> int:
     from mvrec.eval.demo import show_folder
+    from mvrec.eval.run_sequence import detect_layout
 
     _output_file("--out", args.out, ".png")
+    try:
+        layout = detect_layout(args.dir)
+    except InputError:  # no layout at all: read_bop_dataset's message says what a BOP folder holds
+        layout = "bop"
+    if layout != "bop":
+        name = {"redwood": "Open3D (Redwood)", "tum": "TUM RGB-D"}[layout]
+        raise InputError(
+            f"{args.dir} is a recording in the {name} layout, and show reads BOP datasets only (as "
+            f"`mvrec simulate` writes); `mvrec run --sequence {args.dir}` reads this one"
+        )
     path = show_folder(args.dir, out=args.out, max_frames=args.max_frames)
     print(f"wrote {path}")
     return 0

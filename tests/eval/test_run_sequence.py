@@ -149,3 +149,44 @@ def test_first_frames_keeps_the_first_frames_with_their_ground_truth_and_events(
     for bad in (0, -1, 2.0, True, "2"):
         with pytest.raises(InputError, match=r"n must be an integer ≥ 1 \(frames to keep\)"):
             first_frames(seq, bad)
+
+
+def _blank(frame):
+    return replace(frame, depth=np.zeros_like(frame.depth))
+
+
+def test_a_blank_first_frame_does_not_stop_the_vfh_pipelines(floor_run):
+    # A dropped first depth frame: the floor is measured on the first frame with depth (it was
+    # measured on frame 0 and failed), the blank step reports nothing, and the run goes on.
+    from mvrec.errors import NoDepthWarning
+
+    seq, models = floor_run
+    frames = (_blank(seq.frames[0]), *seq.frames[1:])
+    with pytest.warns(NoDepthWarning, match="frame 0"):
+        r = run_sequence(replace(seq, frames=frames), models, pipelines=("odometry_hmm",))
+    steps = r["runs"]["odometry_hmm"]["steps"]
+    assert len(steps) == len(seq.frames) and steps[0]["objects"] == []
+    assert sum(st["tp"] for st in steps[1:]) > 0
+
+
+@pytest.mark.parametrize("pipeline", ["odometry_hmm", "featint"])
+def test_a_sequence_without_any_depth_is_an_error_not_an_empty_result(floor_run, pipeline):
+    # One blank frame is a dropout (a warning); every frame blank is a unit or scale mistake,
+    # refused before any database is built (it returned empty steps, or blamed the floor).
+    from mvrec.errors import InputError
+
+    seq, models = floor_run
+    blank = replace(seq, frames=tuple(_blank(f) for f in seq.frames))
+    with pytest.raises(InputError, match=rf"{pipeline}: none of the 5 frames had a depth pixel.*scale"):
+        run_sequence(blank, models, pipelines=(pipeline,))
+
+
+def test_a_sequence_wholly_beyond_the_range_is_an_error_after_the_run(floor_run):
+    # Depth everywhere, all of it beyond featint's 2.5 m: each frame is skipped with a warning,
+    # and the run ends in the scale error naming the range's parameter.
+    from mvrec.errors import InputError, NoDepthWarning
+
+    seq, models = floor_run
+    far = replace(seq, frames=tuple(replace(f, depth=np.full_like(f.depth, 9.0)) for f in seq.frames))
+    with pytest.warns(NoDepthWarning), pytest.raises(InputError, match=r"none of the 5 frames.*max_depth"):
+        run_sequence(far, models, pipelines=("featint",))

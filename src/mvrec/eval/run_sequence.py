@@ -34,6 +34,7 @@ import numpy as np
 
 from mvrec._typing import FloatArray
 from mvrec.data import CameraIntrinsics, Frame, FrameGroundTruth, Sequence
+from mvrec.data.recognizer import check_depth_seen
 from mvrec.errors import InputError
 from mvrec.geometry import invert
 
@@ -321,6 +322,11 @@ def first_frames(sequence: Sequence, n: int) -> Sequence:
     )
 
 
+def _has_depth(frame: Frame) -> bool:
+    """Whether the frame has a depth image with a pixel > 0."""
+    return frame.depth is not None and bool(np.any(np.asarray(frame.depth) > 0))
+
+
 def run_sequence(
     sequence: Sequence,
     models: SequenceABC[Any],
@@ -389,6 +395,8 @@ def run_sequence(
     if not len(sequence):
         raise InputError("the sequence has no frame", source="sequence")
     steps = list(sequence.steps())
+    if sequence.frames and not any(_has_depth(f) for f in sequence.frames):  # before any database
+        check_depth_seen(0, len(sequence.frames), pipeline=", ".join(names))
     families = [f for f in (FEATINT_PIPELINES, VFH_PIPELINES) if any(n in f for n in names)]
     total = len(families) + len(names) * len(steps)
     done = 0
@@ -422,11 +430,13 @@ def run_sequence(
                 f"t={no_pose[0].t:g} s); the odometry HMM pipelines need the robot's pose in every frame",
                 source="sequence",
             )
-        aspects, plane = aspect_database(models, sequence.frames[0], cache_dir=cache_dir, seed=seed)
+        # the floor is measured on the first frame with depth (a blank first frame is a dropout)
+        floor_frame = next((f for f in sequence.frames if _has_depth(f)), sequence.frames[0])
+        aspects, plane = aspect_database(models, floor_frame, cache_dir=cache_dir, seed=seed)
         done += 1
         if progress is not None:
             progress(done, total)
-        level = levelling(sequence.frames[0], plane)
+        level = levelling(floor_frame, plane)
         out["aspect_database"] = {
             "models": list(aspects.names),
             "left_out": [name for name, _ in aspects.left_out],
@@ -497,6 +507,7 @@ def run_sequence(
             done += 1
             if progress is not None:
                 progress(done, total)
+        rec.check_depth_seen()  # a whole sequence without depth is a scale mistake, not dropouts
         score = summarise(scores) if scores else None
         if score is not None and vfh:
             score["orientation_recall"] = float(np.mean(oriented)) if oriented else None

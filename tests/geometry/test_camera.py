@@ -73,7 +73,10 @@ def test_intrinsics_name_the_bad_field(kwargs, match):
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"cx": 959.5}, r"cx .* must lie in the image, −0\.5 ≤ cx ≤ width − 0\.5 = 639\.5; got 959\.5"),  # a 1920-px K
+        (
+            {"cx": 959.5},
+            r"cx .* must lie in the image, −0\.5 ≤ cx ≤ width − 0\.5 = 639\.5; got 959\.5",
+        ),  # a 1920-px K
         ({"cy": -3.0}, r"cy .* must lie in the image, −0\.5 ≤ cy ≤ height − 0\.5 = 479\.5; got -3\.0"),
     ],
 )
@@ -113,7 +116,10 @@ def test_depth_from_points_takes_flat_and_organised_clouds():
 def test_points_from_depth_wants_metres_not_sensor_units():
     # a raw 16-bit depth PNG (millimetres) became a cloud 1000 times too large
     K = CameraIntrinsics.default(64, 48)
-    with pytest.raises(InputError, match=r"depth must be a float image in metres; got uint16\. .*divide by its depth scale .*1000"):
+    with pytest.raises(
+        InputError,
+        match=r"depth must be a float image in metres; got uint16\. .*divide by its depth scale .*1000",
+    ):
         points_from_depth(np.full((48, 64), 1500, np.uint16), K)
     with pytest.raises(InputError, match="depth must be a float image in metres; got bool"):
         points_from_depth(np.ones((48, 64), bool), K)

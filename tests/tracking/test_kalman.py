@@ -50,7 +50,9 @@ def test_covariances_must_be_positive_semi_definite():
     with pytest.raises(InputError, match=r"R must be positive semi-definite; smallest eigenvalue -0\.5"):
         kalman_update(s, [1.0], [[1.0]], [[-0.5]])
     with pytest.raises(InputError, match="R must be symmetric"):
-        mahalanobis_squared(KalmanState(x=[0.0, 0.0], P=np.eye(2)), [1.0, 1.0], np.eye(2), [[1.0, 0.5], [0.0, 1.0]])
+        mahalanobis_squared(
+            KalmanState(x=[0.0, 0.0], P=np.eye(2)), [1.0, 1.0], np.eye(2), [[1.0, 0.5], [0.0, 1.0]]
+        )
     # zero noise is legal (dt = 0, a perfect sensor)
     assert kalman_predict(s, [[1.0]], [[0.0]]).P[0, 0] == 1.0
 

@@ -103,7 +103,9 @@ def test_config_whole_numbers_become_ints():
 
 def test_step_checks_config_and_empty_measurement_shapes():
     with pytest.raises(ConfigError, match="config must be a TrackerConfig; got dict"):
-        tracker_step(tracker_start(), [[0.0, 0.0, 0.0]], 0.0, config={"gate_distance": 1.0})  # was AttributeError
+        tracker_step(
+            tracker_start(), [[0.0, 0.0, 0.0]], 0.0, config={"gate_distance": 1.0}
+        )  # was AttributeError
     with pytest.raises(InputError, match=r"measurements must have shape \(m, 3\); got \(0, 2\)"):
         tracker_step(tracker_start(), np.zeros((0, 2)), 0.0)  # 2-D centroids, none this frame
     # an empty list and an empty (0, 3) array are no measurements

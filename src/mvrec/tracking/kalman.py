@@ -78,7 +78,9 @@ def _derived(x: FloatArray, P: FloatArray) -> KalmanState:
     tracks, 1.0 → 1.6 ms).
     """
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(P))):
-        raise InputError("the Kalman step overflowed (non-finite mean or covariance); check the units of F, Q, R")
+        raise InputError(
+            "the Kalman step overflowed (non-finite mean or covariance); check the units of F, Q, R"
+        )
     out = object.__new__(KalmanState)
     object.__setattr__(out, "x", readonly(x))
     object.__setattr__(out, "P", readonly(P))

@@ -13,6 +13,7 @@ from mvrec.data.frame import Frame
 from mvrec.errors import InputError, NoDepthWarning
 
 __all__ = [
+    "DepthGate",
     "Recognizer",
     "check_depth_seen",
     "frames_with_depth",
@@ -135,6 +136,44 @@ def check_depth_seen(
         "for TUM); check the depth images and their scale",
         source="frames",
     )
+
+
+class DepthGate:
+    """What the RGB-D recognisers share about frames without usable depth.
+
+    :meth:`_usable_frames` filters a step's frames with :func:`frames_with_depth` and counts
+    what it kept and left out; :meth:`check_depth_seen` raises after a sequence in which every
+    frame was left out (:func:`check_depth_seen`).  A recogniser sets ``name``, calls
+    :meth:`_reset_depth_counts` in its ``reset()``, and overrides :meth:`_depth_range` when it
+    has a range (``max_depth`` in metres and the config ``parameter`` that sets it).
+    """
+
+    name: str
+    n_frames_with_depth: int = 0
+    """Frames integrated since the last reset (usable depth)."""
+    n_frames_without_depth: int = 0
+    """Frames left out since the last reset for having no usable depth."""
+
+    def _depth_range(self) -> dict[str, Any]:
+        """``max_depth`` (metres) and ``parameter`` for :func:`frames_with_depth`; none by default."""
+        return {}
+
+    def _reset_depth_counts(self) -> None:
+        self.n_frames_with_depth = 0
+        self.n_frames_without_depth = 0
+
+    def _usable_frames(self, frames: Sequence[Frame], *, stride: int = 1) -> tuple[list[Frame], list[str]]:
+        """:func:`frames_with_depth` of ``frames``, counted."""
+        usable, notes = frames_with_depth(frames, pipeline=self.name, stride=stride, **self._depth_range())
+        self.n_frames_with_depth += len(usable)
+        self.n_frames_without_depth += len(frames) - len(usable)
+        return usable, notes
+
+    def check_depth_seen(self) -> None:
+        """Raise InputError if every frame since the last reset was left out for no depth (call after a sequence)."""
+        check_depth_seen(
+            self.n_frames_with_depth, self.n_frames_without_depth, pipeline=self.name, **self._depth_range()
+        )
 
 
 def time_ordered(frames: Sequence[Frame], last_t: Mapping[str, float]) -> dict[str, float]:

@@ -88,8 +88,7 @@ from mvrec._checks import check_positive, fresh_rng, replayable_seed
 from mvrec._typing import FloatArray, IntArray, Transform
 from mvrec.data import Frame, ObjectEstimate, SceneEstimate
 from mvrec.data.recognizer import (
-    check_depth_seen,
-    frames_with_depth,
+    DepthGate,
     one_frame_per_observer,
     one_pose_source,
     pose_source,
@@ -816,7 +815,7 @@ class _Tracks:
 
 
 # ----------------------------------------------------------------------------- pipelines
-class _Base:
+class _Base(DepthGate):
     """State shared by the three pipelines: the view counter, camera chain, tracks."""
 
     name = "base"
@@ -852,14 +851,7 @@ class _Base:
         self._tracks = _Tracks(self.config.track_radius)
         self.n_correspondences: list[int] = []
         self.timings: list[dict[str, float]] = []
-        self.n_frames_with_depth = 0  # frames integrated / skipped for no depth (frames_with_depth)
-        self.n_frames_without_depth = 0
-
-    def check_depth_seen(self) -> None:
-        """Raise InputError if every frame so far was skipped for no depth (call after a sequence)."""
-        check_depth_seen(
-            self.n_frames_with_depth, self.n_frames_without_depth, pipeline=self.name, **self._depth_range()
-        )
+        self._reset_depth_counts()
 
     def _depth_range(self) -> dict[str, Any]:
         return {
@@ -975,9 +967,7 @@ class _Base:
             # chaining odometry into ground truth would move every correspondence kept so far
             one_pose_source(fs, self._pose_source)
         self._last_t = last_t
-        usable, skipped = frames_with_depth(fs, pipeline=self.name, **self._depth_range())
-        self.n_frames_with_depth += len(usable)
-        self.n_frames_without_depth += len(fs) - len(usable)
+        usable, skipped = self._usable_frames(fs)
         if not skipped:
             return _union([self._step_frame(f) for f in usable])
         t = max(float(f.t) for f in fs)

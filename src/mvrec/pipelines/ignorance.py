@@ -94,8 +94,7 @@ from mvrec._checks import as_rng, fresh_rng, replayable_seed
 from mvrec._typing import DepthImage, FloatArray, Transform
 from mvrec.data import UNKNOWN, Frame, FrameGroundTruth, ObjectEstimate, ObjectModel, SceneEstimate
 from mvrec.data.recognizer import (
-    check_depth_seen,
-    frames_with_depth,
+    DepthGate,
     one_frame_per_observer,
     one_pose_source,
     step_frames,
@@ -1034,7 +1033,7 @@ _SEGMENT_STRIDE = 100_000
 """Global segment id = view number × this + segment label (labels stay far below it)."""
 
 
-class IgnoranceRecognizer:
+class IgnoranceRecognizer(DepthGate):
     """The ignorance-aware DS system as a :class:`~mvrec.data.Recognizer`, accumulating over views.
 
     Parameters
@@ -1110,12 +1109,7 @@ class IgnoranceRecognizer:
         self._n_views = 0
         self._last_t: dict[str, float] = {}  # latest t per observer integrated by step()
         self._pose_source: str | None = None  # the kind of pose of the frames step() integrated
-        self.n_frames_with_depth = 0  # frames step() integrated / skipped for no depth
-        self.n_frames_without_depth = 0
-
-    def check_depth_seen(self) -> None:
-        """Raise InputError if every frame so far was skipped for no depth (call after a sequence)."""
-        check_depth_seen(self.n_frames_with_depth, self.n_frames_without_depth, pipeline=self.name)
+        self._reset_depth_counts()  # frames step() integrated / left out for no depth
 
     @property
     def tracks(self) -> tuple[ObjectTrack, ...]:
@@ -1668,9 +1662,7 @@ class IgnoranceRecognizer:
         source = one_pose_source(fs, self._pose_source)
         self._last_t = time_ordered(fs, self._last_t)
         self._pose_source = source
-        usable, skipped = frames_with_depth(fs, pipeline=self.name, stride=self.config.pixel_stride)
-        self.n_frames_with_depth += len(usable)
-        self.n_frames_without_depth += len(fs) - len(usable)
+        usable, skipped = self._usable_frames(fs, stride=self.config.pixel_stride)
         t = max(float(f.t) for f in fs)
         if not usable:
             return SceneEstimate(t=t, objects=(), notes=tuple(skipped))

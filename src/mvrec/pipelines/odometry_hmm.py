@@ -72,8 +72,7 @@ from mvrec._checks import as_rng, check_positive
 from mvrec._typing import FloatArray, Transform
 from mvrec.data import UNKNOWN, Frame, ObjectEstimate, SceneEstimate
 from mvrec.data.recognizer import (
-    check_depth_seen,
-    frames_with_depth,
+    DepthGate,
     one_frame_per_observer,
     one_pose_source,
     step_frames,
@@ -307,7 +306,7 @@ def _pose_from_aspect(
     return T
 
 
-class OdometryHmmRecognizer:
+class OdometryHmmRecognizer(DepthGate):
     """The odometry HMM recogniser (§II): ``reset()``, ``step(frames) -> SceneEstimate``.
 
     Parameters
@@ -409,14 +408,7 @@ class OdometryHmmRecognizer:
         self._last_frame: tuple[float, str, int] | None = None  # t, observer, index of the latest
         self._rng = np.random.default_rng(self._seed)
         self._n_new = 0
-        self.n_frames_with_depth = 0  # frames integrated / skipped for no depth (frames_with_depth)
-        self.n_frames_without_depth = 0
-
-    def check_depth_seen(self) -> None:
-        """Raise InputError if every frame so far was skipped for no depth (call after a sequence)."""
-        check_depth_seen(
-            self.n_frames_with_depth, self.n_frames_without_depth, pipeline=self.name, **self._depth_range()
-        )
+        self._reset_depth_counts()
 
     def _depth_range(self) -> dict[str, Any]:
         return {
@@ -445,11 +437,7 @@ class OdometryHmmRecognizer:
         # the tracks are in the pose frame of the first steps: odometry and ground truth are two
         self._pose_source = one_pose_source(frames, self._pose_source)
         t0 = time.perf_counter()
-        usable, notes = frames_with_depth(
-            frames, pipeline=self.name, stride=self.config.pixel_stride, **self._depth_range()
-        )
-        self.n_frames_with_depth += len(usable)
-        self.n_frames_without_depth += len(frames) - len(usable)
+        usable, notes = self._usable_frames(frames, stride=self.config.pixel_stride)
         with_depth = {id(f) for f in usable}
         estimates: dict[int, ObjectEstimate] = {}
         # The one tracker moves forward in time: the frames in time order, whatever the list's.

@@ -53,9 +53,9 @@ database; the HMMs of the existing tracks are extended with it.
 **Clutter.**  One cluster is one object only if the footprints stand more than the
 segmentation's ``footprint_merge`` (0.15 m) apart, as in the bench's floor_multi (0.25 m);
 of two new clusters of one frame closer than ``TrackerConfig.new_track_distance`` (0.6 m)
-only the first starts a track (the other is dropped as a split segment).  Closer objects make one cluster, whose centroid and VFH move with the part of the
-group in view: its track then changes model and position from step to step without any
-tracking fault.  ``mvrec simulate --scenario floor`` places objects 2 cm apart (seed 0,
+only the first starts a track (the other is dropped as a split segment).  Closer objects
+make one cluster, whose centroid and VFH move with the part of the group in view: its track
+then changes model and position from step to step without any tracking fault.  ``mvrec simulate --scenario floor`` places objects 2 cm apart (seed 0,
 ``--frames 24``: 34 of its 72 clusters take under 80 % of their points from one object).  With
 ``--frames 4`` the robot also moves 2 m (about 60° around the objects) per step, so the
 mixture changes even more.

@@ -164,3 +164,19 @@ def test_the_product_over_observers_does_not_underflow():
     out = update_belief(initial_belief(1, 4), [h1, h2], A, tau=0.0, rule_out_after=0)
     assert not isinstance(out, Failed)
     assert np.allclose(out.belief, np.array([[3, 2, 1, 1]]) / 7)  # the product's proportions
+
+
+def test_long_product_of_tiny_hypotheses_does_not_underflow_to_a_false_conflict():
+    # Three observers each sure of a different model, 1e-170 elsewhere (Kuiper p-values of a
+    # poor ROI reach that): every state's λ is 1e-340, below the smallest double, yet all
+    # states are equally supported.  λ must be formed in log space, not underflow to 0.
+    tiny = 1e-170
+    hs = [np.where(np.eye(3, dtype=bool)[:, [k]], 1.0, tiny) for k in range(3)]
+    out = update_belief(initial_belief(3, 1), hs, aspect_transition_matrix(3, 1))
+    assert not isinstance(out, Failed)
+    assert np.allclose(out.belief, 1 / 3)
+    # A state some observer gives exactly 0 stays at 0 in log space too.
+    hs[0] = np.array([[1.0], [0.0], [tiny]])
+    out = update_belief(initial_belief(3, 1), hs, aspect_transition_matrix(3, 1))
+    assert out.belief[1, 0] == 0.0
+    assert np.allclose(out.belief[[0, 2], 0], 0.5)

@@ -295,12 +295,29 @@ def _diagnostic_support(factors: Iterable[FloatArray], shape: tuple[int, int]) -
     makes BEL invariant to a constant factor per observer, so this changes no belief; it keeps
     the product from underflowing to 0 when every value of each is tiny (Kuiper p-values of a
     poor ROI reach 1e-170), which would look like a total conflict.  No factors: λ = 1.
+
+    Observers that disagree still underflow the product (three observers each sure of another
+    model, 1e-170 elsewhere, give 1e-340 everywhere).  When a state whose factors are all
+    positive comes out below the smallest normal double, λ is formed again in log space,
+    ``λ = exp(Σ_l log h_l − max Σ_l log h_l)`` (STYLE §9), so only ratios beyond the double
+    range are lost; a state some observer gives 0 stays 0.  Products that do not underflow
+    are left as they are (bit for bit).
     """
+    scaled = []
     lam = np.ones(shape)
     for h in factors:
         top = float(h.max())
-        lam = lam * (h / top if top > 0 else h)
-    return lam
+        scaled.append(h / top if top > 0 else h)
+        lam = lam * scaled[-1]
+    tiny = np.finfo(np.float64).tiny
+    if not scaled or float(lam.min()) >= tiny:  # the usual case: nothing underflowed
+        return lam
+    supported = np.logical_and.reduce([f > 0 for f in scaled])
+    if not np.any(supported) or float(lam[supported].min()) >= tiny:
+        return lam
+    log_lam = np.full(shape, -np.inf)
+    log_lam[supported] = np.sum([np.log(f[supported]) for f in scaled], axis=0)
+    return np.exp(log_lam - log_lam[supported].max())
 
 
 def _check_atm(atm: ArrayLike, n: int) -> FloatArray:

@@ -180,3 +180,61 @@ def test_long_product_of_tiny_hypotheses_does_not_underflow_to_a_false_conflict(
     out = update_belief(initial_belief(3, 1), hs, aspect_transition_matrix(3, 1))
     assert out.belief[1, 0] == 0.0
     assert np.allclose(out.belief[[0, 2], 0], 0.5)
+
+
+@pytest.mark.parametrize("bad", ["5", None, 2.5, True, 0])
+def test_model_and_aspect_counts_that_are_not_whole_numbers_raise_input_error(bad):
+    with pytest.raises(InputError, match="n_models and n_aspects must be whole numbers"):
+        initial_belief(bad, 4)
+    with pytest.raises(InputError, match="n_models and n_aspects must be whole numbers"):
+        aspect_transition_matrix(2, bad)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"tau": "x"}, "tau must be"),
+        ({"tau": None}, "tau must be"),
+        ({"rule_out_after": 2.5}, "rule_out_after must be"),
+        ({"rule_out_after": -1}, "rule_out_after must be"),
+        ({"rule_out_below": float("nan")}, "rule_out_below must be"),
+        ({"rule_out_below": 1.5}, "rule_out_below must be"),
+        ({"shifts": [None]}, r"shifts\[0\] must be a whole number"),
+        ({"shifts": ["a"]}, r"shifts\[0\] must be a whole number"),
+    ],
+)
+def test_update_parameters_out_of_range_raise_input_error_not_guess(kwargs, match):
+    # rule_out_after=2.5 was truncated to 2 and rule_out_below=NaN silently disabled marking.
+    state = initial_belief(3, 2)
+    kwargs = {"shifts": [0], **kwargs}
+    with pytest.raises(InputError, match=match):
+        update_belief(state, [np.ones((3, 2))], aspect_transition_matrix(3, 2), **kwargs)
+
+
+def test_update_of_something_else_than_a_belief_state_names_the_fix():
+    with pytest.raises(InputError, match=r"state must be a BeliefState.*initial_belief"):
+        update_belief(np.full((3, 1), 1 / 3), [], aspect_transition_matrix(3, 1))
+
+
+def test_map_aspects_shift_that_is_not_a_number_raises_input_error():
+    with pytest.raises(InputError, match="shift must be a whole number"):
+        map_aspects(np.ones((2, 2)), "a")
+
+
+def test_top_aspects_of_an_unknown_model_raises_input_error():
+    with pytest.raises(InputError, match=r"model must be a model index in 0\.\.2; got 5"):
+        initial_belief(3, 4).top_aspects(5)
+
+
+@pytest.mark.parametrize("w", [[[np.nan]], [[-1.0]], [[0.0]]])
+def test_relative_shift_weights_must_be_finite_non_negative_and_not_all_zero(w):
+    # NaN weights gave NaN, all-zero weights a shift of 0 (arctan2(0, 0)) without a word.
+    with pytest.raises(InputError, match="weights"):
+        relative_aspect_shift([0], [1], 4, weights=w)
+
+
+def test_window_and_aspect_count_given_as_text_raise_input_error():
+    with pytest.raises(InputError, match="window must be a whole number"):
+        aspect_transition_matrix(2, 4, window="1")
+    with pytest.raises(InputError, match="n_aspects must be a whole number"):
+        relative_aspect_shift([0], [1], "4")

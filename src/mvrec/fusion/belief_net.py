@@ -52,10 +52,20 @@ __all__ = [
 ]
 
 
+def _is_whole(value: object) -> bool:
+    """True for an int or integral float (2.0), False for 2.5, True, None, "2", NaN or inf."""
+    return (
+        not isinstance(value, bool)
+        and isinstance(value, int | np.integer | float | np.floating)
+        and bool(np.isfinite(value))
+        and float(value).is_integer()
+    )
+
+
 def _check_counts(n_models: int, n_aspects: int) -> None:
     """Raise InputError unless n_R and n_A are whole numbers ≥ 1 (not silently truncated)."""
-    if any(isinstance(v, bool) or not float(v).is_integer() or v < 1 for v in (n_models, n_aspects)):
-        raise InputError(f"n_models and n_aspects must be whole numbers ≥ 1; got {n_models}, {n_aspects}")
+    if not all(_is_whole(v) and v >= 1 for v in (n_models, n_aspects)):
+        raise InputError(f"n_models and n_aspects must be whole numbers ≥ 1; got {n_models!r}, {n_aspects!r}")
 
 
 def aspect_transition_matrix(
@@ -93,7 +103,7 @@ def aspect_transition_matrix(
     dist = np.abs(k[:, None] - k[None, :])
     dist = np.minimum(dist, n - dist)  # cyclic aspect distance
     if kind == "uniform":
-        if isinstance(window, bool) or not float(window).is_integer() or window < 0:
+        if not _is_whole(window) or window < 0:
             raise InputError(f"window must be a whole number of aspects ≥ 0; got {window}")
         block = (dist <= int(window)).astype(np.float64)
     elif kind == "gaussian":
@@ -158,6 +168,9 @@ class BeliefState:
 
     def top_aspects(self, model: int, k: int = 3) -> np.ndarray:
         """Indices of the k most believed aspects of one model, best first."""
+        if not _is_whole(model) or not 0 <= model < self.n_models:
+            raise InputError(f"model must be a model index in 0..{self.n_models - 1}; got {model!r}")
+        model = int(model)
         return np.argsort(-self.belief[model], kind="stable")[:k]
 
 
@@ -199,13 +212,12 @@ def map_aspects(hypotheses: ArrayLike, shift: int) -> FloatArray:
         A shift that is not a whole number of aspects.
     """
     h = check_array(hypotheses, "hypotheses", shape=(None, None), finite=True)
-    s = float(shift)
-    if not s.is_integer():
+    if not _is_whole(shift):
         raise InputError(
             f"shift must be a whole number of aspects; got {shift}: round it, or map fractional shifts "
             "with mvrec.pipelines.shift_aspects (linear interpolation between neighbouring aspects)"
         )
-    return np.roll(h, int(s), axis=1)
+    return np.roll(h, int(shift), axis=1)
 
 
 def update_belief(
@@ -251,18 +263,32 @@ def update_belief(
     InputError
         Hypotheses of another shape than the belief or negative, ``shifts`` of another length,
         an ``atm`` of the wrong shape, with a negative entry or a row not summing to 1,
-        a negative ``tau``.
+        a negative ``tau``, a ``rule_out_below`` outside [0, 1] or a ``rule_out_after`` that
+        is not a whole number ≥ 0.
     """
+    if not isinstance(state, BeliefState):
+        raise InputError(
+            f"state must be a BeliefState; got {type(state).__name__}. Start the net with "
+            "initial_belief(n_models, n_aspects) and pass each update's result on"
+        )
     nm, na = state.n_models, state.n_aspects
     A = _check_atm(atm, nm * na)
+    if not _is_number(tau) or not float(tau) >= 0:
+        raise InputError(f"tau must be a number ≥ 0 (eq. 14; paper: 0.002); got {tau!r}")
     t = float(tau)
-    if not np.isfinite(t) or t < 0:
-        raise InputError(f"tau must be ≥ 0; got {tau}")
+    if not _is_number(rule_out_below) or not 0.0 <= float(rule_out_below) <= 1.0:
+        raise InputError(
+            f"rule_out_below must be a model belief in [0, 1] (default 1e-4); got {rule_out_below!r}"
+        )
+    if not _is_whole(rule_out_after) or rule_out_after < 0:
+        raise InputError(
+            f"rule_out_after must be a whole number of updates ≥ 0 (0 disables marking); got {rule_out_after!r}"
+        )
     shifts = [0] * len(hypotheses) if shifts is None else list(shifts)
     if len(shifts) != len(hypotheses):
         raise InputError(f"shifts must have one entry per observer ({len(hypotheses)}); got {len(shifts)}")
     for i, sh in enumerate(shifts):
-        if not float(sh).is_integer():
+        if not _is_whole(sh):
             raise InputError(
                 f"shifts[{i}] must be a whole number of aspects; got {sh}: round it, or map the "
                 "hypotheses first with mvrec.pipelines.shift_aspects (fractional shifts) and pass 0"
@@ -286,6 +312,15 @@ def update_belief(
         return Failed("every allowed (model, aspect) state got zero diagnostic or causal support")
     bel, ruled, low = out
     return BeliefState(belief=bel, ruled_out=ruled, low_steps=low, steps=state.steps + 1)
+
+
+def _is_number(value: object) -> bool:
+    """True for a finite real number (bools and strings are not numbers here)."""
+    return (
+        not isinstance(value, bool)
+        and isinstance(value, int | np.integer | float | np.floating)
+        and bool(np.isfinite(value))
+    )
 
 
 def _diagnostic_support(factors: Iterable[FloatArray], shape: tuple[int, int]) -> FloatArray:
@@ -408,7 +443,7 @@ def relative_aspect_shift(
         Empty index lists, indices that are not whole numbers in 0..n_aspects−1, or
         ``n_aspects`` < 1.
     """
-    if isinstance(n_aspects, bool) or not float(n_aspects).is_integer() or n_aspects < 1:
+    if not _is_whole(n_aspects) or n_aspects < 1:
         raise InputError(f"n_aspects must be a whole number ≥ 1; got {n_aspects}")
     n = int(n_aspects)
     a = np.asarray(top_a, dtype=np.float64).ravel()
@@ -420,7 +455,16 @@ def relative_aspect_shift(
         if bad.size:
             raise InputError(f"{name} must hold aspect indices in 0..{n - 1}; got {bad[0]:g}")
     diff = a[:, None] - b[None, :]
-    w = np.ones_like(diff) if weights is None else check_array(weights, "weights", shape=diff.shape)
+    w = (
+        np.ones_like(diff)
+        if weights is None
+        else check_array(weights, "weights", shape=diff.shape, finite=True)
+    )
+    if np.any(w < 0) or not np.any(w > 0):
+        raise InputError(
+            f"weights must be non-negative with at least one pair above 0 (e.g. products of the two "
+            f"beliefs); got range {w.min():.3g}..{w.max():.3g}"
+        )
     ang = 2 * np.pi * diff / n
     mean = np.arctan2(np.sum(w * np.sin(ang)), np.sum(w * np.cos(ang)))
     return float((mean * n / (2 * np.pi)) % n)

@@ -333,3 +333,42 @@ def test_bad_general_masses() -> None:
         combine(m, MassFunction.vacuous(("a", "b")))
     with pytest.raises(InputError, match="unknown set"):
         m.belief(16)
+
+
+def test_mass_function_masses_as_a_list_raise_input_error_with_the_mapping_form():
+    # A vector over all 2**n subsets (the evidencelib layout) raised a raw TypeError from dict().
+    with pytest.raises(InputError, match=r"masses must be a mapping.*dict\(enumerate"):
+        MassFunction(("a", "b"), [0.0, 0.5, 0.2, 0.3])
+
+
+def test_mass_function_frame_given_as_one_string_is_refused_not_split_into_letters():
+    with pytest.raises(InputError, match="frame must be a sequence of singleton names"):
+        MassFunction("abc", {7: 1.0})
+    with pytest.raises(InputError, match="frame must be a sequence of singleton names"):
+        MassFunction.vacuous("ab")
+
+
+@pytest.mark.parametrize(
+    ("masses", "match"),
+    [
+        ([("a", 1.0)], "masses must be a mapping"),
+        ({"a": "x"}, r"m\(\{a\}\) must be a number"),
+        ({3: 1.0}, "focal sets of from_sets are names"),
+    ],
+)
+def test_from_sets_bad_masses_raise_input_error(masses, match):
+    with pytest.raises(InputError, match=match):
+        MassFunction.from_sets(("a", "b"), masses)
+
+
+def test_combine_weighted_with_a_scalar_weight_raises_input_error():
+    with pytest.raises(InputError, match="weights must be a sequence"):
+        combine_weighted([BinaryMass(0.5, 0.0, 0.5)], 0.5)
+    with pytest.raises(InputError, match=r"weights\[0\] must be finite"):
+        combine_weighted([BinaryMass(0.5, 0.0, 0.5)], [float("nan")])
+
+
+def test_masses_summing_to_one_minus_rounding_are_accepted():
+    m = MassFunction(("a", "b"), {1: 0.5, 3: 0.5 - 1e-12})
+    assert m.belief("a") == 0.5
+    assert BinaryMass(0.5, 0.2, 0.3 - 1e-12).ignorance == pytest.approx(0.3)

@@ -396,7 +396,13 @@ def combine_weighted(masses: Sequence[BinaryMass], weights: Sequence[float]) -> 
     >>> round(r.mass.h, 4), round(r.mass.not_h, 4)
     (0.4, 0.3)
     """
-    ms, ws = list(masses), list(weights)
+    ms = list(masses)
+    if isinstance(weights, str | bytes) or not isinstance(weights, Iterable):
+        raise InputError(
+            f"weights must be a sequence with one weight per mass ({len(ms)}); got {weights!r}. "
+            "For one weight for all, pass [w] * len(masses)"
+        )
+    ws = [check_finite(w, f"weights[{i}]") for i, w in enumerate(weights)]
     if len(ms) != len(ws):
         raise InputError(f"weights must have one entry per mass ({len(ms)}); got {len(ws)}")
     for i, m in enumerate(ms):
@@ -406,6 +412,11 @@ def combine_weighted(masses: Sequence[BinaryMass], weights: Sequence[float]) -> 
 
 
 def _frame_names(frame: Sequence[str]) -> tuple[str, ...]:
+    if isinstance(frame, str) or not isinstance(frame, Iterable):
+        raise InputError(
+            f"frame must be a sequence of singleton names, e.g. ('a', 'b'); got {frame!r}. "
+            "A bare string is not split into letters: write (name,) for a one-singleton frame"
+        )
     names = tuple(frame)
     if not 1 <= len(names) <= MAX_SINGLETONS:
         raise InputError(
@@ -452,6 +463,13 @@ class MassFunction:
     def __post_init__(self) -> None:
         names = _frame_names(self.frame)
         full = (1 << len(names)) - 1
+        if not isinstance(self.masses, Mapping):
+            raise InputError(
+                f"masses must be a mapping of focal set (int bit mask) to mass; got "
+                f"{type(self.masses).__name__}. For a vector indexed by bit mask (length "
+                f"{full + 1}, entry 0 the empty set) pass dict(enumerate(vector)); for name tuples "
+                "use MassFunction.from_sets"
+            )
         clean: dict[int, float] = {}
         total = 0.0
         for key, value in dict(self.masses).items():
@@ -494,10 +512,21 @@ class MassFunction:
     def from_sets(cls, frame: Sequence[str], masses: Mapping[Iterable[str] | str, float]) -> MassFunction:
         """Build from focal sets given as names: ``{("a", "b"): 0.3, "c": 0.7}`` (a bare string is a singleton)."""
         names = _frame_names(frame)
+        if not isinstance(masses, Mapping):
+            raise InputError(
+                f"masses must be a mapping of focal set (names) to mass, e.g. {{('a', 'b'): 0.3, 'c': 0.7}}; "
+                f"got {type(masses).__name__}"
+            )
         out: dict[int, float] = {}
         for key, value in masses.items():
+            if not isinstance(key, str | Iterable):
+                raise InputError(
+                    f"focal sets of from_sets are names (a name or a tuple of names); got {key!r}. "
+                    "Give bit masks to MassFunction(frame, masses) instead"
+                )
             mask = _mask_of(names, key)
-            out[mask] = out.get(mask, 0.0) + float(value)
+            v = check_finite(value, f"m({MassFunction._label(mask, names)})")
+            out[mask] = out.get(mask, 0.0) + v
         return cls(names, out)
 
     @classmethod

@@ -345,3 +345,45 @@ def test_across_views_an_occluded_part_changes_the_object_belief() -> None:
     assert m1.ignorance > m_present.ignorance and m_present.h > m1.h
     assert m_absent.not_h > m1.not_h and m_absent.h < m1.h
     assert m_absent.not_h > m_absent.h  # seen empty where the back should be: the chair is doubted
+
+
+@pytest.mark.parametrize("segments", [[1.7], "12", [True], [None]])
+def test_segment_ids_that_are_not_ints_raise_input_error_not_truncate(segments) -> None:
+    # [1.7] became segment 1, "12" segments 1 and 2, [True] segment 1, all without a word.
+    with pytest.raises(InputError, match=r"ObjectHypothesis\.segments must be int segment ids"):
+        ObjectHypothesis(model="chair", segments=segments, parts=())
+
+
+def test_integral_segment_ids_of_any_int_type_are_accepted() -> None:
+    h = ObjectHypothesis(model="chair", segments=[np.int64(3), 4.0], parts=())
+    assert h.segments == frozenset({3, 4})
+
+
+@pytest.mark.parametrize("chosen", [[1.5], ["a"], [None]])
+def test_theory_mass_of_non_integer_indices_raises_input_error(chosen) -> None:
+    p = prepare_scene([_hyp("chair", (0,), (0.5, 0.1, True)), _hyp("table", (1,), (0.5, 0.1, True))])
+    with pytest.raises(InputError, match="chosen hypothesis indices must be ints"):
+        theory_mass(p, chosen)
+
+
+def test_search_parameters_of_the_wrong_kind_raise_input_error() -> None:
+    p = prepare_scene([_hyp("chair", (0,), (0.5, 0.1, True))])
+    with pytest.raises(InputError, match="max_hypotheses must be an integer"):
+        search_brute_force(p, max_hypotheses="a")
+    with pytest.raises(InputError, match="hypotheses must be a sequence of ObjectHypothesis"):
+        prepare_scene(5)
+
+
+def test_config_counts_accept_numpy_integers() -> None:
+    # A parameter sweep over np.arange gives np.int64; it was refused as "not an int".
+    cfg = SceneTheoryConfig(population=np.int64(8), generations=np.int64(3))
+    assert cfg.population == 8 and type(cfg.population) is int
+    with pytest.raises(ConfigError, match="population must be an int ≥ 2; got 0"):
+        SceneTheoryConfig(population=0)
+
+
+def test_ga_with_a_seeded_generator_is_reproducible() -> None:
+    p = _random_scene(np.random.default_rng(4), 14, 10, 12)
+    a = search_ga(p, rng=np.random.default_rng(11))
+    b = search_ga(p, rng=np.random.default_rng(11))
+    assert a.chosen == b.chosen and a.fitness == b.fitness and a.evaluations == b.evaluations

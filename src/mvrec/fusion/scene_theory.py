@@ -135,6 +135,15 @@ _CATEGORICAL = 1.0 - 1e-12
 _REJECTED = BinaryMass(0.0, 1.0, 0.0)
 
 
+def _whole(value: object) -> int | None:
+    """``value`` as an int if it is an int, a numpy integer or an integral float; else None (bools too)."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer | float | np.floating):
+        return None
+    if not np.isfinite(value) or int(value) != value:
+        return None
+    return int(value)
+
+
 def _check_relation_name(name: object, where: str) -> str:
     if name not in RELATIONS:
         raise InputError(
@@ -226,12 +235,18 @@ class ObjectHypothesis:
     def __post_init__(self) -> None:
         if not isinstance(self.model, str) or not self.model:
             raise InputError(f"ObjectHypothesis.model must be a non-empty model name; got {self.model!r}")
-        try:
-            segs = frozenset(int(s) for s in self.segments)
-        except (TypeError, ValueError):
+        raw = self.segments
+        ids = (
+            None
+            if isinstance(raw, str | bytes) or not isinstance(raw, Iterable)
+            else [_whole(s) for s in raw]
+        )
+        if ids is None or any(i is None for i in ids):
             raise InputError(
-                f"ObjectHypothesis.segments must be int segment ids; got {self.segments!r}"
-            ) from None
+                f"ObjectHypothesis.segments must be int segment ids (an iterable of ints); got {raw!r}. "
+                "Fractional ids, bools and strings are not rounded or parsed"
+            )
+        segs = frozenset(i for i in ids if i is not None)
         if not segs:
             raise InputError(
                 f"ObjectHypothesis.segments of {self.model!r} is empty: a hypothesis must explain at least "
@@ -427,8 +442,9 @@ class SceneTheoryConfig:
             ("max_local_steps", 0),
         ):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
                 raise ConfigError(f"SceneTheoryConfig.{name} must be an int ≥ {lo}; got {v!r}")
+            object.__setattr__(self, name, int(v))
         if self.elite > self.population:
             raise ConfigError(
                 f"SceneTheoryConfig.elite ({self.elite}) must not exceed population ({self.population})"
@@ -546,6 +562,8 @@ def prepare_scene(
     """
     kb = SceneKnowledge() if knowledge is None else knowledge
     cfg = SceneTheoryConfig() if config is None else config
+    if isinstance(hypotheses, str | bytes) or not isinstance(hypotheses, Iterable):
+        raise InputError(f"hypotheses must be a sequence of ObjectHypothesis; got {hypotheses!r}")
     hyps = tuple(hypotheses)
     for i, h in enumerate(hyps):
         if not isinstance(h, ObjectHypothesis):
@@ -607,7 +625,11 @@ class TheoryMass:
 
 
 def _check_chosen(problem: SceneProblem, chosen: Iterable[int]) -> tuple[int, ...]:
-    out = sorted({int(c) for c in chosen})
+    raw = list(chosen) if isinstance(chosen, Iterable) and not isinstance(chosen, str | bytes) else None
+    ids = None if raw is None else [_whole(c) for c in raw]
+    if ids is None or any(i is None for i in ids):
+        raise InputError(f"chosen hypothesis indices must be ints (an iterable of them); got {chosen!r}")
+    out = sorted({i for i in ids if i is not None})
     n = problem.n_hypotheses
     if out and (out[0] < 0 or out[-1] >= n):
         raise InputError(f"chosen hypothesis indices must lie in 0..{n - 1}; got {out}")
@@ -805,6 +827,10 @@ def search_brute_force(problem: SceneProblem, *, max_hypotheses: int = 18) -> Sc
     InputError
         If the scene has more than ``max_hypotheses`` hypotheses.
     """
+    if not isinstance(problem, SceneProblem):
+        raise InputError(f"problem must be a SceneProblem from prepare_scene; got {type(problem).__name__}")
+    if _whole(max_hypotheses) is None:
+        raise InputError(f"max_hypotheses must be an integer; got {max_hypotheses!r}")
     n = problem.n_hypotheses
     if n > int(max_hypotheses):
         raise InputError(

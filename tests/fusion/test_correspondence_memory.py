@@ -256,3 +256,54 @@ def test_one_tree_merge_equals_adding_views_one_by_one(seed):
     assert 40 < len(want) < 240  # some pairs dropped, some kept: the comparison is not trivial
     for name in ("model_points", "scene_points", "scene_normals", "distances", "views"):
         np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"window": None}, "window must be an integer"),
+        ({"window": "a"}, "window must be an integer"),
+        ({"normal_threshold": "a"}, "normal_threshold must lie in"),
+        ({"normal_threshold": float("nan")}, "normal_threshold must lie in"),
+    ],
+)
+def test_memory_config_values_of_the_wrong_kind_raise_config_error(kwargs, match):
+    with pytest.raises(ConfigError, match=match):
+        MemoryConfig(**kwargs)
+
+
+@pytest.mark.parametrize("view", [2.7, True, "3"])
+def test_update_verified_view_that_is_not_an_integer_raises_input_error(view):
+    # 2.7 was truncated to view 2 and stored as last_seen.
+    with pytest.raises(InputError, match="view must be an integer view index"):
+        memory_update_verified(memory_start(), view, np.eye(4), [("box", np.eye(4), _corr([[0, 0, 1.0]]))])
+
+
+def test_update_verified_view_older_than_the_stored_ones_raises_input_error():
+    mem = memory_add_view(memory_start(), 5, np.eye(4), {"box": _corr([[0, 0, 1.0]], view=5)})
+    with pytest.raises(InputError, match="the newest stored view is 5; got 3"):
+        memory_update_verified(mem, 3, np.eye(4), [("box", np.eye(4), _corr([[0, 0, 1.0]]))])
+
+
+@pytest.mark.parametrize(
+    ("hyps", "match"),
+    [
+        ([("box", np.eye(4), None)], r"hypotheses\[0\] cluster must be a Correspondences"),
+        ([("box", np.eye(4))], r"hypotheses\[0\] must be a \(model, T_cam_obj, cluster\) triple"),
+    ],
+)
+def test_update_verified_malformed_hypotheses_raise_input_error(hyps, match):
+    with pytest.raises(InputError, match=match):
+        memory_update_verified(memory_start(), 0, np.eye(4), hyps)
+
+
+def test_memory_functions_given_other_types_raise_input_error():
+    mem = memory_start()
+    with pytest.raises(InputError, match="state must be a MemoryState"):
+        memory_merge(None, np.eye(4))
+    with pytest.raises(InputError, match="state must be a MemoryState"):
+        memory_add_view(MemoryConfig(), 0, np.eye(4), {})
+    with pytest.raises(InputError, match="correspondences must be a mapping of model name"):
+        memory_add_view(mem, 0, np.eye(4), [_corr([[0, 0, 1.0]])])
+    with pytest.raises(InputError, match="accumulated and candidates must be Correspondences"):
+        redundant_mask(None, _corr([[0, 0, 1.0]]))

@@ -105,12 +105,26 @@ class MemoryConfig:
     track_radius: float = 0.03
 
     def __post_init__(self) -> None:
-        if isinstance(self.window, bool) or int(self.window) != self.window or self.window < 1:
-            raise ConfigError(f"window must be an integer ≥ 1 (views); got {self.window!r}")
+        w = self.window
+        if (
+            isinstance(w, bool)
+            or not isinstance(w, int | np.integer | float | np.floating)
+            or not np.isfinite(w)
+            or int(w) != w
+            or w < 1
+        ):
+            raise ConfigError(f"window must be an integer ≥ 1 (views; §IV-A: T = 10); got {w!r}")
         for name in ("scene_radius", "model_radius", "track_radius"):
             check_positive(getattr(self, name), name)
-        if not 0.0 <= float(self.normal_threshold) <= 2.0:
-            raise ConfigError(f"normal_threshold must lie in [0, 2] (1 − n·n); got {self.normal_threshold!r}")
+        nt = self.normal_threshold
+        if (
+            isinstance(nt, bool)
+            or not isinstance(nt, int | np.integer | float | np.floating)
+            or not 0.0 <= float(nt) <= 2.0
+        ):
+            raise ConfigError(
+                f"normal_threshold must lie in [0, 2] (1 − n·n, eq. 6; default 0.2); got {nt!r}"
+            )
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -242,6 +256,11 @@ def redundant_mask(
         keypoint within ``model_radius`` (eq. 7).
     """
     cfg = MemoryConfig() if config is None else config
+    if not isinstance(accumulated, Correspondences) or not isinstance(candidates, Correspondences):
+        raise InputError(
+            "accumulated and candidates must be Correspondences; got "
+            f"{type(accumulated).__name__} and {type(candidates).__name__}"
+        )
     if accumulated.model != candidates.model:
         raise InputError(
             f"redundancy is checked within one model; got {accumulated.model!r} and {candidates.model!r}"
@@ -268,6 +287,15 @@ def _same_keypoint(
     aligned = 1.0 - dots <= cfg.normal_threshold  # eq. 6
     dm = np.linalg.norm(a.model_points[ia] - b.model_points[ib], axis=1)
     return aligned & (dm <= cfg.model_radius)  # eq. 7
+
+
+def _check_state(state: object) -> MemoryState:
+    if not isinstance(state, MemoryState):
+        raise InputError(
+            f"state must be a MemoryState; got {type(state).__name__}. Start one with memory_start(config)",
+            source="state",
+        )
+    return state
 
 
 def _check_view(state: MemoryState, view: int) -> int:
@@ -302,8 +330,14 @@ def memory_add_view(
         Holding the ``window`` newest views (this one included) and the verified records
         still alive (absent for fewer than ``window`` views).
     """
-    v = _check_view(state, view)
+    v = _check_view(_check_state(state), view)
     T = readonly(check_transform(T_ref_cam, "T_ref_cam"))
+    if not isinstance(correspondences, Mapping):
+        raise InputError(
+            f"correspondences must be a mapping of model name to Correspondences; got "
+            f"{type(correspondences).__name__}. Key each set by its model: {{c.model: c for c in sets}}",
+            source="correspondences",
+        )
     corr: dict[str, Correspondences] = {}
     for name, c in correspondences.items():
         if not isinstance(c, Correspondences):
@@ -335,6 +369,7 @@ def memory_merge(state: MemoryState, T_ref_cam: ArrayLike) -> dict[str, Correspo
     dict of model name to Correspondences
         In the current camera frame; ``views`` keeps the index of the view each pair came from.
     """
+    _check_state(state)
     T_cam_ref = invert(check_transform(T_ref_cam, "T_ref_cam"))
     cfg = state.config
     groups: dict[str, list[Correspondences]] = {}
@@ -411,11 +446,26 @@ def memory_update_verified(
         redundancy removed); others start new records.  With ``keep_verified`` off the state
         is returned unchanged.
     """
+    _check_state(state)
+    if isinstance(view, bool) or not isinstance(view, int | np.integer):
+        raise InputError(f"view must be an integer view index; got {view!r}", source="view")
+    if state.latest_view is not None and view < state.latest_view:
+        raise InputError(
+            f"view must be the current view: the newest stored view is {state.latest_view}; got {view}",
+            source="view",
+        )
     if not state.config.keep_verified:
         return state
     T_rc = check_transform(T_ref_cam, "T_ref_cam")
     records = list(state.verified)
-    for model, T_cam_obj, cluster in hypotheses:
+    for i, hyp in enumerate(hypotheses):
+        if not isinstance(hyp, tuple | list) or len(hyp) != 3:
+            raise InputError(f"hypotheses[{i}] must be a (model, T_cam_obj, cluster) triple; got {hyp!r}")
+        model, T_cam_obj, cluster = hyp
+        if not isinstance(cluster, Correspondences):
+            raise InputError(
+                f"hypotheses[{i}] cluster must be a Correspondences; got {type(cluster).__name__}"
+            )
         if cluster.model != model:
             raise InputError(f"cluster of model {cluster.model!r} given for a hypothesis of {model!r}")
         T_ref_obj = T_rc @ check_transform(T_cam_obj, "T_cam_obj")

@@ -256,3 +256,27 @@ def test_summary_leaves_out_the_rotation_error_of_a_tp_without_an_aspect():
     assert s["trans_err_mm_mean"] == pytest.approx(40.0)
     only_nan = summarise([FrameScore.of(1, 0, {1}, {1}, [float("nan")], [5.0])])
     assert only_nan["rot_err_deg_mean"] is None and only_nan["trans_err_mm_mean"] == pytest.approx(5.0)
+
+
+def test_rotation_error_of_a_tp_is_taken_modulo_the_models_symmetries():
+    # A can turned about its axis, or a box given a half-turn, is the same pose (BOP's
+    # symmetry lists, read by mvrec.data.bop): the TP's rotation error must not be 90° / 180°.
+    from mvrec.data import ContinuousSymmetry, ObjectModel
+
+    half_turn = np.round(transform_from_rotvec((0.0, 0.0, np.pi), (0.0, 0.0, 0.0)), 12)
+    models = {
+        "can": ObjectModel(name="can", symmetries_continuous=(ContinuousSymmetry(axis=(0.0, 0.0, 1.0)),)),
+        "box": ObjectModel(name="box", symmetries_discrete=(half_turn,)),
+    }
+    gt = _gt(("can", _T(0.0), 1.0, True), ("box", _T(0.5), 1.0, True))
+    turned = [("can", _T(0.0, rot=(0.0, 0.0, np.pi / 2))), ("box", _T(0.5, rot=(0.0, 0.0, np.radians(170))))]
+    plain = score_frame(turned, gt, C)
+    assert sorted(plain.rot_err_deg) == pytest.approx([90.0, 170.0])  # no models: plain angle
+    s = score_frame(turned, gt, C, models=models)
+    assert (s.tp, s.fp, s.fn) == (2, 0, 0)
+    assert sorted(s.rot_err_deg) == pytest.approx([0.0, 10.0], abs=1e-6)
+    T_tilted = _T(0.0, rot=(np.radians(20), 0.0, 0.0)) @ transform_from_rotvec(
+        (0.0, 0.0, 1.0), (0.0, 0.0, 0.0)
+    )
+    tilted = score_frame([("can", T_tilted)], gt, C, models=models)  # turned 1 rad, tilted 20°
+    assert tilted.rot_err_deg == pytest.approx((20.0,))  # the tilt of the axis still counts

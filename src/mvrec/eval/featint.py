@@ -14,9 +14,10 @@
   result are averaged over the set (a view without detections has no precision and one
   without visible objects no recall; they are left out of that average); the f-score is
   ``2PR / (P + R)`` of the averages.  Rotation and translation errors are the means over the
-  true positives (rotation: the angle of ``R_estᵀ R_gt``, degrees; translation: the centroid
-  distance, mm; no symmetry handling — the textured objects have none).  None, not NaN, when
-  there is no true positive.
+  true positives (rotation: the angle of ``R_estᵀ R_gt``, degrees, the smallest over the
+  model's symmetries when :func:`score_frame` is given the models — the bench's textured objects
+  have none, a BOP dataset's ``models_info`` lists them; translation: the centroid distance, mm).
+  None, not NaN, when there is no true positive.
 * **Time**: milliseconds of ``Recognizer.step`` per frame by the number of views in the
   featint memory (1…10; the 10th and later views count as 10), rendering excluded.  A number
   of views never reached (quick runs) is None.
@@ -55,7 +56,7 @@ import json
 import math
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from collections.abc import Sequence as SequenceABC
 from dataclasses import dataclass
 from pathlib import Path
@@ -123,9 +124,26 @@ def _apply(T: np.ndarray, p: FloatArray) -> FloatArray:
     return np.asarray(T[:3, :3] @ p + T[:3, 3], dtype=np.float64)
 
 
-def _rot_deg(A: np.ndarray, B: np.ndarray) -> float:
-    R = A[:3, :3].T @ B[:3, :3]
-    return math.degrees(math.acos(float(np.clip((np.trace(R) - 1) / 2, -1.0, 1.0))))
+def _rot_deg(A: np.ndarray, B: np.ndarray, model: Any = None) -> float:
+    """Angle of ``R_Aᵀ R_B`` (degrees), the smallest over ``model``'s symmetries ``R_B S``.
+
+    A continuous symmetry about axis ``a`` leaves only the angle between ``R_A a`` and
+    ``R_B S a`` (the smallest rotation taking one to the other is one of the equivalent poses).
+    """
+    RA, RB = A[:3, :3], B[:3, :3]
+    # a model without symmetry lists (a CloudModel) is scored by the plain angle
+    syms = [np.eye(3)] + [np.asarray(S)[:3, :3] for S in getattr(model, "symmetries_discrete", ())]
+    axes = [np.asarray(c.axis, dtype=np.float64) for c in getattr(model, "symmetries_continuous", ())]
+    best = math.pi
+    for S in syms:
+        if axes:
+            for a in axes:
+                c = float(np.clip((RA @ a) @ (RB @ S @ a), -1.0, 1.0))
+                best = min(best, math.acos(c))
+        else:
+            R = RA.T @ RB @ S
+            best = min(best, math.acos(float(np.clip((np.trace(R) - 1) / 2, -1.0, 1.0))))
+    return math.degrees(best)
 
 
 @dataclass(frozen=True, slots=True)
@@ -181,6 +199,8 @@ def score_frame(
     detections: SequenceABC[tuple[str, Transform]],
     gt: FrameGroundTruth,
     centroids: dict[str, FloatArray],
+    *,
+    models: Mapping[str, Any] | None = None,
 ) -> FrameScore:
     """Score one intermediate result against the ground truth of its frame (§IV-A).
 
@@ -192,6 +212,10 @@ def score_frame(
         The frame's ground truth (database objects and distractors).
     centroids : dict of model name to (3,) array
         Model centroids in the object frame.
+    models : mapping of model name to ObjectModel, optional
+        For the rotation errors of the TPs modulo each model's symmetries (BOP's
+        ``symmetries_discrete`` / ``symmetries_continuous``); None: the plain angle of
+        ``R_estᵀ R_gt``.  The TPs themselves depend on the centroids only.
 
     Returns
     -------
@@ -205,8 +229,7 @@ def score_frame(
     rot: list[float] = []
     trans: list[float] = []
     found: set[int] = set()
-    models = {m for m, _ in detections}
-    for name in models:
+    for name in {m for m, _ in detections}:
         dets = [T for m, T in detections if m == name]
         gts = [g for g in gt.objects if g.model == name and g.in_database]
         c = centroids.get(name, np.zeros(3))
@@ -227,7 +250,8 @@ def score_frame(
                 continue  # an object that does not count: neither TP nor FP
             tp += 1
             found.add(g.instance_id)
-            rot.append(_rot_deg(np.asarray(dets[i]), np.asarray(g.T_cam_obj)))
+            model = None if models is None else models.get(name)
+            rot.append(_rot_deg(np.asarray(dets[i]), np.asarray(g.T_cam_obj), model))
             trans.append(1e3 * float(D[i, j]))
         fp += len(dets) - len(paired)
     counted = {

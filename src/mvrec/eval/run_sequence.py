@@ -501,7 +501,12 @@ def run_sequence(
                     if share is not None:
                         oriented.append(share)
                 else:
-                    s = score_frame([(m, T_cam) for m, T_cam, _ in camera_detections(est, T)], gt, centroids)
+                    s = score_frame(
+                        [(m, T_cam) for m, T_cam, _ in camera_detections(est, T)],
+                        gt,
+                        centroids,
+                        models=by_name,
+                    )
                 scores.append(s)
                 out_steps[-1].update(tp=s.tp, fp=s.fp, fn=s.fn)
             done += 1

@@ -131,6 +131,24 @@ def test_fpfh_is_invariant_to_a_rigid_motion(rng: np.random.Generator) -> None:
         fpfh_descriptors(p, n, [len(p)])
 
 
+def test_fpfh_refuses_a_neighbour_limit_below_one_and_fractional_indices(rng: np.random.Generator) -> None:
+    # Open3D's hybrid search with max_nn = 0 crashed the interpreter (segmentation fault), index
+    # 1.5 was truncated to keypoint 1 and a boolean mask read as indices 0 and 1, without a word.
+    p, n = _surface(rng, n=500)
+    for bad in (0, -1, 2.5, True, "100", None):
+        with pytest.raises(InputError, match=r"max_nn must be an integer ≥ 1.*got"):
+            fpfh_descriptors(p, n, [0], max_nn=bad)
+    with pytest.raises(InputError, match=r"indices must be integers \(positions in surface\); got float64"):
+        fpfh_descriptors(p, n, [1.5])
+    with pytest.raises(InputError, match=r"got bool: for a boolean mask pass np.flatnonzero"):
+        fpfh_descriptors(p, n, np.arange(len(p)) < 3)  # a mask, not three indices 0, 0, 1 ...
+    assert fpfh_descriptors(p, n, np.array([1, 2], dtype=np.int32), max_nn=np.int64(50)).shape == (
+        2,
+        FPFH_BINS,
+    )
+    assert fpfh_descriptors(p, n, []).shape == (0, FPFH_BINS)
+
+
 def _textured_frame() -> tuple[Frame, np.ndarray]:
     """A 160×120 view of a textured box (simulator)."""
     from mvrec.sim.objects import make_object

@@ -63,7 +63,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
-from mvrec._checks import check_array, check_image, check_positive
+from mvrec._checks import check_array, check_count, check_image, check_positive
 from mvrec._typing import FloatArray
 from mvrec.errors import InputError
 
@@ -323,7 +323,7 @@ def fpfh_descriptors(
     radius : float, default 0.04
         Feature radius in metres (the SHOT support radius, V4R ``keypoint_support_radii``).
     max_nn : int, default 100
-        Neighbours at most (Open3D's hybrid search; its tutorials use 100).
+        Neighbours at most, ≥ 1 (Open3D's hybrid search; its tutorials use 100).
 
     Returns
     -------
@@ -335,12 +335,20 @@ def fpfh_descriptors(
     import open3d as o3d
 
     sp, sn = _check_cloud(surface, surface_normals, "surface", "surface_normals")
-    idx = check_array(indices, "indices", shape=(None,), dtype=np.int64)
+    raw = np.asarray(indices)
+    if raw.size and raw.dtype.kind not in "iu":
+        raise InputError(
+            f"indices must be integers (positions in surface); got {raw.dtype}: for a boolean mask pass "
+            "np.flatnonzero(mask), and cast whole-number floats with .astype(int)"
+        )
+    idx = check_array(raw, "indices", shape=(None,), dtype=np.int64)
     if idx.size and (idx.min() < 0 or idx.max() >= len(sp)):
         raise InputError(
             f"indices must lie in 0..{len(sp) - 1} (points of surface); got {idx.min()}..{idx.max()}"
         )
     R = check_positive(radius, "radius")
+    # Open3D's hybrid search crashes the interpreter (segmentation fault) with max_nn ≤ 0
+    nn = check_count(max_nn, "max_nn", minimum=1)
     if len(idx) == 0:
         return np.zeros((0, FPFH_BINS), dtype=np.float32)
     # FPFH at a keypoint needs the SPFH of its neighbours, i.e. points within 2R: crop to them
@@ -352,7 +360,7 @@ def fpfh_descriptors(
     pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(sp[keep]))
     pc.normals = o3d.utility.Vector3dVector(sn[keep])
     feat = o3d.pipelines.registration.compute_fpfh_feature(
-        pc, o3d.geometry.KDTreeSearchParamHybrid(radius=R, max_nn=int(max_nn)), idx.tolist()
+        pc, o3d.geometry.KDTreeSearchParamHybrid(radius=R, max_nn=nn), idx.tolist()
     )
     data = np.array(feat.data, dtype=np.float64).T
     data[~np.isfinite(data)] = 0.0

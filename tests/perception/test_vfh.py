@@ -96,3 +96,20 @@ def test_bad_input(rng):
         vfh(pts, nrm[:5])
     with pytest.raises(InputError, match="normals must be non-zero"):
         vfh(pts, np.zeros_like(nrm))
+
+
+def test_pair_features_refuse_sources_that_do_not_pair_up(rng):
+    # A source of neither one point nor one per target raised NumPy's broadcast ValueError.
+    pts, nrm = _cloud(rng, 20)
+    with pytest.raises(
+        InputError, match=r"p_source must have shape \(3,\) .* or \(20, 3\) like p_target; got \(5, 3\)"
+    ):
+        vfh_pair_features(pts[:5], nrm[:5], pts, nrm)
+    with pytest.raises(InputError, match=r"n_source must have shape .*got \(10, 3\)"):
+        vfh_pair_features(pts[0], nrm[:10], pts, nrm)
+    with pytest.raises(InputError, match="p_target must be finite"):
+        vfh_pair_features(pts[0], nrm[0], np.full((2, 3), np.nan), nrm[:2])
+    one = vfh_pair_features(pts[0], nrm[0], pts, nrm)
+    assert np.array_equal(
+        one, vfh_pair_features(np.tile(pts[0], (20, 1)), np.tile(nrm[0], (20, 1)), pts, nrm)
+    )

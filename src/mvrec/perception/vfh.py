@@ -55,6 +55,16 @@ VFH_BINS = sum(VFH_LAYOUT)
 """308, the length of a VFH descriptor."""
 
 
+def _source(value: ArrayLike, name: str, shape: tuple[int, ...]) -> FloatArray:
+    """One source point (3,) for every pair, or one per target point, as an array of ``shape``."""
+    a = check_array(value, name, finite=True)
+    if a.shape != (3,) and a.shape != shape:
+        raise InputError(
+            f"{name} must have shape (3,) (one point for every pair) or {shape} like p_target; got {a.shape}"
+        )
+    return np.broadcast_to(a, shape)
+
+
 def vfh_pair_features(
     p_source: ArrayLike, n_source: ArrayLike, p_target: ArrayLike, n_target: ArrayLike
 ) -> FloatArray:
@@ -72,11 +82,16 @@ def vfh_pair_features(
     ndarray, shape (n, 4)
         ``f1`` (rad, [−π, π]), ``f2`` and ``f3`` (cosines, [−1, 1]), ``f4`` (metres).  Pairs of
         coincident points give zeros.
+
+    Raises
+    ------
+    InputError
+        If a source is neither one point nor one per target, or a value is NaN or infinite.
     """
-    pt = check_array(p_target, "p_target", shape=(None, 3))
-    nt = check_array(n_target, "n_target", shape=pt.shape)
-    ps = np.broadcast_to(check_array(p_source, "p_source"), pt.shape)
-    ns = np.broadcast_to(check_array(n_source, "n_source"), pt.shape)
+    pt = check_array(p_target, "p_target", shape=(None, 3), finite=True)
+    nt = check_array(n_target, "n_target", shape=pt.shape, finite=True)
+    ps = _source(p_source, "p_source", pt.shape)
+    ns = _source(n_source, "n_source", pt.shape)
     d = pt - ps
     f4 = np.linalg.norm(d, axis=1)
     ok = f4 > 1e-12

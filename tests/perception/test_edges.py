@@ -48,3 +48,21 @@ def test_bad_input():
         edge_features(img.astype(float), np.ones_like(img, bool))
     with pytest.raises(InputError, match="at least 3 points"):
         hull_mask([[0, 0], [1, 1]], (5, 5))
+
+
+def test_canny_parameters_are_checked():
+    # aperture 4 raised OpenCV's cv2.error (-206 Bad flag), blur_sigma NaN or < 0 silently
+    # skipped the blur, and low > high was swapped inside OpenCV without a word.
+    img = _square_image()
+    roi = np.ones_like(img, bool)
+    for bad in (4, 1, 9, 3.5, True):
+        with pytest.raises(InputError, match=r"aperture must be 3, 5 or 7 \(Sobel kernel size\); got"):
+            edge_features(img, roi, aperture=bad)
+    for bad in (np.nan, -1.0):
+        with pytest.raises(InputError, match="blur_sigma"):
+            edge_features(img, roi, blur_sigma=bad)
+    with pytest.raises(InputError, match=r"low_threshold must be ≤ high_threshold; got 200.0 > 100.0"):
+        edge_features(img, roi, low_threshold=200, high_threshold=100)
+    with pytest.raises(InputError, match="high_threshold must be finite"):
+        edge_features(img, roi, high_threshold=np.inf)
+    assert len(edge_features(img, roi, aperture=np.int64(5), blur_sigma=0)) > 0

@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, readonly
+from mvrec._checks import check_array, check_positive, readonly
 from mvrec._typing import FloatArray
 from mvrec.errors import InputError
 
@@ -92,7 +92,8 @@ def edge_features(
     Raises
     ------
     InputError
-        Wrong image type or shape, a ROI of another size, an empty ROI.
+        Wrong image type or shape, a ROI of another size, an empty ROI, thresholds that are negative,
+        not finite or in the wrong order, an aperture other than 3, 5 or 7, a negative blur.
     """
     img = np.asarray(image)
     if img.dtype != np.uint8 or img.ndim not in (2, 3) or (img.ndim == 3 and img.shape[2] != 3):
@@ -102,13 +103,18 @@ def edge_features(
         raise InputError(f"roi must have the image's shape {img.shape[:2]}; got {mask.shape}")
     if not mask.any():
         raise InputError("roi is empty: the region of interest selects no pixel")
+    low = check_positive(low_threshold, "low_threshold", strict=False)
+    high = check_positive(high_threshold, "high_threshold", strict=False)
+    if low > high:
+        raise InputError(f"low_threshold must be ≤ high_threshold; got {low} > {high}")
+    if not isinstance(aperture, int | np.integer) or isinstance(aperture, bool) or aperture not in (3, 5, 7):
+        raise InputError(f"aperture must be 3, 5 or 7 (Sobel kernel size); got {aperture!r}")
+    sigma = check_positive(blur_sigma, "blur_sigma", strict=False)
     grey = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if img.ndim == 3 else img
-    if blur_sigma > 0:
-        grey = cv2.GaussianBlur(grey, (0, 0), float(blur_sigma))
+    if sigma > 0:
+        grey = cv2.GaussianBlur(grey, (0, 0), sigma)
     # Canny's thresholds are on the Sobel magnitude; L2 gradient for isotropy
-    edges = cv2.Canny(
-        grey, float(low_threshold), float(high_threshold), apertureSize=int(aperture), L2gradient=True
-    )
+    edges = cv2.Canny(grey, low, high, apertureSize=int(aperture), L2gradient=True)
     rows, cols = np.nonzero((edges > 0) & mask)
     gx = cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3)[rows, cols]
     gy = cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3)[rows, cols]

@@ -73,6 +73,7 @@ from mvrec._checks import check_array, check_image, check_positive, readonly
 from mvrec._typing import BoolArray, DepthImage, FloatArray, Points3D
 from mvrec.errors import ConfigError, InputError
 from mvrec.geometry import CameraIntrinsics, points_from_depth
+from mvrec.perception._config import is_count
 
 __all__ = ["CatConfig", "CatFeatures", "cat_features", "gravity_from_pose"]
 
@@ -145,7 +146,7 @@ class CatConfig:
         check_positive(self.inverse_depth_sigma, "inverse_depth_sigma", strict=False)
         for name in ("n_directions", "min_pairs", "normal_window", "normal_step"):
             v = getattr(self, name)
-            if int(v) != v or v < 1:
+            if not is_count(v, 1):
                 raise ConfigError(f"CatConfig.{name} must be a positive integer; got {v!r}")
         if self.min_pairs > self.n_directions:
             raise ConfigError(

@@ -68,6 +68,7 @@ from mvrec._checks import check_array, check_positive, readonly
 from mvrec._typing import BoolArray, FloatArray, IntArray, Points3D, UInt8Array
 from mvrec.errors import ConfigError, InputError
 from mvrec.geometry import CameraIntrinsics
+from mvrec.perception._config import is_count
 from mvrec.perception.cat import CatConfig, CatFeatures, cat_features
 
 __all__ = [
@@ -146,13 +147,13 @@ class CatSegmentationConfig:
         check_positive(self.canny_low, "canny_low", strict=False)
         for name in ("closing_size", "min_pixels", "histogram_bins"):
             v = getattr(self, name)
-            if int(v) != v or v < 1:
+            if not is_count(v, 1):
                 raise ConfigError(f"CatSegmentationConfig.{name} must be a positive integer; got {v!r}")
         if self.median_size not in (0, 1, 3, 5):
             raise ConfigError(
                 f"median_size must be 0, 1, 3 or 5 (OpenCV 8-bit median); got {self.median_size!r}"
             )
-        if int(self.border_margin) != self.border_margin or self.border_margin < 0:
+        if not is_count(self.border_margin, 0):
             raise ConfigError(f"border_margin must be an integer ≥ 0 (pixels); got {self.border_margin!r}")
         if 256 % int(self.histogram_bins):
             raise ConfigError(f"histogram_bins must divide 256 (8-bit values); got {self.histogram_bins}")

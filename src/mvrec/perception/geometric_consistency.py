@@ -89,6 +89,7 @@ from scipy.spatial.distance import cdist
 from mvrec._checks import check_positive
 from mvrec._typing import BoolArray, IntArray
 from mvrec.errors import ConfigError
+from mvrec.perception._config import is_count
 from mvrec.perception.correspondences import Correspondences
 
 __all__ = ["SEED_ORDERS", "GroupingConfig", "consistency_matrix", "group_correspondences"]
@@ -130,14 +131,14 @@ class GroupingConfig:
         check_positive(self.normal_tolerance, "normal_tolerance")
         if self.seed_order not in SEED_ORDERS:
             raise ConfigError(f"seed_order must be one of {SEED_ORDERS}; got {self.seed_order!r}")
-        if int(self.min_cluster_size) != self.min_cluster_size or self.min_cluster_size < 3:
+        if not is_count(self.min_cluster_size, 3):
             raise ConfigError(
                 f"min_cluster_size must be an integer ≥ 3 (a pose needs three correspondences); "
                 f"got {self.min_cluster_size!r}"
             )
         for name in ("max_clusters", "max_correspondences"):
             v = getattr(self, name)
-            if int(v) != v or v < 1:
+            if not is_count(v, 1):
                 raise ConfigError(f"{name} must be a positive integer; got {v!r}")
 
 

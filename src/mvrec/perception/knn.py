@@ -32,6 +32,7 @@ from numpy.typing import ArrayLike
 from mvrec._checks import check_array, check_positive, readonly
 from mvrec._typing import FloatArray, IntArray
 from mvrec.errors import InputError
+from mvrec.perception._config import is_count
 
 __all__ = ["KnnResult", "chi2_distances", "emission_probabilities", "knn_chi2"]
 
@@ -105,7 +106,7 @@ def emission_probabilities(distances: ArrayLike, *, k: int = 6, floor: float = 1
         raise InputError("distances is empty: the database has no views", source="distances")
     if np.any(d < 0):
         raise InputError("χ² distances must be ≥ 0")
-    if isinstance(k, bool) or int(k) != k or k < 1:
+    if not is_count(k, 1):
         raise InputError(f"k must be an integer ≥ 1; got {k!r}", source="k")
     fl = check_positive(floor, "floor", strict=False)
     kk = min(int(k), n)

@@ -61,6 +61,7 @@ from mvrec.geometry import (
     points_from_depth,
     voxel_downsample,
 )
+from mvrec.perception._config import is_count
 from mvrec.perception.correspondences import FeatureSet
 from mvrec.perception.descriptors import (
     FPFH_BINS,
@@ -196,16 +197,16 @@ class FrontEndConfig:
             check_positive(getattr(self, name), name)
         for name in ("normal_k", "min_neighbors", "fpfh_max_nn"):
             v = getattr(self, name)
-            if isinstance(v, bool) or int(v) != v or v < 3:
+            if not is_count(v, 3):
                 raise ConfigError(f"{name} must be an integer ≥ 3; got {v!r}")
         w = self.normal_window
-        if isinstance(w, bool) or int(w) != w or w < 3 or w % 2 == 0:
+        if not is_count(w, 3) or w % 2 == 0:
             raise ConfigError(f"normal_window must be an odd integer ≥ 3 pixels; got {w!r}")
         if not 0.0 <= float(self.planar_threshold) < 1.0 / 3.0:
             raise ConfigError(f"planar_threshold must lie in [0, 1/3); got {self.planar_threshold!r}")
         for name in ("sift_features", "sift_border_px"):
             v = getattr(self, name)
-            if isinstance(v, bool) or int(v) != v or v < 0:
+            if not is_count(v, 0):
                 raise ConfigError(f"{name} must be an integer ≥ 0; got {v!r}")
 
     def to_json(self) -> str:

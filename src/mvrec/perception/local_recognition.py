@@ -36,6 +36,7 @@ from mvrec._checks import as_rng, check_positive
 from mvrec._typing import FloatArray
 from mvrec.errors import ConfigError, Failed, InputError
 from mvrec.geometry import even_stride, rotation_error
+from mvrec.perception._config import is_count
 from mvrec.perception.correspondences import Correspondences
 from mvrec.perception.geometric_consistency import GroupingConfig, group_correspondences
 from mvrec.perception.pose import IcpConfig, IcpResult, RansacConfig, RansacResult, icp_refine, ransac_pose
@@ -103,11 +104,7 @@ class LocalRecognitionConfig:
                 )
         check_positive(self.dedup_distance, "dedup_distance")
         check_positive(self.dedup_angle_deg, "dedup_angle_deg")
-        if (
-            isinstance(self.icp_max_points, bool)
-            or int(self.icp_max_points) != self.icp_max_points
-            or self.icp_max_points < 3
-        ):
+        if not is_count(self.icp_max_points, 3):
             raise ConfigError(f"icp_max_points must be an integer ≥ 3; got {self.icp_max_points!r}")
         if not 0.0 <= float(self.min_prefit) <= 1.0:
             raise ConfigError(f"min_prefit must lie in [0, 1]; got {self.min_prefit!r}")

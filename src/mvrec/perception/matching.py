@@ -68,6 +68,7 @@ from scipy.spatial import cKDTree
 
 from mvrec._checks import check_positive
 from mvrec.errors import InputError
+from mvrec.perception._config import is_count
 from mvrec.perception.correspondences import Correspondences, FeatureSet
 
 __all__ = [
@@ -213,7 +214,7 @@ def build_index(
     """
     if method not in _METHODS:
         raise InputError(f"method must be one of {_METHODS}; got {method!r}")
-    if isinstance(checks, bool) or int(checks) != checks or checks < 1:
+    if not is_count(checks, 1):
         raise InputError(f"checks must be an integer ≥ 1 (FLANN leaves per query); got {checks!r}")
     names = tuple(str(n) for n in models)
     feats = tuple(_check_features(models[n], f"models[{n!r}]") for n in names)

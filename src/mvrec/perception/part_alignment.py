@@ -84,6 +84,7 @@ from mvrec._typing import FloatArray, IntArray, Points3D, Transform
 from mvrec.data.model import ObjectModel
 from mvrec.errors import ConfigError, InputError
 from mvrec.geometry import CameraIntrinsics
+from mvrec.perception._config import is_count
 from mvrec.perception.part_hypotheses import PartLibrary, SegmentHypotheses
 
 __all__ = [
@@ -175,14 +176,14 @@ class AlignmentConfig:
             "refine_samples",
         ):
             v = getattr(self, name)
-            if int(v) != v or v < 1:
+            if not is_count(v, 1):
                 raise ConfigError(f"AlignmentConfig.{name} must be a positive integer; got {v!r}")
         for name in ("gate_start", "gate_end", "fit_distance", "free_space_margin", "nms_fraction"):
             check_positive(getattr(self, name), name)
         check_positive(self.min_score, "min_score", strict=False)
         for name in ("refine_yaw", "refine_shift"):
             check_positive(getattr(self, name), name, strict=False)
-        if int(self.refine_rounds) != self.refine_rounds or self.refine_rounds < 0:
+        if not is_count(self.refine_rounds, 0):
             raise ConfigError(f"refine_rounds must be an integer ≥ 0; got {self.refine_rounds!r}")
         if not 0.0 < self.refine_decay <= 1.0:
             raise ConfigError(f"refine_decay must be in (0, 1]; got {self.refine_decay}")

@@ -56,6 +56,7 @@ from mvrec._typing import FloatArray
 from mvrec.data.frame import Frame, FrameGroundTruth
 from mvrec.data.model import ObjectModel
 from mvrec.errors import ConfigError, InputError
+from mvrec.perception._config import is_count
 from mvrec.perception.cat import gravity_from_pose
 from mvrec.perception.cat_segmentation import (
     CatSegmentation,
@@ -122,7 +123,7 @@ class PartLearningConfig:
                 f"got {self.corr_min_floor}, {self.corr_min_ceiling}"
             )
         check_positive(self.max_area_factor, "max_area_factor")
-        if int(self.min_training_segments) != self.min_training_segments or self.min_training_segments < 1:
+        if not is_count(self.min_training_segments, 1):
             raise ConfigError(
                 f"min_training_segments must be an integer ≥ 1; got {self.min_training_segments}"
             )

@@ -47,6 +47,7 @@ from numpy.typing import ArrayLike
 from mvrec._checks import as_rng, check_array, check_positive, check_transform, det3
 from mvrec._typing import BoolArray, FloatArray, Transform
 from mvrec.errors import ConfigError, Failed, InputError
+from mvrec.perception._config import is_count
 
 __all__ = [
     "IcpConfig",
@@ -171,11 +172,11 @@ class RansacConfig:
 
     def __post_init__(self) -> None:
         check_positive(self.inlier_threshold, "inlier_threshold")
-        if int(self.max_iterations) != self.max_iterations or self.max_iterations < 1:
+        if not is_count(self.max_iterations, 1):
             raise ConfigError(f"max_iterations must be a positive integer; got {self.max_iterations!r}")
         if not 0.0 < float(self.confidence) < 1.0:
             raise ConfigError(f"confidence must lie in (0, 1); got {self.confidence!r}")
-        if int(self.min_inliers) != self.min_inliers or self.min_inliers < 3:
+        if not is_count(self.min_inliers, 3):
             raise ConfigError(f"min_inliers must be an integer ≥ 3; got {self.min_inliers!r}")
 
 
@@ -289,7 +290,7 @@ class IcpConfig:
     them) converges in fewer iterations on smooth surfaces; default point-to-plane."""
 
     def __post_init__(self) -> None:
-        if int(self.iterations) != self.iterations or self.iterations < 0:
+        if not is_count(self.iterations, 0):
             raise ConfigError(f"iterations must be an integer ≥ 0; got {self.iterations!r}")
         check_positive(self.max_correspondence_distance, "max_correspondence_distance")
         if self.method not in ("point_to_plane", "point_to_point"):

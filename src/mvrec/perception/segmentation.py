@@ -54,6 +54,7 @@ from mvrec.geometry import (
     transform_points,
     voxel_downsample,
 )
+from mvrec.perception._config import is_count
 
 __all__ = [
     "Cluster",
@@ -149,13 +150,13 @@ class SegmentationConfig:
             object.__setattr__(self, name, check_positive(getattr(self, name), name))
         for name in ("min_points", "max_points", "ransac_iterations"):
             v = getattr(self, name)
-            if isinstance(v, bool) or int(v) != v or v < 1:
+            if not is_count(v, 1):
                 raise InputError(f"{name} must be an integer ≥ 1; got {v!r}")
         if self.max_points < self.min_points:
             raise InputError(f"max_points ({self.max_points}) must be ≥ min_points ({self.min_points})")
         if self.connectivity not in (6, 26):
             raise InputError(f"connectivity must be 6 or 26 (voxel neighbours); got {self.connectivity!r}")
-        if int(self.max_walls) != self.max_walls or self.max_walls < 0:
+        if not is_count(self.max_walls, 0):
             raise InputError(f"max_walls must be an integer ≥ 0; got {self.max_walls!r}")
 
 
@@ -227,7 +228,7 @@ def points_from_depth_pixels(depth: ArrayLike, intrinsics: CameraIntrinsics, *, 
     d = np.asarray(depth)
     if d.shape != intrinsics.shape:
         raise InputError(f"depth must have shape {intrinsics.shape} to match the intrinsics; got {d.shape}")
-    if isinstance(stride, bool) or int(stride) != stride or stride < 1:
+    if not is_count(stride, 1):
         raise InputError(f"stride must be an integer ≥ 1; got {stride!r}")
     s = int(stride)
     sub = d[::s, ::s]

@@ -66,6 +66,7 @@ from mvrec._checks import as_rng, check_array, check_positive, check_transform, 
 from mvrec._typing import BoolArray, FloatArray, IntArray, Transform
 from mvrec.errors import ConfigError, InputError
 from mvrec.geometry import CameraIntrinsics, PointCloud, depth_from_points, voxel_downsample
+from mvrec.perception._config import is_count
 from mvrec.perception.correspondences import Correspondences
 from mvrec.perception.local_features import DenseCloud
 
@@ -165,7 +166,7 @@ class VerificationConfig:
             check_positive(getattr(self, name), name, strict=False)
         for name in ("min_visible_points", "max_moves", "smooth_min_points"):
             v = getattr(self, name)
-            if int(v) != v or v < 0:
+            if not is_count(v, 0):
                 raise ConfigError(f"{name} must be an integer ≥ 0; got {v!r}")
 
 

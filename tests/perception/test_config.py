@@ -1,0 +1,70 @@
+"""Whole-number fields of the perception configs: a value of the wrong type is a ConfigError."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mvrec.errors import ConfigError, InputError
+from mvrec.perception import (
+    AlignmentConfig,
+    CatConfig,
+    CatSegmentationConfig,
+    FrontEndConfig,
+    GroupingConfig,
+    IcpConfig,
+    LocalRecognitionConfig,
+    PartLearningConfig,
+    RansacConfig,
+    SegmentationConfig,
+    VerificationConfig,
+)
+from mvrec.perception._config import is_count
+
+# One whole-number field of each config. `int(v) != v` raised Python's ValueError for "x" and
+# TypeError for None, and True passed as 1.
+FIELDS = [
+    (RansacConfig, "max_iterations", "max_iterations must be a positive integer"),
+    (RansacConfig, "min_inliers", "min_inliers must be an integer ≥ 3"),
+    (IcpConfig, "iterations", "iterations must be an integer ≥ 0"),
+    (GroupingConfig, "min_cluster_size", "min_cluster_size must be an integer ≥ 3"),
+    (GroupingConfig, "max_clusters", "max_clusters must be a positive integer"),
+    (VerificationConfig, "max_moves", "max_moves must be an integer ≥ 0"),
+    (LocalRecognitionConfig, "icp_max_points", "icp_max_points must be an integer ≥ 3"),
+    (FrontEndConfig, "normal_k", "normal_k must be an integer ≥ 3"),
+    (FrontEndConfig, "normal_window", "normal_window must be an odd integer ≥ 3"),
+    (FrontEndConfig, "sift_features", "sift_features must be an integer ≥ 0"),
+    (AlignmentConfig, "trials_per_model", "AlignmentConfig.trials_per_model must be a positive integer"),
+    (AlignmentConfig, "refine_rounds", "refine_rounds must be an integer ≥ 0"),
+    (CatConfig, "n_directions", "CatConfig.n_directions must be a positive integer"),
+    (CatSegmentationConfig, "min_pixels", "CatSegmentationConfig.min_pixels must be a positive integer"),
+    (CatSegmentationConfig, "border_margin", "border_margin must be an integer ≥ 0"),
+    (PartLearningConfig, "min_training_segments", "min_training_segments must be an integer ≥ 1"),
+]
+
+
+@pytest.mark.parametrize(("cls", "name", "message"), FIELDS, ids=[f"{c.__name__}.{n}" for c, n, _ in FIELDS])
+@pytest.mark.parametrize(
+    "bad", ["x", None, True, 2.5, float("nan")], ids=["str", "None", "True", "2.5", "nan"]
+)
+def test_integer_fields_of_the_wrong_type_are_config_errors(cls, name, message, bad):
+    with pytest.raises(ConfigError, match=message):
+        cls(**{name: bad})
+
+
+@pytest.mark.parametrize(
+    "name",
+    ["min_points", "max_points", "ransac_iterations", "max_walls"],
+    ids=lambda n: f"SegmentationConfig.{n}",
+)
+@pytest.mark.parametrize("bad", ["x", None, True], ids=["str", "None", "True"])
+def test_segmentation_counts_of_the_wrong_type_are_input_errors(name, bad):
+    with pytest.raises(InputError, match=f"{name} must be an integer"):
+        SegmentationConfig(**{name: bad})
+
+
+def test_whole_numbers_of_any_numeric_type_still_pass():
+    assert RansacConfig(max_iterations=np.int64(50), min_inliers=3.0).max_iterations == 50
+    assert GroupingConfig(min_cluster_size=np.int32(4)).min_cluster_size == 4
+    assert is_count(0, 0) and is_count(7.0, 3) and is_count(np.uint8(3), 3)
+    assert not any(is_count(v, 0) for v in ("3", None, True, np.inf, -1, 0.5, [3]))

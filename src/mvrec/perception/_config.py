@@ -14,4 +14,4 @@ def is_count(value: object, minimum: int) -> bool:
     """
     if isinstance(value, bool) or not isinstance(value, int | np.integer | float | np.floating):
         return False
-    return bool(np.isfinite(value)) and int(value) == value and value >= minimum
+    return bool(np.isfinite(value) and int(value) == value and value >= minimum)

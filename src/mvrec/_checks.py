@@ -6,6 +6,7 @@ argument, the expected shape or range, and what arrived.  Never ``assert``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -100,15 +101,25 @@ def check_positive(value: float, name: str, *, strict: bool = True, source: str 
     return v
 
 
+def is_count(value: object, minimum: float = -math.inf) -> bool:
+    """Whether ``value`` is a whole number ≥ ``minimum``; never raises.
+
+    ``3``, ``3.0`` and ``np.int64(3)`` are; ``True``, ``"3"``, ``None``, NaN and ``2.5`` are not.
+    Unlike ``int(value) != value`` it never raises, so a config field of the wrong type reaches
+    the caller's own ConfigError or InputError instead of Python's TypeError or ValueError.
+    """
+    if isinstance(value, bool):
+        return False
+    if isinstance(value, int | np.integer):
+        return bool(value >= minimum)
+    if not isinstance(value, float | np.floating):
+        return False
+    return bool(math.isfinite(value) and value.is_integer() and value >= minimum)
+
+
 def check_count(value: Any, name: str, *, minimum: int = 0, source: str | None = None) -> int:
     """Return ``value`` as an int ≥ ``minimum``: a whole number (2.0 passes, 2.5 and True do not)."""
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, int | np.integer | float | np.floating)
-        or not np.isfinite(value)
-        or int(value) != value
-        or value < minimum
-    ):
+    if not is_count(value, minimum):
         raise InputError(f"{name} must be an integer ≥ {minimum}; got {value!r}", source=source)
     return int(value)
 

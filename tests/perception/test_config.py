@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from mvrec._checks import is_count
 from mvrec.errors import ConfigError, InputError
 from mvrec.perception import (
     AlignmentConfig,
@@ -19,7 +20,6 @@ from mvrec.perception import (
     SegmentationConfig,
     VerificationConfig,
 )
-from mvrec.perception._config import is_count
 
 # One whole-number field of each config. `int(v) != v` raised Python's ValueError for "x" and
 # TypeError for None, and True passed as 1.

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, check_positive, readonly
+from mvrec._checks import check_array, check_positive, is_count, readonly
 from mvrec._typing import FloatArray
 from mvrec.errors import Failed, InputError
 
@@ -52,19 +52,9 @@ __all__ = [
 ]
 
 
-def _is_whole(value: object) -> bool:
-    """True for an int or integral float (2.0), False for 2.5, True, None, "2", NaN or inf."""
-    return (
-        not isinstance(value, bool)
-        and isinstance(value, int | np.integer | float | np.floating)
-        and bool(np.isfinite(value))
-        and float(value).is_integer()
-    )
-
-
 def _check_counts(n_models: int, n_aspects: int) -> None:
     """Raise InputError unless n_R and n_A are whole numbers ≥ 1 (not silently truncated)."""
-    if not all(_is_whole(v) and v >= 1 for v in (n_models, n_aspects)):
+    if not all(is_count(v) and v >= 1 for v in (n_models, n_aspects)):
         raise InputError(f"n_models and n_aspects must be whole numbers ≥ 1; got {n_models!r}, {n_aspects!r}")
 
 
@@ -103,7 +93,7 @@ def aspect_transition_matrix(
     dist = np.abs(k[:, None] - k[None, :])
     dist = np.minimum(dist, n - dist)  # cyclic aspect distance
     if kind == "uniform":
-        if not _is_whole(window) or window < 0:
+        if not is_count(window) or window < 0:
             raise InputError(f"window must be a whole number of aspects ≥ 0; got {window}")
         block = (dist <= int(window)).astype(np.float64)
     elif kind == "gaussian":
@@ -168,7 +158,7 @@ class BeliefState:
 
     def top_aspects(self, model: int, k: int = 3) -> np.ndarray:
         """Indices of the k most believed aspects of one model, best first."""
-        if not _is_whole(model) or not 0 <= model < self.n_models:
+        if not is_count(model) or not 0 <= model < self.n_models:
             raise InputError(f"model must be a model index in 0..{self.n_models - 1}; got {model!r}")
         model = int(model)
         return np.argsort(-self.belief[model], kind="stable")[:k]
@@ -212,7 +202,7 @@ def map_aspects(hypotheses: ArrayLike, shift: int) -> FloatArray:
         A shift that is not a whole number of aspects.
     """
     h = check_array(hypotheses, "hypotheses", shape=(None, None), finite=True)
-    if not _is_whole(shift):
+    if not is_count(shift):
         raise InputError(
             f"shift must be a whole number of aspects; got {shift}: round it, or map fractional shifts "
             "with mvrec.pipelines.shift_aspects (linear interpolation between neighbouring aspects)"
@@ -280,7 +270,7 @@ def update_belief(
         raise InputError(
             f"rule_out_below must be a model belief in [0, 1] (default 1e-4); got {rule_out_below!r}"
         )
-    if not _is_whole(rule_out_after) or rule_out_after < 0:
+    if not is_count(rule_out_after) or rule_out_after < 0:
         raise InputError(
             f"rule_out_after must be a whole number of updates ≥ 0 (0 disables marking); got {rule_out_after!r}"
         )
@@ -288,7 +278,7 @@ def update_belief(
     if len(shifts) != len(hypotheses):
         raise InputError(f"shifts must have one entry per observer ({len(hypotheses)}); got {len(shifts)}")
     for i, sh in enumerate(shifts):
-        if not _is_whole(sh):
+        if not is_count(sh):
             raise InputError(
                 f"shifts[{i}] must be a whole number of aspects; got {sh}: round it, or map the "
                 "hypotheses first with mvrec.pipelines.shift_aspects (fractional shifts) and pass 0"
@@ -443,7 +433,7 @@ def relative_aspect_shift(
         Empty index lists, indices that are not whole numbers in 0..n_aspects−1, or
         ``n_aspects`` < 1.
     """
-    if not _is_whole(n_aspects) or n_aspects < 1:
+    if not is_count(n_aspects) or n_aspects < 1:
         raise InputError(f"n_aspects must be a whole number ≥ 1; got {n_aspects}")
     n = int(n_aspects)
     a = np.asarray(top_a, dtype=np.float64).ravel()

@@ -69,11 +69,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, check_image, check_positive, readonly
+from mvrec._checks import check_array, check_image, check_positive, is_count, readonly
 from mvrec._typing import BoolArray, DepthImage, FloatArray, Points3D
 from mvrec.errors import ConfigError, InputError
 from mvrec.geometry import CameraIntrinsics, points_from_depth
-from mvrec.perception._config import is_count
 
 __all__ = ["CatConfig", "CatFeatures", "cat_features", "gravity_from_pose"]
 

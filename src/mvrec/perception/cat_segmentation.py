@@ -64,11 +64,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, check_positive, readonly
+from mvrec._checks import check_array, check_positive, is_count, readonly
 from mvrec._typing import BoolArray, FloatArray, IntArray, Points3D, UInt8Array
 from mvrec.errors import ConfigError, InputError
 from mvrec.geometry import CameraIntrinsics
-from mvrec.perception._config import is_count
 from mvrec.perception.cat import CatConfig, CatFeatures, cat_features
 
 __all__ = [

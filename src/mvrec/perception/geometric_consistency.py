@@ -86,10 +86,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.distance import cdist
 
-from mvrec._checks import check_positive
+from mvrec._checks import check_positive, is_count
 from mvrec._typing import BoolArray, IntArray
 from mvrec.errors import ConfigError
-from mvrec.perception._config import is_count
 from mvrec.perception.correspondences import Correspondences
 
 __all__ = ["SEED_ORDERS", "GroupingConfig", "consistency_matrix", "group_correspondences"]

@@ -29,10 +29,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, check_positive, readonly
+from mvrec._checks import check_array, check_positive, is_count, readonly
 from mvrec._typing import FloatArray, IntArray
 from mvrec.errors import InputError
-from mvrec.perception._config import is_count
 
 __all__ = ["KnnResult", "chi2_distances", "emission_probabilities", "knn_chi2"]
 

@@ -50,7 +50,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, check_positive, readonly
+from mvrec._checks import check_array, check_positive, is_count, readonly
 from mvrec._typing import FloatArray
 from mvrec.data.frame import Frame
 from mvrec.errors import ConfigError, Failed, InputError
@@ -61,7 +61,6 @@ from mvrec.geometry import (
     points_from_depth,
     voxel_downsample,
 )
-from mvrec.perception._config import is_count
 from mvrec.perception.correspondences import FeatureSet
 from mvrec.perception.descriptors import (
     FPFH_BINS,

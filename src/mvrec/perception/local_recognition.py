@@ -32,11 +32,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mvrec._checks import as_rng, check_positive
+from mvrec._checks import as_rng, check_positive, is_count
 from mvrec._typing import FloatArray
 from mvrec.errors import ConfigError, Failed, InputError
 from mvrec.geometry import even_stride, rotation_error
-from mvrec.perception._config import is_count
 from mvrec.perception.correspondences import Correspondences
 from mvrec.perception.geometric_consistency import GroupingConfig, group_correspondences
 from mvrec.perception.pose import IcpConfig, IcpResult, RansacConfig, RansacResult, icp_refine, ransac_pose

@@ -66,9 +66,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from mvrec._checks import check_positive
+from mvrec._checks import check_positive, is_count
 from mvrec.errors import InputError
-from mvrec.perception._config import is_count
 from mvrec.perception.correspondences import Correspondences, FeatureSet
 
 __all__ = [

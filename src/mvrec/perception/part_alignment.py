@@ -79,12 +79,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import as_rng, check_array, check_positive, readonly
+from mvrec._checks import as_rng, check_array, check_positive, is_count, readonly
 from mvrec._typing import FloatArray, IntArray, Points3D, Transform
 from mvrec.data.model import ObjectModel
 from mvrec.errors import ConfigError, InputError
 from mvrec.geometry import CameraIntrinsics
-from mvrec.perception._config import is_count
 from mvrec.perception.part_hypotheses import PartLibrary, SegmentHypotheses
 
 __all__ = [

@@ -51,12 +51,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, check_positive, readonly
+from mvrec._checks import check_array, check_positive, is_count, readonly
 from mvrec._typing import FloatArray
 from mvrec.data.frame import Frame, FrameGroundTruth
 from mvrec.data.model import ObjectModel
 from mvrec.errors import ConfigError, InputError
-from mvrec.perception._config import is_count
 from mvrec.perception.cat import gravity_from_pose
 from mvrec.perception.cat_segmentation import (
     CatSegmentation,

@@ -44,10 +44,9 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import as_rng, check_array, check_positive, check_transform, det3
+from mvrec._checks import as_rng, check_array, check_positive, check_transform, det3, is_count
 from mvrec._typing import BoolArray, FloatArray, Transform
 from mvrec.errors import ConfigError, Failed, InputError
-from mvrec.perception._config import is_count
 
 __all__ = [
     "IcpConfig",

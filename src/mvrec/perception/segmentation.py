@@ -44,7 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import as_rng, check_array, check_positive, check_transform, readonly
+from mvrec._checks import as_rng, check_array, check_positive, check_transform, is_count, readonly
 from mvrec._typing import FloatArray, IntArray, Points3D
 from mvrec.errors import Failed, InputError
 from mvrec.geometry import (
@@ -54,7 +54,6 @@ from mvrec.geometry import (
     transform_points,
     voxel_downsample,
 )
-from mvrec.perception._config import is_count
 
 __all__ = [
     "Cluster",

@@ -62,11 +62,10 @@ from numpy.typing import ArrayLike
 from scipy.ndimage import minimum_filter
 from scipy.spatial import cKDTree
 
-from mvrec._checks import as_rng, check_array, check_positive, check_transform, readonly
+from mvrec._checks import as_rng, check_array, check_positive, check_transform, is_count, readonly
 from mvrec._typing import BoolArray, FloatArray, IntArray, Transform
 from mvrec.errors import ConfigError, InputError
 from mvrec.geometry import CameraIntrinsics, PointCloud, depth_from_points, voxel_downsample
-from mvrec.perception._config import is_count
 from mvrec.perception.correspondences import Correspondences
 from mvrec.perception.local_features import DenseCloud
 

@@ -201,7 +201,25 @@ def test_the_unweighted_kabsch_is_the_weighted_one_with_unit_weights_bit_for_bit
     np.testing.assert_array_equal(a, b)
 
 
-def test_icp_on_a_flat_face_a_metre_away_does_not_diverge() -> None:
+@pytest.fixture
+def one_open3d_thread():
+    """Open3D's ICP on one thread for the test, restored after.
+
+    A lone face leaves three directions free (the slide and turn in its plane), so the
+    point-to-plane normal equations are singular there, and the threads' summation order decides
+    how far a step slides: 4 of 280 repetitions of the test below failed its fitness check with
+    Open3D's default two threads, none of 200 with one (2026-12-25; it had failed once in CI,
+    under -OO).
+    """
+    import open3d as o3d
+
+    before = o3d.utility.get_max_threads()
+    o3d.utility.set_max_threads(1)
+    yield
+    o3d.utility.set_max_threads(before)
+
+
+def test_icp_on_a_flat_face_a_metre_away_does_not_diverge(one_open3d_thread) -> None:
     """A face seen alone constrains only its plane; point-to-plane ICP linearised about the
     camera (about a metre away) jumped by up to a metre on such views, and stays on the plane
     when registered about where the face starts (module docstring)."""

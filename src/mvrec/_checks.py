@@ -117,6 +117,14 @@ def is_count(value: object, minimum: float = -math.inf) -> bool:
     return bool(math.isfinite(value) and value.is_integer() and value >= minimum)
 
 
+def check_seed(seed: Any) -> int:
+    """Return ``seed`` as an int ≥ 0 (an int or NumPy integer, not a bool or a float: a seed of
+    1.5 cut to 1 would give another seed's scenes, silently); InputError otherwise."""
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise InputError(f"seed must be an integer ≥ 0; got {seed!r}", source="seed")
+    return int(seed)
+
+
 def check_count(value: Any, name: str, *, minimum: int = 0, source: str | None = None) -> int:
     """Return ``value`` as an int ≥ ``minimum``: a whole number (2.0 passes, 2.5 and True do not)."""
     if not is_count(value, minimum):

@@ -65,6 +65,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from mvrec._checks import check_seed
 from mvrec._typing import FloatArray, Transform
 from mvrec.data import ObjectModel, SceneEstimate, Sequence
 from mvrec.data.frame import FrameGroundTruth
@@ -757,8 +758,7 @@ def bench_featint(
     InputError
         On a bad seed, an unusable models folder or a JSON path that cannot be written.
     """
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise InputError(f"seed must be an integer ≥ 0; got {seed!r}", source="seed")
+    check_seed(seed)
     out_json = Path(json_path)
     try:
         out_json.parent.mkdir(parents=True, exist_ok=True)

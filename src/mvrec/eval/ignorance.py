@@ -51,6 +51,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from mvrec._checks import check_seed
 from mvrec.data import UNKNOWN, FrameGroundTruth, ObjectEstimate, ObjectModel, SceneEstimate
 from mvrec.errors import Failed, InputError
 from mvrec.fusion.part_masses import IgnoranceVariant
@@ -348,12 +349,6 @@ def _plots(out_dir: Path, report: dict[str, Any]) -> list[str]:
 
 
 # ------------------------------------------------------------------------------------- bench
-def _check_seed(seed: int) -> int:
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise InputError(f"seed must be an integer ≥ 0; got {seed!r}", source="seed")
-    return int(seed)
-
-
 def _run_sets(
     scenarios: SequenceABC[Any],
     recognizers: Mapping[IgnoranceVariant, Any],
@@ -431,7 +426,7 @@ def bench_ignorance(
         office_training_scenarios,
     )
 
-    s = _check_seed(seed)
+    s = check_seed(seed)
     if quick:
         width, height = 320, 240
         n_easy, n_hard, n_train, n_multi = 1, 1, 4, 1
@@ -571,7 +566,7 @@ def run_ignorance_demo(
     from mvrec.pipelines.ignorance import IgnoranceConfig, IgnoranceRecognizer, train_ignorance
     from mvrec.sim.office import office_models, office_scene, office_training_scenarios
 
-    s = _check_seed(seed)
+    s = check_seed(seed)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     db = office_models(0)

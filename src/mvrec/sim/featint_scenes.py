@@ -39,7 +39,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mvrec._checks import check_positive
+from mvrec._checks import check_positive, check_seed
 from mvrec.data import ObjectModel
 from mvrec.errors import InputError
 from mvrec.geometry import CameraIntrinsics
@@ -99,7 +99,7 @@ def featint_models(seed: int = 0) -> tuple[ObjectModel, ...]:
     """
     import dataclasses
 
-    _check_seed(seed)
+    check_seed(seed)
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 60]))
     count: dict[str, int] = {}
     out = []
@@ -118,11 +118,6 @@ def _intrinsics(width: int, height: int) -> CameraIntrinsics:
     return CameraIntrinsics(fx=f, fy=f, cx=(width - 1) / 2, cy=(height - 1) / 2, width=width, height=height)
 
 
-def _check_seed(seed: int) -> None:
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise InputError(f"seed must be an integer ≥ 0; got {seed!r}", source="seed")
-
-
 def _check_args(frames: int, seed: int, width: int, height: int) -> None:
     lo, hi = FEATINT_VIEWS
     if isinstance(frames, bool) or not isinstance(frames, int | np.integer) or frames < 2:
@@ -130,7 +125,7 @@ def _check_args(frames: int, seed: int, width: int, height: int) -> None:
             f"frames must be an integer ≥ 2 views (the paper's sequences have {lo}–{hi}); got {frames!r}",
             source="frames",
         )
-    _check_seed(seed)
+    check_seed(seed)
     for label, v in (("width", width), ("height", height)):
         if isinstance(v, bool) or not isinstance(v, int | np.integer) or not 16 <= v <= 4096:
             raise InputError(f"{label} must be an integer in 16..4096 pixels; got {v!r}", source=label)

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mvrec._checks import check_positive
+from mvrec._checks import check_positive, check_seed
 from mvrec.data import ObjectModel
 from mvrec.errors import InputError
 from mvrec.geometry import CameraIntrinsics, yaw_transform
@@ -116,7 +116,7 @@ def odometry_models(seed: int = 0) -> tuple[ObjectModel, ...]:
     InputError
         If ``seed`` is not an integer ≥ 0.
     """
-    _check_seed(seed)
+    check_seed(seed)
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 40]))
     children = rng.spawn(len(ODOMETRY_KINDS))
     count: dict[str, int] = {}
@@ -141,11 +141,6 @@ def _with_id(model: ObjectModel, obj_id: int) -> ObjectModel:
 def _intrinsics(width: int, height: int) -> CameraIntrinsics:
     f = 525.0 * width / 640.0
     return CameraIntrinsics(fx=f, fy=f, cx=(width - 1) / 2, cy=(height - 1) / 2, width=width, height=height)
-
-
-def _check_seed(seed: int) -> None:
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise InputError(f"seed must be an integer ≥ 0; got {seed!r}", source="seed")
 
 
 def _check_size(width: int, height: int) -> None:
@@ -209,7 +204,7 @@ def floor_circle_run(
         raise InputError(
             f"model must be a mvrec.data.ObjectModel; got {type(model).__name__} {model!r}", source="model"
         )
-    _check_seed(seed)
+    check_seed(seed)
     _check_size(width, height)
     r = check_positive(radius, "radius")
     if model.mesh is None:
@@ -257,7 +252,7 @@ def scenario_floor_circle(
 ) -> Scenario:
     """Registry entry: object ``seed mod 20`` of :func:`odometry_models` (seed 0), random start,
     direction, object yaw and speed in 0.35 ± 0.1 m/s, ``frames`` frames (§III-B)."""
-    _check_seed(seed)
+    check_seed(seed)
     models = odometry_models(0)
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 43]))
     speed = float(rng.uniform(*SPEED_RANGE)) * (1 if rng.random() < 0.5 else -1)
@@ -303,7 +298,7 @@ def scenario_floor_multi(
     _check_size(width, height)
     if isinstance(frames, bool) or not isinstance(frames, int | np.integer) or frames < 1:
         raise InputError(f"frames must be an integer ≥ 1; got {frames!r}", source="frames")
-    _check_seed(seed)
+    check_seed(seed)
     models = odometry_models(0)
     r_choice, r_layout, r_odo = (
         np.random.default_rng(s) for s in np.random.SeedSequence([int(seed), 44]).spawn(3)

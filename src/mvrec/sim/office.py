@@ -58,6 +58,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from mvrec._checks import check_seed
 from mvrec.data import ObjectModel
 from mvrec.errors import InputError
 from mvrec.geometry import CameraIntrinsics, yaw_transform
@@ -187,7 +188,7 @@ def office_models(seed: int = 0) -> tuple[ObjectModel, ...]:
     tuple of ObjectModel
         In the order of :data:`OFFICE_CLASSES`, ``obj_id`` 1..9.
     """
-    _check_seed(seed)
+    check_seed(seed)
     children = _rng(seed, 50).spawn(len(OFFICE_CLASSES))
     out = []
     for i, (kind, child) in enumerate(zip(OFFICE_CLASSES, children, strict=True)):
@@ -202,11 +203,6 @@ def relations_by_name(world: World, t: float = 0.0) -> tuple[tuple[str, str, str
     """
     by_id = {p.instance_id: p.model for p in world.placements_at(t)}
     return tuple(sorted((by_id[r.a], r.relation, by_id[r.b]) for r in world.relations_at(t)))
-
-
-def _check_seed(seed: int) -> None:
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise InputError(f"seed must be an integer ≥ 0; got {seed!r}", source="seed")
 
 
 def _check_database(models: SequenceABC[ObjectModel] | None) -> list[ObjectModel]:
@@ -243,7 +239,7 @@ def _check_n_scenes(n_scenes: int, top: int | None = None) -> int:
 def _check_args(frames: int, seed: int, width: int, height: int) -> None:
     if isinstance(frames, bool) or not isinstance(frames, int | np.integer) or frames < 1:
         raise InputError(f"frames must be an integer ≥ 1; got {frames!r}", source="frames")
-    _check_seed(seed)
+    check_seed(seed)
     for label, v in (("width", width), ("height", height)):
         if isinstance(v, bool) or not isinstance(v, int | np.integer) or not 16 <= v <= 4096:
             raise InputError(f"{label} must be an integer in 16..4096 pixels; got {v!r}", source=label)
@@ -648,7 +644,7 @@ def office_set(
     width, height, models
         As in :func:`office_scene`.
     """
-    _check_seed(seed)
+    check_seed(seed)
     full = EASY_SCENES if difficulty == "easy" else HARD_SCENES
     n = full if n_scenes is None else _check_n_scenes(n_scenes, full)
     return tuple(

@@ -24,7 +24,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from mvrec._checks import as_rng
+from mvrec._checks import as_rng, check_seed
 from mvrec.data import (
     Frame,
     FrameGroundTruth,
@@ -347,10 +347,7 @@ class Scenario:
                 "Kinect-like default, SensorModel.ideal() noise-free)",
                 source="sensor",
             )
-        seed = self.seed
-        if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-            raise InputError(f"seed must be an integer ≥ 0; got {seed!r}", source="seed")
-        object.__setattr__(self, "seed", int(seed))
+        object.__setattr__(self, "seed", check_seed(self.seed))
         if self.lighting is not None and not isinstance(self.lighting, Lighting):
             raise InputError(
                 f"lighting must be a mvrec.sim.scene.Lighting or None; got {type(self.lighting).__name__}",
@@ -379,8 +376,7 @@ class Scenario:
 def _check_scenario_args(frames: int, seed: int, width: int, height: int) -> None:
     if isinstance(frames, bool) or not isinstance(frames, int | np.integer) or frames < 1:
         raise InputError(f"frames must be an integer ≥ 1; got {frames!r}", source="frames")
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise InputError(f"seed must be an integer ≥ 0; got {seed!r}", source="seed")
+    check_seed(seed)
     for label, v in (("width", width), ("height", height)):
         if isinstance(v, bool) or not isinstance(v, int | np.integer) or not 16 <= v <= 4096:
             raise InputError(f"{label} must be an integer in 16..4096 pixels; got {v!r}", source=label)

@@ -7,13 +7,15 @@ argument, the expected shape or range, and what arrived.  Never ``assert``.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from typing import Any
+from collections.abc import Iterable, Sequence
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike, NDArray
 
 from mvrec.errors import InputError
+
+_T = TypeVar("_T")
 
 __all__ = [
     "check_array",
@@ -115,6 +117,29 @@ def is_count(value: object, minimum: float = -math.inf) -> bool:
     if not isinstance(value, float | np.floating):
         return False
     return bool(math.isfinite(value) and value.is_integer() and value >= minimum)
+
+
+def check_items(value: object, name: str, kind: type[_T], *, holder: str = "list") -> tuple[_T, ...]:
+    """``value`` as a tuple of ``kind``, or an InputError naming ``name`` and what came instead:
+    one item not in a ``holder`` ("list" or "tuple", the fix the message names), or a string
+    (``tuple`` would split it into its letters)."""
+    what = kind.__name__
+    if isinstance(value, kind | str | bytes) or not isinstance(value, Iterable):
+        if isinstance(value, str):
+            got = f"{value!r}: pass [{value!r}]"
+        elif isinstance(value, bytes):
+            got = repr(value)
+        elif isinstance(value, kind):
+            got = f"one {what}: put it in a {holder}"
+        else:
+            got = type(value).__name__
+        raise InputError(f"{name} must be a tuple or list of {what}; got {got}", source=name)
+    items = tuple(value)
+    article = "an" if what[0] in "AEIOU" else "a"
+    for i, x in enumerate(items):
+        if not isinstance(x, kind):
+            raise InputError(f"{name}[{i}] must be {article} {what}; got {type(x).__name__}", source=name)
+    return items
 
 
 def check_seed(seed: Any) -> int:

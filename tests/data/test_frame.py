@@ -340,7 +340,7 @@ def test_frame_ground_truth_names_objects_given_the_wrong_kind():
         InputError, match="objects must be a tuple or list of ObjectGroundTruth; got NoneType"
     ):
         FrameGroundTruth(objects=None)
-    with pytest.raises(InputError, match=r"objects\[0\] must be a ObjectGroundTruth; got dict"):
+    with pytest.raises(InputError, match=r"objects\[0\] must be an ObjectGroundTruth; got dict"):
         FrameGroundTruth(objects=[{"instance_id": 1}])
     assert FrameGroundTruth(objects=[o]).objects == (o,)
 

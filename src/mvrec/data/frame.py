@@ -4,18 +4,15 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
-from typing import TypeVar
 
 import numpy as np
 
-from mvrec._checks import check_count, check_finite, check_image, check_transform, readonly
+from mvrec._checks import check_count, check_finite, check_image, check_items, check_transform, readonly
 from mvrec._typing import DepthImage, FloatArray, Image, Transform
 from mvrec.errors import InputError
 from mvrec.geometry import CameraIntrinsics
 
 __all__ = ["Frame", "FrameGroundTruth", "ObjectGroundTruth", "SceneEvent", "Sequence"]
-
-_T = TypeVar("_T")
 
 
 MAX_MEDIAN_DEPTH = 100.0
@@ -341,7 +338,7 @@ class FrameGroundTruth:
     part_names: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        objects = _items(self.objects, "objects", ObjectGroundTruth)
+        objects = check_items(self.objects, "objects", ObjectGroundTruth)
         first: dict[int, int] = {}
         for i, o in enumerate(objects):
             j = first.setdefault(o.instance_id, i)
@@ -407,33 +404,6 @@ class SceneEvent:
         object.__setattr__(self, "T_world_obj", _opt_transform(self.T_world_obj, "T_world_obj"))
 
 
-def _items(value: object, name: str, kind: type[_T]) -> tuple[_T, ...]:
-    """``value`` as a tuple of ``kind``, or an InputError naming ``name`` and what came instead:
-    one item not in a list, or a string (``tuple`` would split it into its letters)."""
-    what = kind.__name__
-    if isinstance(value, kind | str | bytes) or not isinstance(value, Iterable):
-        got = (
-            f"{value!r}"
-            if isinstance(value, str | bytes)
-            else f"one {what}"
-            if isinstance(value, kind)
-            else type(value).__name__
-        )
-        fix = (
-            f": pass [{value!r}]"
-            if isinstance(value, str)
-            else ": put it in a list"
-            if isinstance(value, kind)
-            else ""
-        )
-        raise InputError(f"{name} must be a tuple or list of {what}; got {got}{fix}", source=name)
-    items = tuple(value)
-    for i, x in enumerate(items):
-        if not isinstance(x, kind):
-            raise InputError(f"{name}[{i}] must be a {what}; got {type(x).__name__}", source=name)
-    return items
-
-
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class Sequence:
     """Frames of one or more observers, in time order, with ground truth if any.
@@ -458,17 +428,17 @@ class Sequence:
     name: str = ""
 
     def __post_init__(self) -> None:
-        frames = _items(self.frames, "frames", Frame)
+        frames = check_items(self.frames, "frames", Frame)
         order = sorted(range(len(frames)), key=lambda i: frames[i].t)  # stable
         object.__setattr__(self, "frames", tuple(frames[i] for i in order))
         if self.ground_truth is not None:
-            gt = _items(self.ground_truth, "ground_truth", FrameGroundTruth)
+            gt = check_items(self.ground_truth, "ground_truth", FrameGroundTruth)
             if len(gt) != len(frames):
                 raise InputError(f"ground_truth must have one entry per frame ({len(frames)}); got {len(gt)}")
             object.__setattr__(self, "ground_truth", tuple(gt[i] for i in order))
-        events = _items(self.events, "events", SceneEvent)
+        events = check_items(self.events, "events", SceneEvent)
         object.__setattr__(self, "events", tuple(sorted(events, key=lambda e: e.t)))
-        object.__setattr__(self, "models", _items(self.models, "models", str))
+        object.__setattr__(self, "models", check_items(self.models, "models", str))
 
     def __len__(self) -> int:
         return len(self.frames)

@@ -26,7 +26,6 @@ import math
 from collections.abc import Iterable, Mapping
 from collections.abc import Sequence as SequenceABC
 from dataclasses import dataclass, field
-from typing import TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -36,16 +35,16 @@ from mvrec._checks import (
     check_array,
     check_count,
     check_finite,
+    check_items,
     check_positive,
     check_transform,
+    is_count,
     readonly,
 )
 from mvrec._typing import FloatArray, Transform
 from mvrec.data import ObjectModel, SceneEvent
 from mvrec.errors import InputError
 from mvrec.geometry import TriangleMesh, yaw_transform
-
-_T = TypeVar("_T")
 
 __all__ = [
     "RELATIONS",
@@ -83,36 +82,6 @@ _HEIGHT_TOL = 1e-6
 
 
 # ------------------------------------------------------------------------------------- values
-def _is_id(value: object) -> bool:
-    """An instance id: a whole number ≥ 1 (2.0 passes, as it always did; 1.5, "1" and True do not)."""
-    return bool(
-        not isinstance(value, bool)
-        and isinstance(value, int | np.integer | float | np.floating)
-        and np.isfinite(value)
-        and int(value) == value
-        and value >= 1
-    )
-
-
-def _items(value: object, name: str, kind: type[_T]) -> tuple[_T, ...]:
-    """``value`` as a tuple of ``kind``, or an InputError naming ``name`` and what came instead."""
-    what = kind.__name__
-    if isinstance(value, kind | str | bytes) or not isinstance(value, Iterable):
-        if isinstance(value, str):
-            got = f"{value!r}: pass [{value!r}]"
-        elif isinstance(value, kind):
-            got = f"one {what}: put it in a tuple"
-        else:
-            got = type(value).__name__
-        raise InputError(f"{name} must be a tuple or list of {what}; got {got}", source=name)
-    items = tuple(value)
-    for i, x in enumerate(items):
-        if not isinstance(x, kind):
-            article = "an" if what[0] in "AEIOU" else "a"
-            raise InputError(f"{name}[{i}] must be {article} {what}; got {type(x).__name__}", source=name)
-    return items
-
-
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Lighting:
     """How a world is lit: one directional light plus an ambient share (:class:`~mvrec.sim.render.Renderer`).
@@ -172,7 +141,7 @@ class Placement:
     background: bool = False
 
     def __post_init__(self) -> None:
-        if not _is_id(self.instance_id):
+        if not is_count(self.instance_id, 1):
             raise InputError(
                 f"instance_id must be an integer ≥ 1 (0 is background); got {self.instance_id!r}"
             )
@@ -181,7 +150,7 @@ class Placement:
         object.__setattr__(self, "in_database", bool(self.in_database))
         object.__setattr__(self, "background", bool(self.background))
         if self.support is not None:
-            if not _is_id(self.support):
+            if not is_count(self.support, 1):
                 raise InputError(
                     f"support must be None or an instance id (an integer ≥ 1); got {self.support!r}"
                 )
@@ -277,7 +246,7 @@ class World:
     _by_name: dict[str, ObjectModel] = field(init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
-        models = _items(self.models, "models", ObjectModel)
+        models = check_items(self.models, "models", ObjectModel, holder="tuple")
         names = [m.name for m in models]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
@@ -288,12 +257,12 @@ class World:
                 raise InputError(f"model {m.name!r} has no mesh; the simulator needs one to render it")
         object.__setattr__(self, "models", models)
         object.__setattr__(self, "_by_name", by_name)
-        db = tuple(dict.fromkeys(_items(self.database, "database", str)))
+        db = tuple(dict.fromkeys(check_items(self.database, "database", str, holder="tuple")))
         unknown = [n for n in db if n not in by_name]
         if unknown:
             raise InputError(f"database names models not in the world: {unknown}")
         object.__setattr__(self, "database", db)
-        placements = _items(self.placements, "placements", Placement)
+        placements = check_items(self.placements, "placements", Placement, holder="tuple")
         ids = [p.instance_id for p in placements]
         dup_ids = sorted({i for i in ids if ids.count(i) > 1})
         if dup_ids:
@@ -301,9 +270,9 @@ class World:
         for p in placements:
             self._check_placement(p)
         object.__setattr__(self, "placements", placements)
-        relations = _items(self.relations, "relations", SupportRelation)
-        surfaces = _items(self.surfaces, "surfaces", SupportSurface)
-        events_in = _items(self.events, "events", SceneEvent)
+        relations = check_items(self.relations, "relations", SupportRelation, holder="tuple")
+        surfaces = check_items(self.surfaces, "surfaces", SupportSurface, holder="tuple")
+        events_in = check_items(self.events, "events", SceneEvent, holder="tuple")
         initial = set(ids)
         ever = initial | {e.instance_id for e in events_in if e.kind == "add"}
         for p in placements:

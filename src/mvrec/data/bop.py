@@ -62,7 +62,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mvrec._checks import check_transform, readonly
+from mvrec._checks import check_transform, is_count, readonly
 from mvrec._typing import Transform
 from mvrec.data.frame import Frame, FrameGroundTruth, ObjectGroundTruth, SceneEvent, Sequence
 from mvrec.data.images import (
@@ -237,9 +237,7 @@ def _vectors3(value: Any, what: str) -> NDArray[np.float64]:
 
 def _whole_numbers(value: Any, what: str) -> NDArray[np.int64]:
     """A list of whole numbers (2.0 passes; 2.5, true and "2" do not)."""
-    if not isinstance(value, list) or any(
-        isinstance(x, bool) or not isinstance(x, int | float) or int(x) != x for x in value
-    ):
+    if not isinstance(value, list) or not all(is_count(x) for x in value):
         raise InputError(f"{what} must be a list of whole numbers; got {value!r:.80}")
     return np.asarray(value, dtype=np.int64)
 

@@ -89,7 +89,7 @@ from typing import Literal
 
 import numpy as np
 
-from mvrec._checks import as_rng, check_finite, check_transform, readonly
+from mvrec._checks import as_rng, check_finite, check_transform, is_count, readonly
 from mvrec._typing import BoolArray, FloatArray, IntArray, Transform
 from mvrec.errors import ConfigError, InputError
 from mvrec.fusion.dempster_shafer import (
@@ -137,11 +137,7 @@ _REJECTED = BinaryMass(0.0, 1.0, 0.0)
 
 def _whole(value: object) -> int | None:
     """``value`` as an int if it is an int, a numpy integer or an integral float; else None (bools too)."""
-    if isinstance(value, bool) or not isinstance(value, int | np.integer | float | np.floating):
-        return None
-    if not np.isfinite(value) or int(value) != value:
-        return None
-    return int(value)
+    return int(value) if is_count(value) else None  # type: ignore[call-overload]  # is_count: a real number
 
 
 def _check_relation_name(name: object, where: str) -> str:

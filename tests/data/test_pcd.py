@@ -537,6 +537,34 @@ def test_bad_ascii_float32_overflow(tmp_path, comment):
     _raises(p, r"field 'z' is TYPE F SIZE 4 \(float32\) but holds '1e39' \(point line 2\)")
 
 
+# text of a point with one value per float size: F 4 (float32) or F 8 (float64) x y z
+def _float_head(size: int, n: int) -> str:
+    return _HEAD.format(w=n, n=n, d="ascii").replace("SIZE 4 4 4", f"SIZE {size} {size} {size}")
+
+
+@_PARSERS
+@pytest.mark.parametrize("size", [4, 8])
+def test_bad_ascii_float_literal_beyond_float64(tmp_path, comment, size):
+    # 1e999 overflows float64 itself: it read as inf without a word, in F 8 and F 4 fields alike
+    # (the float32 check of b7c2bbd caught only values finite in float64, such as 1e39)
+    p = tmp_path / "huge.pcd"
+    p.write_text(_float_head(size, 3) + comment + "1 2 inf\n1 2 -Infinity\n1 2 -1e999\n")
+    _raises(
+        p,
+        rf"field 'z' is TYPE F SIZE {size} \(float{8 * size}\) but holds '-1e999' \(point line 3\), "
+        r"which is beyond .* would read as inf",
+    )
+
+
+@_PARSERS
+@pytest.mark.parametrize("size", [4, 8])
+def test_ascii_inf_and_nan_literals_stay_inf_and_nan(tmp_path, comment, size):
+    # what a writer wrote as infinite or NaN is read as such, in every spelling numpy parses
+    p = tmp_path / "inf.pcd"
+    p.write_text(_float_head(size, 2) + comment + "inf -inf nan\n+Infinity -INF 1.5\n")
+    np.testing.assert_array_equal(read_pcd(p).points, [[np.inf, -np.inf, np.nan], [np.inf, -np.inf, 1.5]])
+
+
 def test_bad_rgba_and_alpha_fields(tmp_path):
     # the alpha field silently replaced the alpha channel of rgba in fields["alpha"]
     p = tmp_path / "alpha.pcd"
@@ -553,6 +581,10 @@ def test_bad_rgba_and_alpha_fields(tmp_path):
         ("nan", r"1 of 2 values \(first at point line 2\) are nan"),  # was read as (192, 0, 0)
         ("-nan", r"1 of 2 values \(first at point line 2\) are nan"),
         ("4294967296", r"holds '4294967296', which is not a 32-bit colour"),  # was black
+        # beyond float32: 1e39 raised numpy's RuntimeWarning (read as (128, 0, 0) without -W error),
+        # 1e999 read as (128, 0, 0) without a word
+        ("1e39", r"holds '1e39' \(point line 2\), a float beyond float32's range"),
+        ("-1e999", r"holds '-1e999' \(point line 2\), a float beyond float32's range"),
     ],
 )
 def test_bad_ascii_packed_float_rgb(tmp_path, value, pattern):

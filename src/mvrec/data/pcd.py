@@ -434,10 +434,20 @@ def _read_columns(header: _Header, body: bytes, src: str) -> list[NDArray[Any]]:
                 else next((v for v in values if not is_number(v)), values[0])
             )
             line = values.index(shown) // c + 1
+            why = "which is not such a number. Fix the data or the TYPE/SIZE line."
+            if isinstance(exc, _OutOfRange):
+                wider = (
+                    " or store the field as TYPE F SIZE 8 (float64)"
+                    if dt.itemsize == 4 and np.isfinite(float(shown))
+                    else ""
+                )
+                why = (
+                    f"which is beyond {dt.name}'s range (±{float(np.finfo(dt).max):.4g}) and would read "
+                    f"as inf. Fix the value (write inf if an infinite value is meant){wider}."
+                )
             raise InputError(
                 f"PCD ascii field {name!r} is TYPE {code} SIZE {dt.itemsize} ({dt.name}) but holds "
-                f"{shown!r} (point line {line}), which is not such a number. Fix the data or the "
-                "TYPE/SIZE line.",
+                f"{shown!r} (point line {line}), {why}",
                 source=src,
             ) from None
     return cols
@@ -479,8 +489,31 @@ class _BadValue(ValueError):
     """An ascii value that does not fit its field's type; ``args[0]`` is the text."""
 
 
+class _OutOfRange(_BadValue):
+    """An ascii number beyond its float type's range (it would read as inf); ``args[0]`` is the text."""
+
+
+_INF_WORDS = ("inf", "infinity")
+
+
+def _overflowed(t: NDArray[np.str_], values: NDArray[Any]) -> NDArray[np.bool_]:
+    """Where ``values``, read from the texts ``t``, are infinite though the text is no ``inf``.
+
+    A literal beyond the type's range (``1e999`` in any float field, ``1e39`` in a float32
+    one) reads as inf; an ``inf``/``Infinity`` (any case, any sign) is what the writer meant.
+    """
+    over = np.isinf(values)
+    if over.any():
+        words = np.char.lower(np.char.lstrip(t[over], "+-"))
+        over[over] = ~np.isin(words, _INF_WORDS)
+    return over
+
+
 def _ascii_floats(t: NDArray[np.str_], dt: np.dtype[Any]) -> NDArray[Any]:
-    """Ascii floats in type ``dt``; a finite value beyond its range is refused, not made inf."""
+    """Ascii floats in type ``dt``; a number beyond its range is refused, not made inf.
+
+    ``inf`` and ``nan`` as written stay inf and NaN.
+    """
     try:
         f = t.astype(np.float64)
     except ValueError:
@@ -488,9 +521,9 @@ def _ascii_floats(t: NDArray[np.str_], dt: np.dtype[Any]) -> NDArray[Any]:
         raise _BadValue(next((v for v in values if not is_number(v)), values[0])) from None
     with np.errstate(over="ignore"):
         out = f.astype(dt)
-    over = np.isinf(out) & np.isfinite(f)
+    over = _overflowed(t, out)
     if np.any(over):
-        raise _BadValue(str(t[over][0]))
+        raise _OutOfRange(str(t[over][0]))
     return out
 
 
@@ -521,8 +554,9 @@ def _ascii_fast(header: _Header, text: str) -> list[NDArray[Any]] | None:
 
     Called after :func:`_point_lines` has checked the lines.  Returns None (use the
     line-by-line parser, which also words the errors) when a field is a 64-bit integer or a
-    packed float colour, the data has comments, or ``np.fromstring`` reads another count of
-    values than ``str.split`` did.
+    packed float colour, the data has comments, a float field holds an infinity (the text
+    tells an ``inf`` from a number beyond the type's range), or ``np.fromstring`` reads another
+    count of values than ``str.split`` did.
     """
     dts = header.dtypes()
     if "#" in text or any(
@@ -555,8 +589,8 @@ def _ascii_fast(header: _Header, text: str) -> list[NDArray[Any]] | None:
                 return None
         with np.errstate(over="ignore"):
             cast = part.astype(dt)
-        if dt.kind == "f" and np.any(np.isinf(cast) & np.isfinite(part)):
-            return None  # beyond float32: the line-by-line parser words the error
+        if dt.kind == "f" and np.any(np.isinf(cast)):
+            return None  # inf, or a number beyond the type: the line-by-line parser tells them apart
         cols.append(cast)
     return cols
 
@@ -578,16 +612,27 @@ def _ascii_packed_float(t: NDArray[np.str_], name: str, src: str) -> NDArray[np.
                 raise _BadValue(str(flat[is_int][ints > 0xFFFFFFFF][0]))
             out[is_int] = ints.astype(np.uint32).view(np.float32)
         if (~is_int).any():
-            out[~is_int] = flat[~is_int].astype(np.float32)
+            texts = flat[~is_int]
+            with np.errstate(over="ignore"):
+                floats = texts.astype(np.float64).astype(np.float32)
+            over = _overflowed(texts, floats)
+            if over.any():
+                raise _OutOfRange(str(texts[over][0]))
+            out[~is_int] = floats
     except (ValueError, OverflowError) as exc:
         shown = (
             exc.args[0]
             if isinstance(exc, _BadValue)
             else next(str(v) for v in flat if not is_number(v) or (v.isdigit() and int(v) > 0xFFFFFFFF))
         )
+        if isinstance(exc, _OutOfRange):
+            line = flat.tolist().index(shown) // t.shape[1] + 1
+            why = f" (point line {line}), a float beyond float32's range (it would read as inf), so no colour"
+        else:
+            why = ", which is not a 32-bit colour"
         raise InputError(
-            f"PCD ascii field {name!r} (a packed 0xAARRGGBB colour) holds {shown!r}, which is not a "
-            "32-bit colour. Fix the data or re-export the file.",
+            f"PCD ascii field {name!r} (a packed 0xAARRGGBB colour) holds {shown!r}{why}. Fix the "
+            "data or re-export the file.",
             source=src,
         ) from None
     lost = np.isnan(out) & ~is_int
@@ -625,7 +670,10 @@ def read_pcd(path: str | os.PathLike[str]) -> PointCloud:
     ------
     InputError
         If the file cannot be read, the header lacks a required key or declares an unknown
-        TYPE/SIZE or inconsistent counts, or the data is shorter than declared or corrupt.
+        TYPE/SIZE or inconsistent counts, or the data is shorter than declared or corrupt;
+        for ascii data, if a value is no number of its field's type (an integer out of range
+        or with a fraction, a float beyond its type's range such as ``1e999``, which would
+        read as inf: the line is named).  ``inf``, ``-inf`` and ``nan`` as written are kept.
     """
     src = str(path)
     try:

@@ -424,6 +424,34 @@ def test_bad_duplicate_field(tmp_path):
     _raises(p, r"FIELDS names 'x' twice \(FIELDS x y z x\)")
 
 
+@pytest.mark.parametrize(
+    ("lines", "pattern"),
+    [
+        # the last one was kept: five points were declared, two read without a word
+        (
+            ("WIDTH 2", "HEIGHT 1", "POINTS 5", "POINTS 2"),
+            r"gives POINTS twice, on line 8 \('POINTS 5'\) and line 9 \('POINTS 2'\)",
+        ),
+        # the second FIELDS line was kept: x and y swapped without a word
+        (
+            ("FIELDS y x z", "WIDTH 2", "HEIGHT 1", "POINTS 2"),
+            r"gives FIELDS twice, on line 2 \('FIELDS x y z'\) and line 6 \('FIELDS y x z'\)",
+        ),
+        # COLUMNS is PCD v0.5's name for FIELDS
+        (
+            ("COLUMNS x y z", "WIDTH 2", "HEIGHT 1", "POINTS 2"),
+            r"gives FIELDS twice, on line 2 \('FIELDS x y z'\) and line 6 \('COLUMNS x y z'\)",
+        ),
+    ],
+    ids=["POINTS", "FIELDS", "COLUMNS"],
+)
+def test_bad_header_key_given_twice(tmp_path, lines, pattern):
+    p = tmp_path / "twice.pcd"
+    head = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n" + "\n".join(lines)
+    p.write_text(head + "\nDATA ascii\n1 2 3\n4 5 6\n")
+    _raises(p, pattern)
+
+
 def test_repeated_padding_fields(tmp_path):
     # "_" marks padding, and a file may have several padding fields
     p = tmp_path / "pad.pcd"

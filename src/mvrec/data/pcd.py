@@ -43,6 +43,8 @@ _TYPE_CODES = {"I": "i", "U": "u", "F": "f"}
 _VALID_SIZES = {"I": (1, 2, 4, 8), "U": (1, 2, 4, 8), "F": (4, 8)}
 _NORMAL_NAMES = ("normal_x", "normal_y", "normal_z")
 _REQUIRED = ("FIELDS", "SIZE", "TYPE", "DATA")
+# the header keys this reader knows (other lines are ignored); each may be given once
+_KEYS = ("VERSION", "FIELDS", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT", "POINTS", "DATA")
 
 
 # --------------------------------------------------------------------------------------- LZF
@@ -235,9 +237,16 @@ class _Header:
 
 
 def _parse_header(raw: bytes, src: str) -> tuple[_Header, int]:
-    """Parse the header; return it and the byte offset where the data starts."""
+    """Parse the header; return it and the byte offset where the data starts.
+
+    A key this reader knows (:data:`_KEYS`; ``COLUMNS`` is PCD v0.5's ``FIELDS``) given on
+    two lines is refused: PCL keeps the last, so two ``POINTS`` or ``FIELDS`` lines (a header
+    edited by hand or concatenated) would silently decide the cloud.
+    """
     pos = 0
     entries: dict[str, list[str]] = {}
+    seen: dict[str, tuple[int, str]] = {}  # key: (line number, line)
+    number = 0
     while True:
         nl = raw.find(b"\n", pos)
         if nl < 0:
@@ -257,12 +266,21 @@ def _parse_header(raw: bytes, src: str) -> tuple[_Header, int]:
                 source=src,
             ) from None
         pos = nl + 1
+        number += 1
         if not line or line.startswith("#"):
             continue
         key, *vals = line.split()
         key = key.upper()
         if key == "COLUMNS":  # PCD v0.5 name for FIELDS
             key = "FIELDS"
+        if key in seen and key in _KEYS:
+            first, text = seen[key]
+            raise InputError(
+                f"PCD header gives {key} twice, on line {first} ({text!r}) and line {number} "
+                f"({line!r}); one would silently replace the other. Remove the wrong line.",
+                source=src,
+            )
+        seen[key] = (number, line)
         entries[key] = vals
         if key == "DATA":
             break

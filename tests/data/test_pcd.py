@@ -329,6 +329,32 @@ def test_bad_points_not_width_height(tmp_path):
     _raises(p, "POINTS 3 does not equal WIDTH")
 
 
+@pytest.mark.parametrize(
+    ("size", "shown"),
+    [("WIDTH 5\nHEIGHT 0\n", "5 × 0"), ("WIDTH 0\nHEIGHT 1\n", "0 × 1")],
+    ids=["height_0", "width_0"],
+)
+def test_bad_no_points_and_width_times_height_zero(tmp_path, size, shown):
+    # read as an empty cloud, although the 5 × 0 of the first is most likely a damaged HEIGHT
+    p = tmp_path / "zero.pcd"
+    p.write_text("VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n" + size + "DATA binary\n")
+    _raises(p, rf"no POINTS line and WIDTH × HEIGHT = {shown} = 0.*add POINTS 0")
+
+
+@pytest.mark.parametrize(
+    "size", ["WIDTH 0\nHEIGHT 0\n", "WIDTH 0\nHEIGHT 1\n", ""], ids=["0x0", "0x1", "v05"]
+)
+@pytest.mark.parametrize("data", ["ascii", "binary"])
+def test_an_empty_cloud_with_points_0_is_read(tmp_path, size, data):
+    # PCL writes an empty pcl::PointCloud as WIDTH 0 HEIGHT 0 (its default) or HEIGHT 1, POINTS 0
+    p = tmp_path / "empty.pcd"
+    p.write_text(
+        "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n" + size + f"POINTS 0\nDATA {data}\n"
+    )
+    c = read_pcd(p)
+    assert c.points.shape == (0, 3) and len(c) == 0
+
+
 def test_bad_truncated_header(tmp_path):
     p = tmp_path / "head.pcd"
     p.write_text("VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\n")

@@ -348,6 +348,14 @@ def _parse_header(raw: bytes, src: str) -> tuple[_Header, int]:
         height = 1
     if points is None:
         points = (width or 0) * height
+        if points == 0:  # PCL always writes POINTS, POINTS 0 for an empty cloud
+            raise InputError(
+                f"PCD header has no POINTS line and WIDTH × HEIGHT = {width} × {height} = 0 points; "
+                "PCL writes an empty cloud with POINTS 0, so a WIDTH or HEIGHT of 0 without it is most "
+                "likely a damaged header. Fix WIDTH and HEIGHT, or add POINTS 0 if the cloud is meant "
+                "to be empty.",
+                source=src,
+            )
     if width is None:
         width = points // max(height, 1)
     if points != width * height:
@@ -687,8 +695,10 @@ def read_pcd(path: str | os.PathLike[str]) -> PointCloud:
     Raises
     ------
     InputError
-        If the file cannot be read, the header lacks a required key or declares an unknown
-        TYPE/SIZE or inconsistent counts, or the data is shorter than declared or corrupt;
+        If the file cannot be read, the header lacks a required key, gives a key twice or
+        declares an unknown TYPE/SIZE or inconsistent counts (among them no POINTS line and a
+        WIDTH × HEIGHT of 0: an empty cloud says POINTS 0, as PCL writes it), or the data is
+        shorter than declared or corrupt;
         for ascii data, if a value is no number of its field's type (an integer out of range
         or with a fraction, a float beyond its type's range such as ``1e999``, which would
         read as inf: the line is named).  ``inf``, ``-inf`` and ``nan`` as written are kept.

@@ -525,6 +525,14 @@ def test_compressed_page_padding_after_the_stream(tmp_path):
     np.testing.assert_array_equal(read_pcd(p).points, _XYZ.T)
 
 
+def test_binary_page_slack_after_the_data(tmp_path):
+    # PCL before 1.9 made the file one page plus the data: 4096 - len(header) bytes follow it
+    head = _HEAD.format(w=2, n=2, d="binary").encode()
+    p = tmp_path / "pcl18.pcd"
+    p.write_bytes(head + _XYZ.T.tobytes() + bytes(4096 - len(head)))
+    np.testing.assert_array_equal(read_pcd(p).points, _XYZ.T)
+
+
 def test_bad_declared_size_with_padding(tmp_path):
     p = tmp_path / "usize_pad.pcd"
     _compressed(p, "x y z _", "4 4 4 1", "F F F U", "1 1 1 4", 2, _XYZ.tobytes() + bytes(4))

@@ -4,8 +4,17 @@ Supports PCD v0.5–v0.7 headers and the three encodings ``DATA ascii``, ``binar
 row by row) and ``binary_compressed`` (two little-endian uint32 sizes, compressed then
 uncompressed, then an LZF stream of the fields stored one after another, i.e. column-major by
 field; padding fields ``_`` are in the stream or, as PCL's reader and writer have it, left out,
-which the uncompressed size tells apart).  Bytes after the binary data are ignored: PCL pads its
-files to whole memory pages.
+which the uncompressed size tells apart).
+
+Bytes after the binary data (``binary`` and ``binary_compressed``) are ignored, because PCL
+wrote them: before PCL 1.9 (PR #2325 allocates the exact size with ``posix_fallocate``),
+``PCDWriter::writeBinary`` and ``writeBinaryCompressed`` sized the file by seeking to
+``getpagesize() + data_size - 1`` and writing one byte before mapping it, so a file is one
+memory page plus the data, and a header shorter than the page leaves page size minus header
+length bytes (zeros) after the data.  The binary files among mvrec's real test data (OSD,
+PCL's tutorial clouds) all end so: 21 of 22 with header and trailing zeros making exactly
+4096 bytes, one with 4097.  A warning would fire on each of them, so there is none; a file
+shorter than declared is refused.  Ascii data has no slack: lines beyond POINTS are refused.
 
 No maintained Python LZF binding is among mvrec's dependencies, so the LZF decompressor and a
 simple compressor are written here by hand (STYLE §15).  The decompressor is a loop over LZF
@@ -398,7 +407,7 @@ def _read_columns(header: _Header, body: bytes, src: str) -> list[NDArray[Any]]:
                 source=src,
             )
         st = np.dtype([(f"f{i}", dt, (c,)) for i, (dt, c) in enumerate(zip(dts, header.counts, strict=True))])
-        arr = np.frombuffer(body, dtype=st, count=n)
+        arr = np.frombuffer(body, dtype=st, count=n)  # bytes after: PCL's page slack (module docstring)
         return [np.ascontiguousarray(arr[f"f{i}"]) for i in range(len(dts))]
     if header.data == "binary_compressed":
         if len(body) < 8:

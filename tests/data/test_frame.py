@@ -259,6 +259,24 @@ def test_ground_truth_masks_refuse_labels_int32_cannot_hold(name):
     assert getattr(FrameGroundTruth(**{name: _labels(np.float32, 4.0)}), name)[2, 3] == 4
 
 
+@pytest.mark.parametrize("name", ["instance_mask", "part_mask"])
+def test_a_ground_truth_mask_not_the_size_of_its_frame_is_refused(name):
+    # an 8×6 (transposed) mask beside 6×8 images was taken without a word; whatever pairs
+    # mask and image pixels later fails with a NumPy shape error far from the cause, or worse
+    frames = (_frame(1), _frame(0))  # given out of time order: the index is the one given
+    gts = [FrameGroundTruth(**{name: np.zeros((8, 6), np.int32)}), FrameGroundTruth()]
+    with pytest.raises(
+        InputError,
+        match=rf"ground_truth\[0\]\.{name} has shape \(8, 6\) but frames\[0\] \(observer 'a', "
+        r"t=1, index 0\) has images of shape \(6, 8\) \(height, width\)",
+    ):
+        Sequence(frames=frames, ground_truth=gts)
+    # masks of the frame's size are kept, and go with their frame when the sequence sorts them
+    gts[0] = FrameGroundTruth(**{name: np.ones((6, 8), np.int32)})
+    seq = Sequence(frames=frames, ground_truth=gts)
+    assert getattr(seq.ground_truth[1], name).sum() == 48 and seq.frames[1].t == 1
+
+
 # ------------------------------------------------------------------------------------- rois
 def test_a_roi_partly_outside_the_image_is_clipped_to_it():
     # Was kept as given: x + w beyond the width, negative x, y.  A tracker's box of an object

@@ -325,8 +325,9 @@ class FrameGroundTruth:
     ----------
     objects : tuple of ObjectGroundTruth
     instance_mask : ndarray, shape (H, W), int32, optional
-        Visible instance id per pixel, 0 = background.  Labels of any integer dtype that fit
-        int32 are kept exactly, as :attr:`Frame.mask`'s; others are refused.
+        Visible instance id per pixel, 0 = background, at the frame's image shape (a
+        :class:`Sequence` refuses another).  Labels of any integer dtype that fit int32 are
+        kept exactly, as :attr:`Frame.mask`'s; others are refused.
     part_mask : ndarray, shape (H, W), int32, optional
         Visible part per pixel as ``instance_id * 1000 + part_index + 1``, 0 = none (same rule).
     part_names : mapping of model name to tuple of part names
@@ -404,6 +405,20 @@ class SceneEvent:
         object.__setattr__(self, "T_world_obj", _opt_transform(self.T_world_obj, "T_world_obj"))
 
 
+def _check_mask_sizes(gt: FrameGroundTruth, frame: Frame, i: int) -> None:
+    """Raise an InputError unless ``gt``'s masks have ``frame``'s image shape (``i``: their index)."""
+    size = frame.intrinsics.shape
+    for name in ("instance_mask", "part_mask"):
+        m = getattr(gt, name)
+        if m is not None and m.shape != size:
+            raise InputError(
+                f"ground_truth[{i}].{name} has shape {m.shape} but frames[{i}] (observer "
+                f"{frame.observer!r}, t={frame.t:g}, index {frame.index}) has images of shape {size} "
+                "(height, width): a ground-truth mask labels its frame's pixels one for one. Give "
+                f"the mask of that frame, at its {size[1]}×{size[0]} (width×height) resolution."
+            )
+
+
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class Sequence:
     """Frames of one or more observers, in time order, with ground truth if any.
@@ -414,7 +429,8 @@ class Sequence:
         In time order: the constructor sorts them by ``t``, stably (frames of one time keep
         the order they came in, so the observers keep theirs).
     ground_truth : tuple of FrameGroundTruth, optional
-        One per frame, same order (sorted along with the frames).
+        One per frame, same order (sorted along with the frames); its masks must have the
+        frame's image shape (``intrinsics.shape``, (height, width)).
     events : tuple of SceneEvent
     models : tuple of str
         Names of the models in the database the sequence was made for.
@@ -435,6 +451,8 @@ class Sequence:
             gt = check_items(self.ground_truth, "ground_truth", FrameGroundTruth)
             if len(gt) != len(frames):
                 raise InputError(f"ground_truth must have one entry per frame ({len(frames)}); got {len(gt)}")
+            for i, (f, g) in enumerate(zip(frames, gt, strict=True)):
+                _check_mask_sizes(g, f, i)
             object.__setattr__(self, "ground_truth", tuple(gt[i] for i in order))
         events = check_items(self.events, "events", SceneEvent)
         object.__setattr__(self, "events", tuple(sorted(events, key=lambda e: e.t)))

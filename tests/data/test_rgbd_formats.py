@@ -494,3 +494,32 @@ def test_tum_sequence_is_in_time_order_when_the_lists_are_not(tmp_path):
     assert [int(f.rgb[0, 0, 0]) for f in seq.frames] == [0, 1, 2]
     for f in seq.frames:
         np.testing.assert_allclose(f.T_world_cam, _true_pose(f.t), atol=1e-6)
+
+
+def _tum_folder_with_depth(root, depth_m, *, depth_scale_mm, n=3):
+    """A TUM-layout folder (:func:`_tum_folder`) whose n depth images all hold ``depth_m``
+    metres, stored at ``depth_scale_mm`` mm per unit (1.0: millimetres; 0.2: TUM's 5000 per m)."""
+    times = [100.0 + 0.1 * k for k in range(n)]
+    K = _tum_folder(root, times, times)
+    for tt in times:
+        write_depth_png(
+            root / "depth" / f"{tt:.6f}.png",
+            np.full((24, 32), depth_m, np.float32),
+            depth_scale_mm=depth_scale_mm,
+        )
+    return K
+
+
+def test_tum_tolerance_error_carries_its_parameter(tmp_path):
+    # mvrec run named its flag by replacing "max_dt" in the reader's message; the error now
+    # says which argument it is and gives the message for another name of it.
+    from mvrec.data.rgbd_formats import ToleranceError
+
+    K = _tum_folder_with_depth(tmp_path, 1.0, depth_scale_mm=0.2, n=1)
+    for name, value in (("max_dt", -1), ("max_gap", float("nan"))):
+        with pytest.raises(ToleranceError) as e:
+            read_tum_sequence(tmp_path, camera=K, **{name: value})
+        assert isinstance(e.value, InputError) and e.value.source == name
+        assert e.value.parameter == name and e.value.value is value
+        assert e.value.detail == f"{name} must be a positive number of seconds; got {value!r}"
+        assert e.value.message("--max-x") == f"--max-x must be a positive number of seconds; got {value!r}"

@@ -526,6 +526,7 @@ def _bop_models_of(sequence: str, models: str | None) -> str | None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from mvrec.data.rgbd_formats import ToleranceError
     from mvrec.eval.run_sequence import BASELINES, detect_layout, first_frames, read_sequence, run_sequence
     from mvrec.pipelines.feature_database import models_from_folder
 
@@ -581,10 +582,11 @@ def _run(args: argparse.Namespace) -> int:
             max_gap=args.max_gap,
             models_dir=bop_models,
         )
-    except InputError as exc:  # the reader owns the tolerances' range; the user gave them as flags
-        if exc.source not in _TUM_FLAGS:
+    except ToleranceError as exc:  # the reader owns the tolerances' range; the user gave them as flags
+        given_as = _TUM_FLAGS.get(exc.parameter)
+        if given_as is None:
             raise
-        raise InputError(exc.detail.replace(exc.source, _TUM_FLAGS[exc.source], 1)) from None
+        raise InputError(exc.message(given_as)) from None
     counted = f"{len(sequence)} frames"
     if args.max_frames is not None and args.max_frames < len(sequence):
         counted = f"the first {args.max_frames} of {len(sequence)} frames (--max-frames)"

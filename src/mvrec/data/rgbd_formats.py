@@ -45,6 +45,7 @@ if TYPE_CHECKING:
     from mvrec.data.frame import Sequence as FrameSequence
 
 __all__ = [
+    "ToleranceError",
     "read_camera_json",
     "read_depth_nyu",
     "read_depth_sun",
@@ -67,6 +68,38 @@ TUM_DEPTH_PER_M = 5000.0
 #: Raw NYU (Kinect v1) disparity → depth: ``depth = NYU_DEPTH_A / (NYU_DEPTH_B − raw)`` metres.
 NYU_DEPTH_A = 351.3
 NYU_DEPTH_B = 1092.5
+
+
+class ToleranceError(InputError):
+    """A time tolerance of :func:`read_tum_sequence` (``max_dt``, ``max_gap``) that is not a positive
+    number of seconds.
+
+    ``parameter`` names the argument and ``value`` is what came; :meth:`message` says the same
+    with another name for the argument, so a front end names its own (``mvrec run --max-dt``)
+    without editing this message.
+    """
+
+    def __init__(self, parameter: str, value: object) -> None:
+        self.parameter = parameter
+        self.value = value
+        super().__init__(self.message(parameter), source=parameter)
+
+    def __reduce__(self) -> tuple[type[ToleranceError], tuple[str, object]]:
+        return type(self), (self.parameter, self.value)
+
+    def message(self, name: str) -> str:
+        """The message, the argument called ``name``."""
+        return f"{name} must be a positive number of seconds; got {self.value!r}"
+
+
+def _is_positive_number(value: object) -> bool:
+    """Whether ``value`` is a finite int or float > 0 (not a bool: True would be 1 s)."""
+    return bool(
+        not isinstance(value, bool)
+        and isinstance(value, int | float | np.integer | np.floating)
+        and math.isfinite(value)
+        and value > 0
+    )
 
 
 def _read_text(path: str | os.PathLike[str], what: str) -> str:
@@ -877,6 +910,8 @@ def read_tum_sequence(
 
     Raises
     ------
+    ToleranceError
+        If ``max_dt`` or ``max_gap`` is not a positive number of seconds (an InputError naming it).
     InputError
         Naming the folder or file: a list missing or malformed, no pair within ``max_dt``, an
         image of the wrong size, a malformed trajectory.
@@ -889,8 +924,8 @@ def read_tum_sequence(
     if not base.is_dir():
         raise InputError("not an existing folder; give the sequence folder", source=str(base))
     for name, v in (("max_dt", max_dt), ("max_gap", max_gap)):
-        if isinstance(v, bool) or not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
-            raise InputError(f"{name} must be a positive number of seconds; got {v!r}", source=name)
+        if not _is_positive_number(v):
+            raise ToleranceError(name, v)
     K = camera if isinstance(camera, CameraIntrinsics) else read_camera_json(camera)
     for name in ("rgb.txt", "depth.txt"):
         if not (base / name).is_file():

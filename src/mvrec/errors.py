@@ -5,14 +5,23 @@ or argument, what was expected, what arrived and how to fix it.  A legal but deg
 (total conflict, zero posterior mass, too few correspondences) is not an exception: it is
 returned as a falsy :class:`Failed` value (STYLE §6).  A frame that carries no usable data
 (a dropped or blank depth frame) is such an outcome too; the pipelines say so with a
-:class:`NoDepthWarning` and go on.
+:class:`NoDepthWarning` and go on.  Depth whose values make the scale it was read at doubtful
+(millimetres read at TUM's 5000 per metre) is read as it is, with a :class:`DepthScaleWarning`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["ConfigError", "DependencyError", "Failed", "InputError", "MVRecError", "NoDepthWarning"]
+__all__ = [
+    "ConfigError",
+    "DependencyError",
+    "DepthScaleWarning",
+    "Failed",
+    "InputError",
+    "MVRecError",
+    "NoDepthWarning",
+]
 
 
 class MVRecError(Exception):
@@ -50,6 +59,17 @@ class NoDepthWarning(UserWarning):
     Real recordings drop frames (USB hiccups, sensor saturation), so the step adds no new
     evidence and the run goes on; ``warnings.simplefilter("error", NoDepthWarning)`` makes such
     a frame stop the run instead.
+    """
+
+
+class DepthScaleWarning(UserWarning):
+    """Depth read at a layout's default scale came out implausibly near: most likely another scale.
+
+    Millimetre PNGs (1000 per metre) in a TUM layout are read at TUM's 5000 per metre, 5× too
+    near, and nothing else notices: the depths are in range.  A real close-up looks the same,
+    so the depth is read as it is and this warns, naming the scale and what another would give;
+    giving the scale explicitly (``read_tum_sequence(depth_per_m=...)``) says the depth is as
+    meant, and ``warnings.simplefilter("error", DepthScaleWarning)`` makes the read stop instead.
     """
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import warnings
 
 import numpy as np
 import pytest
@@ -508,6 +509,101 @@ def _tum_folder_with_depth(root, depth_m, *, depth_scale_mm, n=3):
             depth_scale_mm=depth_scale_mm,
         )
     return K
+
+
+def test_tum_layout_of_millimetre_depth_is_warned_of(tmp_path):
+    # A user's walkthrough: millimetre depth PNGs (1.86 m = 1860) in a TUM layout were read at
+    # TUM's 5000 per metre, 0.372 m, 5× too near, and nothing said so.
+    from mvrec.errors import DepthScaleWarning
+
+    K = _tum_folder_with_depth(tmp_path, 1.861, depth_scale_mm=1.0)
+    with pytest.warns(DepthScaleWarning) as caught:
+        seq = read_tum_sequence(tmp_path, camera=K)
+    (w,) = caught
+    text = str(w.message)
+    assert text.startswith(f"{tmp_path / 'depth.txt'}: ")
+    assert "read at TUM's 5000 units per metre" in text
+    assert "median depth of 0.372 m over the first 3 frames" in text
+    assert "at 1000 per metre (millimetres" in text and "it would be 1.86 m" in text
+    assert "read_tum_sequence(depth_per_m=1000)" in text and "depth_per_m=5000" in text
+    assert "Only 0 % of the depth values are multiples of 5" in text  # 1861 is not; TUM's are
+    assert issubclass(DepthScaleWarning, UserWarning)
+    # a warning, not a change: the depth is what the factor gives
+    assert [float(f.depth[0, 0]) for f in seq.frames] == pytest.approx([0.3722] * 3)
+
+
+def test_tum_depth_per_m_reads_another_factor_and_says_the_depth_is_meant(tmp_path):
+    from mvrec.errors import DepthScaleWarning
+
+    K = _tum_folder_with_depth(tmp_path / "mm", 1.861, depth_scale_mm=1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DepthScaleWarning)
+        seq = read_tum_sequence(tmp_path / "mm", camera=K, depth_per_m=1000)
+        assert [float(f.depth[0, 0]) for f in seq.frames] == pytest.approx([1.861] * 3)
+        # a close-up (a RealSense D405 sees from 7 cm) given at TUM's factor on purpose
+        _tum_folder_with_depth(tmp_path / "near", 0.07, depth_scale_mm=0.2)
+        seq = read_tum_sequence(tmp_path / "near", camera=K, depth_per_m=5000)
+        assert float(seq.frames[0].depth[0, 0]) == pytest.approx(0.07)
+        # TUM's own depth (millimetres × 5), at the nearest a Kinect sees: no warning by default
+        _tum_folder_with_depth(tmp_path / "tum", 0.55, depth_scale_mm=0.2)
+        seq = read_tum_sequence(tmp_path / "tum", camera=K)
+        assert float(seq.frames[0].depth[0, 0]) == pytest.approx(0.55)
+    # the default factor on the close-up warns, and says its values look like TUM's
+    with pytest.warns(DepthScaleWarning, match=r"median depth of 0\.07 m.*values are multiples of 5"):
+        read_tum_sequence(tmp_path / "near", camera=K)
+
+
+@pytest.mark.parametrize("value", [0, -1000, float("nan"), float("inf"), True, "1000", None])
+def test_tum_depth_per_m_must_be_a_positive_number(tmp_path, value):
+    K = _tum_folder_with_depth(tmp_path, 1.0, depth_scale_mm=0.2, n=1)
+    if value is None:  # None is the default: TUM's 5000
+        assert float(read_tum_sequence(tmp_path, camera=K, depth_per_m=None).frames[0].depth[0, 0]) == 1.0
+        return
+    with pytest.raises(InputError, match=r"depth_per_m must be .*; got") as e:
+        read_tum_sequence(tmp_path, camera=K, depth_per_m=value)
+    assert e.value.source == "depth_per_m"
+
+
+@pytest.mark.data
+@pytest.mark.parametrize(
+    ("folder", "depth_files", "median_mm"),
+    [
+        # real Kinect frames, millimetre TIFFs (PROVENANCE: pcd z × 1000 == depth tiff)
+        ("pcl_kinect_frames/grabber_sequence/tiff", "*_depth.tiff", 878),
+        # the user's walkthrough: Open3D's Redwood sample (millimetre PNGs), median 1.86 m
+        ("open3d_rgbd_samples/synthetic_redwood_livingroom1_5frames", "depth/*.png", 1861),
+    ],
+)
+def test_tum_layout_of_real_millimetre_depth_is_warned_of(tmp_path, data_dir, folder, depth_files, median_mm):
+    import shutil
+
+    from mvrec.data.images import read_depth_png
+    from mvrec.errors import DepthScaleWarning
+
+    depth = sorted((data_dir / folder).glob(depth_files))
+    (tmp_path / "depth").mkdir()
+    (tmp_path / "rgb").mkdir()
+    lines: dict[str, list[str]] = {"depth": [], "rgb": []}
+    for k, src in enumerate(depth):
+        shutil.copy(src, tmp_path / "depth" / src.name)
+        write_rgb(tmp_path / "rgb" / f"{k}.png", np.zeros((480, 640, 3), np.uint8))
+        lines["depth"].append(f"{k:.6f} depth/{src.name}")
+        lines["rgb"].append(f"{k:.6f} rgb/{k}.png")
+    for kind, ls in lines.items():
+        (tmp_path / f"{kind}.txt").write_text("\n".join(ls) + "\n")
+    K = CameraIntrinsics(fx=525.0, fy=525.0, cx=319.5, cy=239.5, width=640, height=480)
+    with pytest.warns(DepthScaleWarning) as caught:
+        read_tum_sequence(tmp_path, camera=K)
+    (w,) = caught
+    m = re.search(
+        r"median depth of ([\d.]+) m over the first (\d+) frames.* it would be ([\d.]+) m", str(w.message)
+    )
+    assert m is not None, str(w.message)
+    assert float(m[1]) == pytest.approx(median_mm / 5000, abs=0.002) and int(m[2]) == len(depth)
+    assert float(m[3]) == pytest.approx(median_mm / 1000, abs=0.01)
+    seq = read_tum_sequence(tmp_path, camera=K, depth_per_m=1000)  # no warning: warnings are errors
+    for f, src in zip(seq.frames, depth, strict=True):
+        np.testing.assert_array_equal(f.depth, read_depth_png(src))
 
 
 def test_tum_tolerance_error_carries_its_parameter(tmp_path):

@@ -17,7 +17,9 @@ NYU's P6 colour image as RGB); PNG and TIFF depth go through OpenCV.  Trajectori
 (the ``trajectory.log`` format).  A whole recorded sequence in the Redwood / Open3D layout
 (``color/``, ``depth/``, camera JSON, ``.log`` poses): :func:`read_redwood_sequence`; in the
 TUM RGB-D benchmark's (``rgb.txt``, ``depth.txt``, ``groundtruth.txt``, time-stamped):
-:func:`read_tum_sequence`, with :func:`read_tum_trajectory` for its pose files.  Intrinsics: :func:`read_camera_json` (Open3D's
+:func:`read_tum_sequence` (depth at TUM's 5000 per metre unless ``depth_per_m`` says otherwise; a
+median depth under 0.5 m warns that the PNGs may be millimetres), with :func:`read_tum_trajectory`
+for its pose files.  Intrinsics: :func:`read_camera_json` (Open3D's
 ``PinholeCameraIntrinsic`` JSON, column-major ``intrinsic_matrix``) and
 :func:`read_pcl_calib_xml` (PCL grabber calibration).
 """
@@ -38,7 +40,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from mvrec._checks import check_array
 from mvrec._typing import DepthImage, FloatArray, Transform
-from mvrec.errors import InputError
+from mvrec.errors import DepthScaleWarning, InputError
 from mvrec.geometry.camera import CameraIntrinsics
 
 if TYPE_CHECKING:
@@ -64,6 +66,16 @@ _COLOUR_SUFFIXES = (".jpg", ".jpeg", ".png")
 
 #: TUM RGB-D depth PNGs: stored units per metre.
 TUM_DEPTH_PER_M = 5000.0
+
+#: Metres: a TUM sequence read at TUM's 5000 per metre whose first frames' median depth is
+#: below this warns (:class:`~mvrec.errors.DepthScaleWarning`) that the PNGs may be millimetres.
+#: TUM's Kinect and Xtion see from about 0.5 m; the real recordings in the project's data have
+#: medians of 0.72–3.3 m (mOSD table tops 0.72–0.84, PCL's Kinect frames 0.88–2.6, TUM 2.4,
+#: SUN 2.7, NYU 3.3), which in millimetres read at 5000 per metre would be 0.14–0.65 m.
+TUM_NEAREST_MEDIAN_M = 0.5
+
+#: How many of a TUM sequence's first frames the median depth is taken over.
+_SCALE_CHECK_FRAMES = 10
 
 #: Raw NYU (Kinect v1) disparity → depth: ``depth = NYU_DEPTH_A / (NYU_DEPTH_B − raw)`` metres.
 NYU_DEPTH_A = 351.3
@@ -93,7 +105,7 @@ class ToleranceError(InputError):
 
 
 def _is_positive_number(value: object) -> bool:
-    """Whether ``value`` is a finite int or float > 0 (not a bool: True would be 1 s)."""
+    """Whether ``value`` is a finite int or float > 0 (not a bool: True would be 1 s, or 1 per metre)."""
     return bool(
         not isinstance(value, bool)
         and isinstance(value, int | float | np.integer | np.floating)
@@ -868,15 +880,16 @@ def read_tum_sequence(
     max_dt: float = 0.02,
     max_gap: float = 0.1,
     observer: str = "camera",
+    depth_per_m: float | None = None,
 ) -> FrameSequence:
     """Read a recorded RGB-D sequence in the TUM RGB-D benchmark's layout as a :class:`~mvrec.data.Sequence`.
 
     ``rgb.txt`` and ``depth.txt`` list time-stamped images (depth as 16-bit PNG, 5000 per
-    metre, :func:`read_depth_tum`); each depth image is paired with the colour image nearest in
-    time, within ``max_dt``, one to one (as the benchmark's ``associate.py``).  A frame's time is
-    its depth image's.  Depth images left without a colour image are left out, with a
-    ``UserWarning`` that counts and names them (colour images left without depth are left out
-    silently: a frame is a depth image).  ``groundtruth.txt``, if present, gives
+    metre, :func:`read_depth_tum`, unless ``depth_per_m`` says otherwise); each depth image is
+    paired with the colour image nearest in time, within ``max_dt``, one to one (as the
+    benchmark's ``associate.py``).  A frame's time is its depth image's.  Depth images left
+    without a colour image are left out, with a ``UserWarning`` that counts and names them
+    (colour images left without depth are left out silently: a frame is a depth image).  ``groundtruth.txt``, if present, gives
     ``T_world_cam``; ``odometry`` (a trajectory in the same format, e.g. from visual odometry or
     the robot) gives ``T_odom_cam``, which the multi-view pipelines need.  Both are interpolated
     at the frame times (:func:`read_tum_trajectory`).
@@ -897,6 +910,10 @@ def read_tum_sequence(
         nor outside the trajectory; such frames get None (a multi-view pipeline then refuses them).
         A frame whose time is a pose's (within 2 µs) gets that pose, however far apart the poses.
     observer : str, default "camera"
+    depth_per_m : float, optional
+        Depth PNG units per metre; default TUM's 5000.  1000 reads millimetre PNGs (another
+        sensor's recording written in TUM's layout).  Given, the depth is taken as meant: the
+        warning below is for the default only.
 
     Returns
     -------
@@ -907,6 +924,12 @@ def read_tum_sequence(
     -----
     UserWarning
         If some depth images have no colour image within ``max_dt`` (they are left out).
+    DepthScaleWarning
+        Without ``depth_per_m``, if the median depth (> 0) of the first 10 frames is under
+        0.5 m (:data:`TUM_NEAREST_MEDIAN_M`): millimetre PNGs read at 5000 per metre come out 5×
+        too near.  The depth is read as it is; the warning says what it would be at 1000 per
+        metre and how to choose (a real close-up, e.g. a RealSense D405's from 7 cm, is the
+        same numbers: give ``depth_per_m=5000``).
 
     Raises
     ------
@@ -914,7 +937,7 @@ def read_tum_sequence(
         If ``max_dt`` or ``max_gap`` is not a positive number of seconds (an InputError naming it).
     InputError
         Naming the folder or file: a list missing or malformed, no pair within ``max_dt``, an
-        image of the wrong size, a malformed trajectory.
+        image of the wrong size, a malformed trajectory; or ``depth_per_m`` not a positive number.
     """
     from mvrec.data.frame import Frame
     from mvrec.data.frame import Sequence as _Sequence
@@ -926,6 +949,12 @@ def read_tum_sequence(
     for name, v in (("max_dt", max_dt), ("max_gap", max_gap)):
         if not _is_positive_number(v):
             raise ToleranceError(name, v)
+    if depth_per_m is not None and not _is_positive_number(depth_per_m):
+        raise InputError(
+            f"depth_per_m must be a positive number of depth units per metre (TUM's 5000; 1000 for "
+            f"millimetre PNGs); got {depth_per_m!r}",
+            source="depth_per_m",
+        )
     K = camera if isinstance(camera, CameraIntrinsics) else read_camera_json(camera)
     for name in ("rgb.txt", "depth.txt"):
         if not (base / name).is_file():
@@ -973,10 +1002,11 @@ def read_tum_sequence(
         else [None] * len(times)
     )
     size = (K.height, K.width)
+    per_m = TUM_DEPTH_PER_M if depth_per_m is None else float(depth_per_m)
     frames = []
     for n, (i, j) in enumerate(pairs):
-        # read_depth_tum's values exactly (x / 5000 in float32 for every uint16), size checked
-        d = read_depth_png(depth[i][1], depth_scale_mm=1000.0 / TUM_DEPTH_PER_M, expected_size=size)
+        # x / per_m, size checked: at TUM's 5000, read_depth_tum's values exactly (every uint16)
+        d = read_depth_png(depth[i][1], depth_scale_mm=1000.0 / per_m, expected_size=size)
         frames.append(
             Frame(
                 t=float(times[n]),
@@ -989,4 +1019,37 @@ def read_tum_sequence(
                 index=n,
             )
         )
+    if depth_per_m is None:
+        _warn_if_too_near([f.depth for f in frames[:_SCALE_CHECK_FRAMES]], base / "depth.txt")
     return _Sequence(frames=tuple(frames), name=base.name)
+
+
+def _warn_if_too_near(depths: Sequence[DepthImage | None], depth_list: Path) -> None:
+    """A DepthScaleWarning if the median depth (> 0) of ``depths``, read at TUM's 5000 per metre,
+    is under :data:`TUM_NEAREST_MEDIAN_M`: the PNGs may be millimetres (see read_tum_sequence)."""
+    seen = np.concatenate([d[d > 0] for d in depths if d is not None] or [np.zeros(0, np.float32)])
+    if not seen.size:
+        return  # no depth at all: the pipelines say so (NoDepthWarning, and an error for a whole sequence)
+    median = float(np.median(seen))
+    if median >= TUM_NEAREST_MEDIAN_M:
+        return
+    # TUM's own depth is a Kinect's millimetres × 5; millimetres are multiples of 5 one time in 5
+    fives = float(np.mean(np.rint(seen.astype(np.float64) * TUM_DEPTH_PER_M) % 5 == 0))
+    evidence = (
+        "Its depth values are multiples of 5, as in TUM's own recordings (a Kinect's millimetres × 5)."
+        if fives >= 0.9
+        else f"Only {100 * fives:.0f} % of the depth values are multiples of 5; in TUM's own recordings "
+        "(a Kinect's millimetres × 5) all are."
+    )
+    n = len(depths)
+    warnings.warn(
+        f"{depth_list}: the depth images, read at TUM's {TUM_DEPTH_PER_M:g} units per metre, have a "
+        f"median depth of {median:.3g} m over {'the first frame' if n == 1 else f'the first {n} frames'}, "
+        f"nearer than {TUM_NEAREST_MEDIAN_M:g} m; at 1000 per metre (millimetres, as Redwood and most "
+        f"RGB-D drivers store depth) it would be {median * TUM_DEPTH_PER_M / 1000.0:.3g} m. {evidence} "
+        "If the PNGs hold millimetres, read them with read_tum_sequence(depth_per_m=1000) (mvrec run "
+        "reads TUM's 5000 per metre: there, store the values × 5, as TUM does); if the scene is that "
+        "near (a close-up), give depth_per_m=5000 to say so.",
+        DepthScaleWarning,
+        stacklevel=3,
+    )

@@ -918,3 +918,29 @@ def test_run_tum_tolerance_that_is_no_number(capsys):
         main(["run", "--sequence", "src", "--max-dt", "fast"])
     assert stop.value.code == 2
     assert "argument --max-dt: expected a number of seconds, got 'fast'" in capsys.readouterr().err
+
+
+def test_run_depth_per_m_reads_millimetre_depth_of_a_tum_layout(tmp_path):
+    # The reader's depth_per_m had no flag: mvrec run could only read TUM's 5000 per metre, so a
+    # user with millimetre PNGs in a TUM layout had to rewrite them. --depth-per-m 1000 reads them
+    # as meant (no warning: the scale was given), and is refused for another layout.
+    from mvrec.data.images import write_depth_png, write_rgb
+
+    (tmp_path / "rgb").mkdir()
+    (tmp_path / "depth").mkdir()
+    write_rgb(tmp_path / "rgb" / "1.png", np.zeros((24, 32, 3), np.uint8))
+    write_depth_png(tmp_path / "depth" / "1.png", np.full((24, 32), 1.861, np.float32), depth_scale_mm=1.0)
+    (tmp_path / "rgb.txt").write_text("1.0 rgb/1.png\n")
+    (tmp_path / "depth.txt").write_text("1.0 depth/1.png\n")
+    camera = tmp_path / "camera.json"
+    camera.write_text(
+        json.dumps({"width": 32, "height": 24, "intrinsic_matrix": [50, 0, 0, 0, 50, 0, 15.5, 11.5, 1]})
+    )
+    args = ("run", "--sequence", str(tmp_path), "--models", "/nonexistent", "--camera", str(camera))
+    r = _run(*args, "--depth-per-m", "1000")
+    assert r.returncode == 2 and "1 of 1 frames have no camera pose" in r.stderr  # read, then the pose check
+    assert "mvrec: warning" not in r.stderr and "Traceback" not in r.stderr
+    r = _run(*args, "--depth-per-m", "0")
+    assert r.returncode == 2 and "--depth-per-m" in r.stderr and "Traceback" not in r.stderr
+    r = _run("run", "--sequence", str(tmp_path / "nope"), "--layout", "redwood", "--depth-per-m", "1000")
+    assert r.returncode == 2 and "--depth-per-m is for TUM sequences" in r.stderr

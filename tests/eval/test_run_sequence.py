@@ -190,3 +190,13 @@ def test_a_sequence_wholly_beyond_the_range_is_an_error_after_the_run(floor_run)
     far = replace(seq, frames=tuple(replace(f, depth=np.full_like(f.depth, 9.0)) for f in seq.frames))
     with pytest.warns(NoDepthWarning), pytest.raises(InputError, match=r"none of the 5 frames.*max_depth"):
         run_sequence(far, models, pipelines=("featint",))
+
+
+@pytest.mark.parametrize("name", ["max_dt", "max_gap", "depth_per_m"])
+def test_read_sequence_refuses_a_tum_only_option_for_another_layout(tmp_path, name):
+    from mvrec.errors import InputError
+    from mvrec.eval.run_sequence import read_sequence
+
+    with pytest.raises(InputError, match=rf"{name} is .*TUM.*; this is a redwood sequence") as e:
+        read_sequence(tmp_path, layout="redwood", **{name: 1000.0})
+    assert e.value.source == name

@@ -258,6 +258,12 @@ def register(sub: Any) -> None:
         "trajectory longer than this, seconds > 0 (default 0.1)",
     )
     p.add_argument(
+        "--depth-per-m",
+        type=_positive_float,
+        metavar="N",
+        help="TUM: depth PNG units per metre (default TUM's 5000; 1000 for millimetre PNGs)",
+    )
+    p.add_argument(
         "--compare",
         action="store_true",
         help="also run the pipeline's single-view baseline (single_view, or single_view_vfh for "
@@ -562,6 +568,11 @@ def _run(args: argparse.Namespace) -> int:
                 f"{flag} is for TUM sequences; {args.sequence} is a {layout} sequence, whose frames "
                 "and poses are paired in its own files"
             )
+    if layout != "tum" and args.depth_per_m is not None:
+        raise InputError(
+            f"--depth-per-m is for TUM sequences; {args.sequence} is a {layout} sequence, whose files "
+            "fix their depth units"
+        )
     if layout == "bop" and args.camera is not None:
         raise InputError(
             f"--camera is not used: {args.sequence} is a BOP dataset, which holds its intrinsics"
@@ -580,6 +591,7 @@ def _run(args: argparse.Namespace) -> int:
             odometry=args.odometry,
             max_dt=args.max_dt,
             max_gap=args.max_gap,
+            depth_per_m=args.depth_per_m,
             models_dir=bop_models,
         )
     except ToleranceError as exc:  # the reader owns the tolerances' range; the user gave them as flags

@@ -1048,8 +1048,8 @@ def _warn_if_too_near(depths: Sequence[DepthImage | None], depth_list: Path) -> 
         f"nearer than {TUM_NEAREST_MEDIAN_M:g} m; at 1000 per metre (millimetres, as Redwood and most "
         f"RGB-D drivers store depth) it would be {median * TUM_DEPTH_PER_M / 1000.0:.3g} m. {evidence} "
         "If the PNGs hold millimetres, read them with read_tum_sequence(depth_per_m=1000) (mvrec run "
-        "reads TUM's 5000 per metre: there, store the values × 5, as TUM does); if the scene is that "
-        "near (a close-up), give depth_per_m=5000 to say so.",
+        "--depth-per-m 1000); if the scene is that near (a close-up), give depth_per_m=5000 "
+        "(--depth-per-m 5000) to say so.",
         DepthScaleWarning,
         stacklevel=3,
     )

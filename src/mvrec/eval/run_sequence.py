@@ -115,6 +115,7 @@ def read_sequence(
     odometry: str | os.PathLike[str] | None = None,
     max_dt: float | None = None,
     max_gap: float | None = None,
+    depth_per_m: float | None = None,
     models_dir: str | os.PathLike[str] | None = None,
 ) -> tuple[Sequence, tuple[Any, ...]]:
     """Read a recorded sequence; returns it and the models it ships (a BOP dataset's; else none).
@@ -137,6 +138,8 @@ def read_sequence(
     max_dt, max_gap : float, optional
         TUM only, seconds: the colour–depth pairing tolerance and the largest gap poses are
         interpolated across (:func:`mvrec.data.read_tum_sequence`; default 0.02 and 0.1).
+    depth_per_m : float, optional
+        TUM only: depth PNG units per metre (default TUM's 5000; 1000 for millimetre PNGs).
     models_dir : path-like, optional
         BOP only: a BOP models folder (``models_info.json``, ``obj_OBJID.ply``) read instead of
         the dataset's ``models/``, for a test split unpacked apart from its models
@@ -157,13 +160,15 @@ def read_sequence(
             "are in its own files",
             source="odometry",
         )
-    tum_only = {"max_dt": max_dt, "max_gap": max_gap}
+    tum_only = {"max_dt": max_dt, "max_gap": max_gap, "depth_per_m": depth_per_m}
     for name, value in tum_only.items():
         if value is not None and kind != "tum":
-            raise InputError(
-                f"{name} is a TUM timing tolerance; this is a {kind} sequence, whose frames are paired in its files",
-                source=name,
+            what, how = (
+                ("TUM's depth scale", "whose files fix their depth units")
+                if name == "depth_per_m"
+                else ("a TUM timing tolerance", "whose frames are paired in its files")
             )
+            raise InputError(f"{name} is {what}; this is a {kind} sequence, {how}", source=name)
     if models_dir is not None and kind != "bop":
         raise InputError(
             f"models_dir is a BOP models folder, read for the BOP layout only; this is a {kind} sequence, "

@@ -83,3 +83,72 @@ def test_a_seed_numpy_cannot_use_is_an_input_error_naming_the_argument(bad):
         make_object("box", rng=bad)
     g = np.random.default_rng(3)
     assert as_rng(g) is g and as_rng(None) is not None
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        "0.02",
+        np.str_("0.02"),
+        b"0.02",
+        bytearray(b"2"),
+        True,
+        False,
+        np.bool_(True),
+        np.array("0.5"),
+        np.array(True),
+    ],
+    ids=[
+        "str",
+        "np.str_",
+        "bytes",
+        "bytearray",
+        "True",
+        "False",
+        "np.bool_",
+        "0-d str array",
+        "0-d bool array",
+    ],
+)
+def test_check_finite_and_check_positive_refuse_text_and_truth_values(bad):
+    # float("0.02") and float(True) succeed, so both passed: FrontEndConfig(uniform_leaf="0.02")
+    # kept the string, and True was read as 1.0 (is_count already refuses True for counts).
+    from mvrec._checks import check_finite, check_positive
+
+    with pytest.raises(InputError, match=r"^leaf must be a number; got .* \(a [a-z_]+"):
+        check_finite(bad, "leaf")
+    with pytest.raises(InputError, match=r"^leaf must be a number; got "):
+        check_positive(bad, "leaf", strict=False)
+
+
+def test_check_finite_says_what_to_do_with_text_and_with_a_truth_value():
+    from mvrec._checks import check_finite
+
+    with pytest.raises(InputError, match=r"got '0\.02' \(a str\): pass the number itself, not its text"):
+        check_finite("0.02", "uniform_leaf")
+    with pytest.raises(InputError, match=r"got True \(a bool\): a truth value is not a number"):
+        check_finite(True, "uniform_leaf")
+
+
+def test_check_finite_still_takes_every_kind_of_number_and_returns_a_python_float():
+    from fractions import Fraction
+
+    from mvrec._checks import check_finite, check_positive
+
+    for good in (
+        2,
+        2.0,
+        np.int64(2),
+        np.uint8(2),
+        np.float32(2.0),
+        np.float64(2.0),
+        np.array(2.0),
+        Fraction(2),
+    ):
+        v = check_finite(good, "x")
+        assert type(v) is float and v == 2.0, good
+        assert type(check_positive(good, "x")) is float
+    with pytest.raises(InputError, match=r"x must be a number; got None"):
+        check_finite(None, "x")
+    with pytest.raises(InputError, match=r"x must be a number; got array"):
+        check_finite(np.array([2.0]), "x")

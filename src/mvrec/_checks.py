@@ -83,8 +83,31 @@ def check_array(
     return arr
 
 
+def _refuse_non_number(value: object, name: str, source: str | None) -> None:
+    """Raise for text or a truth value given where a number belongs (:func:`check_finite`)."""
+    kind = np.asarray(value).dtype.kind
+    if isinstance(value, np.ndarray) and kind in "iuf":
+        return  # a 0-d numeric array: float() takes it, or says why not
+    what = type(value).__name__ + (f" of {value.dtype}" if isinstance(value, np.ndarray) else "")
+    if kind == "b":
+        fix = "a truth value is not a number; pass 1.0 or 0.0 if that is what is meant"
+    else:
+        fix = "pass the number itself, not its text (convert text with float() where it is read)"
+    raise InputError(f"{name} must be a number; got {value!r} (a {what}): {fix}", source=source)
+
+
 def check_finite(value: float, name: str, *, source: str | None = None) -> float:
-    """Return ``value`` as a float, raising if it is NaN or infinite."""
+    """Return ``value`` as a float, raising if it is not a number, or is NaN or infinite.
+
+    A number is an int, a float, a NumPy integer or floating scalar (or a 0-d array of one),
+    or any other object ``float()`` takes that is not text or a truth value.  Strings and bytes
+    are refused although ``float("0.02")`` would parse them: a config field given ``"0.02"``
+    kept the string.  So are ``True`` and ``False`` (as :func:`is_count` refuses them for
+    counts): ``True`` read as 1.0 is a mistake, not a number.  A reader of text values converts
+    them itself, naming the file and field.
+    """
+    if isinstance(value, str | bytes | bytearray | bool | np.bool_ | np.ndarray):
+        _refuse_non_number(value, name, source)
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -95,7 +118,8 @@ def check_finite(value: float, name: str, *, source: str | None = None) -> float
 
 
 def check_positive(value: float, name: str, *, strict: bool = True, source: str | None = None) -> float:
-    """Return ``value`` as a finite float > 0 (or ≥ 0 with ``strict=False``)."""
+    """Return ``value`` as a finite float > 0 (or ≥ 0 with ``strict=False``); a number as
+    :func:`check_finite` takes it (not text, not a truth value)."""
     v = check_finite(value, name, source=source)
     if (strict and v <= 0) or (not strict and v < 0):
         want = "> 0" if strict else ">= 0"

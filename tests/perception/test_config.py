@@ -68,3 +68,42 @@ def test_whole_numbers_of_any_numeric_type_still_pass():
     assert GroupingConfig(min_cluster_size=np.int32(4)).min_cluster_size == 4
     assert is_count(0, 0) and is_count(7.0, 3) and is_count(np.uint8(3), 3)
     assert not any(is_count(v, 0) for v in ("3", None, True, np.inf, -1, 0.5, [3]))
+
+
+# One real-valued field of each config.  float("0.02") and float(True) succeed, so the
+# check_positive / check_finite behind these passed text and truth values: FrontEndConfig(
+# uniform_leaf="0.02") kept the string "0.02", and True was read as 1.0.
+REAL_FIELDS = [
+    (FrontEndConfig, "uniform_leaf"),
+    (FrontEndConfig, "sift_contrast_threshold"),
+    (RansacConfig, "inlier_threshold"),
+    (IcpConfig, "max_correspondence_distance"),
+    (GroupingConfig, "consensus_distance"),
+    (VerificationConfig, "resolution"),
+    (VerificationConfig, "unexplained_weight"),
+    (LocalRecognitionConfig, "dedup_distance"),
+    (AlignmentConfig, "fit_distance"),
+    (AlignmentConfig, "min_score"),
+    (CatConfig, "radius"),
+    (CatConfig, "inverse_depth_sigma"),
+    (CatSegmentationConfig, "depth_jump"),
+    (PartLearningConfig, "max_area_factor"),
+    (SegmentationConfig, "plane_distance"),
+]
+
+
+@pytest.mark.parametrize(("cls", "name"), REAL_FIELDS, ids=[f"{c.__name__}.{n}" for c, n in REAL_FIELDS])
+@pytest.mark.parametrize(
+    "bad", ["0.02", b"0.02", True, np.bool_(False)], ids=["str", "bytes", "True", "np.False_"]
+)
+def test_real_fields_refuse_text_and_truth_values(cls, name, bad):
+    with pytest.raises(InputError, match=rf"{name} must be a number; got .*\(a (str|bytes|bool)"):
+        cls(**{name: bad})
+
+
+def test_a_real_field_given_a_number_keeps_its_value():
+    assert FrontEndConfig(uniform_leaf=0.03).uniform_leaf == 0.03
+    assert SegmentationConfig(plane_distance=np.float32(0.5)).plane_distance == 0.5
+    assert (
+        type(SegmentationConfig(plane_distance=np.float32(0.5)).plane_distance) is float
+    )  # the checked float

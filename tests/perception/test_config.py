@@ -107,3 +107,38 @@ def test_a_real_field_given_a_number_keeps_its_value():
     assert (
         type(SegmentationConfig(plane_distance=np.float32(0.5)).plane_distance) is float
     )  # the checked float
+
+
+# Real-valued fields whose range check went around check_finite: float(x) took "0.5" and True
+# (the config kept the string or the bool), and a bare comparison raised Python's TypeError for
+# a string.  SegmentationConfig.footprint_merge was not checked at all.
+RANGE_FIELDS = [
+    (FrontEndConfig, "planar_threshold"),
+    (RansacConfig, "confidence"),
+    (VerificationConfig, "min_visible_fraction"),
+    (VerificationConfig, "min_fitness"),
+    (VerificationConfig, "smooth_min_ratio"),
+    (VerificationConfig, "min_normal_view_dot"),
+    (LocalRecognitionConfig, "min_prefit"),
+    (AlignmentConfig, "min_segment_fit"),
+    (AlignmentConfig, "refine_decay"),
+    (PartLearningConfig, "min_purity"),
+    (PartLearningConfig, "corr_min_floor"),
+    (PartLearningConfig, "corr_min_ceiling"),
+    (SegmentationConfig, "footprint_merge"),
+]
+
+
+@pytest.mark.parametrize(("cls", "name"), RANGE_FIELDS, ids=[f"{c.__name__}.{n}" for c, n in RANGE_FIELDS])
+@pytest.mark.parametrize("bad", ["0.01", "0.5", True, False], ids=["'0.01'", "'0.5'", "True", "False"])
+def test_range_checked_real_fields_refuse_text_and_truth_values(cls, name, bad):
+    with pytest.raises(InputError, match=rf"^{name} must be a number; got .*\(a (str|bool)\)"):
+        cls(**{name: bad})
+
+
+def test_footprint_merge_is_a_distance_of_at_least_zero():
+    with pytest.raises(InputError, match=r"footprint_merge must be >= 0; got -0\.1"):
+        SegmentationConfig(footprint_merge=-0.1)
+    with pytest.raises(InputError, match=r"footprint_merge must be finite; got nan"):
+        SegmentationConfig(footprint_merge=float("nan"))
+    assert SegmentationConfig(footprint=True, footprint_merge=np.float32(0.25)).footprint_merge == 0.25

@@ -349,3 +349,23 @@ def test_cooperative_net_survives_tiny_hypotheses_of_both_observers(tiny, monkey
     again.step(steps[0])
     again.step(steps[1])
     assert np.allclose(rec.joint_belief.belief, again.joint_belief.belief)  # the scale changes nothing
+
+
+@pytest.mark.parametrize(
+    ("cls", "name"),
+    [
+        (CooperativeConfig, "tau"),
+        (CooperativeConfig, "identity_tau"),
+        (CooperativeConfig, "rule_out_below"),
+        (CooperativeConfig, "atm_sigma"),
+        (CooperativeConfig, "aspect_step_deg"),
+        (ViewGeometry, "look_height"),
+        (ViewGeometry, "camera_bearing"),
+    ],
+)
+@pytest.mark.parametrize("bad", ["10", True], ids=["'10'", "True"])
+def test_real_config_fields_refuse_text_and_truth_values(cls, name, bad):
+    # float("10") and float(True) passed the range checks, and the config kept the string or the
+    # bool; look_height and camera_bearing were not checked at all.
+    with pytest.raises(InputError, match=rf"{cls.__name__}\.{name} must be a number; got .*\(a (str|bool)\)"):
+        cls(**{name: bad})

@@ -400,3 +400,11 @@ def test_a_blank_frame_among_the_frames_of_a_step_is_left_out(database, sequence
     assert est.t == b.t and any("'other'" in n and "skipped" in n for n in est.notes)
     with pytest.raises(InputError, match="no depth image"):  # a missing image is still refused
         rec.step([dataclasses.replace(a, depth=None, t=a.t + 1.0)])
+
+
+@pytest.mark.parametrize("name", ["min_confidence", "camera_icp_min_fitness"])
+@pytest.mark.parametrize("bad", ["0.5", True], ids=["'0.5'", "True"])
+def test_fractions_of_the_config_refuse_text_and_truth_values(name, bad):
+    # "0.5" raised Python's TypeError from the range comparison; True passed as 1.
+    with pytest.raises(InputError, match=rf"^{name} must be a number; got .*\(a (str|bool)\)"):
+        FeatIntConfig(**{name: bad})

@@ -343,3 +343,12 @@ def test_bunny_scan_model_matches_a_neighbouring_scan(data_dir: Path) -> None:
     err = np.linalg.norm(c.model_points @ T_true[:3, :3].T + T_true[:3, 3] - c.scene_points, axis=1)
     good = int(np.sum(err < 0.01))
     assert good >= 40 and good >= 0.2 * len(c), f"{good} of {len(c)} within 1 cm"  # measured 85 of 231
+
+
+@pytest.mark.parametrize("name", ["min_elevation_deg", "max_elevation_deg"])
+@pytest.mark.parametrize("bad", ["20", False], ids=["'20'", "False"])
+def test_elevations_refuse_text_and_truth_values(name, bad):
+    # float("20") and float(False) passed, and the config kept the string or the bool.
+    kw = {"min_elevation_deg": -10.0, "max_elevation_deg": 60.0, name: bad}
+    with pytest.raises(InputError, match=rf"^{name} must be a number; got .*\(a (str|bool)\)"):
+        TrainingConfig(**kw)

@@ -708,3 +708,24 @@ def test_a_blank_depth_frame_is_skipped_with_a_warning(knowledge):
         InputError, match=r"ignorance: none of the 1 frames had a depth pixel, .*unit or scale"
     ):
         rec.check_depth_seen()
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "track_distance",
+        "track_min_distance",
+        "relation_height",
+        "relation_gap",
+        "surface_margin",
+        "miss_disbelief",
+        "same_model_overlap",
+        "min_belief",
+    ],
+)
+@pytest.mark.parametrize("bad", ["0.1", True, False], ids=["'0.1'", "True", "False"])
+def test_real_config_fields_refuse_text_and_truth_values(name, bad):
+    # float("0.1") passed miss_disbelief and min_belief, and isinstance(True, int) let True and
+    # False through the distance checks: the config kept the string or the bool.
+    with pytest.raises(InputError, match=rf"{name} must be a number; got .*\(a (str|bool)\)"):
+        IgnoranceConfig(**{name: bad})

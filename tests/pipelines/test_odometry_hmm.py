@@ -429,3 +429,10 @@ def test_a_sequence_without_depth_ends_in_an_error_naming_the_scale(database, ch
         InputError, match=r"none of the 2 frames had a depth pixel within 3 m .*unit or scale"
     ):
         rec.check_depth_seen()
+
+
+@pytest.mark.parametrize("bad", ["0.1", True, False], ids=["'0.1'", "True", "False"])
+def test_object_switch_refuses_text_and_truth_values(bad):
+    # "0.1" raised Python's TypeError from the range comparison; False passed as 0.
+    with pytest.raises(InputError, match=r"^object_switch must be a number; got .*\(a (str|bool)\)"):
+        OdometryHmmConfig(object_switch=bad)

@@ -50,7 +50,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, check_positive, is_count, readonly
+from mvrec._checks import check_array, check_finite, check_positive, is_count, readonly
 from mvrec._typing import FloatArray
 from mvrec.data.frame import Frame
 from mvrec.errors import ConfigError, Failed, InputError
@@ -201,7 +201,7 @@ class FrontEndConfig:
         w = self.normal_window
         if not is_count(w, 3) or w % 2 == 0:
             raise ConfigError(f"normal_window must be an odd integer ≥ 3 pixels; got {w!r}")
-        if not 0.0 <= float(self.planar_threshold) < 1.0 / 3.0:
+        if not 0.0 <= check_finite(self.planar_threshold, "planar_threshold") < 1.0 / 3.0:
             raise ConfigError(f"planar_threshold must lie in [0, 1/3); got {self.planar_threshold!r}")
         for name in ("sift_features", "sift_border_px"):
             v = getattr(self, name)

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mvrec._checks import as_rng, check_positive, is_count
+from mvrec._checks import as_rng, check_finite, check_positive, is_count
 from mvrec._typing import FloatArray
 from mvrec.errors import ConfigError, Failed, InputError
 from mvrec.geometry import even_stride, rotation_error
@@ -105,7 +105,7 @@ class LocalRecognitionConfig:
         check_positive(self.dedup_angle_deg, "dedup_angle_deg")
         if not is_count(self.icp_max_points, 3):
             raise ConfigError(f"icp_max_points must be an integer ≥ 3; got {self.icp_max_points!r}")
-        if not 0.0 <= float(self.min_prefit) <= 1.0:
+        if not 0.0 <= check_finite(self.min_prefit, "min_prefit") <= 1.0:
             raise ConfigError(f"min_prefit must lie in [0, 1]; got {self.min_prefit!r}")
 
 

@@ -79,7 +79,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import as_rng, check_array, check_positive, is_count, readonly
+from mvrec._checks import as_rng, check_array, check_finite, check_positive, is_count, readonly
 from mvrec._typing import FloatArray, IntArray, Points3D, Transform
 from mvrec.data.model import ObjectModel
 from mvrec.errors import ConfigError, InputError
@@ -184,9 +184,9 @@ class AlignmentConfig:
             check_positive(getattr(self, name), name, strict=False)
         if not is_count(self.refine_rounds, 0):
             raise ConfigError(f"refine_rounds must be an integer ≥ 0; got {self.refine_rounds!r}")
-        if not 0.0 < self.refine_decay <= 1.0:
+        if not 0.0 < check_finite(self.refine_decay, "refine_decay") <= 1.0:
             raise ConfigError(f"refine_decay must be in (0, 1]; got {self.refine_decay}")
-        if not 0.0 < self.min_segment_fit <= 1.0:
+        if not 0.0 < check_finite(self.min_segment_fit, "min_segment_fit") <= 1.0:
             raise ConfigError(f"min_segment_fit must be in (0, 1]; got {self.min_segment_fit}")
 
 

@@ -51,7 +51,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, check_positive, is_count, readonly
+from mvrec._checks import check_array, check_finite, check_positive, is_count, readonly
 from mvrec._typing import FloatArray
 from mvrec.data.frame import Frame, FrameGroundTruth
 from mvrec.data.model import ObjectModel
@@ -114,9 +114,11 @@ class PartLearningConfig:
     def __post_init__(self) -> None:
         if not isinstance(self.segmentation, CatSegmentationConfig):
             raise ConfigError("PartLearningConfig.segmentation must be a CatSegmentationConfig")
-        if not 0.0 < self.min_purity <= 1.0:
+        if not 0.0 < check_finite(self.min_purity, "min_purity") <= 1.0:
             raise ConfigError(f"min_purity must be in (0, 1]; got {self.min_purity}")
-        if not -1.0 <= self.corr_min_floor <= self.corr_min_ceiling <= 1.0:
+        floor = check_finite(self.corr_min_floor, "corr_min_floor")
+        ceiling = check_finite(self.corr_min_ceiling, "corr_min_ceiling")
+        if not -1.0 <= floor <= ceiling <= 1.0:
             raise ConfigError(
                 "need −1 ≤ corr_min_floor ≤ corr_min_ceiling ≤ 1; "
                 f"got {self.corr_min_floor}, {self.corr_min_ceiling}"

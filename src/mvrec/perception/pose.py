@@ -44,7 +44,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import as_rng, check_array, check_positive, check_transform, det3, is_count
+from mvrec._checks import as_rng, check_array, check_finite, check_positive, check_transform, det3, is_count
 from mvrec._typing import BoolArray, FloatArray, Transform
 from mvrec.errors import ConfigError, Failed, InputError
 
@@ -173,7 +173,7 @@ class RansacConfig:
         check_positive(self.inlier_threshold, "inlier_threshold")
         if not is_count(self.max_iterations, 1):
             raise ConfigError(f"max_iterations must be a positive integer; got {self.max_iterations!r}")
-        if not 0.0 < float(self.confidence) < 1.0:
+        if not 0.0 < check_finite(self.confidence, "confidence") < 1.0:
             raise ConfigError(f"confidence must lie in (0, 1); got {self.confidence!r}")
         if not is_count(self.min_inliers, 3):
             raise ConfigError(f"min_inliers must be an integer ≥ 3; got {self.min_inliers!r}")

@@ -147,6 +147,9 @@ class SegmentationConfig:
             "max_tilt",
         ):
             object.__setattr__(self, name, check_positive(getattr(self, name), name))
+        object.__setattr__(
+            self, "footprint_merge", check_positive(self.footprint_merge, "footprint_merge", strict=False)
+        )
         for name in ("min_points", "max_points", "ransac_iterations"):
             v = getattr(self, name)
             if not is_count(v, 1):

@@ -62,7 +62,15 @@ from numpy.typing import ArrayLike
 from scipy.ndimage import minimum_filter
 from scipy.spatial import cKDTree
 
-from mvrec._checks import as_rng, check_array, check_positive, check_transform, is_count, readonly
+from mvrec._checks import (
+    as_rng,
+    check_array,
+    check_finite,
+    check_positive,
+    check_transform,
+    is_count,
+    readonly,
+)
 from mvrec._typing import BoolArray, FloatArray, IntArray, Transform
 from mvrec.errors import ConfigError, InputError
 from mvrec.geometry import CameraIntrinsics, PointCloud, depth_from_points, voxel_downsample
@@ -156,10 +164,10 @@ class VerificationConfig:
         check_positive(self.smooth_angle_deg, "smooth_angle_deg")
         check_positive(self.smooth_cluster_tolerance, "smooth_cluster_tolerance")
         for name in ("min_visible_fraction", "min_fitness", "smooth_min_ratio"):
-            v = float(getattr(self, name))
+            v = check_finite(getattr(self, name), name)
             if not 0.0 <= v <= 1.0:
                 raise ConfigError(f"{name} must lie in [0, 1]; got {v}")
-        if not -1.0 <= float(self.min_normal_view_dot) < 1.0:
+        if not -1.0 <= check_finite(self.min_normal_view_dot, "min_normal_view_dot") < 1.0:
             raise ConfigError(f"min_normal_view_dot must lie in [-1, 1); got {self.min_normal_view_dot}")
         for name in ("unexplained_weight", "duplicity_weight"):
             check_positive(getattr(self, name), name, strict=False)

@@ -286,6 +286,8 @@ class ViewGeometry:
         for name in ("distance", "camera_height", "focal_px", "floor_contrast"):
             if check_finite(getattr(self, name), f"ViewGeometry.{name}") <= 0:
                 raise ConfigError(f"ViewGeometry.{name} must be > 0; got {getattr(self, name)}")
+        for name in ("look_height", "camera_bearing"):  # any height or bearing, but a number
+            check_finite(getattr(self, name), f"ViewGeometry.{name}")
         if not 0.0 <= check_finite(self.ambient, "ViewGeometry.ambient") <= 1.0:
             raise ConfigError(f"ViewGeometry.ambient must lie in [0, 1]; got {self.ambient}")
         if len(self.light_dir_world) != 3 or not np.any(np.asarray(self.light_dir_world, dtype=float)):

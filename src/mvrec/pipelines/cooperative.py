@@ -73,6 +73,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
+from mvrec._checks import check_finite
 from mvrec._typing import FloatArray
 from mvrec.data import Frame, ObjectEstimate, SceneEstimate
 from mvrec.data.recognizer import step_frames, time_ordered
@@ -180,8 +181,8 @@ class CooperativeConfig:
             raise ConfigError(f"CooperativeConfig.mode must be one of {list(MODES)}; got {self.mode!r}")
         self.features  # noqa: B018 — validates the front-end fields
         for name in ("tau", "identity_tau", "rule_out_below", "atm_sigma"):
-            v = float(getattr(self, name))
-            if not np.isfinite(v) or v < 0:
+            v = check_finite(getattr(self, name), f"CooperativeConfig.{name}")
+            if v < 0:
                 raise ConfigError(f"CooperativeConfig.{name} must be a finite number ≥ 0; got {v}")
         for name in ("atm_window", "rule_out_after", "seed"):
             v = getattr(self, name)
@@ -189,7 +190,7 @@ class CooperativeConfig:
                 raise ConfigError(f"CooperativeConfig.{name} must be an integer ≥ 0; got {v!r}")
         if isinstance(self.top_k, bool) or not isinstance(self.top_k, int | np.integer) or self.top_k < 1:
             raise ConfigError(f"CooperativeConfig.top_k must be an integer ≥ 1; got {self.top_k!r}")
-        step = float(self.aspect_step_deg)
+        step = check_finite(self.aspect_step_deg, "CooperativeConfig.aspect_step_deg")
         if not 0 < step <= 360 or abs(360.0 / step - round(360.0 / step)) > 1e-9:
             raise ConfigError(
                 f"CooperativeConfig.aspect_step_deg must divide 360°; got {self.aspect_step_deg}"

@@ -84,7 +84,7 @@ from typing import Any
 
 import numpy as np
 
-from mvrec._checks import check_positive, fresh_rng, replayable_seed
+from mvrec._checks import check_finite, check_positive, fresh_rng, replayable_seed
 from mvrec._typing import FloatArray, IntArray, Transform
 from mvrec.data import Frame, ObjectEstimate, SceneEstimate
 from mvrec.data.recognizer import (
@@ -406,9 +406,9 @@ class FeatIntConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v < math.inf:
                 raise ConfigError(f"{name} must be {what}; got {v!r}")
-        if not 0.0 <= self.min_confidence <= 1.0:
+        if not 0.0 <= check_finite(self.min_confidence, "min_confidence") <= 1.0:
             raise ConfigError(f"min_confidence must lie in [0, 1]; got {self.min_confidence}")
-        if not 0.0 <= self.camera_icp_min_fitness <= 1.0:
+        if not 0.0 <= check_finite(self.camera_icp_min_fitness, "camera_icp_min_fitness") <= 1.0:
             raise ConfigError(f"camera_icp_min_fitness must lie in [0, 1]; got {self.camera_icp_min_fitness}")
 
     def to_json(self) -> str:

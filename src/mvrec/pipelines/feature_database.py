@@ -56,7 +56,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mvrec._checks import check_array, check_positive
+from mvrec._checks import check_array, check_finite, check_positive
 from mvrec.data import (
     Frame,
     ModelDatabase,
@@ -143,7 +143,8 @@ class TrainingConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or int(v) != v or v < 1:
                 raise ConfigError(f"{name} must be an integer ≥ 1; got {v!r}")
-        lo, hi = float(self.min_elevation_deg), float(self.max_elevation_deg)
+        lo = check_finite(self.min_elevation_deg, "min_elevation_deg")
+        hi = check_finite(self.max_elevation_deg, "max_elevation_deg")
         if not -90.0 < lo < hi < 90.0:
             raise ConfigError(
                 f"elevations must satisfy -90 < min_elevation_deg < max_elevation_deg < 90; got {lo}, {hi}"

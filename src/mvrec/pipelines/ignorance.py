@@ -90,7 +90,7 @@ from typing import Any
 
 import numpy as np
 
-from mvrec._checks import as_rng, fresh_rng, replayable_seed
+from mvrec._checks import as_rng, check_finite, fresh_rng, replayable_seed
 from mvrec._typing import DepthImage, FloatArray, Transform
 from mvrec.data import UNKNOWN, Frame, FrameGroundTruth, ObjectEstimate, ObjectModel, SceneEstimate
 from mvrec.data.recognizer import (
@@ -469,9 +469,10 @@ class IgnoranceConfig:
             if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
                 raise ConfigError(f"IgnoranceConfig.{name} must be an integer ≥ {lo}; got {v!r}")
         for name in ("track_distance", "track_min_distance", "relation_height", "relation_gap"):
-            v = getattr(self, name)
-            if not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
-                raise ConfigError(f"IgnoranceConfig.{name} must be a positive number; got {v!r}")
+            if check_finite(getattr(self, name), f"IgnoranceConfig.{name}") <= 0:
+                raise ConfigError(
+                    f"IgnoranceConfig.{name} must be a positive number; got {getattr(self, name)!r}"
+                )
         for name in (
             "retro_views",
             "miss_includes_empty",
@@ -506,16 +507,16 @@ class IgnoranceConfig:
             raise ConfigError(
                 f"decision must be 'theory', 'belief_over_ignorance' or 'belief'; got {self.decision!r}"
             )
-        if not isinstance(self.surface_margin, int | float) or not self.surface_margin >= 0:
+        if check_finite(self.surface_margin, "surface_margin") < 0:
             raise ConfigError(f"surface_margin must be a distance ≥ 0 (metres); got {self.surface_margin!r}")
-        if not 0.0 <= float(self.miss_disbelief) <= 1.0:
+        if not 0.0 <= check_finite(self.miss_disbelief, "miss_disbelief") <= 1.0:
             raise ConfigError(f"miss_disbelief is a mass and must lie in [0, 1]; got {self.miss_disbelief!r}")
         v = self.same_model_overlap
-        if isinstance(v, bool) or not isinstance(v, int | float) or not 0.0 <= float(v) <= 1.0:
+        if not 0.0 <= check_finite(v, "same_model_overlap") <= 1.0:
             raise ConfigError(
                 f"same_model_overlap is a fraction of a box volume in [0, 1] (0: off); got {v!r}"
             )
-        if not 0.0 <= float(self.min_belief) < 1.0:
+        if not 0.0 <= check_finite(self.min_belief, "min_belief") < 1.0:
             raise ConfigError(f"min_belief must lie in [0, 1); got {self.min_belief!r}")
         object.__setattr__(self, "masses", replace(self.masses, variant=self.variant))
         object.__setattr__(self, "learning", replace(self.learning, segmentation=self.segmentation))

@@ -78,7 +78,7 @@ from typing import Any
 
 import numpy as np
 
-from mvrec._checks import as_rng, check_positive
+from mvrec._checks import as_rng, check_finite, check_positive
 from mvrec._typing import FloatArray, Transform
 from mvrec.data import UNKNOWN, Frame, ObjectEstimate, SceneEstimate
 from mvrec.data.recognizer import (
@@ -215,7 +215,7 @@ class OdometryHmmConfig:
         check_positive(self.kappa, "kappa", strict=False)
         check_positive(self.open_set_distance, "open_set_distance")
         check_positive(self.max_range, "max_range")
-        if not 0.0 <= self.object_switch < 1.0:
+        if not 0.0 <= check_finite(self.object_switch, "object_switch") < 1.0:
             raise ConfigError(f"object_switch must lie in [0, 1); got {self.object_switch}")
 
     def to_json(self) -> str:

@@ -178,3 +178,26 @@ def test_flann_builds_are_reproducible_within_a_process(rng: np.random.Generator
     build_index({"m": model}, method="flann")
     cv2.randu(b, 0.0, 1.0)
     assert np.array_equal(a, b)
+
+
+def test_build_index_takes_a_mapping_of_names_to_feature_sets_only(rng: np.random.Generator) -> None:
+    # A list raised Python's "list indices must be integers or slices, not str" (an empty one
+    # gave an empty index), a string "string indices must be integers", None "'NoneType' object
+    # is not iterable", and a non-str key a KeyError.
+    model = _fs(rng, 4, {"shot": rng.random((4, 8)).astype(np.float32)})
+    with pytest.raises(
+        InputError, match=r"models must be a mapping of model name to FeatureSet; got list: name each"
+    ):
+        build_index([model])  # type: ignore[arg-type]
+    with pytest.raises(InputError, match=r"models must be a mapping .*; got list"):
+        build_index([])  # type: ignore[arg-type]
+    for bad in (None, "ab", model):
+        with pytest.raises(InputError, match=rf"models must be a mapping .*; got {type(bad).__name__}$"):
+            build_index(bad)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match=r"keyed by model name \(str\); got the key 1 \(int\)"):
+        build_index({1: model})  # type: ignore[dict-item]
+    with pytest.raises(
+        InputError, match=r"kinds must be a tuple or list of str; got 'shot': pass \['shot'\]"
+    ):
+        build_index({"m": model}, kinds="shot")
+    assert build_index({"m": model}, kinds=["shot"]).kinds == ("shot",)

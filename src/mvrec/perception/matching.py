@@ -66,7 +66,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from mvrec._checks import check_positive, is_count
+from mvrec._checks import check_items, check_positive, is_count
 from mvrec.errors import InputError
 from mvrec.perception.correspondences import Correspondences, FeatureSet
 
@@ -210,20 +210,43 @@ def build_index(
     Returns
     -------
     FeatureIndex
+
+    Raises
+    ------
+    InputError
+        If ``models`` is not a mapping of str to FeatureSet (a list of feature sets has no
+        names to report matches under), or ``kinds`` is one string rather than a sequence.
     """
     if method not in _METHODS:
         raise InputError(f"method must be one of {_METHODS}; got {method!r}")
     if not is_count(checks, 1):
         raise InputError(f"checks must be an integer ≥ 1 (FLANN leaves per query); got {checks!r}")
+    if not isinstance(models, Mapping):
+        fix = (
+            ": name each model, e.g. dict(zip(names, feature_sets))"
+            if isinstance(models, Sequence) and not isinstance(models, str | bytes)
+            else ""
+        )
+        raise InputError(
+            f"models must be a mapping of model name to FeatureSet; got {type(models).__name__}{fix}",
+            source="models",
+        )
+    bad_names = [n for n in models if not isinstance(n, str)]
+    if bad_names:
+        raise InputError(
+            f"models must be keyed by model name (str); got the key {bad_names[0]!r} "
+            f"({type(bad_names[0]).__name__})",
+            source="models",
+        )
     names = tuple(str(n) for n in models)
-    feats = tuple(_check_features(models[n], f"models[{n!r}]") for n in names)
+    feats = tuple(_check_features(fs, f"models[{n!r}]") for n, fs in models.items())
     if kinds is None:
         ks: list[str] = []
         for f in feats:
             ks.extend(k for k in f.descriptors if k not in ks)
         kinds_t = tuple(ks)
     else:
-        kinds_t = tuple(str(k) for k in kinds)
+        kinds_t = check_items(kinds, "kinds", str)
     index: dict[str, _KindIndex] = {}
     for kind in kinds_t:
         descs, owners, rows = [], [], []

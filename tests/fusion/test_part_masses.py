@@ -339,3 +339,29 @@ def test_accumulate_parts_updates_only_what_was_seen() -> None:
     assert tracks2["seat"] is tracks["seat"] and tracks2["leg"].views == 1
     with pytest.raises(InputError, match="both present and absent"):
         accumulate_parts({}, {"seat": BinaryMass.vacuous()}, {"seat": BinaryMass.vacuous()})
+
+
+def test_accumulate_parts_says_which_argument_is_not_a_mapping_of_parts() -> None:
+    # None raised Python's "'NoneType' object is not iterable"; a track that was not a PartTrack
+    # was kept as it came when the view did not evaluate its part.
+    seen = {"seat": BinaryMass(0.5, 0.1, 0.4)}
+    for args, name in (
+        ((None, seen, {}), "tracks"),
+        (({}, None, {}), "present"),
+        (({}, seen, None), "absent"),
+    ):
+        with pytest.raises(
+            InputError,
+            match=rf"{name} must be a mapping of part name to \w+ \(\{{\}} for none\); got NoneType",
+        ):
+            accumulate_parts(*args)
+    with pytest.raises(
+        InputError, match=r"tracks must map part names \(str\) to PartTrack; got 'back' \(str\) → int"
+    ):
+        accumulate_parts({"back": 1}, seen, {})  # type: ignore[dict-item]
+    with pytest.raises(
+        InputError, match=r"present must map part names \(str\) to BinaryMass; got 'seat' \(str\) → float"
+    ):
+        accumulate_parts({}, {"seat": 0.5}, {})  # type: ignore[dict-item]
+    with pytest.raises(InputError, match=r"absent must map part names \(str\) to BinaryMass; got 3 \(int\)"):
+        accumulate_parts({}, {}, {3: BinaryMass.vacuous()})  # type: ignore[dict-key]

@@ -718,7 +718,16 @@ def accumulate_parts(
     """All parts of one object track updated with one view (:func:`accumulate_part` per part).
 
     Parts in neither ``present`` nor ``absent`` (not evaluated in this view) are kept unchanged.
+
+    Raises
+    ------
+    InputError
+        If ``tracks`` is not a mapping of part name to PartTrack, or ``present`` / ``absent``
+        not one of part name to BinaryMass (``{}`` for none), or a part is in both.
     """
+    _check_part_mapping(tracks, "tracks", PartTrack)
+    _check_part_mapping(present, "present", BinaryMass)
+    _check_part_mapping(absent, "absent", BinaryMass)
     both = set(present) & set(absent)
     if both:
         raise InputError(f"a part cannot be both present and absent in one view; got {sorted(both)} in both")
@@ -732,3 +741,20 @@ def accumulate_parts(
             out.get(name, PartTrack()), m, present=False, observer=observer, config=config
         )
     return out
+
+
+def _check_part_mapping(value: object, name: str, kind: type) -> None:
+    """InputError unless ``value`` maps part names (str) to ``kind`` values."""
+    if not isinstance(value, Mapping):
+        raise InputError(
+            f"{name} must be a mapping of part name to {kind.__name__} ({{}} for none); "
+            f"got {type(value).__name__}",
+            source=name,
+        )
+    for part, v in value.items():
+        if not isinstance(part, str) or not isinstance(v, kind):
+            raise InputError(
+                f"{name} must map part names (str) to {kind.__name__}; "
+                f"got {part!r} ({type(part).__name__}) → {type(v).__name__}",
+                source=name,
+            )

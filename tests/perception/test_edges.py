@@ -66,3 +66,18 @@ def test_canny_parameters_are_checked():
     with pytest.raises(InputError, match="high_threshold must be finite"):
         edge_features(img, roi, high_threshold=np.inf)
     assert len(edge_features(img, roi, aperture=np.int64(5), blur_sigma=0)) > 0
+
+
+def test_hull_mask_needs_a_height_and_a_width():
+    # (10,) gave a 1-D mask, (10, 10, 3) a 3-D one, (-1, 10) NumPy's "negative dimensions are
+    # not allowed" and (10.5, 10) a TypeError.
+    tri = [[0, 0], [5, 0], [0, 5]]
+    for bad in ((10,), (10, 10, 3), 10, "ab", None):
+        with pytest.raises(InputError, match=r"shape must be the mask's \(height, width\) in pixels"):
+            hull_mask(tri, bad)
+    with pytest.raises(InputError, match=r"shape\[0\] must be an integer ≥ 1; got -1"):
+        hull_mask(tri, (-1, 10))
+    with pytest.raises(InputError, match=r"shape\[0\] must be an integer ≥ 1; got 10\.5"):
+        hull_mask(tri, (10.5, 10))
+    assert hull_mask(tri, np.array([8, 6])).shape == (8, 6)
+    assert hull_mask(tri, (8.0, 6)).shape == (8, 6)

@@ -8,13 +8,14 @@ optional attributes ``D_i`` (eq. 2): the gradient orientation and magnitude are 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, check_positive, readonly
+from mvrec._checks import check_array, check_count, check_positive, readonly
 from mvrec._typing import FloatArray
 from mvrec.errors import InputError
 
@@ -50,12 +51,29 @@ class EdgeFeatures:
 
 
 def hull_mask(points_xy: ArrayLike, shape: tuple[int, int]) -> np.ndarray:
-    """Filled convex hull of (n, 2) pixel points (x, y) as an (H, W) bool mask."""
+    """Filled convex hull of (n, 2) pixel points (x, y) as an (H, W) bool mask.
+
+    ``shape`` is the mask's (height, width) in pixels, two whole numbers ≥ 1 (``image.shape[:2]``).
+
+    Raises
+    ------
+    InputError
+        If ``points_xy`` is not (n ≥ 3, 2) finite, or ``shape`` is not two whole numbers ≥ 1.
+    """
     p = check_array(points_xy, "points_xy", shape=(None, 2), finite=True)
     if len(p) < 3:
         raise InputError(f"a convex hull needs at least 3 points; got {len(p)}")
+    pair = (isinstance(shape, Sequence) and not isinstance(shape, str | bytes)) or (
+        isinstance(shape, np.ndarray) and shape.ndim == 1
+    )
+    if not pair or len(shape) != 2:
+        raise InputError(
+            f"shape must be the mask's (height, width) in pixels, e.g. image.shape[:2]; got {shape!r}",
+            source="shape",
+        )
+    size = tuple(check_count(s, f"shape[{i}]", minimum=1, source="shape") for i, s in enumerate(shape))
     hull = cv2.convexHull(np.round(p).astype(np.int32))
-    mask = np.zeros(shape, dtype=np.uint8)
+    mask = np.zeros(size, dtype=np.uint8)
     cv2.fillConvexPoly(mask, hull, 1)
     return mask.astype(bool)
 

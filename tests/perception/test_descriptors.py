@@ -182,3 +182,17 @@ def test_detect_sift_on_a_blank_image_finds_nothing() -> None:
     assert uv.shape == (0, 2) and d.shape == (0, 128)
     with pytest.raises(InputError, match="mask"):
         detect_sift(np.zeros((60, 80, 3), dtype=np.uint8), mask=np.ones((10, 10)))
+
+
+def test_detect_sift_refuses_a_negative_number_of_features() -> None:
+    # OpenCV keeps the best nfeatures only when nfeatures > 0, so -1 silently meant "all", and
+    # int(2.5) cut a fraction to 2; 0 still means all (OpenCV's default).
+    img = np.zeros((60, 80, 3), dtype=np.uint8)
+    for bad in (-1, 2.5, "10", True):
+        with pytest.raises(InputError, match=r"n_features must be an integer ≥ 0"):
+            detect_sift(img, n_features=bad)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match=r"contrast_threshold must be >= 0"):
+        detect_sift(img, contrast_threshold=-0.1)
+    with pytest.raises(InputError, match=r"edge_threshold must be a number; got '10'"):
+        detect_sift(img, edge_threshold="10")  # type: ignore[arg-type]
+    assert detect_sift(img, n_features=0)[0].shape == (0, 2)

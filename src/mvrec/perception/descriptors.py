@@ -382,7 +382,9 @@ def detect_sift(
     rgb : array-like, shape (H, W, 3), uint8
         Colour image.
     n_features : int, default 0
-        Keep the best ``n_features`` keypoints; 0 = all (OpenCV's default).
+        Keep the best ``n_features`` keypoints (ranked by local contrast); 0 = all (OpenCV's
+        default: ``SIFT::detectAndCompute`` keeps the best only when ``nfeatures > 0``, so a
+        negative value would silently mean all too, and is refused).
     contrast_threshold : float, default 0.04
         OpenCV's DoG contrast threshold (Lowe's 0.03 on a [0, 1] scale per octave layer).
     edge_threshold : float, default 10
@@ -395,9 +397,18 @@ def detect_sift(
     uv : ndarray, shape (n, 2), float64
         Keypoint positions (u = column, v = row), pixel centres at integers.
     descriptors : ndarray, shape (n, 128), float32
+
+    Raises
+    ------
+    InputError
+        If ``rgb`` or ``mask`` has the wrong shape or type, ``n_features`` is not a whole
+        number ≥ 0, ``contrast_threshold`` is not a number ≥ 0 or ``edge_threshold`` not > 0.
     """
     import cv2
 
+    n_keep = check_count(n_features, "n_features", minimum=0)
+    contrast = check_positive(contrast_threshold, "contrast_threshold", strict=False)
+    edge = check_positive(edge_threshold, "edge_threshold")
     img = check_image(rgb, "rgb", channels=3, dtype=np.uint8)
     gray = cv2.cvtColor(np.ascontiguousarray(img), cv2.COLOR_RGB2GRAY)
     m = None
@@ -407,9 +418,9 @@ def detect_sift(
             raise InputError(f"mask must have shape {gray.shape} (H, W) like rgb; got {mm.shape}")
         m = (mm != 0).astype(np.uint8) * 255
     sift = cv2.SIFT_create(  # type: ignore[attr-defined]
-        nfeatures=int(n_features),
-        contrastThreshold=float(contrast_threshold),
-        edgeThreshold=float(edge_threshold),
+        nfeatures=n_keep,
+        contrastThreshold=contrast,
+        edgeThreshold=edge,
     )
     kps, desc = sift.detectAndCompute(gray, m)
     if not kps or desc is None:

@@ -167,7 +167,19 @@ class RansacConfig:
     confidence: float = 0.999
     """Probability of drawing at least one all-inlier sample, for the adaptive stop; default 0.999."""
     min_inliers: int = 3
-    """Fewest inliers of an accepted pose; default 3 (the minimal sample)."""
+    """Fewest inliers (pairs within ``inlier_threshold`` of the pose) of an accepted pose,
+    correspondences (an integer ≥ 3); default 3, the minimal sample, i.e. nothing beyond what
+    any pose needs.  With fewer, :func:`ransac_pose` returns ``Failed``; when the pose
+    re-estimated on the best sample's inliers keeps fewer than this, those inliers are reported.
+
+    In recognition (:func:`~mvrec.perception.local_recognition.hypotheses_from_correspondences`)
+    RANSAC runs only on clusters of at least ``GroupingConfig.min_cluster_size`` correspondences
+    (7, the paper's "at least 7", §IV-A), so that threshold, not this one, decides which
+    evidence gets a pose: 3 rejects nothing there.  The pose of a 7-cluster can still rest on
+    fewer than 7 inliers, since pairwise consistency within ε does not make every pair fit one
+    rigid pose within 15 mm: on tests/pipelines/test_featint.py's three-view table (seed 1),
+    15 of the 51 poses of the single-view and featint pipelines had 5 or 6.  A default of 7
+    would drop those and change the pipelines' results."""
 
     def __post_init__(self) -> None:
         check_positive(self.inlier_threshold, "inlier_threshold")

@@ -219,6 +219,40 @@ def test_the_notes_do_not_count_sift_keypoints_that_recognize_never_detects() ->
     assert any(n.startswith("0 SIFT keypoints, ") for n in notes), notes
 
 
+@pytest.mark.data
+def test_colour_note_only_when_a_models_colour_went_unused(milk: dict, data_dir: Path) -> None:
+    # The Kinect scene without its colours, and the carton cut out of it as the model, with and
+    # without colour: "scene has no colour: colour term of verification off" is said when the
+    # model has colour (its score was measured without it), and for a colourless model nothing
+    # is said about colour (the front end's "no colour: colour terms off" repeated it for every
+    # scene without colour, a laser scan's too).
+    plain = PointCloud(points=milk["cloud"].points)
+    analysis = analyse_scene(plain, config=milk["config"])
+    segment = read_pcd(data_dir / MILK / "milk_scene_segment_color.pcd")
+    M = _motion(5)
+    for colors in (segment.colors, None):
+        model = CloudModel(name="carton", cloud=PointCloud(points=_moved(segment.points, M), colors=colors))
+        db = build_feature_database([model], config=milk["config"].front_end)
+        result = recognize_scene(db, analysis, config=milk["config"], rng=0)
+        assert [h.model for h in result.accepted] == ["carton"]
+        colour_notes = [n for n in result.notes if "colour" in n]
+        if colors is None:
+            assert colour_notes == [], result.notes
+        else:
+            assert colour_notes == ["scene has no colour: colour term of verification off"], result.notes
+
+
+@pytest.mark.data
+def test_a_laser_scan_gets_no_note_about_what_every_scan_lacks(data_dir: Path) -> None:
+    # `mvrec recognize` on a Stanford bunny scan printed "unorganised cloud: no distance filter
+    # (no optical axis)" and "no colour: colour terms off": a scan is unorganised and has no
+    # colour, and neither changed anything (the cloud is used whole; colour is verification's,
+    # which says so itself when it matters).
+    scan = read_ply_cloud(data_dir / BUNNY / "data" / "bun090.ply").finite()
+    notes = analyse_scene(scan, viewpoint=SCANNER).notes
+    assert not any("distance filter" in n or "colour" in n for n in notes), notes
+
+
 def test_run_recognize_bad_input(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="models folder not found"):
         run_recognize(tmp_path / "nope", tmp_path / "scene.pcd")

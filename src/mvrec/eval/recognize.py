@@ -15,7 +15,9 @@ scene (``.pcd`` or ``.ply``).  :func:`run_recognize`
    recognition core (:func:`mvrec.perception.local_recognition.recognize`: grouping, RANSAC,
    ICP, verification against this view, global choice); of two accepted instances of one model
    closer than ``nms_fraction`` × its radius only the higher-scored is kept, and those below
-   ``min_confidence`` are dropped (both marked rejected, with the reason, in the result);
+   ``min_confidence`` are dropped (both marked rejected, with the reason, in the result).  The
+   notes leave out what every laser scan lacks (an optical axis for the distance filter, colour)
+   unless it changed a score;
 4. returns and writes the detections: JSON
    ``{"detections": [{"model": <file stem>, "pose": <4×4 model-to-scene, row-major, metres>,
    "confidence": <0..1>}, ...]}`` (an empty list when nothing is found) and a V4R ``.anno``
@@ -79,6 +81,22 @@ _CAMERA_MIN_Z = 0.1
 nothing nearer than 0.5 m).  A scene with no known sensor position whose nearest 5 % of points
 lie closer (or behind) is not a cloud in its camera's frame, and turning its normals towards the
 origin is a guess: the output says so (:data:`_ORIGIN_NOTE`)."""
+
+_SILENT_NOTES = (
+    # An unorganised cloud (a laser scan) has no optical axis for §III-C's 2.5 m cut along it:
+    # it is used whole, as the user gave it.
+    "unorganised cloud: no distance filter (no optical axis)",
+    # Colour serves only verification's colour term, which says itself when a scene without
+    # colour turns it off for a model that has colour (_NO_SCENE_COLOUR).
+    "no colour: colour terms off",
+)
+"""Front-end notes :func:`analyse_scene` leaves out: for a scene file they are expected (a laser
+scan is unorganised and has no colour) and change nothing the user could act on."""
+
+_NO_SCENE_COLOUR = "scene has no colour: colour term of verification off"
+"""Verification's note for a colourless scene (:func:`mvrec.perception.verification.verify_hypotheses`);
+:func:`recognize_scene` keeps it only when a hypothesis's model has colour, the only case where
+the missing colour changed a score."""
 
 _ORIGIN_NOTE = (
     "no sensor position is known (no --viewpoint, none in the file) and the points are not all in "
@@ -205,7 +223,8 @@ class SceneAnalysis:
     scene : VerificationScene
         The dense cloud as verification sees it.
     notes : tuple of str
-        What the front end switched off.
+        What the front end switched off (not the distance filter for an unorganised cloud, nor
+        the colour of a colourless one: those change nothing the notes could help with).
     """
 
     view: LocalView
@@ -239,7 +258,7 @@ def analyse_scene(
     else:
         points, colors = pts[fin], None if cloud.colors is None else np.asarray(cloud.colors)[fin]
     view = analyse_cloud(points, None, colors, viewpoint=vp, config=cfg.front_end)
-    notes = tuple(view.features.notes)
+    notes = tuple(n for n in view.features.notes if n not in _SILENT_NOTES)
     if "sift" not in cfg.front_end.descriptors:
         # The front end counts its SIFT and 3-D keypoints, for RGB-D frames; without SIFT by
         # design that is always "0 SIFT keypoints, …", which read as a failure (and no 3-D
@@ -292,7 +311,8 @@ def recognize_scene(
     Returns
     -------
     RecognitionResult
-        Its notes include the front end's (no image, no colour, …).
+        Its notes include the scene analysis's and verification's (a missing colour only when
+        a hypothesis's model has colour).
     """
     cfg = config or RecognizeConfig()
     gen = np.random.default_rng(cfg.seed if rng is None else rng)
@@ -307,9 +327,10 @@ def recognize_scene(
     if not sets:
         return RecognitionResult(notes=(*notes, "no correspondences"))
     result = recognize(sets, models, analysis.scene, config=cfg.recognition, rng=gen)
-    return RecognitionResult(
-        hypotheses=_reported(result.hypotheses, models, cfg), notes=(*notes, *result.notes)
-    )
+    hypotheses = _reported(result.hypotheses, models, cfg)
+    coloured = any(models[h.model].colors is not None for h in hypotheses)
+    found = tuple(n for n in result.notes if coloured or n != _NO_SCENE_COLOUR)
+    return RecognitionResult(hypotheses=hypotheses, notes=(*notes, *found))
 
 
 def _low_confidence(h: Hypothesis, cfg: RecognizeConfig) -> str:

@@ -257,6 +257,32 @@ def test_recognize_finds_the_milk_carton(tmp_path, data_dir):
 
 
 @pytest.mark.data
+def test_recognize_says_which_models_lost_to_another_on_the_same_points(tmp_path, data_dir, capsys):
+    # A user's folder: the milk model and the carton cut twice out of the scene (with and without
+    # colour).  One detection was printed and nothing about the others; the cut-out that lost in
+    # verification is now named in a note, with the one reported.
+    import shutil
+
+    src = data_dir / "pcl_milk_recognition"
+    models = tmp_path / "models"
+    models.mkdir()
+    for name in ("milk_model", "milk_scene_segment", "milk_scene_segment_color"):
+        shutil.copy(src / f"{name}.pcd", models)
+    out = tmp_path / "d.json"
+    argv = ["recognize", "--models", str(models), "--scene", str(src / "milk_cartoon_all_small_clorox.pcd")]
+    assert main([*argv, "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    (d,) = json.loads(out.read_text())["detections"]
+    (other,) = {"milk_scene_segment", "milk_scene_segment_color"} - {d["model"]}
+    notes = [line for line in printed.splitlines() if line.startswith("note: ")]
+    assert any(
+        n.startswith(f"note: a hypothesis of {other} (confidence ")
+        and f"explained the same scene points as {d['model']} and was not reported" in n
+        for n in notes
+    ), printed
+
+
+@pytest.mark.data
 def test_recognize_prints_poses_in_metres_for_millimetre_files(tmp_path, data_dir, capsys):
     # The milk carton and its scene written in millimetres, read with --units mm: the printed
     # pose is the JSON's, in metres, and says so (a translation of 0.16 read as 0.16 mm).

@@ -253,6 +253,36 @@ def test_a_laser_scan_gets_no_note_about_what_every_scan_lacks(data_dir: Path) -
     assert not any("distance filter" in n or "colour" in n for n in notes), notes
 
 
+@pytest.mark.data
+def test_hypotheses_dropped_for_another_models_detection_are_named(milk: dict, data_dir: Path) -> None:
+    # The milk carton cut out of the scene twice, with and without colour, as two models: both
+    # explain the same scene points, verification keeps one, and the user saw one detection
+    # without a word about the other.  The note names it and the one reported.
+    M = _motion(3)
+    models = []
+    for name in ("milk_scene_segment", "milk_scene_segment_color"):
+        seg = read_pcd(data_dir / MILK / f"{name}.pcd")
+        models.append(
+            CloudModel(name=name, cloud=PointCloud(points=_moved(seg.points, M), colors=seg.colors))
+        )
+    db = build_feature_database(models, config=milk["config"].front_end)
+    result = recognize_scene(db, milk["analysis"], config=milk["config"], rng=0)
+    (winner,) = result.accepted
+    (other,) = {m.name for m in models} - {winner.model}
+    (dropped,) = [h for h in result.hypotheses if h.model == other]
+    assert dropped.verified is False and dropped.reason.startswith("not in the best consistent subset")
+    expected = (
+        f"a hypothesis of {other} (confidence {dropped.score:.3f}) explained the same scene points as "
+        f"{winner.model} and was not reported: of hypotheses of different models on the same points, "
+        "verification keeps one"
+    )
+    assert expected in result.notes, result.notes
+    # one model alone: nothing of the kind
+    alone = build_feature_database(models[:1], config=milk["config"].front_end)
+    notes = recognize_scene(alone, milk["analysis"], config=milk["config"], rng=0).notes
+    assert not any("explained the same scene points" in n for n in notes), notes
+
+
 def test_run_recognize_bad_input(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="models folder not found"):
         run_recognize(tmp_path / "nope", tmp_path / "scene.pcd")

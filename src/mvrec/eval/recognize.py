@@ -17,7 +17,8 @@ scene (``.pcd`` or ``.ply``).  :func:`run_recognize`
    closer than ``nms_fraction`` × its radius only the higher-scored is kept, and those below
    ``min_confidence`` are dropped (both marked rejected, with the reason, in the result).  The
    notes leave out what every laser scan lacks (an optical axis for the distance filter, colour)
-   unless it changed a score;
+   unless it changed a score, and name the hypotheses the global choice dropped because a
+   reported detection of another model explains the same scene points;
 4. returns and writes the detections: JSON
    ``{"detections": [{"model": <file stem>, "pose": <4×4 model-to-scene, row-major, metres>,
    "confidence": <0..1>}, ...]}`` (an empty list when nothing is found) and a V4R ``.anno``
@@ -57,7 +58,7 @@ from mvrec.perception.local_recognition import (
     suppress_interpenetrating,
 )
 from mvrec.perception.matching import build_index, match_database
-from mvrec.perception.verification import Hypothesis, ModelCloud, VerificationScene
+from mvrec.perception.verification import Hypothesis, ModelCloud, VerificationScene, evaluate_hypothesis
 from mvrec.pipelines.feature_database import FeatureDatabase, build_feature_database, models_from_folder
 
 __all__ = [
@@ -311,8 +312,9 @@ def recognize_scene(
     Returns
     -------
     RecognitionResult
-        Its notes include the scene analysis's and verification's (a missing colour only when
-        a hypothesis's model has colour).
+        Its notes include the scene analysis's, verification's (a missing colour only when a
+        hypothesis's model has colour), and one per reported model that made the global choice
+        drop hypotheses of other models explaining the same scene points, naming them.
     """
     cfg = config or RecognizeConfig()
     gen = np.random.default_rng(cfg.seed if rng is None else rng)
@@ -330,7 +332,71 @@ def recognize_scene(
     hypotheses = _reported(result.hypotheses, models, cfg)
     coloured = any(models[h.model].colors is not None for h in hypotheses)
     found = tuple(n for n in result.notes if coloured or n != _NO_SCENE_COLOUR)
-    return RecognitionResult(hypotheses=hypotheses, notes=(*notes, *found))
+    rivals = _rivals_notes(hypotheses, models, analysis.scene, cfg)
+    return RecognitionResult(hypotheses=hypotheses, notes=(*notes, *found, *rivals))
+
+
+_NOT_CHOSEN = "not in the best consistent subset"
+"""How :func:`~mvrec.perception.verification.verify_hypotheses` begins the reason of a hypothesis
+that passed its own checks but that the global choice left out."""
+
+_RIVAL_SHARE = 0.5
+"""A hypothesis the global choice left out counts as dropped for a reported detection of another
+model when at least this fraction of the scene points it explains are that detection's."""
+
+
+def _rivals_notes(
+    hypotheses: tuple[Hypothesis, ...],
+    models: dict[str, ModelCloud],
+    scene: VerificationScene,
+    cfg: RecognizeConfig,
+) -> tuple[str, ...]:
+    """One note per reported model whose detection made the global choice drop hypotheses of
+    other models explaining the same scene points (GHV's duplicity term, §III-F), naming them.
+
+    The scene points each hypothesis explains are measured again as verification measured them
+    (:func:`~mvrec.perception.verification.evaluate_hypothesis`); nothing reported changes.
+    """
+    reported = [h for h in hypotheses if h.verified]
+    left_out = [
+        h
+        for h in hypotheses
+        if not h.verified and h.reason.startswith(_NOT_CHOSEN) and h.score >= cfg.min_confidence
+    ]
+    if not reported or not left_out or all(h.model == r.model for h in left_out for r in reported):
+        return ()
+    vcfg = cfg.recognition.verification
+
+    def claims(h: Hypothesis) -> np.ndarray:
+        return evaluate_hypothesis(models[h.model], h.T_cam_obj, scene, config=vcfg).scene_indices
+
+    kept = [(r, claims(r)) for r in reported]
+    lost: dict[str, dict[str, list[float]]] = {}  # reported model -> dropped model -> their scores
+    for h in left_out:
+        own = claims(h)
+        if not len(own):
+            continue
+        shared = [int(np.isin(own, c).sum()) for _, c in kept]
+        best = int(np.argmax(shared))
+        to = kept[best][0].model
+        if to != h.model and shared[best] >= _RIVAL_SHARE * len(own):
+            lost.setdefault(to, {}).setdefault(h.model, []).append(h.score)
+    notes = []
+    for to, by_model in lost.items():
+        n = sum(len(v) for v in by_model.values())
+        named = [
+            f"{m} (confidence {max(v):.3f})"
+            if len(v) == 1
+            else f"{m} ({len(v)}, best confidence {max(v):.3f})"
+            for m, v in sorted(by_model.items(), key=lambda x: -max(x[1]))
+        ]
+        names = named[0] if len(named) == 1 else f"{', '.join(named[:-1])} and {named[-1]}"
+        notes.append(
+            f"{'a hypothesis' if n == 1 else f'{n} hypotheses'} of {names} explained the same scene "
+            f"points as {to} and {'was' if n == 1 else 'were'} not reported: of hypotheses of "
+            "different models on the same points, verification keeps one"
+        )
+    return tuple(notes)
 
 
 def _low_confidence(h: Hypothesis, cfg: RecognizeConfig) -> str:

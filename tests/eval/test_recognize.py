@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -33,7 +34,7 @@ from mvrec.perception.geometric_consistency import GroupingConfig
 from mvrec.perception.local_features import FrontEndConfig
 from mvrec.perception.local_recognition import LocalRecognitionConfig
 from mvrec.perception.verification import VerificationConfig
-from mvrec.pipelines.feature_database import CloudModel, build_feature_database
+from mvrec.pipelines.feature_database import CloudModel, build_feature_database, models_from_folder
 
 
 def _motion(seed: int, spread: float = 1.0) -> np.ndarray:
@@ -281,6 +282,71 @@ def test_hypotheses_dropped_for_another_models_detection_are_named(milk: dict, d
     alone = build_feature_database(models[:1], config=milk["config"].front_end)
     notes = recognize_scene(alone, milk["analysis"], config=milk["config"], rng=0).notes
     assert not any("explained the same scene points" in n for n in notes), notes
+
+
+def _blob(tmp_path: Path, name: str, size: float, seed: int) -> None:
+    """A cloud of random points in a cube ``size`` metres on a side, as ``name.pcd``."""
+    pts = np.random.default_rng(seed).uniform(0.0, size, (200, 3))
+    write_pcd(tmp_path / f"{name}.pcd", PointCloud(points=pts))
+
+
+def test_a_scene_among_the_models_is_warned_about(tmp_path: Path) -> None:
+    # A 2 m scene cloud left in a folder of 20 cm objects was trained as a model without a word
+    # (it lies inside the 5 mm – 10 m of the size check).  Over 1 m and over 3 × the median of
+    # the others, it is named, with its size; nothing is refused.
+    for i in range(3):
+        _blob(tmp_path, f"object{i}", 0.12, i)  # 0.21 m across
+    _blob(tmp_path, "room", 1.2, 9)  # 2.1 m across
+    with pytest.warns(UserWarning, match=r"room\.pcd: this model is 2\.\d\d m across .* the other 3 models"):
+        models = models_from_folder(tmp_path)
+    assert [m.name for m in models] == ["object0", "object1", "object2", "room"]
+    # Large models among large ones (furniture, or scenes alone) are left alone.
+    for i in range(3):
+        (tmp_path / f"object{i}.pcd").unlink()
+    _blob(tmp_path, "table", 0.6, 4)  # 1.04 m across: the room is 2 × that
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert [m.name for m in models_from_folder(tmp_path)] == ["room", "table"]
+
+
+@pytest.mark.data
+def test_the_scene_warning_spares_the_real_models_and_names_a_real_scene(
+    data_dir: Path, tmp_path: Path
+) -> None:
+    # All the object models of the test data in one folder (milk carton and its cut-outs, bunny
+    # scans and meshes, PCL face templates, YCB meshes written as PLY: 0.13-0.34 m across) draw
+    # no warning; the smallest real scene (an mOSD table top, 1.33 m across, its longest side
+    # under 1 m) beside the milk models, the largest of them, does.
+    import shutil
+
+    from mvrec.data.obj import read_obj
+    from mvrec.data.ply import write_ply
+
+    everything = tmp_path / "all"
+    everything.mkdir()
+    for name in ("milk_model", "milk_scene_segment", "milk_scene_segment_color"):
+        shutil.copy(data_dir / MILK / f"{name}.pcd", everything)
+    for f in (data_dir / BUNNY).rglob("*.ply"):
+        shutil.copy(f, everything)
+    for f in (data_dir / "pcl_kinect_frames" / "template_alignment").glob("object_template_*.pcd"):
+        shutil.copy(f, everything)
+    for d in sorted((data_dir / "ycb_video_meshes_subset").iterdir()):
+        if d.is_dir():
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # missing texture images (PROVENANCE.md)
+                write_ply(everything / f"{d.name}.ply", read_obj(d / "textured_simple_reoriented.obj"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert len(models_from_folder(everything)) == 29
+    milk_and_scene = tmp_path / "milk"
+    milk_and_scene.mkdir()
+    for name in ("milk_model", "milk_scene_segment", "milk_scene_segment_color"):
+        shutil.copy(data_dir / MILK / f"{name}.pcd", milk_and_scene)
+    shutil.copy(data_dir / "osd_mosd_subset" / "test" / "test0.pcd", milk_and_scene)
+    with pytest.warns(
+        UserWarning, match=r"test0\.pcd: this model is 1\.33 m across .*0\.34 m\): is it a scene"
+    ):
+        models_from_folder(milk_and_scene)
 
 
 def test_run_recognize_bad_input(tmp_path: Path) -> None:

@@ -69,7 +69,7 @@ from mvrec.data import (
 )
 from mvrec.data.model import check_model_size
 from mvrec.errors import ConfigError, Failed, InputError
-from mvrec.geometry import CameraIntrinsics, PointCloud, TriangleMesh, voxel_downsample
+from mvrec.geometry import CameraIntrinsics, PointCloud, TriangleMesh, bounding_diagonal, voxel_downsample
 from mvrec.perception.correspondences import FeatureSet
 from mvrec.perception.local_features import (
     DESCRIPTOR_SIZES,
@@ -678,6 +678,19 @@ def build_feature_database(
 # ------------------------------------------------------------------------------ user folders
 _SUFFIXES = (".ply", ".obj", ".pcd")
 
+SCENE_LIKE_EXTENT = 1.0
+"""Bounding-box diagonal (m) above which a model of a folder may be a scene rather than an
+object (:func:`models_from_folder` warns, with :data:`SCENE_LIKE_RATIO`).  The real models in
+the test data (6 YCB meshes, the milk carton and its two scene cut-outs, 14 Stanford bunny scans
+and meshes, 6 PCL face templates) are 0.13–0.34 m across; the real scenes 1.33–5.2 m (the mOSD
+table tops 1.33–1.59 m, though the longest side of 6 of the 8 is under 1 m, hence the diagonal)."""
+
+SCENE_LIKE_RATIO = 3.0
+"""A model over :data:`SCENE_LIKE_EXTENT` is taken for a scene when it is also this many times
+the median diagonal of the folder's other models: an mOSD table top (1.33 m) beside the milk
+carton cut out of a scene (0.34 m) is 3.9 ×.  Furniture among small objects is warned about too;
+a folder of large objects alone is not."""
+
 
 def _scaled_mesh(mesh: TriangleMesh, s: float) -> TriangleMesh:
     return mesh if s == 1.0 else dataclasses.replace(mesh, vertices=np.asarray(mesh.vertices) * s)
@@ -719,6 +732,13 @@ def models_from_folder(path: str | os.PathLike[str], *, units: str = "m") -> lis
         name, the folder mixes both layouts, ``units`` is unknown, or a model's size says that
         the units are wrong (:data:`mvrec.data.model.MODEL_EXTENT`: larger than 10 m, or smaller than 5 mm when
         read in millimetres).
+
+    Warns
+    -----
+    UserWarning
+        Naming the file, for a model that looks like a scene: more than
+        :data:`SCENE_LIKE_EXTENT` (1 m) across and more than :data:`SCENE_LIKE_RATIO` (3) × the
+        median size of the other models (bounding-box diagonals).
     """
     if units not in ("m", "mm"):
         raise InputError(f"units must be 'm' or 'mm'; got {units!r}", source="units")
@@ -753,6 +773,7 @@ def models_from_folder(path: str | os.PathLike[str], *, units: str = "m") -> lis
             source=str(base),
         )
     out: list[ObjectModel | CloudModel] = []
+    sizes: list[tuple[Path, float]] = []
     seen: dict[str, Path] = {}
     for stem, f in entries:
         name = stem.replace(" ", "_")
@@ -763,22 +784,42 @@ def models_from_folder(path: str | os.PathLike[str], *, units: str = "m") -> lis
             )
         seen[name] = f
         model = _model_from_file(f, name, scale)
-        _check_size(model, f, units)
+        pts = _model_points(model)
+        if pts is not None:
+            check_model_size(pts, units, source=str(f))
+            sizes.append((f, bounding_diagonal(pts)))
         out.append(model)
+    _warn_scene_like(sizes)
     return out
 
 
-def _check_size(model: ObjectModel | CloudModel, f: Path, units: str) -> None:
-    """Refuse a model whose size, in metres, says that ``units`` is wrong (:func:`check_model_size`)."""
-    pts = (
-        np.asarray(model.mesh.vertices)
-        if isinstance(model, ObjectModel) and model.mesh is not None
-        else np.asarray(model.cloud.points)[model.cloud.finite_mask]
-        if isinstance(model, CloudModel)
-        else None
-    )
-    if pts is not None:
-        check_model_size(pts, units, source=str(f))
+def _model_points(model: ObjectModel | CloudModel) -> np.ndarray | None:
+    """The points whose size :func:`check_model_size` checks (metres); None for a model without
+    a mesh or cloud."""
+    if isinstance(model, ObjectModel):
+        return None if model.mesh is None else np.asarray(model.mesh.vertices)
+    return np.asarray(model.cloud.points)[model.cloud.finite_mask]
+
+
+def _warn_scene_like(sizes: Sequence[tuple[Path, float]]) -> None:
+    """Warn about each model that is over :data:`SCENE_LIKE_EXTENT` across and over
+    :data:`SCENE_LIKE_RATIO` × the median of the others: likely a scene cloud left among the
+    models, which would be trained and matched like an object (a warning: furniture is large too)."""
+    for i, (f, across) in enumerate(sizes):
+        others = [d for j, (_, d) in enumerate(sizes) if j != i]
+        if across <= SCENE_LIKE_EXTENT or not others:
+            continue
+        median = float(np.median(others))
+        if across > SCENE_LIKE_RATIO * median:
+            warnings.warn(
+                f"{f}: this model is {across:.2f} m across (its bounding box diagonal), "
+                f"{across / median:.1f} × the median of the other {len(others)} "
+                f"model{'s' if len(others) > 1 else ''} ({median:.2f} m): is it a scene or a room "
+                "rather than an object? It is trained and searched for like the others; if it is a "
+                "scene left in the models folder, take it out",
+                UserWarning,
+                stacklevel=3,
+            )
 
 
 def _model_files(folder: Path) -> list[Path]:

@@ -94,3 +94,85 @@ def test_plane_ransac_finds_the_largest_plane_and_repeats_itself(rng):
         plane_ransac(pts, 0.01, triples=[[0, 1, 5000], [0, 1, -1]])
     with pytest.raises(InputError, match="up must be a non-zero vector"):
         plane_ransac(pts, 0.01, up=(0.0, 0.0, 0.0))
+
+
+def _packed_voxel_downsample(points, size):
+    """voxel_downsample as it was before the overflow fix (one packed int64 key per point):
+    the reference its output on ordinary clouds must equal, point for point."""
+    key = np.floor(points / size).astype(np.int64)
+    key -= key.min(axis=0)
+    dims = key.max(axis=0) + 1
+    lin = (key[:, 0] * dims[1] + key[:, 1]) * dims[2] + key[:, 2]
+    _, inverse, counts = np.unique(lin, return_inverse=True, return_counts=True)
+    m = len(counts)
+    cent = np.stack([np.bincount(inverse, points[:, i], m) for i in range(3)], axis=1) / counts[:, None]
+    return cent, inverse.astype(np.int64)
+
+
+def _ordinary_clouds(rng):
+    """A depth frame back-projected (640 × 480, 0.5–4 m), a room of 5 m with its walls, and a
+    tabletop cloud far from the origin (a map frame), each with the voxel sizes used on it."""
+    from mvrec.geometry import CameraIntrinsics, points_from_depth
+
+    depth = rng.uniform(0.5, 4.0, (480, 640)).astype(np.float32)
+    depth[rng.random(depth.shape) < 0.1] = 0.0
+    frame = points_from_depth(depth, CameraIntrinsics.default()).reshape(-1, 3)
+    frame = frame[np.all(np.isfinite(frame), axis=1)]
+    room = np.concatenate(
+        [
+            rng.uniform([-2.5, -2.5, 0.0], [2.5, 2.5, 2.6], (40_000, 3)),
+            np.c_[
+                rng.uniform(-2.5, 2.5, (5000, 1)), np.full((5000, 1), -2.5), rng.uniform(0, 2.6, (5000, 1))
+            ],
+        ]
+    )
+    far = rng.normal([512_345.6, -4_321_987.0, 12.0], 0.3, (20_000, 3))
+    return [(frame, (0.005, 0.01, 0.02)), (room, (0.002, 0.02, 0.1)), (far, (0.003, 0.01))]
+
+
+def test_voxel_downsample_equals_the_packed_key_on_ordinary_clouds(rng, monkeypatch):
+    import mvrec.geometry.pointcloud as pc
+
+    for points, sizes in _ordinary_clouds(rng):
+        for size in sizes:
+            want_c, want_i = _packed_voxel_downsample(points, size)
+            cent, _, idx = voxel_downsample(points, size)
+            assert np.array_equal(idx, want_i) and np.array_equal(cent, want_c), size
+            # the (x, y, z)-triple grouping, used where the packed key would overflow, gives
+            # the same points in the same order
+            monkeypatch.setattr(pc, "_MAX_PACKED_VOXELS", 0)
+            cent, _, idx = voxel_downsample(points, size)
+            monkeypatch.undo()
+            assert np.array_equal(idx, want_i) and np.array_equal(cent, want_c), size
+
+
+def test_voxel_downsample_keeps_voxels_apart_beyond_two_million_per_axis():
+    # 2²² voxels of 0.5 m along each axis (a 2,100 km box): the packed key (ix·2⁴⁴ + iy·2²² + iz)
+    # wraps at ix = 2²⁰, so the voxel 524 km along x shared the origin's key and the two points
+    # were averaged into one 262 km from either.
+    side = (2**22 - 1) * 0.5
+    pts = np.array([[0.0, 0.0, 0.0], [2**20 * 0.5, 0.0, 0.0], [side, side, side]])
+    cent, _, idx = voxel_downsample(pts, 0.5)
+    assert idx.tolist() == [0, 1, 2]
+    assert np.array_equal(cent, pts)
+
+
+def test_voxel_downsample_refuses_a_voxel_too_small_for_an_index():
+    with pytest.raises(
+        InputError, match=r"voxel_size 1e-18 m is too small for these points: they reach 5e\+18 voxels"
+    ):
+        voxel_downsample([[0.0, 0.0, 0.0], [5.0, 0.0, 0.0]], 1e-18)
+
+
+@pytest.mark.data
+def test_voxel_downsample_equals_the_packed_key_on_real_scenes(data_dir):
+    # Two Kinect table-top scenes of the mOSD subset (one organised, one not) at the voxel
+    # sizes the segmentation and the feature pipelines use.
+    from mvrec.data import read_pcd
+
+    for name in ("test0", "test43"):
+        points = read_pcd(data_dir / "osd_mosd_subset" / "test" / f"{name}.pcd").finite().points
+        for size in (0.003, 0.005, 0.02):
+            want_c, want_i = _packed_voxel_downsample(points, size)
+            cent, _, idx = voxel_downsample(points, size)
+            assert np.array_equal(idx, want_i) and np.array_equal(cent, want_c), (name, size)

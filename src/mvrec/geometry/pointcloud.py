@@ -134,6 +134,15 @@ def voxel_downsample(
     voxel_of_point : ndarray, shape (n,), int64
         Index of the output point each input point went into.
 
+    The voxels are ``floor(points / voxel_size)``, a grid anchored at the origin, and the
+    output is in order of their (x, y, z) index.
+
+    Raises
+    ------
+    InputError
+        If a point is more than 2⁶² voxels from the origin (a voxel_size far too small for the
+        points' coordinates), or ``colors`` does not match ``points``.
+
     Examples
     --------
     >>> import numpy as np
@@ -145,11 +154,7 @@ def voxel_downsample(
     size = check_positive(voxel_size, "voxel_size")
     if len(p) == 0:
         return p.copy(), None, np.zeros(0, dtype=np.int64)
-    key = np.floor(p / size).astype(np.int64)
-    key -= key.min(axis=0)
-    dims = key.max(axis=0) + 1
-    lin = (key[:, 0] * dims[1] + key[:, 1]) * dims[2] + key[:, 2]
-    _, inverse, counts = np.unique(lin, return_inverse=True, return_counts=True)
+    inverse, counts = _voxel_groups(p, size)
     m = len(counts)
     cent = np.stack([np.bincount(inverse, p[:, i], m) for i in range(3)], axis=1) / counts[:, None]
     avg = None
@@ -161,6 +166,43 @@ def voxel_downsample(
             np.stack([np.bincount(inverse, c[:, i], m) for i in range(c.shape[1])], axis=1) / counts[:, None]
         )
     return cent, avg, inverse.astype(np.int64)
+
+
+#: Largest voxel count of the grid (the bounding box's, in voxels) whose flat index
+#: ``(ix · ny + iy) · nz + iz`` fits in an int64; beyond it the indices are grouped as triples.
+_MAX_PACKED_VOXELS = 2**63 - 1
+#: Largest |coordinate| / voxel size, in voxels from the origin, held as an int64 voxel index.
+_MAX_VOXEL_INDEX = 2.0**62
+
+
+def _voxel_groups(p: Points3D, size: float) -> tuple[IntArray, IntArray]:
+    """The voxel of each point (as an index into the sorted occupied voxels) and their counts.
+
+    The voxels are ``floor(p / size)`` (a grid anchored at the origin), sorted by (x, y, z)
+    index.  One int64 per point, the flat index in the cloud's bounding box of voxels, is the
+    fast key; it overflows when the box holds more than 2⁶³ voxels (about 2 million along
+    each axis: a 2 km cloud in 1 mm voxels), where two voxels could share a key and be merged.
+    There the (x, y, z) triples are grouped themselves (``np.unique(axis=0)``, same order).
+    """
+    scaled = np.floor(p / size)
+    reach = float(np.abs(scaled).max())
+    if not reach < _MAX_VOXEL_INDEX:
+        lo, hi = p.min(axis=0), p.max(axis=0)
+        raise InputError(
+            f"voxel_size {size:g} m is too small for these points: they reach {reach:.3g} voxels "
+            f"from the origin (x {lo[0]:g}..{hi[0]:g}, y {lo[1]:g}..{hi[1]:g}, z {lo[2]:g}..{hi[2]:g} m), "
+            "beyond the 2⁶² an integer voxel index holds. Use a larger voxel_size, or move the "
+            "points near the origin first"
+        )
+    key = scaled.astype(np.int64)
+    key -= key.min(axis=0)
+    dims = key.max(axis=0) + 1
+    if int(dims[0]) * int(dims[1]) * int(dims[2]) <= _MAX_PACKED_VOXELS:
+        lin = (key[:, 0] * dims[1] + key[:, 1]) * dims[2] + key[:, 2]
+        _, inverse, counts = np.unique(lin, return_inverse=True, return_counts=True)
+    else:
+        _, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    return inverse.reshape(-1), counts
 
 
 def even_stride(rows: np.ndarray, at_most: int) -> np.ndarray:

@@ -70,3 +70,26 @@ def test_point_cloud_organised_and_finite():
     assert len(f) == 5 and f.fields["label"].tolist() == [0, 2, 3, 4, 5]
     with pytest.raises(InputError, match="leading shape"):
         PointCloud(points=pts, fields={"label": np.arange(6)})
+
+
+@pytest.mark.parametrize(
+    ("T", "match"),
+    [
+        (np.diag([1000.0, 1000.0, 1000.0, 1.0]), r"max \|R Rᵀ − I\| = 1e\+06"),  # metres → mm
+        (np.diag([1.0, 1.0, -1.0, 1.0]), r"det = -1\.000000"),  # a mirror turns the mesh inside out
+        (np.array([[1, 0.3, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]), "orthonormal"),  # shear
+        (np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0.1, 1]]), r"last row \[0, 0, 0, 1\]"),
+    ],
+)
+def test_transformed_takes_a_rigid_pose_only(T, match):
+    # T_new_old is a pose: a scaled matrix made a 1000× larger mesh and a mirror flipped every
+    # triangle's winding (its normals pointed inwards), silently.
+    with pytest.raises(InputError, match=r"T_new_old .*" + match):
+        _tetra().transformed(T)
+    cloud = PointCloud(points=np.eye(3), normals=np.eye(3))
+    with pytest.raises(InputError, match=r"T_new_old .*" + match):
+        cloud.transformed(T)
+    # a pose still moves both
+    T_ok = yaw_transform(0.3, [1.0, 2.0, 3.0])
+    assert np.allclose(_tetra().transformed(T_ok).vertices, _tetra().vertices @ T_ok[:3, :3].T + T_ok[:3, 3])
+    assert np.allclose(cloud.transformed(T_ok).normals, np.eye(3) @ T_ok[:3, :3].T)

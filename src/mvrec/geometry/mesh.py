@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import as_rng, check_array, readonly
+from mvrec._checks import as_rng, check_array, check_transform, readonly
 from mvrec._typing import FloatArray, Points3D
 from mvrec.errors import InputError
 
@@ -146,8 +146,17 @@ class TriangleMesh:
 
     # ------------------------------------------------------------------ new meshes
     def transformed(self, T_new_old: ArrayLike) -> TriangleMesh:
-        """The mesh with vertices mapped by ``T_new_old`` (a rigid 4×4 transform)."""
-        T = check_array(T_new_old, "T_new_old", shape=(4, 4), finite=True)
+        """The mesh moved into another frame by the rigid transform ``T_new_old`` (a pose).
+
+        Raises
+        ------
+        InputError
+            If ``T_new_old`` is not rigid (:func:`mvrec._checks.check_transform`): a scaled,
+            sheared, reflected or projective matrix would change the object's size or turn its
+            triangles inside out.  For a change of units, scale the vertices themselves, e.g.
+            ``dataclasses.replace(mesh, vertices=mesh.vertices * 0.001)`` for millimetres.
+        """
+        T = check_transform(T_new_old, "T_new_old")
         v = self.vertices @ T[:3, :3].T + T[:3, 3]
         return dataclasses.replace(self, vertices=v)
 
@@ -335,8 +344,17 @@ class PointCloud:
         )
 
     def transformed(self, T_new_old: ArrayLike) -> PointCloud:
-        """The cloud mapped by a rigid transform (normals rotated, NaN kept)."""
-        T = check_array(T_new_old, "T_new_old", shape=(4, 4), finite=True)
+        """The cloud moved into another frame by the rigid transform ``T_new_old`` (normals
+        rotated, NaN kept).
+
+        Raises
+        ------
+        InputError
+            If ``T_new_old`` is not rigid (:func:`mvrec._checks.check_transform`): its rotation
+            part is what turns the normals, which a scaled or sheared matrix would leave
+            non-unit or no longer normal.  For a change of units, scale the points themselves.
+        """
+        T = check_transform(T_new_old, "T_new_old")
         pts = self.points @ T[:3, :3].T + T[:3, 3]
         nrm = None if self.normals is None else self.normals @ T[:3, :3].T
         return dataclasses.replace(self, points=pts, normals=nrm)

@@ -93,3 +93,23 @@ def test_transformed_takes_a_rigid_pose_only(T, match):
     T_ok = yaw_transform(0.3, [1.0, 2.0, 3.0])
     assert np.allclose(_tetra().transformed(T_ok).vertices, _tetra().vertices @ T_ok[:3, :3].T + T_ok[:3, 3])
     assert np.allclose(cloud.transformed(T_ok).normals, np.eye(3) @ T_ok[:3, :3].T)
+
+
+@pytest.mark.parametrize(
+    ("n", "match"),
+    [
+        (-1, "n must be an integer ≥ 0; got -1"),  # NumPy's "negative dimensions are not allowed"
+        ("500", "n must be an integer ≥ 0; got '500'"),  # NumPy's TypeError
+        (2.5, r"n must be an integer ≥ 0; got 2\.5"),  # was cut to 2 points
+        (None, "n must be an integer ≥ 0; got None"),
+    ],
+)
+def test_sample_points_checks_the_count(n, match):
+    with pytest.raises(InputError, match=match):
+        _tetra().sample_points(n, rng=0)
+
+
+def test_sample_points_of_none_and_of_a_whole_float():
+    pts, nrm = _tetra().sample_points(0, rng=0)
+    assert pts.shape == (0, 3) and nrm.shape == (0, 3)
+    assert np.array_equal(_tetra().sample_points(7.0, rng=1)[0], _tetra().sample_points(7, rng=1)[0])

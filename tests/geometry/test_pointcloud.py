@@ -37,7 +37,7 @@ def test_bad_input():
         voxel_downsample([[np.nan, 0, 0]], 0.1)
     with pytest.raises(InputError, match="voxel_size must be > 0"):
         voxel_downsample([[0, 0, 0]], 0.0)
-    with pytest.raises(InputError, match="k must be ≥ 3"):
+    with pytest.raises(InputError, match="k must be an integer ≥ 3; got 2"):
         estimate_normals(np.zeros((10, 3)), k=2)
 
 
@@ -176,3 +176,35 @@ def test_voxel_downsample_equals_the_packed_key_on_real_scenes(data_dir):
             want_c, want_i = _packed_voxel_downsample(points, size)
             cent, _, idx = voxel_downsample(points, size)
             assert np.array_equal(idx, want_i) and np.array_equal(cent, want_c), (name, size)
+
+
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        # each raised NumPy's or Python's own error, or was cut to an integer silently
+        (lambda p: estimate_normals(p, k="10"), "k must be an integer ≥ 3; got '10'"),
+        (lambda p: estimate_normals(p, k=None), "k must be an integer ≥ 3; got None"),
+        (lambda p: estimate_normals(p, k=10.7), r"k must be an integer ≥ 3; got 10\.7"),
+        (lambda p: even_stride(p, "4"), "at_most must be an integer ≥ 1; got '4'"),
+        (lambda p: even_stride(p, 2.5), r"at_most must be an integer ≥ 1; got 2\.5"),
+        (lambda p: plane_ransac(p, 0.01, iterations=None), "iterations must be an integer ≥ 1; got None"),
+        (
+            lambda p: plane_ransac(p, 0.01, iterations=9.5, rng=0),
+            r"iterations must be an integer ≥ 1; got 9\.5",
+        ),
+        (
+            lambda p: plane_ransac(p, 0.01, score_points=0, rng=0),
+            "score_points must be an integer ≥ 1; got 0",
+        ),
+        (lambda p: plane_ransac(p, 0.01, score_points="all", rng=0), "score_points must be an integer ≥ 1"),
+    ],
+)
+def test_counts_are_checked(rng, call, match):
+    with pytest.raises(InputError, match=match):
+        call(rng.random((50, 3)))
+
+
+def test_whole_float_counts_still_work(rng):
+    pts = rng.random((50, 3))
+    assert np.array_equal(estimate_normals(pts, k=10.0), estimate_normals(pts, k=10))
+    assert np.array_equal(even_stride(pts, 4.0), even_stride(pts, 4))

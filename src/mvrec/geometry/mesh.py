@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import as_rng, check_array, check_transform, readonly
+from mvrec._checks import as_rng, check_array, check_count, check_transform, readonly
 from mvrec._typing import FloatArray, Points3D
 from mvrec.errors import InputError
 
@@ -227,12 +227,13 @@ class TriangleMesh:
         self, n: int, *, rng: np.random.Generator | int | None = None
     ) -> tuple[Points3D, FloatArray]:
         """Sample ``n`` points uniformly by area; returns (points, face normals), each (n, 3)."""
+        n = check_count(n, "n")
         rng = as_rng(rng)
         areas = self.triangle_areas()
         if areas.sum() <= 0:
             raise InputError("cannot sample a mesh whose triangles all have zero area")
-        idx = rng.choice(len(areas), size=int(n), p=areas / areas.sum())
-        r1, r2 = rng.random(int(n)), rng.random(int(n))
+        idx = rng.choice(len(areas), size=n, p=areas / areas.sum())
+        r1, r2 = rng.random(n), rng.random(n)
         s = np.sqrt(r1)
         a, b, c = (self.vertices[self.triangles[idx, i]] for i in range(3))
         pts = (1 - s)[:, None] * a + (s * (1 - r2))[:, None] * b + (s * r2)[:, None] * c

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
-from mvrec._checks import as_rng, check_array, check_positive
+from mvrec._checks import as_rng, check_array, check_count, check_positive
 from mvrec._typing import FloatArray, IntArray, Points3D
 from mvrec.errors import InputError
 
@@ -71,7 +71,8 @@ def estimate_normals(
     points : array-like, shape (n, 3)
         Finite points, metres.
     k : int, default 30
-        Number of neighbours (at most ``k`` within ``radius`` when a radius is given).
+        Number of neighbours, ≥ 3 to fit a plane (at most ``k`` within ``radius`` when a radius
+        is given).
     radius : float, optional
         Neighbourhood radius in metres (hybrid search); ``None`` = pure k-nearest.
     viewpoint : array-like (3,) or None, default origin
@@ -86,15 +87,14 @@ def estimate_normals(
     import open3d as o3d
 
     p = _finite_points(points)
-    if int(k) < 3:
-        raise InputError(f"k must be ≥ 3 neighbours to fit a plane; got {k}")
+    k = check_count(k, "k", minimum=3)  # neighbours to fit a plane to
     # Open3D refuses read-only arrays (our frozen values hold read-only arrays): pass a copy.
     pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.array(p, dtype=np.float64)))
     param: object
     if radius is None:
-        param = o3d.geometry.KDTreeSearchParamKNN(int(k))
+        param = o3d.geometry.KDTreeSearchParamKNN(k)
     else:
-        param = o3d.geometry.KDTreeSearchParamHybrid(check_positive(radius, "radius"), int(k))
+        param = o3d.geometry.KDTreeSearchParamHybrid(check_positive(radius, "radius"), k)
     pc.estimate_normals(param)
     n = np.asarray(pc.normals, dtype=np.float64)
     if viewpoint is not None:
@@ -217,9 +217,7 @@ def even_stride(rows: np.ndarray, at_most: int) -> np.ndarray:
     >>> even_stride(np.arange(3), 4).tolist()
     [0, 1, 2]
     """
-    n = int(at_most)
-    if n < 1:
-        raise InputError(f"at_most must be an integer ≥ 1; got {at_most!r}")
+    n = check_count(at_most, "at_most", minimum=1)
     return rows[:: max(1, -(-len(rows) // n))]
 
 
@@ -272,12 +270,11 @@ def plane_ransac(
     """
     q = _finite_points(points)
     eps = check_positive(distance, "distance")
+    n_score = check_count(score_points, "score_points", minimum=1)
     if len(q) < 3:
         return None
     if triples is None:
-        k = int(iterations)
-        if k < 1:
-            raise InputError(f"iterations must be an integer ≥ 1; got {iterations!r}")
+        k = check_count(iterations, "iterations", minimum=1)
         draws = as_rng(rng).integers(0, len(q), size=(k, 3))
     else:
         draws = check_array(triples, "triples", shape=(None, 3))
@@ -305,7 +302,7 @@ def plane_ransac(
     cand = np.flatnonzero(ok)
     if not len(cand):
         return None
-    sub = even_stride(q, score_points)
+    sub = even_stride(q, n_score)
     offsets = np.einsum("ij,ij->i", a[cand], n[cand])
     counts = (np.abs(sub @ n[cand].T - offsets) <= eps).sum(axis=0)
     j = int(cand[int(np.argmax(counts))])

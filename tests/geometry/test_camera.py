@@ -1,8 +1,16 @@
+import warnings
+
 import numpy as np
 import pytest
 
 from mvrec.errors import InputError
-from mvrec.geometry import CameraIntrinsics, depth_from_points, points_from_depth, project_points
+from mvrec.geometry import (
+    CameraIntrinsics,
+    PrincipalPointWarning,
+    depth_from_points,
+    points_from_depth,
+    project_points,
+)
 
 
 def test_back_projection_and_projection_are_inverse(rng):
@@ -77,7 +85,12 @@ def test_intrinsics_name_the_bad_field(kwargs, match):
             {"cx": 959.5},
             r"cx .* must lie in the image, −0\.5 ≤ cx ≤ width − 0\.5 = 639\.5; got 959\.5",
         ),  # a 1920-px K
-        ({"cy": -3.0}, r"cy .* must lie in the image, −0\.5 ≤ cy ≤ height − 0\.5 = 479\.5; got -3\.0"),
+        # 1,480 px above the far border with fy = 525 px: 70° off the axis, beyond any crop
+        (
+            {"cy": -1000.0},
+            r"cy .* must lie in the image, −0\.5 ≤ cy ≤ height − 0\.5 = 479\.5; got -1000\.0\. .*"
+            r"tan 60° · fy = 909\.3 px from cy\); the far border of this one is 1479\.5 px = 70° off it",
+        ),
     ],
 )
 def test_principal_point_outside_the_image_is_refused(kwargs, match):
@@ -124,3 +137,30 @@ def test_points_from_depth_wants_metres_not_sensor_units():
     with pytest.raises(InputError, match="depth must be a float image in metres; got bool"):
         points_from_depth(np.ones((48, 64), bool), K)
     assert np.nanmax(points_from_depth(np.full((48, 64), 1.5, np.float64), K)[..., 2]) == 1.5
+
+
+def test_the_intrinsics_of_a_crop_are_accepted_with_a_warning():
+    # A 320 × 240 crop at column 1200, row 600 of a 1920 × 1080 image: its principal point
+    # (the full image's minus the crop's corner) lies left of and above the crop, and that is
+    # right; a point projects into the crop where it projected into the full image, shifted.
+    full = CameraIntrinsics(fx=1050.0, fy=1050.0, cx=959.5, cy=539.5, width=1920, height=1080)
+    with pytest.warns(PrincipalPointWarning) as caught:
+        crop = CameraIntrinsics(fx=1050.0, fy=1050.0, cx=959.5 - 1200, cy=539.5 - 600, width=320, height=240)
+    assert [str(w.message).split(" (")[0] for w in caught] == ["cx = -240.5", "cy = -60.5"]
+    assert "right for a crop or ROI of a larger image" in str(caught[0].message)
+    p = np.array([[0.31, 0.07, 1.2]])
+    assert np.allclose(project_points(p, crop), project_points(p, full) - [1200, 600])
+    # just outside the image (cy = −3, which 12cccc9 refused) is a crop too
+    with pytest.warns(PrincipalPointWarning, match=r"cy = -3 \(principal point"):
+        CameraIntrinsics(fx=525.0, fy=525.0, cx=319.5, cy=-3.0, width=640, height=480)
+    # the warning is all there is: it can be made an error, or silenced for a program of crops
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PrincipalPointWarning)
+        assert crop == CameraIntrinsics(fx=1050.0, fy=1050.0, cx=-240.5, cy=-60.5, width=320, height=240)
+
+
+def test_a_principal_point_inside_the_image_gives_no_warning():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for cx, cy in ((-0.5, 479.5), (639.5, -0.5), (319.5, 239.5)):
+            assert CameraIntrinsics(fx=5.0, fy=5.0, cx=cx, cy=cy, width=640, height=480).cx == cx

@@ -2,6 +2,7 @@
 
 from mvrec.geometry.camera import (
     CameraIntrinsics,
+    PrincipalPointWarning,
     depth_from_points,
     points_from_depth,
     project_points,
@@ -33,6 +34,7 @@ from mvrec.geometry.se3 import (
 __all__ = [
     "CameraIntrinsics",
     "PointCloud",
+    "PrincipalPointWarning",
     "TriangleMesh",
     "bounding_diagonal",
     "compose",

@@ -6,6 +6,8 @@ Camera frame: x right, y down, z forward (DESIGN §3).  Images are indexed (row,
 
 from __future__ import annotations
 
+import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,10 +19,29 @@ from mvrec.errors import InputError
 
 __all__ = [
     "CameraIntrinsics",
+    "PrincipalPointWarning",
     "depth_from_points",
     "points_from_depth",
     "project_points",
 ]
+
+#: Widest angle between the optical axis and the ray through an image border that intrinsics
+#: with the principal point outside the image may give (degrees): a crop of a larger image
+#: lies within that image's field of view, and a pinhole image (a rectified one too) spans
+#: at most about 120° across.  Beyond it the intrinsics are not a crop but a mistake.
+MAX_CROP_ANGLE_DEG = 60.0
+_TAN_MAX_CROP = math.tan(math.radians(MAX_CROP_ANGLE_DEG))
+
+
+class PrincipalPointWarning(UserWarning):
+    """The principal point lies outside the image.
+
+    Right for a crop or ROI of a larger image (its principal point is the full image's minus
+    the crop's corner, and can lie beyond the crop); a sign of intrinsics for another image
+    size otherwise (a 1920-px calibration used on a 640-px image).  A program that works on
+    crops silences it with ``warnings.simplefilter("ignore", PrincipalPointWarning)``; one
+    that never does makes it an error with ``"error"``.
+    """
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -32,10 +53,22 @@ class CameraIntrinsics:
     fx, fy : float
         Focal lengths in pixels.
     cx, cy : float
-        Principal point in pixels (column, row), inside the image: −0.5 ≤ cx ≤ width − 0.5
-        and −0.5 ≤ cy ≤ height − 0.5.
+        Principal point in pixels (column, row).  Usually inside the image: −0.5 ≤ cx ≤
+        width − 0.5 and −0.5 ≤ cy ≤ height − 0.5 (the pixel-centre convention).  Outside
+        it, as in a crop or ROI of a larger image, the intrinsics are accepted with a
+        :class:`PrincipalPointWarning` as long as every pixel's ray lies within
+        :data:`MAX_CROP_ANGLE_DEG` (60°) of the optical axis, i.e. each image border is at
+        most ``tan 60° · fx`` (``· fy``) pixels from ``cx`` (``cy``).
     width, height : int
         Image size in pixels.
+
+    Raises
+    ------
+    InputError
+        If a field is not a number of its kind, or the principal point lies outside the
+        image and farther from it than a crop of any pinhole image could (intrinsics for
+        another image size: 959.5 for cx on a 640-px image with fx = 525 puts the far border
+        61° off the axis).
     """
 
     fx: float
@@ -59,16 +92,16 @@ class CameraIntrinsics:
             ):
                 raise InputError(f"{name} must be a positive integer (pixels); got {v!r}")
             object.__setattr__(self, name, int(v))
-        for name, size, side in (("cx", self.width, "width"), ("cy", self.height, "height")):
+        for name, size, side, f in (
+            ("cx", self.width, "width", self.fx),
+            ("cy", self.height, "height", self.fy),
+        ):
             v = check_finite(getattr(self, name), name)
-            # Pixel centres sit at 0 … size − 1, so the image spans −0.5 … size − 0.5.
-            if not -0.5 <= v <= size - 0.5:
-                raise InputError(
-                    f"{name} (principal point, pixels) must lie in the image, −0.5 ≤ {name} ≤ "
-                    f"{side} − 0.5 = {size - 0.5:g}; got {v}. Are the intrinsics for another image "
-                    "size? Use CameraIntrinsics.scaled() for a resized image."
-                )
             object.__setattr__(self, name, v)
+            # Pixel centres sit at 0 … size − 1, so the image spans −0.5 … size − 0.5.
+            if -0.5 <= v <= size - 0.5:
+                continue
+            _check_outside_principal_point(name, v, size, side, f)
 
     @classmethod
     def from_matrix(cls, K: ArrayLike, width: int, height: int) -> CameraIntrinsics:
@@ -104,6 +137,31 @@ class CameraIntrinsics:
             width=round(self.width * f),
             height=round(self.height * f),
         )
+
+
+def _check_outside_principal_point(name: str, v: float, size: int, side: str, f: float) -> None:
+    """A principal point ``v`` outside the image: a warning for a crop, an error past one."""
+    far = max(abs(-0.5 - v), abs(size - 0.5 - v))  # pixels from the axis to the farther border
+    focal = "fx" if name == "cx" else "fy"
+    if far > f * _TAN_MAX_CROP:
+        raise InputError(
+            f"{name} (principal point, pixels) must lie in the image, −0.5 ≤ {name} ≤ {side} − 0.5 "
+            f"= {size - 0.5:g}; got {v}. Outside the image it is accepted for a crop of a larger "
+            f"image, whose pixels all lie within {MAX_CROP_ANGLE_DEG:g}° of the optical axis "
+            f"(every border at most tan {MAX_CROP_ANGLE_DEG:g}° · {focal} = {f * _TAN_MAX_CROP:.1f} px "
+            f"from {name}); the far border of this one is {far:g} px = "
+            f"{math.degrees(math.atan(far / f)):.0f}° off it. Are the intrinsics for another image "
+            "size? Use CameraIntrinsics.scaled() for a resized image."
+        )
+    warnings.warn(
+        f"{name} = {v:g} (principal point, pixels) lies outside the image (−0.5 ≤ {name} ≤ "
+        f"{side} − 0.5 = {size - 0.5:g}): right for a crop or ROI of a larger image, whose "
+        f"principal point is the full image's minus the crop's corner; otherwise the intrinsics "
+        "are for another image size (CameraIntrinsics.scaled() for a resized image). "
+        "warnings.simplefilter('ignore', PrincipalPointWarning) silences this.",
+        PrincipalPointWarning,
+        stacklevel=4,
+    )
 
 
 def project_points(points_cam: ArrayLike, intrinsics: CameraIntrinsics) -> FloatArray:

@@ -12,6 +12,7 @@ from mvrec.sim.cooperative import (
     LAB_LIGHTING,
     TrackerRoiModel,
     aspect_angle,
+    lab_floor,
     scenario_cooperative,
     tracker_roi,
     true_aspects,
@@ -135,3 +136,23 @@ def test_bad_input():
         Lighting(light_dir_world=(0.0, 0.0, 0.0))
     with pytest.raises(InputError, match="lighting"):
         scenario_cooperative(frames=4, seed=0, lighting=(0.5, (0, 0, 1)))  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("contrast", "match"),
+    [
+        (float("nan"), "contrast must be finite; got nan"),  # was accepted: every texel became 0
+        (-0.5, r"contrast must be > 0; got -0\.5"),  # was accepted: the texture inverted
+        (0.0, r"contrast must be > 0; got 0\.0"),  # outside the documented range
+        ("high", "contrast must be a number; got 'high'"),  # was Python's ValueError
+    ],
+)
+def test_lab_floor_checks_the_contrast(contrast, match):
+    with pytest.raises(InputError, match=match):
+        lab_floor(rng=0, contrast=contrast)
+
+
+def test_lab_floor_contrast_scales_the_texture():
+    plain, full, lively = (lab_floor(rng=0, contrast=c).mesh.texture.astype(float) for c in (0.3, 1.0, 2.0))
+    assert plain.std() < full.std() < lively.std()
+    assert abs(plain.mean() - full.mean()) < 1.0

@@ -160,3 +160,15 @@ def test_models_that_are_not_object_models_or_miss_a_class_are_named(models):
         InputError, match=r"^models: models must be a sequence of ObjectModel; got one ObjectModel"
     ):
         office_set("easy", n_scenes=1, models=models[0])
+
+
+def test_relations_by_name_names_a_wrong_type(models):
+    sc = office_scene("easy", frames=1, seed=0, width=80, height=60, models=models)
+    # each raised AttributeError ('Scenario' / 'NoneType' object has no attribute 'placements_at')
+    with pytest.raises(InputError, match=r"world must be a World; got Scenario: pass its \.world"):
+        relations_by_name(sc)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="world must be a World; got NoneType"):
+        relations_by_name(None)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="t must be finite; got nan"):
+        relations_by_name(sc.world, float("nan"))
+    assert relations_by_name(sc.world) == relations_by_name(sc.world, 0.0)

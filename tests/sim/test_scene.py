@@ -430,3 +430,15 @@ def test_placement_ids_and_supports_are_whole_numbers(bad) -> None:
         Placement(instance_id=bad, model="box_a", T_world_obj=np.eye(4))
     with pytest.raises(InputError, match=r"^support must be None or an instance id \(an integer ≥ 1\); got"):
         Placement(instance_id=2, model="box_a", T_world_obj=np.eye(4), support=bad)
+
+
+def test_footprint_names_a_wrong_type() -> None:
+    # each raised AttributeError ('ObjectModel' / 'NoneType' object has no attribute 'vertices')
+    model = ObjectModel(name="box", mesh=_box_mesh(0.2, 0.1, 0.3))
+    with pytest.raises(
+        InputError, match=r"mesh must be a TriangleMesh; got ObjectModel: pass the model's \.mesh"
+    ):
+        footprint(model)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="mesh must be a TriangleMesh; got NoneType"):
+        footprint(None)  # type: ignore[arg-type]
+    assert np.allclose(np.sort(np.abs(footprint(model.mesh)), axis=0)[-1], [0.1, 0.05])

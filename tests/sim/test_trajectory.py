@@ -176,3 +176,26 @@ def test_odometry_refuses_a_base_that_is_not_upright() -> None:
     upright = Trajectory(times=[0.0, 0.1, 0.2], T_world_cam=poses, T_base_cam=mount)
     odo = odometry(upright, rng=0)
     assert np.allclose(odo[:, 2, 3], 1.0) and np.allclose(odo[:, 2, 0], 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("parts", "match"),
+    [
+        # each raised AttributeError ('NoneType' / 'int' has no attribute 'T_base_cam') or TypeError
+        (None, "trajectories must be a tuple or list of Trajectory; got NoneType"),
+        ([1, 2], r"trajectories\[0\] must be a Trajectory; got int"),
+        ("line", r"trajectories must be a tuple or list of Trajectory; got 'line'"),
+    ],
+)
+def test_concatenate_names_a_wrong_type(parts, match) -> None:
+    with pytest.raises(InputError, match=match):
+        concatenate(parts)
+
+
+def test_concatenate_of_one_trajectory_not_in_a_list() -> None:
+    s = straight((0, 0), (1, 0), height=0.7, n_frames=3)
+    with pytest.raises(InputError, match="got one Trajectory: put it in a list"):
+        concatenate(s)
+    with pytest.raises(InputError, match=r"trajectories\[1\] must be a Trajectory; got ndarray"):
+        concatenate([s, s.T_world_cam])
+    assert np.array_equal(concatenate((s,)).T_world_cam, s.T_world_cam)

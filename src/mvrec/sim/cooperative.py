@@ -37,7 +37,7 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
-from mvrec._checks import as_rng, check_count, check_finite, check_transform
+from mvrec._checks import as_rng, check_count, check_finite, check_positive, check_transform
 from mvrec._typing import FloatArray
 from mvrec.data import Frame, ObjectModel, SceneEvent, Sequence
 from mvrec.errors import InputError
@@ -257,15 +257,24 @@ def lab_floor(*, rng: RNGLike, contrast: float = 1.0, size: float = 16.0) -> Obj
     rng : Generator or int
         Texture randomness.
     contrast : float, default 1
-        Factor on the deviation of every texel from the texture's mean, in (0, 1].
+        Factor on the deviation of every texel from the texture's mean, > 0: below 1 a plainer
+        floor; above 1 (which :class:`mvrec.pipelines.appearance_database.ViewGeometry`
+        allows) a livelier one, its texels clipped to 0..255.
     size : float, default 16
         Side of the square floor, metres (large enough that its far edge is never just behind
         an object).
+
+    Raises
+    ------
+    InputError
+        If ``contrast`` is not a finite number > 0 (NaN made every texel 0, a negative one
+        inverted the texture), or ``size`` is not > 0.
     """
+    gain = check_positive(contrast, "contrast")
     floor = make_floor(size, rng=rng)
     assert floor.mesh is not None and floor.mesh.texture is not None
     tex = floor.mesh.texture.astype(np.float64)
-    plain = np.clip(tex.mean() + float(contrast) * (tex - tex.mean()), 0, 255).astype(np.uint8)
+    plain = np.clip(tex.mean() + gain * (tex - tex.mean()), 0, 255).astype(np.uint8)
     return dataclasses.replace(floor, mesh=dataclasses.replace(floor.mesh, texture=plain))
 
 

@@ -200,7 +200,15 @@ def relations_by_name(world: World, t: float = 0.0) -> tuple[tuple[str, str, str
     """Ground-truth relations at time ``t`` as ``(model_a, relation, model_b)``, sorted.
 
     Unknown objects appear under their model names (``unknown_<kind>_<n>``).
+
+    Raises
+    ------
+    InputError
+        If ``world`` is not a World (a Scenario's is its ``.world``), or ``t`` is not finite.
     """
+    if not isinstance(world, World):
+        hint = ": pass its .world" if hasattr(world, "world") and isinstance(world.world, World) else ""
+        raise InputError(f"world must be a World; got {type(world).__name__}{hint}", source="world")
     by_id = {p.instance_id: p.model for p in world.placements_at(t)}
     return tuple(sorted((by_id[r.a], r.relation, by_id[r.b]) for r in world.relations_at(t)))
 

@@ -513,7 +513,16 @@ def footprint(mesh: TriangleMesh, T_world_obj: ArrayLike | None = None) -> Float
     -------
     ndarray, shape (k, 2)
         Counter-clockwise polygon (metres).
+
+    Raises
+    ------
+    InputError
+        If ``mesh`` is not a TriangleMesh (an ObjectModel's is its ``.mesh``), or
+        ``T_world_obj`` is not a rigid transform.
     """
+    if not isinstance(mesh, TriangleMesh):
+        hint = ": pass the model's .mesh" if isinstance(mesh, ObjectModel) else ""
+        raise InputError(f"mesh must be a TriangleMesh; got {type(mesh).__name__}{hint}", source="mesh")
     v = mesh.vertices
     if T_world_obj is not None:
         T = check_transform(T_world_obj, "T_world_obj")

@@ -21,7 +21,15 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import as_rng, check_array, check_finite, check_positive, check_transform, readonly
+from mvrec._checks import (
+    as_rng,
+    check_array,
+    check_finite,
+    check_items,
+    check_positive,
+    check_transform,
+    readonly,
+)
 from mvrec._typing import FloatArray, Transform
 from mvrec.errors import InputError
 from mvrec.geometry import CameraIntrinsics, invert, yaw_transform
@@ -431,8 +439,14 @@ def concatenate(trajectories: SequenceABC[Trajectory], *, dt: float | None = Non
     dt : float, optional
         Seconds between the last frame of one part and the first of the next; default the
         first part's frame period (0.1 s if it has one frame).
+
+    Raises
+    ------
+    InputError
+        If ``trajectories`` is not a list or tuple of Trajectory (one Trajectory alone too),
+        is empty, or its parts have different camera mounts.
     """
-    parts = list(trajectories)
+    parts = check_items(trajectories, "trajectories", Trajectory)
     if not parts:
         raise InputError("concatenate needs at least one trajectory; got none")
     mount = parts[0].T_base_cam

@@ -11,7 +11,15 @@ from mvrec.data import ObjectModel, Sequence
 from mvrec.data.bop import read_bop_dataset
 from mvrec.errors import InputError
 from mvrec.geometry import CameraIntrinsics, TriangleMesh
-from mvrec.sim.scene import World, compose_tabletop, make_floor, move_object, remove_object
+from mvrec.sim.scene import (
+    World,
+    compose_tabletop,
+    footprint,
+    footprint_distance,
+    make_floor,
+    move_object,
+    remove_object,
+)
 from mvrec.sim.sensor import SensorModel
 from mvrec.sim.sequence import (
     SCENARIOS,
@@ -257,6 +265,25 @@ def test_floor_scenario() -> None:
     seq = sc.simulate()
     assert len(seq) == 6
     assert any(o.px_count_visib > 0 for g in seq.ground_truth for o in g.objects)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 7])
+def test_floor_scenario_objects_stand_apart_beyond_the_footprint_merge(seed: int) -> None:
+    # The odometry HMM's segmentation joins footprints closer than 0.15 m into one cluster;
+    # the floor scenario placed objects 2 cm apart, so its clusters mixed objects and a track's
+    # model and position changed from step to step.  Before and after the mid-run move, every
+    # two objects' footprints are at least 0.25 m apart.
+    sc = scenario_floor(frames=4, seed=seed, width=64, height=48)
+    w = sc.world
+    t_end = float(sc.observers[0].trajectory.times[-1])
+    assert any(e.kind == "move" for e in w.events)
+    for t in (0.0, t_end):
+        placed = [p for p in w.placements_at(t) if not p.background]
+        assert len(placed) >= 7
+        hulls = [footprint(w.model(p.model).mesh, p.T_world_obj) for p in placed]
+        gaps = [footprint_distance(a, b) for i, a in enumerate(hulls) for b in hulls[i + 1 :]]
+        assert min(gaps) >= 0.25 - 1e-9, (seed, t, min(gaps))
+    assert w.margin == 0.25  # objects added or moved later keep it too
 
 
 def test_scenarios_registry_and_run_simulate(tmp_path: Path) -> None:

@@ -400,6 +400,17 @@ FLOOR_KINDS = ("chair", "robot", "box", "can", "bottle", "lamp", "bowl", "mug")
 DISTRACTOR_KINDS = ("box", "can", "cup", "bottle")
 #: Centre of the floor scenario's objects (world x, y, metres).
 FLOOR_CENTRE = (1.5, 0.4)
+#: Smallest gap between two objects' footprints in the floor scenario, and between a footprint
+#: and the edge of its square (metres): more than the 0.15 m within which the odometry HMM's
+#: segmentation joins footprints into one cluster (``SegmentationConfig.footprint_merge``),
+#: as in the bench's floor_multi (:data:`mvrec.sim.odometry_runs.MULTI_CLEARANCE`), so that one
+#: cluster is one object.  (The default 0.02 m let objects stand 2 cm apart: with seed 0 and
+#: 24 frames, 33 of 96 clusters took under 80 % of their points from one object; now 0 of 202.)
+FLOOR_CLEARANCE = 0.25
+#: Half the side of the floor scenario's square of objects (metres); with
+#: :data:`FLOOR_CLEARANCE` the footprints stay within 1.05 m of :data:`FLOOR_CENTRE` along
+#: each axis, the 6–10 objects fit (seeds 0–99), and robot1's arc (1.9 m) passes 0.4 m clear.
+FLOOR_HALF_SIDE = 1.3
 #: Linear speed of the observers' robots (m/s); the paper's 0.35 ± 0.1 m/s (DESIGN §4.3).
 ROBOT_SPEED = 0.35
 
@@ -506,11 +517,13 @@ def scenario_floor(
 ) -> Scenario:
     """Objects on the floor; a robot drives a straight line then an arc around them, a second watches.
 
-    The objects (6–8 database objects and 1–2 distractors) stand in a 1.8 m square around
-    :data:`FLOOR_CENTRE`.  "robot1" drives 2 m along +x, then turns left on a 120° arc of radius
-    1.9 m around the objects, at :data:`ROBOT_SPEED`; its camera is 0.7 m high, tilted 20°
-    down and panned 69° (1.2 rad) to the left, towards the objects.  Its odometry drifts by
-    0.02 m/√m and 0.01 rad/√m.  "robot2" stands still 1.1 m high at a corner, looking at the
+    The objects (6–8 database objects and 1–2 distractors) stand in a 2.6 m square around
+    :data:`FLOOR_CENTRE`, their footprints at least :data:`FLOOR_CLEARANCE` (0.25 m) apart and
+    from the square's edge, so that no two join in one cluster of the odometry HMM's
+    segmentation (it joins footprints closer than 0.15 m).  "robot1" drives 2 m along +x,
+    then turns left on a 120° arc of radius 1.9 m around the objects, at
+    :data:`ROBOT_SPEED`; its camera is 0.7 m high, tilted 20° down and panned 69° (1.2 rad)
+    to the left, towards the objects.  Its odometry drifts by 0.02 m/√m and 0.01 rad/√m.  "robot2" stands still 1.1 m high at a corner, looking at the
     objects (its odometry does not drift: it does not move).  Halfway through (frame
     ``frames // 2``) one database object moves to a free spot.
 
@@ -564,7 +577,7 @@ def scenario_floor(
             )
         )
     path1 = concatenate(parts, dt=dt)
-    half = 0.9
+    half = FLOOR_HALF_SIDE
     n_objects = int(r_layout.integers(6, len(database) + 1))
     world = compose_floor(
         database,
@@ -573,6 +586,7 @@ def scenario_floor(
         rng=r_layout,
         floor=floor,
         region=(c[0] - half, c[1] - half, c[0] + half, c[1] + half),
+        margin=FLOOR_CLEARANCE,
     )
     path2 = fixed_post((c[0] + 2.4, c[1] + 2.4, 1.1), (c[0], c[1], 0.2), n_frames=frames, dt=dt)
     if frames >= 2:

@@ -55,10 +55,10 @@ segmentation's ``footprint_merge`` (0.15 m) apart, as in the bench's floor_multi
 of two new clusters of one frame closer than ``TrackerConfig.new_track_distance`` (0.6 m)
 only the first starts a track (the other is dropped as a split segment).  Closer objects
 make one cluster, whose centroid and VFH move with the part of the group in view: its track
-then changes model and position from step to step without any tracking fault.  ``mvrec simulate --scenario floor`` places objects 2 cm apart (seed 0,
-``--frames 24``: 34 of its 72 clusters take under 80 % of their points from one object).  With
-``--frames 4`` the robot also moves 2 m (about 60° around the objects) per step, so the
-mixture changes even more.
+then changes model and position from step to step without any tracking fault.  ``mvrec simulate
+--scenario floor`` keeps its footprints 0.25 m apart for that reason
+(:data:`mvrec.sim.sequence.FLOOR_CLEARANCE`; when it placed them 2 cm apart, seed 0 with
+``--frames 24`` gave 34 of 72 clusters under 80 % of their points from one object).
 
 :class:`SingleViewVfhRecognizer` is the single-view baseline of §III-B: the same front end and
 tracker, but each estimate is the nearest database view of the current cluster alone.

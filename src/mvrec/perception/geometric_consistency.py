@@ -170,8 +170,8 @@ def consistency_matrix(
     >>> n = np.tile([0.0, 0, 1], (3, 1))
     >>> c = Correspondences(model="m", model_points=p, model_normals=n, scene_points=p + 1,
     ...                     scene_normals=n, distances=np.zeros(3), views=np.zeros(3, dtype=int))
-    >>> consistency_matrix(c).sum()
-    np.int64(6)
+    >>> int(consistency_matrix(c).sum())
+    6
     """
     eps = check_positive(consensus_distance, "consensus_distance")
     eps_n = None if normal_tolerance is None else check_positive(normal_tolerance, "normal_tolerance")

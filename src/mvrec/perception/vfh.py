@@ -163,7 +163,7 @@ def vfh(
     >>> import numpy as np
     >>> pts = np.array([[0.0, 0.0, 1.0], [0.1, 0.0, 1.0], [0.0, 0.1, 1.0]])
     >>> h = vfh(pts, np.tile([0.0, 0.0, -1.0], (3, 1)))
-    >>> h.shape, float(h.sum())
+    >>> h.shape, round(float(h.sum()), 6)
     ((308,), 500.0)
     """
     if normals is None:

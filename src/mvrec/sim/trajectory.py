@@ -77,7 +77,7 @@ def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 0.0, 1.0)) 
     Examples
     --------
     >>> T = look_at([2.0, 0.0, 1.0], [0.0, 0.0, 1.0])
-    >>> T[:3, 2].round(6).tolist(), T[:3, 1].round(6).tolist()
+    >>> (T[:3, 2].round(6) + 0.0).tolist(), (T[:3, 1].round(6) + 0.0).tolist()  # + 0.0: -0.0 prints as 0.0
     ([-1.0, 0.0, 0.0], [0.0, 0.0, -1.0])
     """
     e = check_array(eye, "eye", shape=(3,), finite=True)

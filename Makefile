@@ -14,6 +14,8 @@ demo: $(STAMP)
 
 test: $(STAMP) lint
 	$(BIN)/python -m pytest
+	@# The docstring examples (STYLE §10), a few seconds: they are documentation users copy.
+	$(BIN)/python -m pytest -q --doctest-modules src/mvrec
 	@# Validation must not rely on `assert` (STYLE §5): the fast unit tests again under -OO.
 	PYTHONOPTIMIZE=2 $(BIN)/python -m pytest -q -p no:cacheprovider -W ignore::pytest.PytestConfigWarning \
 		-m "not slow" tests/geometry tests/data tests/fusion tests/perception

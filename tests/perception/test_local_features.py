@@ -189,3 +189,25 @@ def test_organised_cloud_back_to_a_frame(frame: Frame) -> None:
     bad = frame_from_organised_cloud(scrambled)
     assert isinstance(bad, Failed) and "pinhole" in bad.reason
     assert not frame_from_organised_cloud(np.full((4, 4, 3), np.nan))
+
+
+@pytest.mark.parametrize(
+    ("T", "match"),
+    [
+        (np.diag([1000.0, 1000.0, 1000.0, 1.0]), r"max \|R Rᵀ − I\| = 1e\+06"),  # metres → mm
+        (np.diag([1.0, 1.0, -1.0, 1.0]), r"det = -1\.000000"),  # a mirror: normals point inwards
+        (np.array([[1, 0.3, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]), "orthonormal"),  # shear
+        (np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0.1, 1]]), r"last row \[0, 0, 0, 1\]"),
+    ],
+)
+def test_dense_cloud_transformed_takes_a_rigid_pose_only(T: np.ndarray, match: str) -> None:
+    # DenseCloud.transformed moves the cloud by a pose, as TriangleMesh and PointCloud do
+    # (e51a35e); a scaled or sheared matrix left the normals non-unit, a mirror turned them inwards.
+    cloud = DenseCloud(points=np.eye(3), normals=np.eye(3), resolution=0.005)
+    with pytest.raises(InputError, match=r"T_new_old .*" + match):
+        cloud.transformed(T)
+    c, s = np.cos(0.3), np.sin(0.3)
+    T_ok = np.array([[c, -s, 0, 1.0], [s, c, 0, 2.0], [0, 0, 1, 3.0], [0, 0, 0, 1]])
+    moved = cloud.transformed(T_ok)
+    assert np.allclose(moved.points, np.eye(3) @ T_ok[:3, :3].T + T_ok[:3, 3])
+    assert np.allclose(moved.normals, T_ok[:3, :3].T) and moved.resolution == 0.005

@@ -50,7 +50,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, check_finite, check_positive, is_count, readonly
+from mvrec._checks import check_array, check_finite, check_positive, check_transform, is_count, readonly
 from mvrec._typing import FloatArray
 from mvrec.data.frame import Frame
 from mvrec.errors import ConfigError, Failed, InputError
@@ -262,8 +262,18 @@ class DenseCloud:
         return len(self.points)
 
     def transformed(self, T_new_old: ArrayLike) -> DenseCloud:
-        """The cloud moved by a rigid transform (normals rotated)."""
-        T = check_array(T_new_old, "T_new_old", shape=(4, 4), finite=True)
+        """The cloud moved into another frame by the rigid transform ``T_new_old`` (a pose;
+        normals rotated).
+
+        Raises
+        ------
+        InputError
+            If ``T_new_old`` is not rigid (:func:`mvrec._checks.check_transform`): its rotation
+            part is what turns the normals, which a scaled or sheared matrix would leave
+            non-unit and a mirror would turn inwards.  For a change of units, scale the points
+            themselves.
+        """
+        T = check_transform(T_new_old, "T_new_old")
         return DenseCloud(
             points=self.points @ T[:3, :3].T + T[:3, 3],
             normals=self.normals @ T[:3, :3].T,

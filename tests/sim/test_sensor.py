@@ -221,3 +221,31 @@ def test_a_blur_of_more_than_25_px_is_refused():
     with pytest.raises(ConfigError, match=r"SensorModel.rgb_blur_sigma_px must be ≤ 25 px; got 10000"):
         SensorModel(rgb_blur_sigma_px=1e4)
     assert SensorModel(rgb_blur_sigma_px=25.0).rgb_blur_sigma_px == 25.0
+
+
+@pytest.mark.parametrize(
+    ("value", "match"),
+    [
+        # the number's text (a TOML/JSON field written as a string): say so and how to fix it
+        ("0.002", r"^SensorModel\.noise_a must be a number; got '0\.002' \(a str\): pass the number itself"),
+        (True, r"^SensorModel\.noise_a must be a number; got True \(a bool\): a truth value is not a number"),
+        (np.bool_(False), r"^SensorModel\.noise_a must be a number; got .*False.* a truth value"),
+        (None, r"^SensorModel\.noise_a must be a number; got None"),
+        (float("inf"), r"^SensorModel\.noise_a must be finite; got inf"),
+    ],
+)
+def test_a_field_that_is_not_a_number_says_what_came(value, match):
+    with pytest.raises(ConfigError, match=match):
+        SensorModel(noise_a=value)
+
+
+def test_a_field_keeps_its_number_type_so_only_number_scalars_pass():
+    from decimal import Decimal
+
+    # Values are kept as given (a NumPy scalar's precision carries into the noise maths), so a
+    # 0-d array or a Decimal, which float() would take, is refused rather than stored.
+    for value in (np.array(0.002), Decimal("0.002")):
+        with pytest.raises(ConfigError, match=r"^SensorModel\.noise_a must be an int or a float"):
+            SensorModel(noise_a=value)
+    m = SensorModel(noise_a=np.float32(0.002), noise_b=np.float64(0.002), edge_band_px=np.int64(2))
+    assert type(m.noise_a) is np.float32 and type(m.noise_b) is np.float64 and type(m.edge_band_px) is np.int64

@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mvrec._checks import as_rng, check_array, check_image
+from mvrec._checks import as_rng, check_array, check_finite, check_image
 from mvrec._typing import DepthImage, Image
 from mvrec.errors import ConfigError, InputError
 from mvrec.geometry import CameraIntrinsics
@@ -123,10 +123,17 @@ class SensorModel:
                 if not isinstance(v, bool | np.bool_):
                     raise ConfigError(f"SensorModel.{f.name} must be a bool; got {v!r}")
                 continue
-            if isinstance(v, bool | np.bool_) or not isinstance(v, int | float | np.integer | np.floating):
-                raise ConfigError(f"SensorModel.{f.name} must be a number; got {v!r}")
-            if not np.isfinite(v):
-                raise ConfigError(f"SensorModel.{f.name} must be a finite number; got {v!r}")
+            try:  # not text, not a truth value, finite
+                check_finite(v, f"SensorModel.{f.name}")
+            except InputError as exc:
+                raise ConfigError(str(exc)) from None
+            if not isinstance(v, int | float | np.integer | np.floating):
+                # The value is kept as given, not float()-ed (a NumPy scalar's precision carries
+                # into the noise maths), so it must be a number scalar itself.
+                raise ConfigError(
+                    f"SensorModel.{f.name} must be an int or a float (or a NumPy scalar); got {v!r} "
+                    f"(a {type(v).__name__}): pass float(value)"
+                )
         positive = ("baseline", "disparity_step_px", "focal_length_px", "max_range")
         for name in positive:
             if getattr(self, name) <= 0:

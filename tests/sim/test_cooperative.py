@@ -10,6 +10,7 @@ from mvrec.geometry import yaw_transform
 from mvrec.sim import SCENARIOS
 from mvrec.sim.cooperative import (
     LAB_LIGHTING,
+    CooperativeGeometry,
     TrackerRoiModel,
     aspect_angle,
     lab_floor,
@@ -156,3 +157,22 @@ def test_lab_floor_contrast_scales_the_texture():
     plain, full, lively = (lab_floor(rng=0, contrast=c).mesh.texture.astype(float) for c in (0.3, 1.0, 2.0))
     assert plain.std() < full.std() < lively.std()
     assert abs(plain.mean() - full.mean()) < 1.0
+
+
+@pytest.mark.parametrize(
+    ("contrast", "match"),
+    [
+        ("high", r"^CooperativeGeometry\.floor_contrast must be a number; got 'high' \(a str\)"),  # was TypeError
+        (None, r"^CooperativeGeometry\.floor_contrast must be a number; got None"),  # was TypeError
+        (True, r"^CooperativeGeometry\.floor_contrast must be a number; got True"),
+        (float("nan"), r"^CooperativeGeometry\.floor_contrast must be finite; got nan"),
+        (1.5, r"^CooperativeGeometry\.floor_contrast must lie in \(0, 1\]; got 1\.5"),
+        (0.0, r"^CooperativeGeometry\.floor_contrast must lie in \(0, 1\]; got 0\.0"),
+    ],
+)
+def test_geometry_checks_floor_contrast_is_a_number_before_its_range(contrast, match):
+    # The range comparison ran before the number check: a string gave Python's
+    # "'<' not supported between instances of 'int' and 'str'", naming no field.
+    with pytest.raises(InputError, match=match):
+        CooperativeGeometry(floor_contrast=contrast)
+    assert CooperativeGeometry(floor_contrast=0.3).floor_contrast == 0.3

@@ -137,11 +137,9 @@ class CooperativeGeometry:
         for f in dataclasses.fields(self):
             if f.name == "textured":
                 continue
-            if f.name == "floor_contrast" and not 0 < self.floor_contrast <= 1:
-                raise InputError(
-                    f"CooperativeGeometry.floor_contrast must lie in (0, 1]; got {self.floor_contrast}"
-                )
             v = check_finite(getattr(self, f.name), f"CooperativeGeometry.{f.name}")
+            if f.name == "floor_contrast" and not 0 < v <= 1:
+                raise InputError(f"CooperativeGeometry.floor_contrast must lie in (0, 1]; got {v}")
             if f.name not in ("e1_bearing_deg", "separation_deg") and v <= 0:
                 raise InputError(f"CooperativeGeometry.{f.name} must be > 0; got {v}")
         if self.observer_distance <= self.path_radius + self.robot_size:

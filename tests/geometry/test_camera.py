@@ -68,6 +68,10 @@ def test_depth_size_must_match():
         ({"width": None}, r"width must be a positive integer \(pixels\); got None"),
         ({"height": float("nan")}, r"height must be a positive integer \(pixels\); got nan"),
         ({"width": True}, r"width must be a positive integer \(pixels\); got True"),
+        ({"width": np.bool_(True)}, r"width must be a positive integer \(pixels\); got .*True"),
+        ({"width": 640.5}, r"width must be a positive integer \(pixels\); got 640\.5"),
+        ({"height": "480"}, r"height must be a positive integer \(pixels\); got '480'"),
+        ({"height": -480}, r"height must be a positive integer \(pixels\); got -480"),
         ({"cx": None}, "cx must be a number; got None"),
         ({"cy": "239.5px"}, "cy must be a number; got '239.5px'"),
     ],
@@ -76,6 +80,12 @@ def test_intrinsics_name_the_bad_field(kwargs, match):
     base = {"fx": 525.0, "fy": 525.0, "cx": 319.5, "cy": 239.5, "width": 640, "height": 480}
     with pytest.raises(InputError, match=match):
         CameraIntrinsics(**{**base, **kwargs})
+
+
+def test_intrinsics_take_a_whole_number_of_pixels_of_any_number_type():
+    # width and height are checked with is_count: a whole float or a NumPy integer is a size
+    K = CameraIntrinsics(fx=525.0, fy=525.0, cx=319.5, cy=239.5, width=np.int64(640), height=480.0)
+    assert (K.width, K.height) == (640, 480) and type(K.width) is int and type(K.height) is int
 
 
 @pytest.mark.parametrize(

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, check_finite, check_positive
+from mvrec._checks import check_array, check_finite, check_positive, is_count
 from mvrec._typing import DepthImage, FloatArray, Points3D
 from mvrec.errors import InputError
 
@@ -83,13 +83,7 @@ class CameraIntrinsics:
             object.__setattr__(self, name, check_positive(getattr(self, name), name))
         for name in ("width", "height"):
             v = getattr(self, name)
-            if (
-                isinstance(v, bool)
-                or not isinstance(v, int | np.integer | float | np.floating)
-                or not np.isfinite(v)
-                or int(v) != v
-                or v <= 0
-            ):
+            if not is_count(v, minimum=1):
                 raise InputError(f"{name} must be a positive integer (pixels); got {v!r}")
             object.__setattr__(self, name, int(v))
         for name, size, side, f in (

@@ -152,3 +152,12 @@ def test_check_finite_still_takes_every_kind_of_number_and_returns_a_python_floa
         check_finite(None, "x")
     with pytest.raises(InputError, match=r"x must be a number; got array"):
         check_finite(np.array([2.0]), "x")
+
+
+@pytest.mark.parametrize("big", [10**400, -(10**400)])
+def test_check_finite_refuses_an_integer_beyond_a_float_with_an_input_error(big):
+    # float(10**400) raises OverflowError, which escaped check_finite as a raw Python error.
+    from mvrec._checks import check_finite
+
+    with pytest.raises(InputError, match=r"x must be finite; got an integer beyond a float's range"):
+        check_finite(big, "x")

@@ -110,6 +110,12 @@ def check_finite(value: float, name: str, *, source: str | None = None) -> float
         _refuse_non_number(value, name, source)
     try:
         v = float(value)
+    except OverflowError:  # an int (or Fraction) beyond float's range, e.g. 10**400
+        raise InputError(
+            f"{name} must be finite; got {'an integer' if isinstance(value, int) else 'a number'} "
+            "beyond a float's range (±1.8e308)",
+            source=source,
+        ) from None
     except (TypeError, ValueError):
         raise InputError(f"{name} must be a number; got {value!r}", source=source) from None
     if not np.isfinite(v):

@@ -192,7 +192,7 @@ def _key(mapping: Mapping[str, Any], key: str, what: str) -> Any:
 
 
 def _int(value: Any, what: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | float) or int(value) != value:
+    if not is_count(value):
         raise InputError(f"{what} must be an integer; got {value!r}")
     return int(value)
 

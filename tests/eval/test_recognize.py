@@ -16,7 +16,7 @@ import pytest
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from mvrec.data import read_pcd, write_pcd
+from mvrec.data import ObjectModel, read_pcd, write_pcd
 from mvrec.data.ply import read_ply_cloud, read_ply_mesh
 from mvrec.data.scan_conf import read_scan_conf
 from mvrec.data.v4r import read_anno
@@ -29,7 +29,7 @@ from mvrec.eval.recognize import (
     recognize_scene,
     run_recognize,
 )
-from mvrec.geometry import PointCloud, invert, rotation_error
+from mvrec.geometry import PointCloud, TriangleMesh, invert, rotation_error
 from mvrec.perception.geometric_consistency import GroupingConfig
 from mvrec.perception.local_features import FrontEndConfig
 from mvrec.perception.local_recognition import LocalRecognitionConfig
@@ -482,3 +482,40 @@ def test_a_scan_without_a_sensor_position_is_named_in_the_notes(data_dir: Path) 
     assert warned(scan)
     assert not warned(scan, SCANNER)
     assert not warned(kinect)
+
+
+@pytest.mark.data
+def test_the_bunny_mesh_has_no_colour_so_a_scenes_colour_changes_nothing(data_dir: Path) -> None:
+    # The bunny reconstruction has no colour, but its model cloud kept the grey shading of its
+    # rendered training views as colour: `mvrec recognize` said "scene has no colour: colour term
+    # of verification off" for it on a laser scan, as if the mesh had colour, and in a coloured
+    # scene the colour term compared that shading with the scene's colours (the bunny in this
+    # tan-painted scan scored 0.70 instead of 0.94).  Now its model cloud has no colour: nothing
+    # is said on the scan, the coloured scan says the model has none, and both give the same
+    # pose and score.
+    mesh = read_ply_mesh(data_dir / BUNNY / "reconstruction" / "bun_zipper_res2.ply")
+    assert mesh.texture is None and mesh.vertex_colors is None
+    M = _motion(13, spread=0.5)
+    model = ObjectModel(
+        name="bunny", mesh=TriangleMesh(vertices=_moved(mesh.vertices, M), triangles=mesh.triangles)
+    )
+    db = build_feature_database([model], config=BUNNY_CONFIG.front_end)
+    assert db.clouds["bunny"].colors is None
+    scan = read_ply_cloud(data_dir / BUNNY / "data" / "bun045.ply").finite()
+    rng = np.random.default_rng(0)
+    tan = np.clip(np.array([190, 150, 110]) + rng.normal(0, 15, (len(scan.points), 3)), 0, 255)
+    painted = PointCloud(points=scan.points, colors=tan.astype(np.uint8))
+    results = []
+    for cloud in (scan, painted):
+        analysis = analyse_scene(cloud, viewpoint=SCANNER, config=BUNNY_CONFIG)
+        results.append(recognize_scene(db, analysis, config=BUNNY_CONFIG, rng=0))
+    plain, coloured = results
+    assert [h.model for h in plain.accepted] == ["bunny"], plain.notes
+    assert not any("colour" in n for n in plain.notes), plain.notes
+    assert [n for n in coloured.notes if "colour" in n] == [
+        "model 'bunny' has no colour: colour term off for it"
+    ]
+    assert [h.model for h in coloured.accepted] == ["bunny"]
+    # equal up to Open3D's threaded sums (poses were seen to differ by 2e-16)
+    assert coloured.accepted[0].score == pytest.approx(plain.accepted[0].score, abs=1e-9)
+    np.testing.assert_allclose(coloured.accepted[0].T_cam_obj, plain.accepted[0].T_cam_obj, atol=1e-9)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -60,6 +61,41 @@ def test_mesh_model_features_are_in_the_object_frame_with_outward_normals(box: O
     assert np.mean(np.einsum("ij,ij->i", feats.normals, feats.points - centre) > 0) > 0.95
     assert cloud.normals is not None and cloud.colors is not None and len(cloud.points) > 100
     assert np.mean(np.einsum("ij,ij->i", cloud.normals, cloud.points - centre) > 0) > 0.95
+
+
+def _recoloured(model: ObjectModel, vertex_colors: np.ndarray | None) -> ObjectModel:
+    """The model's geometry without its texture, with ``vertex_colors`` (None: no colour)."""
+    assert model.mesh is not None
+    mesh = dataclasses.replace(model.mesh, texture=None, triangle_uvs=None, vertex_colors=vertex_colors)
+    return dataclasses.replace(model, mesh=mesh)
+
+
+def test_a_mesh_without_colour_of_its_own_gets_a_model_cloud_without_colour(box: ObjectModel) -> None:
+    # An untextured mesh (a CAD model, the bunny reconstruction) is rendered grey (0.7 × the
+    # Lambertian shading), and that shading was kept as the model cloud's colour: verification's
+    # colour term then compared shading with the scene's real colours (true poses of the sim's
+    # tabletop objects, textures stripped, scored 0.81 × what they score without it).  A mesh
+    # whose one colour is everywhere (a Kd material, import_mesh's default grey) says no more.
+    assert box.mesh is not None
+    n = box.mesh.n_vertices
+    _, textured = model_features(box, training=SMALL)
+    for rgb in (None, np.full((n, 3), 0.639216)):
+        feats, cloud = model_features(_recoloured(box, rgb), training=SMALL)
+        assert cloud.colors is None
+        assert len(feats) > 20  # SIFT still finds the shading's keypoints
+        # the same geometry rendered the same way: only the colour is left out
+        assert np.array_equal(cloud.points, textured.points)
+        assert cloud.normals is not None and textured.normals is not None
+        assert np.array_equal(cloud.normals, textured.normals)
+    # a textured mesh and one with varying vertex colours keep theirs
+    assert textured.colors is not None and len(np.unique(textured.colors, axis=0)) > 100
+    two_tone = np.where(
+        box.mesh.vertices[:, 2:] > box.mesh.vertices[:, 2].mean(), [0.9, 0.1, 0.1], [0.1, 0.1, 0.9]
+    )
+    _, cloud = model_features(_recoloured(box, two_tone), training=SMALL)
+    assert cloud.colors is not None
+    reds = cloud.colors[:, 0].astype(int) - cloud.colors[:, 2].astype(int)
+    assert np.any(reds > 50) and np.any(reds < -50)
 
 
 def test_cache_miss_then_hit(box: ObjectModel, tmp_path: Path) -> None:

@@ -18,7 +18,11 @@ move).  For one hypothesis:
    used only when both the model and the scene have colour; otherwise it is 1 and the result
    says so in its notes.
    A model whose colours are all one value (a painted cloud, e.g. PCL's blue milk model) is
-   treated as colourless.
+   treated as colourless.  So is a mesh without colour of its own (no texture; no vertex
+   colours, or one): the colours of its rendered training views are only the renderer's
+   shading, and the model database gives its cloud none
+   (:mod:`mvrec.pipelines.feature_database`, which has the measurements: kept, the grey
+   shading compared with a scene's real colours cost true poses 19 % of their fitness).
 3. **Smooth regions** (GHV/V4R ``check_smooth_clusters``): the scene is split into smooth
    regions (neighbours within 1 cm whose normals differ by < 5°); scene points of a region of
    ≥ 100 points that the hypothesis explains less than half of do not count for it, nor do the
@@ -221,7 +225,8 @@ class ModelCloud:
         Outward unit normals (DESIGN §4.2).
     colors : (n, 3) uint8 or None
         RGB colours, if the model has them.  :meth:`from_points` drops colours that are one
-        uniform value (a painted cloud, like PCL's blue milk model): they say nothing.
+        uniform value (a painted cloud, like PCL's blue milk model): they say nothing.  (A mesh
+        without colour of its own comes without: its rendered colours are only shading.)
     notes : tuple of str
         What was switched off for this model and why.
     """

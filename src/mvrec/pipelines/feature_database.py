@@ -29,6 +29,34 @@ Alongside the keypoints, each model keeps a **dense model cloud** (``mvrec.geome
 with outward normals and, where known, colours; voxel size ``FrontEndConfig.cloud_resolution``)
 for ICP and hypothesis verification.
 
+**Colour of a mesh model.**  The cloud of a mesh takes its colours from the rendered training
+views: the surface colour (texture, or vertex colours) times the renderer's Lambertian shading.
+A mesh **without colour of its own** — no texture, and no vertex colours or one colour
+everywhere (an untextured CAD model, the Stanford bunny reconstruction, an OBJ whose material
+gives only a ``Kd``, :func:`mvrec.sim.import_mesh`'s default grey) — is rendered in that one
+colour (the renderer's 0.7 grey when there is none), so its views hold nothing but shading.
+Its model cloud gets **no colour**, and verification's colour term (§III-F, σ_L = 0.6,
+σ_AB = 0.5) is off for it, as for a uniformly coloured cloud or a scene without colour
+(:class:`mvrec.perception.verification.ModelCloud`).  Kept as colour, the shading was compared
+with the scene's real colours; measured on the simulator's tabletop scenes (the eight
+:func:`~mvrec.sim.featint_scenes.featint_models`, textures stripped from the database meshes,
+the scenes textured; 640 × 480, 16 training views):
+
+* at the ground-truth poses (52 object views, visible fraction ≥ 0.3, 3 static sequences),
+  the verification fitness was 0.747 on average with the shading as colour, 0.919 without
+  colour (the shading cost 19 %, up to 38 %); textured models scored 0.891;
+* recognising (3 static sequences and 1 dynamic, 6 views each): single view recall 0.006 →
+  0.039 (precision 1.0 both), featint recall 0.232 → 0.372, precision 0.696 → 0.734, f-score
+  0.348 → 0.494 (textured models: 0.598 single view, 0.832 featint);
+* the same meshes painted in one colour, their texture's mean (the best one colour can do):
+  featint f-score 0.430 with the colour term, 0.485 without (recall 0.294 → 0.360, precision
+  0.802 → 0.739);
+* real data, the PCL milk carton (``milk_model.pcd`` meshed by Open3D's Poisson
+  reconstruction, uncoloured) in the real Kinect scene: the same single detection under 5 of 6
+  random motions with or without the colour term, confidence 0.775 → 0.872 on average.
+
+Textured meshes and meshes with varying vertex colours keep their rendered colours.
+
 Results are cached through :meth:`mvrec.data.ModelDatabase.descriptors`, keyed by the model's
 content hash and every front-end and training parameter, so a changed model or parameter is
 never served stale features (cf. V4R issue #38, research/anchors.md §1.8).  A model that yields
@@ -94,8 +122,9 @@ __all__ = [
 ]
 
 _CACHE_FAMILY = "featint"
-_CACHE_VERSION = 2
-"""Part of every cache key: bump it whenever the front end or the training changes its output."""
+_CACHE_VERSION = 3
+"""Part of every cache key: bump it whenever the front end or the training changes its output
+(3: the cloud of a mesh without colour of its own has no colour; see the module docstring)."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -257,7 +286,8 @@ class FeatureDatabase:
     features : dict of str to FeatureSet
         Per model (empty for models listed in ``summary.no_keypoints``).
     clouds : dict of str to PointCloud
-        Dense model cloud per model: points (metres), outward ``normals``, ``colors`` if known.
+        Dense model cloud per model: points (metres), outward ``normals``, ``colors`` if known
+        (None for a mesh without colour of its own: see the module docstring).
     summary : BuildSummary
     """
 
@@ -333,9 +363,13 @@ def _merge(views: Sequence[tuple[LocalView, np.ndarray]], kinds: Sequence[str]) 
     )
 
 
-def _merge_clouds(views: Sequence[tuple[LocalView, np.ndarray]], resolution: float) -> PointCloud:
+def _merge_clouds(
+    views: Sequence[tuple[LocalView, np.ndarray]], resolution: float, *, colours: bool = True
+) -> PointCloud:
+    """The views' dense clouds in the object frame, merged and voxelised; with their colours
+    when every view has them and ``colours`` is true."""
     pts, nrm, col = [], [], []
-    has_col = all(v.cloud.colors is not None for v, _ in views)
+    has_col = colours and all(v.cloud.colors is not None for v, _ in views)
     for v, T in views:
         R, t = T[:3, :3], T[:3, 3]
         pts.append(v.cloud.points @ R.T + t)
@@ -364,6 +398,20 @@ def _voxel_cloud(p: np.ndarray, n: np.ndarray, c: np.ndarray | None, resolution:
     return PointCloud(points=cent[ok], normals=nn[ok] / ln[ok, None], colors=colors)
 
 
+def _has_own_colour(mesh: TriangleMesh) -> bool:
+    """Whether a mesh has colour of its own: a texture, or vertex colours that are not one
+    value everywhere.
+
+    A mesh without (no texture; no vertex colours, or a single one) is rendered in one colour,
+    so its training views hold only the renderer's shading: its model cloud gets no colour
+    (module docstring, with the measurements).
+    """
+    if mesh.texture is not None:
+        return True
+    c = mesh.vertex_colors
+    return c is not None and len(c) > 0 and not bool(np.all(c == c[0]))
+
+
 def _mesh_features(
     model: ObjectModel, cfg: FrontEndConfig, training: TrainingConfig
 ) -> tuple[FeatureSet, PointCloud]:
@@ -389,7 +437,9 @@ def _mesh_features(
         r = renderer.render(K, T_obj_cam, visibility=False)
         frame = Frame(t=0.0, observer="training", intrinsics=K, rgb=r.rgb, depth=r.depth)
         views.append((analyse_frame(frame, config=cfg), T_obj_cam))
-    return _merge(views, cfg.descriptors), _merge_clouds(views, cfg.cloud_resolution)
+    # no colour for a mesh without its own: the views' colours are only the shading
+    cloud = _merge_clouds(views, cfg.cloud_resolution, colours=_has_own_colour(mesh))
+    return _merge(views, cfg.descriptors), cloud
 
 
 def _outward_normals(
@@ -527,7 +577,8 @@ def model_features(
     features : FeatureSet
         Object frame, outward normals.
     cloud : PointCloud
-        Dense model cloud with outward normals (and colours if known).
+        Dense model cloud with outward normals (and colours if known; none for a mesh without
+        colour of its own: module docstring).
 
     Raises
     ------

@@ -449,7 +449,8 @@ class FeatIntDatabase:
     features : mapping of model name to FeatureSet
         Model keypoints and descriptors in the object frame (F1's feature database).
     clouds : mapping of model name to ModelCloud
-        Dense model clouds with outward normals and colours, for ICP and verification.
+        Dense model clouds with outward normals and colours (none for a mesh without colour of its
+        own: :mod:`mvrec.pipelines.feature_database`), for ICP and verification.
     index : FeatureIndex
         Descriptor search structures over all models (:func:`mvrec.perception.matching.build_index`).
     summary : object

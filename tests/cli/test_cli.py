@@ -729,21 +729,28 @@ def test_run_takes_tum_timing_tolerances(tmp_path):
     )
 
 
-def test_run_warns_of_millimetre_depth_in_a_tum_layout(tmp_path):
-    # Millimetre depth PNGs in a TUM layout were read at TUM's 5000 per metre, 5× too near,
-    # and mvrec run went on without a word; the reader's warning is shown as mvrec's.
+def _tum_folder_of_millimetre_depth(folder):
+    """A one-frame TUM layout in ``folder`` whose depth PNG holds millimetres (1.861 m), and its
+    camera JSON's path."""
     from mvrec.data.images import write_depth_png, write_rgb
 
-    (tmp_path / "rgb").mkdir()
-    (tmp_path / "depth").mkdir()
-    write_rgb(tmp_path / "rgb" / "1.png", np.zeros((24, 32, 3), np.uint8))
-    write_depth_png(tmp_path / "depth" / "1.png", np.full((24, 32), 1.861, np.float32), depth_scale_mm=1.0)
-    (tmp_path / "rgb.txt").write_text("1.0 rgb/1.png\n")
-    (tmp_path / "depth.txt").write_text("1.0 depth/1.png\n")
-    camera = tmp_path / "camera.json"
+    (folder / "rgb").mkdir()
+    (folder / "depth").mkdir()
+    write_rgb(folder / "rgb" / "1.png", np.zeros((24, 32, 3), np.uint8))
+    write_depth_png(folder / "depth" / "1.png", np.full((24, 32), 1.861, np.float32), depth_scale_mm=1.0)
+    (folder / "rgb.txt").write_text("1.0 rgb/1.png\n")
+    (folder / "depth.txt").write_text("1.0 depth/1.png\n")
+    camera = folder / "camera.json"
     camera.write_text(
         json.dumps({"width": 32, "height": 24, "intrinsic_matrix": [50, 0, 0, 0, 50, 0, 15.5, 11.5, 1]})
     )
+    return camera
+
+
+def test_run_warns_of_millimetre_depth_in_a_tum_layout(tmp_path):
+    # Millimetre depth PNGs in a TUM layout were read at TUM's 5000 per metre, 5× too near,
+    # and mvrec run went on without a word; the reader's warning is shown as mvrec's.
+    camera = _tum_folder_of_millimetre_depth(tmp_path)
     r = _run("run", "--sequence", str(tmp_path), "--models", "/nonexistent", "--camera", str(camera))
     assert r.returncode == 2 and "1 of 1 frames have no camera pose" in r.stderr  # the run's next check
     warned = [ln for ln in r.stderr.splitlines() if ln.startswith("mvrec: warning: ")]
@@ -950,18 +957,7 @@ def test_run_depth_per_m_reads_millimetre_depth_of_a_tum_layout(tmp_path):
     # The reader's depth_per_m had no flag: mvrec run could only read TUM's 5000 per metre, so a
     # user with millimetre PNGs in a TUM layout had to rewrite them. --depth-per-m 1000 reads them
     # as meant (no warning: the scale was given), and is refused for another layout.
-    from mvrec.data.images import write_depth_png, write_rgb
-
-    (tmp_path / "rgb").mkdir()
-    (tmp_path / "depth").mkdir()
-    write_rgb(tmp_path / "rgb" / "1.png", np.zeros((24, 32, 3), np.uint8))
-    write_depth_png(tmp_path / "depth" / "1.png", np.full((24, 32), 1.861, np.float32), depth_scale_mm=1.0)
-    (tmp_path / "rgb.txt").write_text("1.0 rgb/1.png\n")
-    (tmp_path / "depth.txt").write_text("1.0 depth/1.png\n")
-    camera = tmp_path / "camera.json"
-    camera.write_text(
-        json.dumps({"width": 32, "height": 24, "intrinsic_matrix": [50, 0, 0, 0, 50, 0, 15.5, 11.5, 1]})
-    )
+    camera = _tum_folder_of_millimetre_depth(tmp_path)
     args = ("run", "--sequence", str(tmp_path), "--models", "/nonexistent", "--camera", str(camera))
     r = _run(*args, "--depth-per-m", "1000")
     assert r.returncode == 2 and "1 of 1 frames have no camera pose" in r.stderr  # read, then the pose check

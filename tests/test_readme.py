@@ -81,6 +81,33 @@ def _command_flags() -> dict[str, set[str]]:
     return found
 
 
+def test_cooperative_example_runs_and_names_the_robot(capsys):
+    """The fifth example: pipeline 1 on two simulated observers, 12 steps."""
+    code = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)[4]
+    assert "CooperativeRecognizer" in code
+    exec(compile(code, str(README), "exec"), {})
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 12  # one estimate per step
+    named = [ln.split()[2] for ln in lines]
+    truth = {ln.split("(truth ")[1].split(")")[0] for ln in lines}
+    assert len(truth) == 1 and named.count(truth.pop()) >= 9  # the robot named in most steps
+
+
+def test_odometry_example_runs_and_tracks_the_floor_objects(capsys):
+    """The sixth example: pipeline 3 around five simulated objects, 12 steps."""
+    from mvrec.sim.odometry_runs import odometry_models
+
+    code = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)[5]
+    assert "OdometryHmmRecognizer" in code
+    exec(compile(code, str(README), "exec"), {})
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 12
+    names = {m.name for m in odometry_models(0)}
+    tracks = [obj for ln in lines for obj in ln.split(" s ", 1)[1].split(", ") if obj]
+    assert len(tracks) >= 3 * 12  # at least three of the five objects tracked in each step on average
+    assert all(obj.split()[0] in names and obj.split()[1].startswith("#") for obj in tracks)
+
+
 def test_the_command_line_block_lists_every_command_with_its_flags():
     # The README's usage block is what users copy from: a flag it names must exist, and every
     # flag of every command must be in it (`run --max-frames` was missing from it once). The

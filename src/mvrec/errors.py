@@ -18,6 +18,7 @@ __all__ = [
     "DependencyError",
     "DepthScaleWarning",
     "Failed",
+    "ImageScaleWarning",
     "InputError",
     "MVRecError",
     "NoDepthWarning",
@@ -70,6 +71,17 @@ class DepthScaleWarning(UserWarning):
     so the depth is read as it is and this warns, naming the scale and what another would give;
     giving the scale explicitly (``read_tum_sequence(depth_per_m=...)``) says the depth is as
     meant, and ``warnings.simplefilter("error", DepthScaleWarning)`` makes the read stop instead.
+    """
+
+
+class ImageScaleWarning(UserWarning):
+    """Frames seen at another pixel scale than what a pipeline learnt from.
+
+    Pixel thresholds learnt or set for one image scale (the Dempster–Shafer pipeline's 100 px
+    segments, its part histograms learnt from segments of that size) mean other objects at
+    another one: a 640 × 480 frame given to knowledge trained on 320 × 240 images finds other
+    segments, and nothing fails.  The frames are used as they are; the warning names both
+    scales and how to make them match.
     """
 
 

@@ -729,3 +729,39 @@ def test_real_config_fields_refuse_text_and_truth_values(name, bad):
     # False through the distance checks: the config kept the string or the bool.
     with pytest.raises(InputError, match=rf"{name} must be a number; got .*\(a (str|bool)\)"):
         IgnoranceConfig(**{name: bad})
+
+
+def test_frames_at_another_pixel_scale_than_training_warn(knowledge):
+    # Knowledge trained on 320 × 240 images was applied to 640 × 480 frames without a word, though
+    # its 100 px segments and part histograms then stand for other segments (a user's README
+    # variation gave other objects). The frame is used, with an ImageScaleWarning and a note.
+    from mvrec.errors import ImageScaleWarning
+
+    trained = replace(knowledge, focal_px=262.5)  # 320 × 240 at f = 262.5 px, pixel_stride 1
+    small = CameraIntrinsics.default(32, 24)
+    big = replace(small, fx=2 * 262.5, fy=2 * 262.5)
+    frame = Frame(
+        t=0.0, observer="r", intrinsics=big, depth=np.ones((24, 32), np.float32), T_world_cam=np.eye(4)
+    )
+    rec = IgnoranceRecognizer(trained, config=IgnoranceConfig(pixel_stride=1))
+    with pytest.warns(
+        ImageScaleWarning, match=r"focal length of 525 px .* trained at 262 px: .* 4× the pixels"
+    ):
+        est = rec.step([frame])
+    assert any("trained at 262 px" in n for n in est.notes)
+    # pixel_stride 2 on the big frames matches the training's scale: no warning (warnings are errors)
+    est = IgnoranceRecognizer(trained, config=IgnoranceConfig(pixel_stride=2)).step([frame])
+    assert not any("trained at" in n for n in est.notes)
+    # so does a frame at the training's own scale
+    same = replace(frame, intrinsics=replace(small, fx=262.5, fy=262.5))
+    assert not any(
+        "trained at" in n
+        for n in IgnoranceRecognizer(trained, config=IgnoranceConfig(pixel_stride=1)).step([same]).notes
+    )
+
+
+def test_train_ignorance_records_the_pixel_scale_it_learnt_at():
+    models = office_models(0)
+    training = office_training_scenarios(seed=0, n_scenes=1, width=160, height=120, models=models)
+    knowledge = train_ignorance(models, training, config=IgnoranceConfig(pixel_stride=2))
+    assert knowledge.focal_px == pytest.approx(training[0].observers[0].intrinsics.fx / 2)

@@ -83,6 +83,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
 from types import MappingProxyType
@@ -100,7 +101,7 @@ from mvrec.data.recognizer import (
     step_frames,
     time_ordered,
 )
-from mvrec.errors import ConfigError, InputError
+from mvrec.errors import ConfigError, ImageScaleWarning, InputError
 from mvrec.fusion.dempster_shafer import BinaryCombination, BinaryMass, combine_binary
 from mvrec.fusion.part_masses import (
     VARIANTS,
@@ -648,6 +649,13 @@ class IgnoranceKnowledge:
         The part-labelled model clouds of the Monte Carlo alignment (§4).
     knowledge : SceneKnowledge
         Part weights and relation priors (§4.3–4.4).
+    focal_px : float, optional
+        Focal length (pixels) of the training images as the segmentation saw them (``fx`` over
+        ``pixel_stride``, the median over the training frames); None if not known.  Segment
+        sizes are pixels (``CatSegmentationConfig.min_pixels``), so frames at another scale
+        find other segments: :class:`IgnoranceRecognizer` warns
+        (:class:`~mvrec.errors.ImageScaleWarning`) when a frame's differs by more than
+        :data:`SCALE_TOLERANCE`.
     """
 
     models: tuple[ObjectModel, ...]
@@ -655,6 +663,7 @@ class IgnoranceKnowledge:
     part_points: Mapping[tuple[str, str], FloatArray]
     clouds: Mapping[str, ModelCloud]
     knowledge: SceneKnowledge
+    focal_px: float | None = None
 
     def model(self, name: str) -> ObjectModel:
         """The (part-grouped) model called ``name``."""
@@ -753,7 +762,40 @@ def train_ignorance(
         part_points=points,
         clouds=model_clouds(grouped, rng=gen),
         knowledge=office_knowledge() if knowledge is None else knowledge,
+        focal_px=float(np.median([f.intrinsics.fx for f in frames])),  # the strided frames'
     )
+
+
+SCALE_TOLERANCE = 0.25
+"""Relative difference (unitless) between a frame's focal length in pixels, over
+``pixel_stride``, and the training images' (:attr:`IgnoranceKnowledge.focal_px`) beyond which
+:class:`IgnoranceRecognizer` warns (:class:`~mvrec.errors.ImageScaleWarning`): an object then
+covers (1 ± 0.25)² ≈ 0.56–1.56 times the pixels it would have in training, so the 100 px
+segment minimum and the learnt part histograms stand for other segments."""
+
+
+def _scale_notes(frames: Sequence[Frame], knowledge: IgnoranceKnowledge, stride: int) -> list[str]:
+    """An :class:`~mvrec.errors.ImageScaleWarning` and a note for each frame whose pixel scale
+    is not the training images' (:data:`SCALE_TOLERANCE`)."""
+    trained = knowledge.focal_px
+    if trained is None:
+        return []
+    notes = []
+    for f in frames:
+        seen = f.intrinsics.fx / stride
+        if abs(seen / trained - 1.0) <= SCALE_TOLERANCE:
+            continue
+        note = (
+            f"frame {f.index} of {f.observer!r} (t={f.t:g} s) is seen at a focal length of {seen:.0f} px "
+            f"({f.intrinsics.width} × {f.intrinsics.height}, pixel_stride {stride}), the knowledge was "
+            f"trained at {trained:.0f} px: segments are counted in pixels, so objects cover "
+            f"{(seen / trained) ** 2:.2g}× the pixels they covered in training and other segments are "
+            "found. Train on images of this size, or set IgnoranceConfig.pixel_stride so that the two "
+            "match (the same config for training and recognition)"
+        )
+        warnings.warn(note, ImageScaleWarning, stacklevel=3)
+        notes.append(note)
+    return notes
 
 
 # ------------------------------------------------------------------------------ view evidence
@@ -1664,6 +1706,7 @@ class IgnoranceRecognizer(DepthGate):
         self._last_t = time_ordered(fs, self._last_t)
         self._pose_source = source
         usable, skipped = self._usable_frames(fs, stride=self.config.pixel_stride)
+        skipped = [*_scale_notes(usable, self.knowledge, self.config.pixel_stride), *skipped]
         t = max(float(f.t) for f in fs)
         if not usable:
             return SceneEstimate(t=t, objects=(), notes=tuple(skipped))

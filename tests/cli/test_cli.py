@@ -132,6 +132,105 @@ def test_an_unwritable_output_fails_before_the_work(tmp_path, capsys, command, f
     assert a_file.read_text() == "mine"
 
 
+def _no_work(monkeypatch, *targets: str) -> None:
+    """Make each ``module.function`` in ``targets`` fail the test if a command calls it."""
+    import importlib
+
+    for target in targets:
+        module, name = target.rsplit(".", 1)
+
+        def work(*_: object, _target: str = target, **__: object) -> None:
+            raise AssertionError(f"{_target} ran: the output was not checked before the work")
+
+        monkeypatch.setattr(importlib.import_module(module), name, work)
+
+
+_UNWRITABLE = "/proc/mvrec-test"
+"""A place that cannot be written even by root, whom ``os.access`` tells every place can."""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="needs Linux's /proc")
+@pytest.mark.parametrize(
+    ("command", "flag", "value", "work"),
+    [
+        (
+            ["run", "--sequence", "{sim}", "--pipeline", "single_view", "--json", "{p}"],
+            "--json",
+            "/proc/x.json",
+            "mvrec.eval.run_sequence.run_sequence",
+        ),
+        (
+            ["run", "--sequence", "{sim}", "--cache", "{p}"],
+            "--cache",
+            "/proc",
+            "mvrec.eval.run_sequence.run_sequence",
+        ),
+        (["show", "{sim}", "--out", "{p}"], "--out", "/proc/x.png", "mvrec.eval.demo.show_folder"),
+        (
+            ["bench", "sim", "--quick", "--json", "{p}"],
+            "--json",
+            "/proc/x.json",
+            "mvrec.sim.bench.bench_render",
+        ),
+        (
+            ["bench", "cooperative", "--quick", "--json", "{p}"],
+            "--json",
+            "/proc/x.json",
+            "mvrec.eval.cooperative.bench_cooperative",
+        ),
+        (["demo", "--out", "{p}"], "--out", "/proc", "mvrec.eval.demo.run_demo"),
+        (
+            ["recognize", "--models", "{sim}/models", "--scene", "{scene}", "--json", "{p}"],
+            "--json",
+            "/proc/x.json",
+            "mvrec.eval.recognize.run_recognize",
+        ),
+    ],
+)
+def test_an_output_root_cannot_write_is_refused_before_the_work(
+    tmp_path_factory, monkeypatch, capsys, command, flag, value, work
+):
+    # As root, `mvrec run ... --json /sys/x.json` ran 42 s and then failed "Permission denied",
+    # without naming --json: the check asked os.access, which says yes to root. The check now
+    # writes (and removes) a file there; os.access saying yes stands for running as root.
+    sim = tmp_path_factory.getbasetemp() / "unwritable_sim"
+    if not sim.exists():
+        _simulated(sim, "tabletop", 1, 0)
+    scene = next(sim.glob("models/*.ply"))
+    monkeypatch.setattr("os.access", lambda *_, **__: True)
+    _no_work(monkeypatch, work)
+    capsys.readouterr()
+    assert main([c.format(sim=sim, scene=scene, p=value) for c in command]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"mvrec: error: {flag}") and value in err, err
+    assert "/proc" in err and ("No such file or directory" in err or "Permission denied" in err), err
+    assert "choose a place you can write to" in err and err.count("\n") == 1
+
+
+def test_show_checks_its_default_output_before_the_work(monkeypatch, capsys):
+    # Without --out, show writes DIR/contact_sheet.png: a dataset folder that cannot be written
+    # (here /proc/self, which is no dataset either) is named with the flag that would fix it.
+    monkeypatch.setattr("os.access", lambda *_, **__: True)
+    _no_work(monkeypatch, "mvrec.eval.demo.show_folder")
+    assert main(["show", "/proc/self"]) == 2
+    err = capsys.readouterr().err
+    assert "--out: not given, so the default DIR/contact_sheet.png, /proc/self/contact_sheet.png," in err
+
+
+def test_the_output_check_keeps_an_existing_file_and_leaves_no_new_one(tmp_path, monkeypatch, capsys):
+    # The check opens the output for appending: an existing file is not truncated, a new one
+    # is removed again, and so is the file written in an output folder to check it.
+    _no_work(monkeypatch, "mvrec.sim.bench.bench_render")
+    kept = tmp_path / "kept.json"
+    kept.write_text("mine")
+    with pytest.raises(AssertionError, match="bench_render ran"):
+        main(["bench", "sim", "--quick", "--json", str(kept)])
+    assert kept.read_text() == "mine"
+    with pytest.raises(AssertionError, match="bench_render ran"):
+        main(["bench", "sim", "--quick", "--json", str(tmp_path / "new" / "x.json")])
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["kept.json", "new"]
+
+
 def test_a_refused_simulation_leaves_no_empty_folder(tmp_path, capsys):
     # the --out folder was created before the scenario refused --frames 1, so a user found an
     # empty folder named like a result; a folder that was there already stays
@@ -165,6 +264,47 @@ def test_a_late_file_system_error_is_one_line(tmp_path, capsys, monkeypatch):
     assert err.count("\n") == 1 and "figures.json: No space left on device" in err
     with pytest.raises(OSError):
         main(["--debug", "bench", "sim", "--quick", "--json", str(tmp_path / "figures.json")])
+
+
+def test_a_disk_that_fills_up_at_the_end_is_named_by_its_flag(tmp_path, capsys, monkeypatch):
+    # A write that fails after the checks said only "No space left on device", or the file's
+    # path: Python gives a failed write no file name. The message now names the flag too.
+    import errno
+    import pathlib
+
+    import mvrec.eval.cooperative
+    import mvrec.sim.bench
+    import mvrec.sim.sequence
+
+    def full(*_: object, **__: object) -> None:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    out = tmp_path / "figures.json"
+    monkeypatch.setattr(mvrec.sim.bench, "bench_render", lambda **_: {"frames": 1})
+    monkeypatch.setattr(pathlib.Path, "write_text", full)  # the CLI's own write of the JSON
+    assert main(["bench", "sim", "--quick", "--json", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"mvrec: error: --json {out}: No space left on device" in err and err.count("\n") == 1
+    monkeypatch.undo()
+    monkeypatch.setattr(mvrec.eval.cooperative, "bench_cooperative", full)  # a library's write
+    assert main(["bench", "cooperative", "--quick", "--json", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"mvrec: error: --json {out}: No space left on device while writing the output" in err
+
+    def image_full(*_: object, **__: object) -> None:  # a file inside the output folder
+        raise OSError(errno.ENOSPC, "No space left on device", str(tmp_path / "sim" / "rgb" / "0.png"))
+
+    monkeypatch.setattr(mvrec.sim.sequence, "run_simulate", image_full)
+    assert main(["simulate", "--scenario", "tabletop", "--out", str(tmp_path / "sim")]) == 2
+    err = capsys.readouterr().err
+    assert f"mvrec: error: --out {tmp_path / 'sim'}: {tmp_path / 'sim' / 'rgb' / '0.png'}: No space" in err
+
+    def unreadable(*_: object, **__: object) -> None:  # not an output: the file's own message
+        raise OSError(errno.EIO, "Input/output error", str(tmp_path / "elsewhere.ply"))
+
+    monkeypatch.setattr(mvrec.sim.bench, "bench_render", unreadable)
+    assert main(["bench", "sim", "--quick", "--json", str(out)]) == 2
+    assert capsys.readouterr().err.startswith(f"mvrec: error: {tmp_path / 'elsewhere.ply'}: Input/output")
 
 
 def test_simulate_refuses_a_non_empty_folder(tmp_path, capsys):

@@ -91,25 +91,63 @@ def _positive_float(text: str) -> float:
     return v
 
 
-def _write_json(path: str, payload: dict[str, Any]) -> None:
+def _write_json(flag: str, path: str, payload: dict[str, Any]) -> None:
+    """Write ``payload`` to ``path``, the argument of ``flag``; a failure (a full disk) names it."""
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(payload, indent=2) + "\n")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(payload, indent=2) + "\n")
+    except OSError as exc:  # a write's OSError has no file name: give it the path, for main's message
+        if exc.filename is None:
+            exc.filename = path
+        raise
 
 
-def _writable_folder(flag: str, folder: Path) -> None:
-    """Create ``folder`` (and its parents) now, so a bad place fails before the work, not after."""
+FIX_OUTPUT = "choose a place you can write to"
+"""How to fix an output that cannot be written, in every message that says so."""
+
+
+def _probe_file(flag: str, path: Path, what: str = "") -> None:
+    """Open ``path`` for appending and close it: whether it can be written, before any work.
+
+    ``os.access`` is no such check: it says yes to root where the file system then refuses
+    (``/sys``, ``/proc``, a read-only mount).  Appending does not truncate an existing file; a
+    file that was not there is removed again.  ``what`` says how ``path`` comes from ``flag``
+    when it is not the flag's value (a file written beside it, the flag's default)."""
+    existed = path.exists()
+    try:  # O_NONBLOCK: a FIFO without a reader fails instead of blocking
+        os.close(os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT | os.O_NONBLOCK, 0o666))
+    except OSError as exc:
+        named = f"{flag} {path}" if not what else f"{flag}: {what}, {path},"
+        raise InputError(f"{named} cannot be written ({exc.strerror or exc}); {FIX_OUTPUT}") from None
+    if not existed:
+        path.unlink(missing_ok=True)
+
+
+def _writable_folder(flag: str, folder: Path, of: str | None = None) -> None:
+    """Create ``folder`` (and its parents) now and write a file in it, so that a bad place fails
+    before the work, not after (a file is created and removed: ``os.access`` says yes to root).
+    ``of``: the output file given as ``flag`` whose folder this is (named in the messages)."""
+    import tempfile
+
+    named, which = (flag, "the folder") if of is None else (f"{flag} {of}", "its folder")
     existing = next((p for p in (folder, *folder.parents) if p.exists()), None)
     if existing is not None and not existing.is_dir():
-        raise InputError(f"{flag}: {existing} is a file, not a folder, so it cannot hold the output")
+        raise InputError(f"{named}: {existing} is a file, not a folder, so it cannot hold the output")
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(
-            f"{flag}: cannot create the folder {folder} ({exc.strerror or exc}); choose a writable place"
+            f"{named}: cannot create {which} {folder} ({exc.strerror or exc}); {FIX_OUTPUT}"
         ) from None
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise InputError(f"{flag}: the folder {folder} is not writable; choose a writable place")
+    try:
+        handle, name = tempfile.mkstemp(prefix=".mvrec-write-check-", dir=folder)
+    except OSError as exc:
+        raise InputError(
+            f"{named}: cannot write in {which} {folder} ({exc.strerror or exc}); {FIX_OUTPUT}"
+        ) from None
+    os.close(handle)
+    os.unlink(name)
 
 
 def _input_path(flag: str, path: str | None, kind: str, *, must_exist: bool = True) -> None:
@@ -141,7 +179,8 @@ def _output_file(flag: str, path: str | None, suffix: str = ".json") -> None:
             + (f"{p.suffix!r}" if p.suffix else "no suffix")
             + f"; e.g. {p.with_suffix(suffix) if p.name else 'out' + suffix}"
         )
-    _writable_folder(flag, p.parent)
+    _writable_folder(flag, p.parent, of=path)
+    _probe_file(flag, p)
 
 
 def register(sub: Any) -> None:
@@ -428,6 +467,10 @@ def _show(args: argparse.Namespace) -> int:
             f"{args.dir} is a recording in the {name} layout, and show reads BOP datasets only (as "
             f"`mvrec simulate` writes); `mvrec run --sequence {args.dir}` reads this one"
         )
+    if args.out is None and Path(args.dir).is_dir():  # the default, in the dataset's folder
+        _probe_file(
+            "--out", Path(args.dir) / "contact_sheet.png", "not given, so the default DIR/contact_sheet.png"
+        )
     path = show_folder(args.dir, out=args.out, max_frames=args.max_frames)
     print(f"wrote {path}")
     return 0
@@ -448,7 +491,7 @@ def _bench_sim(args: argparse.Namespace) -> int:
     from mvrec.sim.bench import bench_render
 
     figures = bench_render(quick=args.quick, rng=args.seed, progress=_progress("bench sim"))
-    _write_json(args.json, figures)
+    _write_json("--json", args.json, figures)
     print(json.dumps(figures, indent=2))
     return 0
 
@@ -470,7 +513,7 @@ def _bench_odometry(args: argparse.Namespace) -> int:
     figures = bench_odometry(
         quick=args.quick, rng=args.seed, out_dir=Path(args.json).parent, progress=_progress("bench odometry")
     )
-    _write_json(args.json, figures)
+    _write_json("--json", args.json, figures)
     print(json.dumps({k: figures[k] for k in ("full_circle", "multi", "ms_per_frame_median")}, indent=2))
     print(f"wrote {args.json} and {', '.join(figures['plots'])}")
     return 0
@@ -707,7 +750,7 @@ def _run(args: argparse.Namespace) -> int:
     if "score_note" in result:
         print(f"note: {result['score_note']}")
     if args.json is not None:
-        _write_json(args.json, result)
+        _write_json("--json", args.json, result)
         print(f"wrote {args.json}")
     return 0
 
@@ -762,6 +805,8 @@ def _recognize(args: argparse.Namespace) -> int:
     if args.cache is not None:
         _writable_folder("--cache", Path(args.cache))
     anno = None if args.json is None else str(Path(args.json).with_suffix(".anno"))
+    if anno is not None:
+        _probe_file("--json", Path(anno), "the V4R .anno written beside the JSON")
     scene_units = args.units if args.scene_units is None else args.scene_units
     viewpoint = None
     if args.viewpoint is not None:

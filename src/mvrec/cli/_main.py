@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import errno
+import os
 import sys
 import warnings
 from collections.abc import Callable
+from pathlib import Path
 
 from mvrec import __version__
+from mvrec.cli._commands import FIX_OUTPUT as _FIX
 from mvrec.errors import MVRecError
 
 Handler = Callable[[argparse.Namespace], int]
@@ -58,6 +62,42 @@ def _show_warning(
     print(f"mvrec: warning: {message}", file=sys.stderr)
 
 
+_OUTPUT_FLAGS = (("--json", "json"), ("--out", "out"), ("--cache", "cache"))
+"""The flags that name where a command writes, and their argparse destinations."""
+
+_WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG})
+"""Errors only a write raises; Python gives them no file name (the file was opened before)."""
+
+_BESIDE = frozenset({".png", ".anno"})
+"""What commands write beside their JSON: plots (the benches), the V4R annotation (recognize)."""
+
+
+def _output_of(args: argparse.Namespace, exc: OSError) -> str | None:
+    """The message for an output that failed after the checks (a disk that filled up), naming
+    the flag that gave it; None if ``exc`` is not about one of the command's outputs."""
+    given = [
+        (flag, getattr(args, dest), Path(os.path.abspath(getattr(args, dest))))
+        for flag, dest in _OUTPUT_FLAGS
+        if getattr(args, dest, None) is not None
+    ]
+    reason = exc.strerror or str(exc)
+    fix = "free some space, or choose another place" if exc.errno in _WRITE_ERRNOS else _FIX
+    if exc.filename is not None:
+        failed = Path(os.path.abspath(os.fsdecode(exc.filename)))
+        for flag, value, path in given:
+            if failed == path:
+                return f"{flag} {value}: {reason}; the output could not be written: {fix}"
+        for flag, value, path in given:  # a file in an output folder, or written beside an output file
+            beside = path.suffix and failed.parent == path.parent and failed.suffix in _BESIDE
+            if path in failed.parents or beside:
+                return f"{flag} {value}: {exc.filename}: {reason}; {fix}"
+        return None
+    if exc.errno in _WRITE_ERRNOS and given:
+        named = " or ".join(f"{flag} {value}" for flag, value, _ in given)
+        return f"{named}: {reason} while writing the output; {fix}"
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the exit status (0 ok, 2 bad input)."""
     parser = build_parser()
@@ -82,6 +122,10 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:  # a file that could not be read or written after the checks (disk full, ...)
         if args.debug:
             raise
+        output = _output_of(args, exc)
+        if output is not None:
+            print(f"mvrec: error: {output} (--debug shows the traceback)", file=sys.stderr)
+            return 2
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"mvrec: error: {where}{exc.strerror or exc} (--debug shows the traceback)", file=sys.stderr)
         return 2

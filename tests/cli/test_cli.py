@@ -676,6 +676,57 @@ def test_run_reports_world_poses_of_the_simulated_objects(tmp_path, capsys):
         assert f"{name}: " in printed and f"recall {run['score']['recall']:.3f}" in printed
 
 
+def test_run_prints_each_step_s_notes_under_it(tmp_path, capsys):
+    # The reason objects vanish from a step (featint's "camera ICP failed ... odometry kept")
+    # was only in --json. Each step's notes now follow its line, indented, in the JSON's order.
+    sim = _simulated(tmp_path / "sim", "tabletop_static", 2, 4)
+    info = json.loads((sim / "dataset_info.json").read_text())
+    info["models"] = ["box_02"]  # a one-model database keeps the run short
+    (sim / "dataset_info.json").write_text(json.dumps(info))
+    out = tmp_path / "run.json"
+    capsys.readouterr()
+    assert main(["run", "--sequence", str(sim), "--pipeline", "single_view", "--json", str(out)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    steps = json.loads(out.read_text())["runs"]["single_view"]["steps"]
+    assert all(step["notes"] for step in steps)  # each view's keypoints, at least
+    starts = [i for i, line in enumerate(lines) if line.startswith("t=")]
+    assert len(starts) == len(steps) == 2
+    for start, step in zip(starts, steps, strict=True):
+        under = [line for line in lines[start + 1 :] if line.startswith("  - ")]
+        under = under[: len(step["notes"])]
+        assert under == [f"  - {note}" for note in step["notes"]], (under, step["notes"])
+        assert lines[start + 1 : start + 1 + len(under)] == under
+
+
+def test_run_says_a_note_of_every_step_once_and_caps_a_step_s(monkeypatch, capsys, tmp_path):
+    # A note at every step (a colourless model's "colour term off") would repeat under each
+    # step: it is said once; a step with very many notes shows the first ones and a count.
+    import mvrec.cli._commands as commands
+    import mvrec.eval.run_sequence
+
+    many = [f"hypothesis {k} dropped" for k in range(commands.MAX_STEP_NOTES + 3)]
+    steps = [
+        {"t": 0.0, "objects": [], "notes": ["model 'x' has no colour: colour term off for it", "0 SIFT"]},
+        {"t": 1.0, "objects": [], "notes": [*many, "model 'x' has no colour: colour term off for it"]},
+    ]
+    result = {
+        "database": {"models": ["x"], "no_keypoints": []},
+        "runs": {"featint": {"steps": steps, "score": None, "seconds": 1.0}},
+        "seconds_database": 0.0,
+    }
+    monkeypatch.setattr(mvrec.eval.run_sequence, "run_sequence", lambda *_, **__: result)
+    sim = _simulated(tmp_path / "sim", "tabletop", 2, 0)
+    capsys.readouterr()
+    assert main(["run", "--sequence", str(sim)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[1] == "note (at every step): model 'x' has no colour: colour term off for it"
+    assert lines[2:4] == ["t=0.000 s: no known object", "  - 0 SIFT"]
+    assert lines[4] == "t=1.000 s: no known object"
+    assert lines[5 : 5 + commands.MAX_STEP_NOTES] == [f"  - {n}" for n in many[: commands.MAX_STEP_NOTES]]
+    assert lines[5 + commands.MAX_STEP_NOTES] == "  - and 3 more notes (--json lists them all)"
+    assert sum("colour term off" in line for line in lines) == 1
+
+
 def test_run_takes_a_bop_dataset_s_models_from_elsewhere(tmp_path, capsys):
     # BOP ships a dataset's test split and its models as archives of their own
     # (ycbv_test_bop19.zip, ycbv_models.zip): a folder with test/ but no models/ runs with

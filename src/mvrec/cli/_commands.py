@@ -250,7 +250,9 @@ def register(sub: Any) -> None:
         "run",
         help="run a multi-view pipeline on a recorded RGB-D sequence (BOP, Open3D or TUM layout)",
         description="Run a multi-view pipeline over a recorded sequence and print, after each step, the "
-        "objects found with their world poses: the feature-correspondence pipelines (pipeline 2: 6-DoF "
+        "objects found with their world poses, and under it the step's notes (what the view gave, and "
+        "why an object may be missing: 'camera ICP failed ... odometry kept'; a note of every step is "
+        "said once, before the steps): the feature-correspondence pipelines (pipeline 2: 6-DoF "
         "poses of table-top objects) or the odometry HMM (pipeline 3: objects on a floor, their aspect). "
         "Every pipeline but single_view needs a camera pose per frame (BOP: scene_mvrec.json or "
         "scene_camera.json; Open3D: odometry.log or trajectory.log; TUM: --odometry or groundtruth.txt); "
@@ -574,6 +576,20 @@ def _bop_models_of(sequence: str, models: str | None) -> str | None:
     return None if (Path(sequence) / "models" / "models_info.json").is_file() else models
 
 
+MAX_STEP_NOTES = 8
+"""Most notes ``mvrec run`` prints under a step (the JSON has them all)."""
+
+
+def _step_notes(steps: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
+    """The notes of a run's steps as ``mvrec run`` prints them: those at every step of a run of
+    several (``model 'x' has no colour``), said once; and each step's others, in its order
+    (why an object is missing there: ``camera ICP failed``, the keypoints the view gave)."""
+    if len(steps) < 2:
+        return [], [list(step["notes"]) for step in steps]
+    every = [n for n in dict.fromkeys(steps[0]["notes"]) if all(n in step["notes"] for step in steps)]
+    return every, [[n for n in step["notes"] if n not in every] for step in steps]
+
+
 def _run(args: argparse.Namespace) -> int:
     from mvrec.data.rgbd_formats import ToleranceError
     from mvrec.eval.run_sequence import BASELINES, detect_layout, first_frames, read_sequence, run_sequence
@@ -720,7 +736,10 @@ def _run(args: argparse.Namespace) -> int:
             "say 'camera frame'"
         )
     main = result["runs"][args.pipeline]
-    for step, has_pose in zip(main["steps"], posed, strict=True):
+    every, notes = _step_notes(main["steps"])
+    for note in every:
+        print(f"note (at every step): {note}")
+    for step, has_pose, own in zip(main["steps"], posed, notes, strict=True):
         where = "; ".join(
             f"{o['model']} #{o['track_id']} {o['confidence']:.2f} at "
             + " ".join(f"{row[3]:.3f}" for row in o["pose"][:3])
@@ -729,6 +748,10 @@ def _run(args: argparse.Namespace) -> int:
         )
         frame = "" if has_pose else " (camera frame)"
         print(f"t={step['t']:.3f} s{frame}: {where or 'no known object'}")
+        for note in own[:MAX_STEP_NOTES]:
+            print(f"  - {note}")
+        if len(own) > MAX_STEP_NOTES:
+            print(f"  - and {len(own) - MAX_STEP_NOTES} more notes (--json lists them all)")
     for name, run in result["runs"].items():
         s = run["score"]
         mean = sum(len(st["objects"]) for st in run["steps"]) / len(run["steps"])

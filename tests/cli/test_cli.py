@@ -698,6 +698,57 @@ def test_run_prints_each_step_s_notes_under_it(tmp_path, capsys):
         assert lines[start + 1 : start + 1 + len(under)] == under
 
 
+def test_run_json_documents_its_own_format_and_how_to_get_scene_estimates(tmp_path, capsys):
+    # A user fed a step of `mvrec run --json` to SceneEstimate.from_dict, which failed: the run
+    # JSON is a format of its own ("pose", "aspect_deg"), not to_dict's ("T_world_obj",
+    # "aspect_angle_deg"). The help, the README and run_sequence's docstring now say so, name
+    # every key, and give the recipe for SceneEstimates, whose poses are the JSON's.
+    import re
+    from pathlib import Path
+
+    from mvrec.data import SceneEstimate
+    from mvrec.eval.run_sequence import read_sequence, run_sequence
+    from mvrec.pipelines.featint import build_database, make_recognizer
+
+    sim = _simulated(tmp_path / "sim", "tabletop_static", 2, 4)
+    info = json.loads((sim / "dataset_info.json").read_text())
+    info["models"] = ["box_02"]  # a one-model database keeps the run short
+    (sim / "dataset_info.json").write_text(json.dumps(info))
+    out = tmp_path / "run.json"
+    argv = ["run", "--sequence", str(sim), "--pipeline", "single_view", "--json", str(out)]
+    assert main([*argv, "--cache", str(tmp_path / "cache")]) == 0
+    steps = json.loads(out.read_text())["runs"]["single_view"]["steps"]
+    with pytest.raises(InputError, match="not an estimate as to_dict writes it"):
+        SceneEstimate.from_dict(steps[0])
+    # the recipe the docs give (with the pipeline run here)
+    sequence, models = read_sequence(sim)
+    rec = make_recognizer("single_view", build_database(models, cache_dir=str(tmp_path / "cache")))
+    estimates = [rec.step(frames) for _, frames in sequence.steps()]
+    found = 0
+    for estimate, step in zip(estimates, steps, strict=True):
+        assert [o.model for o in estimate.objects] == [o["model"] for o in step["objects"]]
+        for o, listed in zip(estimate.objects, step["objects"], strict=True):
+            np.testing.assert_allclose(o.T_world_obj, listed["pose"], atol=1e-12)
+            found += 1
+    assert found
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    help_text = " ".join(capsys.readouterr().out.split())
+    readme = " ".join((Path(__file__).resolve().parents[2] / "README.md").read_text().split())
+    (paragraph,) = re.findall(r"`mvrec run --json OUT` writes .*? are the JSON's poses\.", readme)
+    doc = " ".join(run_sequence.__doc__.split())
+    keys = {k for step in steps for k in step} | {k for step in steps for o in step["objects"] for k in o}
+    keys.add("aspect_deg")  # the VFH pipelines'
+    for text in (help_text, paragraph, doc):
+        assert "SceneEstimate.to_dict" in text and "model-to-world" in text and "make_recognizer" in text
+        unnamed = sorted(k for k in keys if f'"{k}"' not in text and f"``{k}``" not in text)
+        assert not unnamed, unnamed
+    assert (
+        "rec = make_recognizer(" in paragraph and "rec.step(frames) for _, frames in sequence.steps()" in doc
+    )
+
+
 def test_run_says_a_note_of_every_step_once_and_caps_a_step_s(monkeypatch, capsys, tmp_path):
     # A note at every step (a colourless model's "colour term off") would repeat under each
     # step: it is said once; a step with very many notes shows the first ones and a count.

@@ -327,8 +327,14 @@ def register(sub: Any) -> None:
     p.add_argument("--cache", metavar="DIR", help="keep the models' features here for the next run")
     p.add_argument(
         "--json",
-        help="write the run as JSON here: the database, and each pipeline's steps (objects with 4×4 "
-        "poses, metres), time and score",
+        help="write the run as JSON here, in mvrec run's own format (not SceneEstimate.to_dict's, so "
+        "SceneEstimate.from_dict does not read it): the database, and per pipeline its steps "
+        '({"t", "objects", "notes"}, with ground truth "tp", "fp", "fn"), seconds and score; each object '
+        '{"model", "track_id", "pose", "confidence"}, and "aspect_deg" for the VFH pipelines. "pose" is '
+        "the 4×4 model-to-world transform (row-major, metres) in the sequence's pose frame: its "
+        "odometry's, else its true poses' (the camera's in a frame without a pose); the VFH pipelines "
+        "run in that frame levelled by the floor and give their poses back in it. SceneEstimates "
+        "come from stepping a recognizer in Python (README: make_recognizer)",
     )
     p.set_defaults(handler=_run)
 

@@ -370,8 +370,12 @@ def run_sequence(
         [{"model", "track_id", "pose", "confidence", "aspect_deg"}], "notes"}], "score",
         "seconds"}}, "seconds_database"}`` (a database's key only when one of its pipelines ran;
         ``aspect_deg`` only for the VFH pipelines: the camera's azimuth in the object's frame,
-        degrees in (−180, 180], for both).  Poses are 4 × 4 model-to-world (odometry-frame)
-        transforms, row-major, metres; the VFH pipelines' translation is the model origin
+        degrees in (−180, 180], for both).  ``pose`` is the 4 × 4 model-to-world transform,
+        row-major, metres, in the sequence's own pose frame: its odometry's, else its true
+        poses' (:func:`mvrec.pipelines.featint.camera_pose_of`; the camera's in a frame without
+        either, which only ``single_view`` takes).  The VFH pipelines run in that frame levelled
+        by the floor (:func:`levelling`) and their poses are given back in it, so ``pose`` is
+        not their ``ObjectEstimate.T_world_obj``; their translation is the model origin
         inferred from the aspect's training-cluster centroid (:mod:`mvrec.pipelines.odometry_hmm`).
         ``score`` is None without ground truth, else:
         featint pipelines as the featint bench scores (:func:`mvrec.eval.featint.summarise` of
@@ -381,6 +385,14 @@ def run_sequence(
         right model),
         with ``orientation_recall``, the mean per step of
         :func:`mvrec.eval.odometry.oriented_share`; both with the per-step ``tp``, ``fp``, ``fn``.
+
+        This is ``mvrec run --json``'s format, not :meth:`mvrec.data.SceneEstimate.to_dict`'s
+        (``T_world_obj``, ``aspect_angle_deg``): :meth:`~mvrec.data.SceneEstimate.from_dict`
+        does not read a step.  For :class:`~mvrec.data.SceneEstimate` s, step a recognizer
+        instead: ``rec = make_recognizer(name, build_database(models))`` then
+        ``[rec.step(frames) for _, frames in sequence.steps()]``
+        (:mod:`mvrec.pipelines.featint`) gives the featint pipelines' estimates, whose
+        ``T_world_obj`` are the poses here.
     """
     from mvrec.eval.featint import camera_detections, model_centroid, score_frame, summarise
     from mvrec.eval.odometry import oriented_share, score_aspect_frame

@@ -231,15 +231,27 @@ def test_the_output_check_keeps_an_existing_file_and_leaves_no_new_one(tmp_path,
     assert sorted(p.name for p in tmp_path.rglob("*")) == ["kept.json", "new"]
 
 
-def test_a_refused_simulation_leaves_no_empty_folder(tmp_path, capsys):
+def test_a_refused_simulation_leaves_no_empty_folder(tmp_path, capsys, monkeypatch):
     # the --out folder was created before the scenario refused --frames 1, so a user found an
-    # empty folder named like a result; a folder that was there already stays
+    # empty folder named like a result; a folder that was there already stays. The CLI now
+    # refuses --frames before it creates anything; a refusal by the simulation itself, after
+    # the folder is made, still removes it.
+    import mvrec.sim.sequence
+
     out = tmp_path / "new" / "sim"
     assert main(["simulate", "--scenario", "tabletop_static", "--frames", "1", "--out", str(out)]) == 2
-    assert "frames must be an integer ≥ 2" in capsys.readouterr().err
+    assert "--frames must be ≥ 2 for --scenario tabletop_static" in capsys.readouterr().err
+    assert not (tmp_path / "new").exists()
+
+    def refused(*_: object, **__: object) -> None:
+        raise InputError("refused by the scenario")
+
+    monkeypatch.setattr(mvrec.sim.sequence, "run_simulate", refused)
+    assert main(["simulate", "--scenario", "tabletop", "--out", str(out)]) == 2
+    assert "refused by the scenario" in capsys.readouterr().err
     assert not out.exists()
     out.mkdir()
-    assert main(["simulate", "--scenario", "tabletop_static", "--frames", "1", "--out", str(out)]) == 2
+    assert main(["simulate", "--scenario", "tabletop", "--out", str(out)]) == 2
     assert out.is_dir()
 
 
@@ -312,6 +324,46 @@ def test_simulate_refuses_a_non_empty_folder(tmp_path, capsys):
     assert main(["simulate", "--scenario", "tabletop", "--frames", "1", "--out", str(tmp_path)]) == 2
     assert "not an empty folder" in capsys.readouterr().err
     assert (tmp_path / "keep.txt").read_text() == "mine"
+
+
+@pytest.mark.parametrize("scenario", ["cooperative", "tabletop_static", "tabletop_dynamic"])
+def test_simulate_names_frames_and_the_scenario_s_minimum(tmp_path, capsys, scenario):
+    # `--frames 1` was refused as "frames: frames must be an integer ≥ 2 views (...)", a
+    # Python argument's message that did not name the flag; the help gave no minimum.
+    out = tmp_path / "sim"
+    assert main(["simulate", "--scenario", scenario, "--frames", "1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert (
+        err.startswith(f"mvrec: error: --frames must be ≥ 2 for --scenario {scenario} (") and "got 1" in err
+    )
+    assert not out.exists()
+    with pytest.raises(SystemExit):
+        main(["simulate", "--help"])
+    help_text = " ".join(capsys.readouterr().out.split())
+    assert "at least 1, 2 for cooperative, tabletop_static and tabletop_dynamic" in help_text
+
+
+def test_simulate_s_frame_minimums_are_the_scenarios():
+    # The CLI says the minimum first; the scenario builders are what refuse fewer frames.
+    from mvrec.cli._commands import _min_frames
+    from mvrec.sim.sequence import SCENARIOS
+
+    least = _min_frames()
+    assert set(least) <= set(SCENARIOS)
+    for name, build in SCENARIOS.items():
+        n = least.get(name, (1, ""))[0]
+        if n > 1:
+            with pytest.raises(InputError):
+                build(frames=n - 1, seed=0)
+        build(frames=n, seed=0)
+
+
+def test_simulate_out_that_is_a_file_is_called_a_file(tmp_path, capsys):
+    a_file = tmp_path / "a_file"
+    a_file.write_text("mine")
+    assert main(["simulate", "--scenario", "tabletop", "--frames", "1", "--out", str(a_file)]) == 2
+    assert f"--out {a_file} is a file; give a folder" in capsys.readouterr().err
+    assert a_file.read_text() == "mine"
 
 
 def test_simulate_then_show(tmp_path):

@@ -183,13 +183,40 @@ def _output_file(flag: str, path: str | None, suffix: str = ".json") -> None:
     _probe_file(flag, p)
 
 
+def _min_frames() -> dict[str, tuple[int, str]]:
+    """The scenarios of ``mvrec simulate`` that need more than one frame: the least, and why.
+
+    The scenario builders refuse fewer (a test keeps the two in step); the CLI says it first,
+    in terms of ``--frames``."""
+    from mvrec.sim.featint_scenes import FEATINT_VIEWS
+
+    paper = "the temporal-integration paper's have {}–{}".format(*FEATINT_VIEWS)
+    return {
+        "cooperative": (2, "the target moves from the first frame to the last"),
+        "tabletop_static": (2, f"a multi-view sequence: {paper} views"),
+        "tabletop_dynamic": (2, f"views between which objects are moved, removed and added: {paper}"),
+    }
+
+
 def register(sub: Any) -> None:
     """Add every subcommand to the argparse sub-parser collection ``sub``."""
     from mvrec.sim.sequence import SCENARIOS
 
     p = sub.add_parser("simulate", help="render a simulated RGB-D sequence with ground truth (BOP layout)")
     p.add_argument("--scenario", required=True, choices=sorted(SCENARIOS), help="which world to simulate")
-    p.add_argument("--frames", type=_positive_int, default=10, help="time steps to render (default 10)")
+    by_least: dict[int, list[str]] = {}
+    for name, (n, _) in _min_frames().items():
+        by_least.setdefault(n, []).append(name)
+    least = "; ".join(
+        f"{n} for " + (f"{', '.join(names[:-1])} and {names[-1]}" if len(names) > 1 else names[0])
+        for n, names in by_least.items()
+    )
+    p.add_argument(
+        "--frames",
+        type=_positive_int,
+        default=10,
+        help=f"time steps to render (default 10; at least 1, {least})",
+    )
     p.add_argument("--seed", type=_seed, default=0, help="random seed; same seed, same output (default 0)")
     p.add_argument("--out", required=True, help="output folder (created; must be empty or absent)")
     p.set_defaults(handler=_simulate)
@@ -441,8 +468,15 @@ def _add_bench(bench: Any, name: str, help_text: str, handler: Callable[[argpars
 def _simulate(args: argparse.Namespace) -> int:
     from mvrec.sim.sequence import run_simulate
 
+    least, why = _min_frames().get(args.scenario, (1, ""))
+    if args.frames < least:
+        raise InputError(
+            f"--frames must be ≥ {least} for --scenario {args.scenario} ({why}); got {args.frames}"
+        )
     out = Path(args.out)
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out} is a file; give a folder (created; it must be empty or absent)")
+    if out.exists() and any(out.iterdir()):
         raise InputError(
             f"--out {out} exists and is not an empty folder; choose a new folder or delete it first"
         )

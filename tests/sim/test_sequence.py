@@ -367,3 +367,19 @@ def test_scenario_builders_refuse_a_wrong_sensor_when_built() -> None:
     # It was accepted and stored; only simulate() said so, perhaps an hour into a benchmark.
     with pytest.raises(InputError, match="sensor must be a SensorModel; got str"):
         scenario_tabletop(frames=1, seed=0, width=32, height=24, sensor="kinect")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("frames", [10, 24])
+def test_floor_scenario_robots_share_each_frame_time(frames: int) -> None:
+    # robot1's times came from concatenating its line and arc, robot2's from its own
+    # arange: equal in exact arithmetic, 2e-15 s apart at some frames (seed 0, 10 frames:
+    # frame 6).  Sequence.steps() groups frames by exact t, so that step split in two and
+    # `mvrec run` scored robot2's frame alone as a step (for the odometry HMM, seed 0:
+    # orientation 0.103 instead of 0.114, single view 0.163 instead of 0.180).
+    sc = scenario_floor(frames=frames, seed=0, width=64, height=48)
+    o1, o2 = sc.observers
+    assert np.array_equal(o2.trajectory.times, o1.trajectory.times)
+    seq = sc.simulate()
+    steps = list(seq.steps())
+    assert len(steps) == frames
+    assert all(sorted(f.observer for f in fs) == ["robot1", "robot2"] for _, fs in steps)

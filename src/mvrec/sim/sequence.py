@@ -523,9 +523,11 @@ def scenario_floor(
     segmentation (it joins footprints closer than 0.15 m).  "robot1" drives 2 m along +x,
     then turns left on a 120° arc of radius 1.9 m around the objects, at
     :data:`ROBOT_SPEED`; its camera is 0.7 m high, tilted 20° down and panned 69° (1.2 rad)
-    to the left, towards the objects.  Its odometry drifts by 0.02 m/√m and 0.01 rad/√m.  "robot2" stands still 1.1 m high at a corner, looking at the
-    objects (its odometry does not drift: it does not move).  Halfway through (frame
-    ``frames // 2``) one database object moves to a free spot.
+    to the left, towards the objects.  Its odometry drifts by 0.02 m/√m and 0.01 rad/√m.
+    "robot2" stands still 1.1 m high at a corner, looking at the objects (its odometry does
+    not drift: it does not move); its frames have robot1's times exactly, so each time step
+    holds one frame of each.  Halfway through (frame ``frames // 2``) one database object
+    moves to a free spot.
 
     Parameters
     ----------
@@ -588,7 +590,10 @@ def scenario_floor(
         region=(c[0] - half, c[1] - half, c[0] + half, c[1] + half),
         margin=FLOOR_CLEARANCE,
     )
-    path2 = fixed_post((c[0] + 2.4, c[1] + 2.4, 1.1), (c[0], c[1], 0.2), n_frames=frames, dt=dt)
+    post = fixed_post((c[0] + 2.4, c[1] + 2.4, 1.1), (c[0], c[1], 0.2), n_frames=frames, dt=dt)
+    # robot2's frames at robot1's very times: its own ``i · dt`` differ from the concatenated
+    # line and arc by 1 ulp at some frames, and Sequence.steps() groups frames by exact t.
+    path2 = Trajectory(times=path1.times, T_world_cam=post.T_world_cam, T_base_cam=post.T_base_cam)
     if frames >= 2:
         movable = [p.instance_id for p in world.placements if p.in_database and not p.background]
         iid = int(r_event.choice(movable))

@@ -60,6 +60,41 @@ then changes model and position from step to step without any tracking fault.  `
 (:data:`mvrec.sim.sequence.FLOOR_CLEARANCE`; when it placed them 2 cm apart, seed 0 with
 ``--frames 24`` gave 34 of 72 clusters under 80 % of their points from one object).
 
+**When the HMM beats single view.**  Only on a long arc around each object: the paper's
+Fig. 4 has single view slightly better with few observations, and so does mvrec.  After a
+full circle of ``floor_circle`` (31 frames) the orientation is 100 % against 55 % (``mvrec
+bench odometry``, docs/results.md); over the first 6 observations the two curves are level.
+On ``mvrec simulate --scenario floor``, where robot1 sees each object 4–10 times while its
+aspect turns by 90–160°, ``mvrec run --compare`` gave "aspect within 22.5°", HMM against
+single view, seeds 0–7: 0.245 / 0.235 on average with ``--frames 10``, from 0.135 / 0.370
+(seed 3) and 0.114 / 0.180 (seed 0) to 0.457 / 0.268 (seed 6); 0.281 / 0.213 with
+``--frames 24``, the HMM still behind on 3 seeds.  ``floor_circle`` with ``--frames 3``
+covers 26° (the robot moves ≈ 13° per frame whatever the number of frames): too short for
+the HMM.  Why, traced frame by frame:
+
+* Eq. 2 is nearly flat over the k nearest views.  ``(S − d_y) / ((k − 1) S)`` with six χ²
+  distances close to each other gave each 0.064–0.074, against 0.012 (the floor) for the
+  views outside the six.  Within one object the emission then says which 6 of its 8 views
+  are nearest, hardly which one is nearest (about 0.15 nats at most between the first and
+  the sixth), while single view takes the nearest.  A smaller ``k`` sharpens it: ``k = 2``
+  gave 0.304 / 0.235 and 0.303 / 0.213 on the seeds above (10 and 24 frames), but it was not
+  checked on the bench, and the default stays PCL's 6 (§II-D).
+* So the aspect is decided by the frames where a view near the truth drops out of the k
+  nearest (log(0.067 / 0.012) ≈ 1.7 nats against the true path) and by views VFH cannot
+  tell apart (a monitor's views at ±135° scored 0.164 and 0.163; a lamp's front and back).
+  A gap of 1–3 nats built that way takes 10–20 frames of ≤ 0.1-nat preferences to undo:
+  with seed 4, 24 frames, the lamp's decoded aspect stayed 100–180° off for 20 frames while
+  single view was right on 9 of the last 10.
+* ``confidence`` is the posterior mass of the *object*: six nearest views of one object are
+  ≈ 1.7 nats per frame for it, so it reaches 1.00 in a few frames while the decoded aspect
+  state itself holds 0.01–0.11 of the posterior.  It says nothing about the aspect.
+* Not the odometry: eq. 1's δ matched the true change of the aspect within 1° (median; 2°
+  at the 95th percentile) over 177 steps of seeds 0, 1, 3 and 4, and within 2° turning
+  clockwise (``floor_circle``) or from one robot to the other (|δ| of 33–133°).  The model
+  assumes objects that stay still (§II-F): an object turned while its track goes on (the
+  floor scenario's mid-run move; seed 3, a box turned 95°) keeps the HMM's aspect from
+  before the move.
+
 :class:`SingleViewVfhRecognizer` is the single-view baseline of §III-B: the same front end and
 tracker, but each estimate is the nearest database view of the current cluster alone.
 

@@ -200,3 +200,27 @@ def test_read_sequence_refuses_a_tum_only_option_for_another_layout(tmp_path, na
     with pytest.raises(InputError, match=rf"{name} is .*TUM.*; this is a redwood sequence") as e:
         read_sequence(tmp_path, layout="redwood", **{name: 1000.0})
     assert e.value.source == name
+
+
+def test_each_observer_of_a_vfh_run_gets_its_own_floor():
+    # run_sequence gave every observer the floor plane measured on the first frame's camera:
+    # robot2 of the floor scenario stands 1.1 m high (robot1's camera 0.7 m), so its points all
+    # lay under that plane, it cut no cluster and its frames changed nothing.
+    from mvrec.sim.sequence import scenario_floor
+
+    scenario = scenario_floor(frames=3, seed=0, width=320, height=240)
+    both = scenario.simulate()
+    keep = [i for i, f in enumerate(both.frames) if f.observer == "robot1"]
+    alone = replace(
+        both,
+        frames=tuple(both.frames[i] for i in keep),
+        ground_truth=tuple(both.ground_truth[i] for i in keep),
+    )
+    models = [m for m in scenario.world.models if m.name in scenario.world.database]
+
+    def objects(seq):
+        steps = run_sequence(seq, models, pipelines=("odometry_hmm",))["runs"]["odometry_hmm"]["steps"]
+        return [(o["model"], o["track_id"], round(o["confidence"], 6)) for st in steps for o in st["objects"]]
+
+    assert {f.observer for f in both.frames} == {"robot1", "robot2"}
+    assert objects(both) != objects(alone)  # robot2's views are evidence

@@ -482,7 +482,11 @@ def run_sequence(
         rec: Any
         if vfh:
             cls = OdometryHmmRecognizer if name == "odometry_hmm" else SingleViewVfhRecognizer
-            rec = cls(aspects, plane=plane, rng=seed)
+            # the floor measured for the database is the floor frame's observer's; every other
+            # observer measures its own on its first frame (§II-B: each robot has its own mount).
+            # Given to all, it put robot2 of the floor scenario (1.1 m high, robot1 0.7 m) 0.4 m
+            # under the floor it saw: no cluster, so robot2 added nothing.
+            rec = cls(aspects, plane={floor_frame.observer: plane}, rng=seed)
         else:
             rec = make_recognizer(name, featint_db, rng=seed)
         t1 = time.perf_counter()

@@ -117,6 +117,50 @@ def test_floor_of_three_real_kinect_frames_agrees(data_dir):
         assert np.degrees(np.arccos(min(1.0, float(np.dot(p.normal, planes[0].normal))))) <= 1.0
 
 
+def test_share_below_counts_the_points_under_the_plane_within_range(rng):
+    # The synthetic scene's floor, 1 m below the camera, with a patch of floor 0.5 m lower
+    # (a step down): 1,000 of the points within 3 m lie 0.5 m below it; NaNs are not counted.
+    pts, _, T = _scene(rng, wall=False)
+    plane = estimate_support_plane(pts, rng=0)
+    assert isinstance(plane, SupportPlane)
+    assert plane.share_below(pts, 0.05) == 0.0
+    low = transform_points(
+        np.linalg.inv(T),
+        np.column_stack([np.full(1000, 1.0), rng.uniform(-0.5, 0.5, 1000), np.full(1000, -0.5)]),
+    )
+    both = np.concatenate([pts, low, np.full((7, 3), np.nan)])
+    near = np.linalg.norm(pts, axis=1) <= 3.0
+    assert plane.share_below(both, 0.2, max_range=3.0) == pytest.approx(1000 / (near.sum() + 1000))
+    assert plane.share_below(both, 0.2) == pytest.approx(1000 / (len(pts) + 1000))
+    assert plane.share_below(both, 0.6) == 0.0
+    assert plane.share_below(np.full((3, 3), np.nan), 0.2) == 0.0
+    with pytest.raises(InputError, match="depth must be > 0"):
+        plane.share_below(pts, 0.0)
+    with pytest.raises(InputError, match="max_range must be > 0"):
+        plane.share_below(pts, 0.2, max_range=-1.0)
+
+
+@pytest.mark.data
+def test_nothing_lies_below_a_real_floor(data_dir):
+    # Real Kinect floors (PCL's grabber frame: a laptop and a box on the floor; two pairwise
+    # room views), at the odometry HMM's settings: no point within 3 m lies 0.1 m below the
+    # plane found (what mvrec.eval.run_sequence.BELOW_FLOOR_DEPTH was set from).
+    from mvrec.data import read_pcd
+    from mvrec.pipelines.odometry_hmm import OdometryHmmConfig
+
+    cfg = OdometryHmmConfig()
+    root = data_dir / "pcl_kinect_frames"
+    for name in (
+        "grabber_sequence/pcd/frame_20121214T142255.814212.pcd",
+        "pairwise_room/capture0001.pcd",
+        "pairwise_room/capture0005.pcd",
+    ):
+        pts = read_pcd(root / name).points[:: cfg.pixel_stride, :: cfg.pixel_stride]
+        plane = estimate_support_plane(pts, up_hint=cfg.up_hint, config=cfg.segmentation, rng=0)
+        assert isinstance(plane, SupportPlane), name
+        assert plane.share_below(pts, 0.1, max_range=cfg.segmentation.max_range) == 0.0, name
+
+
 def test_wall_kept_as_cluster_when_wall_removal_is_off(rng):
     pts, _, T = _scene(rng)
     plane = estimate_support_plane(pts, rng=0)

@@ -183,6 +183,45 @@ class SupportPlane:
         """Height of the camera centre above the plane (metres)."""
         return float(self.offset)
 
+    def share_below(self, points_cam: ArrayLike, depth: float, *, max_range: float | None = None) -> float:
+        """Share of the points lying more than ``depth`` metres below the plane, in [0, 1].
+
+        Nothing stands below a floor, while a table top has the floor (and its legs) below
+        it: :func:`mvrec.eval.run_sequence.aspect_database` uses this to tell them apart.
+
+        Parameters
+        ----------
+        points_cam : array-like, shape (n, 3) or (H, W, 3)
+            Camera-frame points (metres); non-finite points are not counted.
+        depth : float
+            Metres below the plane (> 0).
+        max_range : float, optional
+            Count only the points within this distance of the camera (metres), as the
+            segmentation does (:attr:`SegmentationConfig.max_range`).  Default: every point.
+
+        Returns
+        -------
+        float
+            0.0 when no point is counted.
+
+        Examples
+        --------
+        >>> floor = SupportPlane(normal=(0.0, -1.0, 0.0), offset=1.0)  # 1 m below a level camera
+        >>> floor.share_below([[0, 0.5, 2], [0, 1.0, 2], [0, 1.5, 2], [0, 1.5, 9]], 0.2)
+        0.5
+        >>> floor.share_below([[0, 0.5, 2], [0, 1.0, 2], [0, 1.5, 2], [0, 1.5, 9]], 0.2, max_range=3.0)
+        0.3333333333333333
+        """
+        d = check_positive(depth, "depth")
+        p, ok = _flat_points(points_cam)
+        p = p[ok]
+        if max_range is not None:
+            r = check_positive(max_range, "max_range")
+            p = p[np.einsum("ij,ij->i", p, p) <= r * r]
+        if len(p) == 0:
+            return 0.0
+        return float(np.mean(self.heights(p) < -d))
+
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class Cluster:

@@ -220,7 +220,8 @@ def learn_aspects(
     n_views : int, default 8
         Views per object, equally spaced in azimuth (the paper: 8).
     distance : float, default 1.5
-        Camera distance from the object's vertical axis (metres; the paper: 1.5 m).
+        Camera distance from the object's vertical axis (metres; the paper: 1.5 m).  Every
+        view is rendered from it, whatever distance the objects are later seen at.
     camera_height, camera_tilt : float, optional
         Camera mount (metres, radians down); default the simulated robot's
         (:data:`mvrec.sim.odometry_runs.CAMERA_HEIGHT`, ``CAMERA_TILT``).  Use the mount of the
@@ -306,9 +307,11 @@ def learn_aspects(
             if cluster is None:
                 raise _NoCluster(
                     f"view {i} of model {model.name!r} (azimuth {math.degrees(angles[i]):.0f}°) shows no "
-                    f"cluster of {seg.min_points} voxels of {100 * seg.voxel_size:g} cm above the floor from "
-                    f"{distance} m, the camera {h:.2f} m high, tilted {math.degrees(tilt):.1f}° down: the "
-                    "object is too small from there for the segmentation, or out of the camera's view"
+                    f"cluster of {seg.min_points} voxels of {100 * seg.voxel_size:g} cm above the floor, "
+                    f"rendered {distance:g} m from it (the aspect database's fixed viewing distance, "
+                    "learn_aspects' distance: the paper's 1.5 m unless given; not the distance a sequence "
+                    f"sees the objects at), the camera {h:.2f} m high, tilted {math.degrees(tilt):.1f}° "
+                    "down: the object is too small from there for the segmentation, or out of the camera's view"
                 )
             out[i] = vfh(cluster.points_cam, cluster.normals_cam)
             centroids[i] = transform_points(T, cluster.centroid_cam[None])[0]  # model frame

@@ -757,7 +757,8 @@ def _run(args: argparse.Namespace) -> int:
         )
         if a["left_out"]:
             print(
-                "note: models left out (a view of them from 1.5 m holds too few points for the "
+                "note: models left out (a view of them from the aspect database's fixed 1.5 m, the "
+                "paper's learning distance, not the scene's, holds too few points for the "
                 f"segmentation; not recognised): {', '.join(a['left_out'])}"
             )
         if a["frame_tilt_deg"] > 5.0:

@@ -245,3 +245,68 @@ def test_footprint_merge_is_the_largest_joined_gap(rng):
         )
         scene = np.concatenate([pts, transform_points(np.linalg.inv(T), legs)])
         assert len(segment_clusters(scene, plane, config=cfg, rng=0)) == n, gap
+
+
+def _patch(origin, u, v, step=0.01):
+    """Points on a grid of ``step`` spacing spanning the parallelogram ``origin + [0, 1]·u + [0, 1]·v``."""
+    o, u, v = (np.asarray(a, dtype=np.float64) for a in (origin, u, v))
+    a, b = np.meshgrid(
+        np.arange(step / 2, 1.0, step / np.linalg.norm(u)), np.arange(step / 2, 1.0, step / np.linalg.norm(v))
+    )
+    return o + a.reshape(-1, 1) * u + b.reshape(-1, 1) * v
+
+
+def test_a_larger_ceiling_above_the_camera_is_not_the_floor():
+    # A level camera (OpenCV: up is −y), the floor 0.7 m below it (1.5 × 1.5 m in view) and a
+    # larger ceiling 2 m above it (2.4 × 1.2 m, the underside of a shelf or a table top seen
+    # from below would do the same).  The ceiling's normal is parallel to up, but the side
+    # facing the camera points down: it was taken for the floor, 2 m "below" the camera, and
+    # everything under it counted as standing on it.
+    floor = _patch((-0.75, 0.7, 0.8), (1.5, 0.0, 0.0), (0.0, 0.0, 1.5))
+    ceiling = _patch((-1.2, -2.0, 0.3), (2.4, 0.0, 0.0), (0.0, 0.0, 1.2))
+    assert len(ceiling) > len(floor)
+    plane = estimate_support_plane(np.concatenate([floor, ceiling]), rng=0)
+    assert isinstance(plane, SupportPlane)
+    assert plane.camera_height == pytest.approx(0.7, abs=1e-6)
+    assert np.dot(plane.normal, (0.0, -1.0, 0.0)) == pytest.approx(1.0, abs=1e-6)
+    # With only the ceiling in view there is no floor: a failure, not the ceiling.
+    assert isinstance(estimate_support_plane(ceiling, rng=0), Failed)
+
+
+def test_a_wall_whose_camera_side_faces_down_the_hint_is_not_the_floor():
+    # The camera pitched 32° down, the up hint a level camera's (0, −1, 0): a wall 2.2 m ahead,
+    # larger than the floor in view, has its camera-facing normal 122° from the hint, which
+    # abs(n · up) ≥ cos(60°) took for 58° (PCL's stereo mug scene: the wall behind the table was
+    # chosen, 122° from up).  The floor, 32° from the hint, is the support plane.
+    t = np.radians(32.0)
+    R_world_cam = np.array([[0.0, -np.sin(t), np.cos(t)], [-1.0, 0.0, 0.0], [0.0, -np.cos(t), -np.sin(t)]])
+    T_world_cam = np.eye(4)
+    T_world_cam[:3, :3], T_world_cam[:3, 3] = R_world_cam, (0.0, 0.0, 0.7)
+    floor = _patch((0.8, -0.6, 0.0), (1.2, 0.0, 0.0), (0.0, 1.2, 0.0))
+    wall = _patch((2.2, -1.5, 0.0), (0.0, 3.0, 0.0), (0.0, 0.0, 1.5))
+    assert len(wall) > len(floor)
+    pts = transform_points(np.linalg.inv(T_world_cam), np.concatenate([floor, wall]))
+    plane = estimate_support_plane(pts, rng=0)
+    assert isinstance(plane, SupportPlane)
+    assert plane.camera_height == pytest.approx(0.7, abs=1e-6)
+    up_cam = R_world_cam.T @ [0.0, 0.0, 1.0]
+    assert np.dot(plane.normal, up_cam) == pytest.approx(1.0, abs=1e-6)
+
+
+@pytest.mark.data
+def test_the_real_stereo_mug_scene_gives_the_table_not_the_wall_behind_it(data_dir):
+    # PCL's stereo mug scene (a camera looking down at a mug on a table), at the odometry HMM's
+    # settings: the largest plane is the wall behind the table, its camera side 122° from the
+    # level camera's up hint (0, −1, 0), which abs(n · up) took for the support, 1.93 m "below"
+    # the camera.  The table, 33° from the hint, 0.53 m below the camera, is the support.
+    from mvrec.data import read_pcd
+    from mvrec.pipelines.odometry_hmm import OdometryHmmConfig
+
+    cfg = OdometryHmmConfig()
+    path = data_dir / "pcl_kinect_frames" / "table_scene_mug" / "table_scene_mug_stereo_textured.pcd"
+    pts = read_pcd(path).points[:: cfg.pixel_stride, :: cfg.pixel_stride]
+    plane = estimate_support_plane(pts, up_hint=cfg.up_hint, config=cfg.segmentation, rng=0)
+    assert isinstance(plane, SupportPlane)
+    angle = np.degrees(np.arccos(np.dot(plane.normal, cfg.up_hint)))
+    assert angle == pytest.approx(33.0, abs=2.0)
+    assert plane.camera_height == pytest.approx(0.53, abs=0.02)

@@ -7,8 +7,9 @@ frame; planes orthogonal to it are removed as walls; what remains above the floo
 
 * :func:`estimate_support_plane` — RANSAC (:func:`mvrec.geometry.plane_ransac`, seeded, not
   Open3D's ``segment_plane``, which does not repeat its results) on a voxel-down-sampled
-  cloud, keeping the largest plane whose normal is within ``max_tilt`` of an "up" hint (so a
-  wall seen head-on is not taken for the floor), then a least-squares refit on its inliers.
+  cloud, keeping the largest plane below the camera whose normal, on the camera's side, is
+  within ``max_tilt`` of an "up" hint (so neither a wall seen head-on nor a ceiling is taken
+  for the floor), then a least-squares refit on its inliers.
 * :func:`segment_clusters` — removes the plane's points, everything beyond ``max_range`` and
   everything higher than ``max_height`` above the plane; clusters the rest by connected
   components of an occupancy grid; removes walls — planes orthogonal to the support whose
@@ -98,7 +99,10 @@ class SegmentationConfig:
     ransac_iterations : int, default 500
         Candidate planes per RANSAC (:func:`mvrec.geometry.plane_ransac`; Open3D's default: 100).
     max_tilt : float, default 1.05
-        The support plane's normal must be within this angle of the up hint (radians, 60°).
+        The support plane's normal, on the side facing the camera, must be within this angle
+        of the up hint (radians, 60°): the plane lies below the camera and faces
+        up.  A ceiling, the underside of a table or shelf, or a wall the camera looks down at
+        faces the camera from above, however parallel to up its normal is.
     connectivity : {26, 6}, default 26
         Voxels are neighbours when they share a corner (26: Euclidean clustering with a
         tolerance of √3 voxels) or a face (6: 1 voxel).
@@ -307,7 +311,13 @@ def estimate_support_plane(
     rng: np.random.Generator | int | None = None,
     max_planes: int = 4,
 ) -> SupportPlane | Failed:
-    """The floor (or table) plane of a cloud: the largest RANSAC plane facing ``up_hint``.
+    """The floor (or table) plane of a cloud: the largest RANSAC plane below the camera facing ``up_hint``.
+
+    A plane is a candidate when its normal on the camera's side is within ``config.max_tilt``
+    of ``up_hint`` (with its sign): the plane lies below the camera and faces up, as a floor or
+    a table top seen from above.  A ceiling, the underside of a table or shelf, or a wall the
+    camera looks down at (PCL's stereo mug scene: the wall behind the table, its camera side
+    122° from the hint) faces the camera from above and is passed over, however large.
 
     Parameters
     ----------
@@ -315,18 +325,20 @@ def estimate_support_plane(
         Camera-frame points (metres); NaN points are ignored.
     up_hint : array-like, shape (3,), default (0, −1, 0)
         Approximate world "up" in the camera frame.  The OpenCV camera's −y for a level camera;
-        a tilted camera's plane is still found within ``config.max_tilt`` (60°).
+        a tilted camera's plane is still found within ``config.max_tilt`` (60°).  Its sign
+        matters: a camera mounted upside down needs (0, 1, 0).
     config : SegmentationConfig, optional
         ``voxel_size``, ``plane_distance``, ``ransac_iterations``, ``max_range``, ``max_tilt``.
     rng : Generator or int, optional
         Seeds the plane RANSAC (STYLE §8): the same generator state gives the same plane.
     max_planes : int, default 4
-        Planes tried, largest first, before giving up.
+        Planes tried, largest first, before giving up (those passed over count).
 
     Returns
     -------
     SupportPlane, or Failed
-        ``Failed`` (falsy) when no plane of at least ``min_points`` voxels faces up.
+        ``Failed`` (falsy) when no plane of at least ``min_points`` voxels lies below the camera
+        facing up.
     """
     cfg = SegmentationConfig() if config is None else config
     gen = as_rng(rng)
@@ -346,11 +358,15 @@ def estimate_support_plane(
         found = plane_ransac(q, cfg.plane_distance, iterations=cfg.ransac_iterations, rng=gen)
         if found is None:
             break
-        n, _, inl = found
-        if len(inl) >= cfg.min_points and abs(float(n @ up)) >= np.cos(cfg.max_tilt):
+        n, d, inl = found
+        # The side of the plane facing the camera (the origin): n · 0 + d > 0.  A floor lies below
+        # the camera, so that side faces up; a ceiling or a table top seen from below faces
+        # down, and a wall the camera looks down at faces partly down: neither is a support,
+        # however parallel to up (abs(n · up) took them).
+        n_cam = n if d >= 0 else -n
+        if len(inl) >= cfg.min_points and float(n_cam @ up) >= np.cos(cfg.max_tilt):
             normal, offset = _refit(q[inl], up)
-            # The camera is above the plane: keep the normal pointing towards the camera side.
-            if offset < 0:
+            if offset < 0:  # a guard: the same inliers' refit, so the camera stays on the up side
                 normal, offset = -normal, -offset
             return SupportPlane(normal=tuple(float(x) for x in normal), offset=offset, n_inliers=len(inl))  # type: ignore[arg-type]
         q = np.delete(q, inl, axis=0)

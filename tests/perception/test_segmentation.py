@@ -310,3 +310,10 @@ def test_the_real_stereo_mug_scene_gives_the_table_not_the_wall_behind_it(data_d
     angle = np.degrees(np.arccos(np.dot(plane.normal, cfg.up_hint)))
     assert angle == pytest.approx(33.0, abs=2.0)
     assert plane.camera_height == pytest.approx(0.53, abs=0.02)
+
+
+def test_max_tilt_beyond_a_right_angle_is_refused():
+    # Beyond π/2 the camera-side normal may point down: planes above the camera would be taken.
+    assert SegmentationConfig(max_tilt=np.pi / 2).max_tilt == np.pi / 2
+    with pytest.raises(InputError, match=r"max_tilt must be ≤ π/2 .* got 2\.0 rad \(114\.6°\)"):
+        SegmentationConfig(max_tilt=2.0)

@@ -100,9 +100,10 @@ class SegmentationConfig:
         Candidate planes per RANSAC (:func:`mvrec.geometry.plane_ransac`; Open3D's default: 100).
     max_tilt : float, default 1.05
         The support plane's normal, on the side facing the camera, must be within this angle
-        of the up hint (radians, 60°): the plane lies below the camera and faces
-        up.  A ceiling, the underside of a table or shelf, or a wall the camera looks down at
-        faces the camera from above, however parallel to up its normal is.
+        of the up hint (radians, 60°; at most π/2, beyond which planes above the camera would
+        pass): the plane lies below the camera and faces up.  A ceiling, the underside of a
+        table or shelf, or a wall the camera looks down at faces the camera from above,
+        however parallel to up its normal is.
     connectivity : {26, 6}, default 26
         Voxels are neighbours when they share a corner (26: Euclidean clustering with a
         tolerance of √3 voxels) or a face (6: 1 voxel).
@@ -160,6 +161,12 @@ class SegmentationConfig:
                 raise InputError(f"{name} must be an integer ≥ 1; got {v!r}")
         if self.max_points < self.min_points:
             raise InputError(f"max_points ({self.max_points}) must be ≥ min_points ({self.min_points})")
+        if self.max_tilt > np.pi / 2:
+            raise InputError(
+                f"max_tilt must be ≤ π/2 ({np.pi / 2:.6f} rad, 90°): a support plane lies below the camera, "
+                f"its camera-side normal within max_tilt of up; got {self.max_tilt!r} rad "
+                f"({np.degrees(self.max_tilt):.1f}°), which would take planes above the camera"
+            )
         if self.connectivity not in (6, 26):
             raise InputError(f"connectivity must be 6 or 26 (voxel neighbours); got {self.connectivity!r}")
         if not is_count(self.max_walls, 0):

@@ -20,6 +20,15 @@ def _simulated(folder, scenario: str, frames: int, seed: int):
     return folder
 
 
+def _one_model_tabletop(folder, frames: int, seed: int):
+    """A simulated tabletop_static BOP folder whose database is box_02 alone (a short run)."""
+    sim = _simulated(folder, "tabletop_static", frames, seed)
+    info = json.loads((sim / "dataset_info.json").read_text())
+    info["models"] = ["box_02"]
+    (sim / "dataset_info.json").write_text(json.dumps(info))
+    return sim
+
+
 def _run(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [sys.executable, "-c", "import sys; from mvrec.cli import main; sys.exit(main())", *args],
@@ -731,10 +740,7 @@ def test_run_reports_world_poses_of_the_simulated_objects(tmp_path, capsys):
 def test_run_prints_each_step_s_notes_under_it(tmp_path, capsys):
     # The reason objects vanish from a step (featint's "camera ICP failed ... odometry kept")
     # was only in --json. Each step's notes now follow its line, indented, in the JSON's order.
-    sim = _simulated(tmp_path / "sim", "tabletop_static", 2, 4)
-    info = json.loads((sim / "dataset_info.json").read_text())
-    info["models"] = ["box_02"]  # a one-model database keeps the run short
-    (sim / "dataset_info.json").write_text(json.dumps(info))
+    sim = _one_model_tabletop(tmp_path / "sim", 2, 4)
     out = tmp_path / "run.json"
     capsys.readouterr()
     assert main(["run", "--sequence", str(sim), "--pipeline", "single_view", "--json", str(out)]) == 0
@@ -762,10 +768,7 @@ def test_run_json_documents_its_own_format_and_how_to_get_scene_estimates(tmp_pa
     from mvrec.eval.run_sequence import read_sequence, run_sequence
     from mvrec.pipelines.featint import build_database, make_recognizer
 
-    sim = _simulated(tmp_path / "sim", "tabletop_static", 2, 4)
-    info = json.loads((sim / "dataset_info.json").read_text())
-    info["models"] = ["box_02"]  # a one-model database keeps the run short
-    (sim / "dataset_info.json").write_text(json.dumps(info))
+    sim = _one_model_tabletop(tmp_path / "sim", 2, 4)
     out = tmp_path / "run.json"
     argv = ["run", "--sequence", str(sim), "--pipeline", "single_view", "--json", str(out)]
     assert main([*argv, "--cache", str(tmp_path / "cache")]) == 0
@@ -835,10 +838,7 @@ def test_run_takes_a_bop_dataset_s_models_from_elsewhere(tmp_path, capsys):
     # (ycbv_test_bop19.zip, ycbv_models.zip): a folder with test/ but no models/ runs with
     # --models naming the BOP models folder, read as the dataset's own models, so the ground
     # truth is scored; without it the error names the missing file and says what to give.
-    sim = _simulated(tmp_path / "sim", "tabletop_static", 2, 4)
-    info = json.loads((sim / "dataset_info.json").read_text())
-    info["models"] = ["box_02"]  # a one-model database keeps the run short
-    (sim / "dataset_info.json").write_text(json.dumps(info))
+    sim = _one_model_tabletop(tmp_path / "sim", 2, 4)
     models = (sim / "models").rename(tmp_path / "bop_models")
     out = tmp_path / "run.json"
     capsys.readouterr()
@@ -867,10 +867,7 @@ def test_run_max_frames_runs_and_scores_the_first_frames_only(tmp_path, capsys):
     # A long recording tried on a few frames: --max-frames 2 of a 3-frame BOP folder runs two
     # steps, scored against those two frames' ground truth only (the score's counts are the
     # steps'), and says that it left frames out.
-    sim = _simulated(tmp_path / "sim", "tabletop_static", 3, 4)
-    info = json.loads((sim / "dataset_info.json").read_text())
-    info["models"] = ["box_02"]  # a one-model database keeps the run short
-    (sim / "dataset_info.json").write_text(json.dumps(info))
+    sim = _one_model_tabletop(tmp_path / "sim", 3, 4)
     out = tmp_path / "run.json"
     capsys.readouterr()
     argv = ["run", "--sequence", str(sim), "--pipeline", "single_view", "--json", str(out)]

@@ -361,6 +361,10 @@ def test_writer_refuses_unknown_model_and_stray_mask_ids(tmp_path, sequence):
     bad = FrameGroundTruth(objects=g.objects[:1], instance_mask=g.instance_mask)
     with pytest.raises(InputError, match=r"instance ids \[4, 9\]"):
         write_bop_scene(tmp_path / "b", [f], [bad], obj_ids={"mug": 1})
+    # ground truth given beside the frames (no Sequence checked it): a mask of another size
+    small = FrameGroundTruth(objects=g.objects, instance_mask=g.instance_mask[:-2])
+    with pytest.raises(InputError, match=r"ground_truth\[0\]\.instance_mask has shape .* but frames\[0\]"):
+        write_bop_scene(tmp_path / "c", [f], [small], obj_ids={"mug": 1})
 
 
 def test_writer_refuses_depth_beyond_range(tmp_path):

@@ -64,7 +64,14 @@ from numpy.typing import NDArray
 
 from mvrec._checks import check_transform, is_count, readonly
 from mvrec._typing import Transform
-from mvrec.data.frame import Frame, FrameGroundTruth, ObjectGroundTruth, SceneEvent, Sequence
+from mvrec.data.frame import (
+    Frame,
+    FrameGroundTruth,
+    ObjectGroundTruth,
+    SceneEvent,
+    Sequence,
+    check_mask_sizes,
+)
 from mvrec.data.images import (
     read_depth_png,
     read_mask_png,
@@ -718,14 +725,7 @@ def _write_frame_gt(
 ) -> dict[str, Any]:
     """Write one frame's GT entries, masks and part mask; return its extension record."""
     stem = f"{im:06d}"
-    size = f.intrinsics.shape
-    for mname in ("instance_mask", "part_mask"):
-        m = getattr(g, mname)
-        if m is not None and m.shape != size:
-            raise InputError(
-                f"ground_truth[{im}].{mname} is {m.shape[1]}×{m.shape[0]} but the frame is "
-                f"{size[1]}×{size[0]} (width×height)"
-            )
+    check_mask_sizes(g, f, im)  # ground truth given apart from a Sequence is checked here
     inst_ids = [o.instance_id for o in g.objects]
     if len(set(inst_ids)) != len(inst_ids):
         raise InputError(f"ground_truth[{im}] lists instance ids {inst_ids}; each may appear once per frame")

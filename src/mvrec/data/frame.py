@@ -405,7 +405,7 @@ class SceneEvent:
         object.__setattr__(self, "T_world_obj", _opt_transform(self.T_world_obj, "T_world_obj"))
 
 
-def _check_mask_sizes(gt: FrameGroundTruth, frame: Frame, i: int) -> None:
+def check_mask_sizes(gt: FrameGroundTruth, frame: Frame, i: int) -> None:
     """Raise an InputError unless ``gt``'s masks have ``frame``'s image shape (``i``: their index)."""
     size = frame.intrinsics.shape
     for name in ("instance_mask", "part_mask"):
@@ -452,7 +452,7 @@ class Sequence:
             if len(gt) != len(frames):
                 raise InputError(f"ground_truth must have one entry per frame ({len(frames)}); got {len(gt)}")
             for i, (f, g) in enumerate(zip(frames, gt, strict=True)):
-                _check_mask_sizes(g, f, i)
+                check_mask_sizes(g, f, i)
             object.__setattr__(self, "ground_truth", tuple(gt[i] for i in order))
         events = check_items(self.events, "events", SceneEvent)
         object.__setattr__(self, "events", tuple(sorted(events, key=lambda e: e.t)))

@@ -151,6 +151,17 @@ def test_uniform_keypoints_one_per_occupied_voxel(rng: np.random.Generator) -> N
     assert len(idx) == len(cells) and len(np.unique(idx)) == len(idx)
 
 
+def test_uniform_keypoints_keep_voxels_apart_beyond_two_million_per_axis() -> None:
+    # uniform_keypoints packed its voxel key as voxel_downsample did before f091439: with 2²²
+    # voxels of 0.5 m per axis the key wrapped at ix = 2²⁰, the voxel 524 km along x shared
+    # the origin's, and one of the two points was dropped as its voxel's second point.
+    side = (2**22 - 1) * 0.5
+    pts = np.array([[0.0, 0.0, 0.0], [2**20 * 0.5, 0.0, 0.0], [side, side, side]])
+    assert uniform_keypoints(pts, 0.5).tolist() == [0, 1, 2]
+    with pytest.raises(InputError, match=r"leaf 1e-18 m is too small for these points"):
+        uniform_keypoints(np.array([[0.0, 0.0, 0.0], [5.0, 0.0, 0.0]]), 1e-18)
+
+
 def _cube_surface(rng: np.random.Generator, n: int = 6000, side: float = 0.1) -> np.ndarray:
     face = rng.integers(0, 6, n)
     uv = rng.random((n, 2)) * side

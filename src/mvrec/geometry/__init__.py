@@ -16,6 +16,7 @@ from mvrec.geometry.pointcloud import (
     plane_ransac,
     radius_search,
     voxel_downsample,
+    voxel_groups,
 )
 from mvrec.geometry.se3 import (
     compose,
@@ -56,5 +57,6 @@ __all__ = [
     "transform_points",
     "translation_error",
     "voxel_downsample",
+    "voxel_groups",
     "yaw_transform",
 ]

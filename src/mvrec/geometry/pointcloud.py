@@ -37,6 +37,7 @@ __all__ = [
     "plane_ransac",
     "radius_search",
     "voxel_downsample",
+    "voxel_groups",
 ]
 
 
@@ -154,7 +155,7 @@ def voxel_downsample(
     size = check_positive(voxel_size, "voxel_size")
     if len(p) == 0:
         return p.copy(), None, np.zeros(0, dtype=np.int64)
-    inverse, counts = _voxel_groups(p, size)
+    inverse, counts = voxel_groups(p, size)
     m = len(counts)
     cent = np.stack([np.bincount(inverse, p[:, i], m) for i in range(3)], axis=1) / counts[:, None]
     avg = None
@@ -175,7 +176,7 @@ _MAX_PACKED_VOXELS = 2**63 - 1
 _MAX_VOXEL_INDEX = 2.0**62
 
 
-def _voxel_groups(p: Points3D, size: float) -> tuple[IntArray, IntArray]:
+def voxel_groups(p: Points3D, size: float, name: str = "voxel_size") -> tuple[IntArray, IntArray]:
     """The voxel of each point (as an index into the sorted occupied voxels) and their counts.
 
     The voxels are ``floor(p / size)`` (a grid anchored at the origin), sorted by (x, y, z)
@@ -183,15 +184,17 @@ def _voxel_groups(p: Points3D, size: float) -> tuple[IntArray, IntArray]:
     fast key; it overflows when the box holds more than 2⁶³ voxels (about 2 million along
     each axis: a 2 km cloud in 1 mm voxels), where two voxels could share a key and be merged.
     There the (x, y, z) triples are grouped themselves (``np.unique(axis=0)``, same order).
+    ``name`` is the size's argument name, for the error when no integer index can hold the
+    points' voxels.
     """
     scaled = np.floor(p / size)
     reach = float(np.abs(scaled).max())
     if not reach < _MAX_VOXEL_INDEX:
         lo, hi = p.min(axis=0), p.max(axis=0)
         raise InputError(
-            f"voxel_size {size:g} m is too small for these points: they reach {reach:.3g} voxels "
+            f"{name} {size:g} m is too small for these points: they reach {reach:.3g} voxels "
             f"from the origin (x {lo[0]:g}..{hi[0]:g}, y {lo[1]:g}..{hi[1]:g}, z {lo[2]:g}..{hi[2]:g} m), "
-            "beyond the 2⁶² an integer voxel index holds. Use a larger voxel_size, or move the "
+            f"beyond the 2⁶² an integer voxel index holds. Use a larger {name}, or move the "
             "points near the origin first"
         )
     key = scaled.astype(np.int64)

@@ -44,6 +44,7 @@ from scipy.spatial import cKDTree
 from mvrec._checks import check_array, check_finite, check_positive
 from mvrec._typing import FloatArray, IntArray, Points3D
 from mvrec.errors import InputError
+from mvrec.geometry import voxel_groups
 
 __all__ = [
     "curvature",
@@ -198,11 +199,9 @@ def uniform_keypoints(points: ArrayLike, leaf: float = 0.02) -> IntArray:
     size = check_positive(leaf, "leaf")
     if len(p) == 0:
         return np.zeros(0, dtype=np.int64)
-    key = np.floor(p / size).astype(np.int64)
-    key -= key.min(axis=0)
-    dims = key.max(axis=0) + 1
-    lin = (key[:, 0] * dims[1] + key[:, 1]) * dims[2] + key[:, 2]
-    _, inv, counts = np.unique(lin, return_inverse=True, return_counts=True)
+    # the voxel of each point, as voxel_downsample groups them (a packed key would overflow
+    # beyond about 2 million voxels per axis and merge voxels far apart)
+    inv, counts = voxel_groups(p, size, "leaf")
     m = len(counts)
     cent = np.stack([np.bincount(inv, p[:, i], m) for i in range(3)], axis=1) / counts[:, None]
     d2 = np.sum((p - cent[inv]) ** 2, axis=1)

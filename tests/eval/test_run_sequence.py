@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from mvrec.data import Sequence
+from mvrec.data import Frame, Sequence
 from mvrec.eval.run_sequence import run_sequence
+from mvrec.geometry import yaw_transform
 from mvrec.sim.odometry_runs import odometry_models, scenario_floor_multi
 
 
@@ -282,3 +284,43 @@ def test_each_observer_of_a_vfh_run_gets_its_own_floor():
 
     assert {f.observer for f in both.frames} == {"robot1", "robot2"}
     assert objects(both) != objects(alone)  # robot2's views are evidence
+
+
+def test_a_vfh_aspect_is_scored_as_the_scoring_camera_sees_it():
+    # A track last updated by robot2 reports robot2's aspect (its camera's azimuth in the
+    # object's frame); a step is scored in robot1's camera, so that aspect was compared with
+    # robot1's true one. It is now turned by the two cameras' bearings around the estimate.
+    from mvrec.data import ObjectEstimate
+    from mvrec.eval.odometry import true_aspect
+    from mvrec.eval.run_sequence import _aspect_seen_from
+    from mvrec.geometry import CameraIntrinsics
+    from mvrec.sim.trajectory import look_at
+
+    T_obj = yaw_transform(0.7, (1.0, 2.0, 0.0))
+    K = CameraIntrinsics.default(32, 24)
+    cams = {
+        "robot1": look_at([3.0, 2.5, 0.7], [1.0, 2.0, 0.3]),
+        "robot2": look_at([0.5, 4.0, 1.1], [1.0, 2.0, 0.3]),
+    }
+    frames = [
+        Frame(t=0.0, observer=name, intrinsics=K, depth=np.ones((24, 32), np.float32), T_world_cam=T)
+        for name, T in cams.items()
+    ]
+    a2 = true_aspect(T_obj, cams["robot2"])
+    o = ObjectEstimate(
+        model="m",
+        track_id=1,
+        confidence=1.0,
+        T_world_obj=T_obj,
+        aspect_angle=a2,
+        observers=("robot1", "robot2"),
+    )
+    got = _aspect_seen_from(o, frames, frames[0])
+    assert math.remainder(got - true_aspect(T_obj, cams["robot1"]), 2 * math.pi) == pytest.approx(
+        0.0, abs=1e-9
+    )
+    # seen last by the scoring observer itself, or without an aspect: unchanged
+    assert _aspect_seen_from(replace(o, observers=("robot2", "robot1")), frames, frames[0]) == pytest.approx(
+        a2
+    )
+    assert _aspect_seen_from(replace(o, aspect_angle=None), frames, frames[0]) is None

@@ -162,7 +162,10 @@ def test_lab_floor_contrast_scales_the_texture():
 @pytest.mark.parametrize(
     ("contrast", "match"),
     [
-        ("high", r"^CooperativeGeometry\.floor_contrast must be a number; got 'high' \(a str\)"),  # was TypeError
+        (
+            "high",
+            r"^CooperativeGeometry\.floor_contrast must be a number; got 'high' \(a str\)",
+        ),  # was TypeError
         (None, r"^CooperativeGeometry\.floor_contrast must be a number; got None"),  # was TypeError
         (True, r"^CooperativeGeometry\.floor_contrast must be a number; got True"),
         (float("nan"), r"^CooperativeGeometry\.floor_contrast must be finite; got nan"),

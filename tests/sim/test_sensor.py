@@ -248,4 +248,6 @@ def test_a_field_keeps_its_number_type_so_only_number_scalars_pass():
         with pytest.raises(ConfigError, match=r"^SensorModel\.noise_a must be an int or a float"):
             SensorModel(noise_a=value)
     m = SensorModel(noise_a=np.float32(0.002), noise_b=np.float64(0.002), edge_band_px=np.int64(2))
-    assert type(m.noise_a) is np.float32 and type(m.noise_b) is np.float64 and type(m.edge_band_px) is np.int64
+    assert (
+        type(m.noise_a) is np.float32 and type(m.noise_b) is np.float64 and type(m.edge_band_px) is np.int64
+    )

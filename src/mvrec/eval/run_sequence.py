@@ -257,6 +257,32 @@ def read_sequence(
     return read_tum_sequence(folder, camera=camera, odometry=odometry, **given), ()
 
 
+def _aspect_seen_from(o: Any, frames: SequenceABC[Frame], scorer: Frame) -> float | None:
+    """A VFH estimate's aspect as ``scorer``'s camera would see it (radians).
+
+    The aspect (the camera's azimuth in the object's frame) is that of the last observer whose
+    frame updated the track in the step (``o.observers[-1]``), which with several robots need
+    not be the observer a step is scored in.  Turned by the difference of the two cameras'
+    bearings around the estimated object position (levelled frame, ``x``–``y``), it is the
+    estimate's aspect for ``scorer`` (eq. 1's δ between the two viewpoints): from the poses and
+    the estimate only, no ground truth.
+    """
+    if o.aspect_angle is None or not o.observers or o.observers[-1] == scorer.observer:
+        return None if o.aspect_angle is None else float(o.aspect_angle)
+    from mvrec.pipelines.featint import camera_pose_of
+
+    source = next((f for f in frames if f.observer == o.observers[-1]), None)
+    if source is None:
+        return float(o.aspect_angle)
+    p = np.asarray(o.T_world_obj)[:2, 3]
+
+    def bearing(f: Frame) -> float:
+        c = np.asarray(camera_pose_of(f))[:2, 3] - p
+        return math.atan2(float(c[1]), float(c[0]))
+
+    return float(o.aspect_angle) + bearing(scorer) - bearing(source)
+
+
 def aspect_database(
     models: SequenceABC[Any],
     first: Frame,
@@ -610,7 +636,7 @@ def run_sequence(
                 T = camera_pose_of(seen[0])
                 if vfh:
                     dets = [
-                        (m, T_cam, o.aspect_angle)
+                        (m, T_cam, _aspect_seen_from(o, seen, seen[0]))
                         for (m, T_cam, _), o in zip(camera_detections(est, T), objects, strict=True)
                     ]
                     s = score_aspect_frame(dets, gt, by_name)

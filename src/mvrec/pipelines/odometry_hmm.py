@@ -65,10 +65,13 @@ Fig. 4 has single view slightly better with few observations, and so does mvrec.
 full circle of ``floor_circle`` (31 frames) the orientation is 100 % against 55 % (``mvrec
 bench odometry``, docs/results.md); over the first 6 observations the two curves are level.
 On ``mvrec simulate --scenario floor``, where robot1 sees each object 4–10 times while its
-aspect turns by 90–160°, ``mvrec run --compare`` gave "aspect within 22.5°", HMM against
-single view, seeds 0–7: 0.245 / 0.235 on average with ``--frames 10``, from 0.135 / 0.370
-(seed 3) and 0.114 / 0.180 (seed 0) to 0.457 / 0.268 (seed 6); 0.281 / 0.213 with
-``--frames 24``, the HMM still behind on 3 seeds.  ``floor_circle`` with ``--frames 3``
+aspect turns by 90–160° and robot2 watches from a post, ``mvrec run --compare`` gave "aspect
+within 22.5°", HMM against single view, seeds 0–7: 0.271 / 0.232 on average with
+``--frames 10``, from 0.184 / 0.211 (seed 0) and 0.262 / 0.473 (seed 3) to 0.475 / 0.117
+(seed 1); 0.278 / 0.220 with ``--frames 24``; the HMM behind on 3 of the 8 seeds in both.
+(Measured before robot2 measured its own floor and before each aspect was scored as the
+scoring camera sees it, i.e. with robot1 alone: 0.245 / 0.235 and 0.281 / 0.213.)
+``floor_circle`` with ``--frames 3``
 covers 26° (the robot moves ≈ 13° per frame whatever the number of frames): too short for
 the HMM.  Why, traced frame by frame:
 
@@ -77,7 +80,8 @@ the HMM.  Why, traced frame by frame:
   views outside the six.  Within one object the emission then says which 6 of its 8 views
   are nearest, hardly which one is nearest (about 0.15 nats at most between the first and
   the sixth), while single view takes the nearest.  A smaller ``k`` sharpens it: ``k = 2``
-  gave 0.304 / 0.235 and 0.303 / 0.213 on the seeds above (10 and 24 frames), but it was not
+  gave 0.304 / 0.235 and 0.303 / 0.213 on the seeds above with robot1 alone (10 and 24
+  frames), but it was not
   checked on the bench, and the default stays PCL's 6 (§II-D).
 * So the aspect is decided by the frames where a view near the truth drops out of the k
   nearest (log(0.067 / 0.012) ≈ 1.7 nats against the true path) and by views VFH cannot

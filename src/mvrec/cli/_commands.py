@@ -91,8 +91,9 @@ def _positive_float(text: str) -> float:
     return v
 
 
-def _write_json(flag: str, path: str, payload: dict[str, Any]) -> None:
-    """Write ``payload`` to ``path``, the argument of ``flag``; a failure (a full disk) names it."""
+def _write_json(path: str, payload: dict[str, Any]) -> None:
+    """Write ``payload`` to ``path``; a failure (a full disk) carries the path, so that ``main``
+    names the flag that gave it (``_output_of``)."""
     out = Path(path)
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -533,7 +534,7 @@ def _bench_sim(args: argparse.Namespace) -> int:
     from mvrec.sim.bench import bench_render
 
     figures = bench_render(quick=args.quick, rng=args.seed, progress=_progress("bench sim"))
-    _write_json("--json", args.json, figures)
+    _write_json(args.json, figures)
     print(json.dumps(figures, indent=2))
     return 0
 
@@ -555,7 +556,7 @@ def _bench_odometry(args: argparse.Namespace) -> int:
     figures = bench_odometry(
         quick=args.quick, rng=args.seed, out_dir=Path(args.json).parent, progress=_progress("bench odometry")
     )
-    _write_json("--json", args.json, figures)
+    _write_json(args.json, figures)
     print(json.dumps({k: figures[k] for k in ("full_circle", "multi", "ms_per_frame_median")}, indent=2))
     print(f"wrote {args.json} and {', '.join(figures['plots'])}")
     return 0
@@ -814,7 +815,7 @@ def _run(args: argparse.Namespace) -> int:
     if "score_note" in result:
         print(f"note: {result['score_note']}")
     if args.json is not None:
-        _write_json("--json", args.json, result)
+        _write_json(args.json, result)
         print(f"wrote {args.json}")
     return 0
 

@@ -662,17 +662,17 @@ def _run(args: argparse.Namespace) -> int:
         raise InputError(
             f"--odometry is for TUM sequences; {args.sequence} is a {layout} sequence with its own poses"
         )
-    for flag, value in (("--max-dt", args.max_dt), ("--max-gap", args.max_gap)):
+    paired, own_units = (
+        "whose frames and poses are paired in its own files",
+        "whose files fix their depth units",
+    )
+    for flag, value, why in (
+        ("--max-dt", args.max_dt, paired),
+        ("--max-gap", args.max_gap, paired),
+        ("--depth-per-m", args.depth_per_m, own_units),
+    ):
         if layout != "tum" and value is not None:
-            raise InputError(
-                f"{flag} is for TUM sequences; {args.sequence} is a {layout} sequence, whose frames "
-                "and poses are paired in its own files"
-            )
-    if layout != "tum" and args.depth_per_m is not None:
-        raise InputError(
-            f"--depth-per-m is for TUM sequences; {args.sequence} is a {layout} sequence, whose files "
-            "fix their depth units"
-        )
+            raise InputError(f"{flag} is for TUM sequences; {args.sequence} is a {layout} sequence, {why}")
     if layout == "bop" and args.camera is not None:
         raise InputError(
             f"--camera is not used: {args.sequence} is a BOP dataset, which holds its intrinsics"

@@ -88,11 +88,19 @@ __all__ = [
     "VerificationConfig",
     "VerificationScene",
     "evaluate_hypothesis",
+    "one_colour",
     "select_hypotheses",
     "smooth_segments",
     "verify_hypotheses",
     "visible_model_points",
 ]
+
+
+def one_colour(colors: ArrayLike | None) -> bool:
+    """Whether ``colors`` (n × 3) are one value everywhere (or none at all): colours that say
+    nothing about where a surface is, so the colour term is off for them (:class:`ModelCloud`)."""
+    c = None if colors is None else np.asarray(colors)
+    return c is None or len(c) == 0 or bool(np.all(c == c[0]))
 
 
 # ============================================================================ config
@@ -278,7 +286,7 @@ class ModelCloud:
         if len(p) == 0:
             raise InputError(f"model {name!r} has no points; give it a surface cloud or a mesh")
         notes: tuple[str, ...] = ()
-        if c is not None and len(c) and bool(np.all(c == c[0])):
+        if c is not None and len(c) and one_colour(c):
             c = None
             notes = (f"model {name!r} has one uniform colour: colour term off for it",)
         p, n, c = _downsample(p, n, c, check_positive(resolution, "resolution"))

@@ -107,6 +107,7 @@ from mvrec.perception.local_features import (
     analyse_frame,
     frame_from_organised_cloud,
 )
+from mvrec.perception.verification import one_colour
 from mvrec.sim.render import Renderer, RenderInstance
 from mvrec.sim.trajectory import look_at
 
@@ -406,10 +407,7 @@ def _has_own_colour(mesh: TriangleMesh) -> bool:
     so its training views hold only the renderer's shading: its model cloud gets no colour
     (module docstring, with the measurements).
     """
-    if mesh.texture is not None:
-        return True
-    c = mesh.vertex_colors
-    return c is not None and len(c) > 0 and not bool(np.all(c == c[0]))
+    return mesh.texture is not None or not one_colour(mesh.vertex_colors)
 
 
 def _mesh_features(

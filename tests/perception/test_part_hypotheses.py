@@ -285,3 +285,132 @@ def test_library_learns_each_parts_largest_extent(trained) -> None:
     back, seat = library.get("chair", "back"), library.get("chair", "seat")
     assert 0.2 < back.max_height_m < 0.7
     assert seat.max_height_m < back.max_height_m and seat.max_length_m > 0.3
+
+
+# ----------------------------------------------------------------------------- the colour test
+
+
+def test_colour_histogram_bins_rg_chromaticity_and_skips_dark_pixels() -> None:
+    from mvrec.perception.part_hypotheses import colour_histogram
+
+    rgb = np.zeros((2, 3, 3), dtype=np.uint8)
+    rgb[0, 0] = (200, 0, 0)  # r = 1, g = 0: the last r bin, the first g bin
+    rgb[0, 1] = (100, 0, 0)  # the same colour, darker: the same bin
+    rgb[0, 2] = (0, 90, 0)  # r = 0, g = 1
+    rgb[1, 0] = (60, 60, 60)  # grey: r = g = 1/3
+    rgb[1, 1] = (5, 5, 5)  # too dark (sum 15 < 30): left out
+    h = colour_histogram(rgb, [0, 1, 2, 3, 4], bins=4)
+    assert h.shape == (16,)
+    expected = np.zeros(16)
+    expected[3 * 4 + 0] = 2 / 4
+    expected[0 * 4 + 3] = 1 / 4
+    expected[1 * 4 + 1] = 1 / 4
+    np.testing.assert_allclose(h, expected)
+    assert not colour_histogram(rgb, [4], bins=4).any()  # only a dark pixel: all zero
+    with pytest.raises(InputError, match="registered"):
+        colour_histogram(rgb, [6], bins=4)
+    with pytest.raises(InputError, match=r"\(H, W, 3\)"):
+        colour_histogram(np.zeros((2, 3)), [0], bins=4)
+
+
+def test_colour_bins_must_be_none_or_at_least_two() -> None:
+    assert PartLearningConfig().colour_bins is None
+    assert PartLearningConfig(colour_bins=8).colour_bins == 8
+    for bad in (1, 0, 2.5, True):
+        with pytest.raises(ConfigError, match="colour_bins"):
+            PartLearningConfig(colour_bins=bad)
+    with pytest.raises(ConfigError, match="colour_min_sum"):
+        PartLearningConfig(colour_min_sum=800.0)
+
+
+def test_colour_test_drops_hypotheses_of_segments_of_another_colour() -> None:
+    """A segment with the cup's CAT histogram but another colour gets no cup hypothesis; without
+    colour_bins (the default) it does, and the colour image is not needed."""
+    from mvrec.perception.part_hypotheses import PartModel, colour_histogram
+
+    rng = np.random.default_rng(4)
+    hist = rng.random(48)
+    hist /= hist.sum()
+    rgb = np.zeros((1, 40, 3), dtype=np.uint8)
+    rgb[0, :20] = np.array([180, 40, 30]) + rng.integers(0, 20, (20, 3))  # the cup's red
+    rgb[0, 20:] = np.array([30, 40, 180]) + rng.integers(0, 20, (20, 3))  # a blue mug
+    red = colour_histogram(rgb, np.arange(20), bins=4)
+    cup = PartModel(
+        model="cup", part="body", histogram=hist, corr_min=0.5, area_m2=0.005, max_area_m2=0.01,
+        area_px=80.0, n_training=7, colour_histogram=red, colour_corr_min=0.6,
+    )  # fmt: skip
+    pts = np.tile([0.0, 0.0, 1.5], (20, 1))
+    segs = [_segment(1, pts, hist), _segment(2, pts, hist)]
+    object.__setattr__(segs[1], "pixels", np.arange(20, 40))
+    for s in segs:
+        object.__setattr__(s, "image_shape", (1, 40))
+    on = PartLibrary(parts=(cup,), part_names={"cup": ("body",)}, config=PartLearningConfig(colour_bins=4))
+    found = {h.label: [p.model for p in h.parts] for h in part_hypotheses(segs, on, rgb=rgb)}
+    assert found == {1: ["cup"], 2: []}
+    off = PartLibrary(parts=(cup,), part_names={"cup": ("body",)})
+    assert all(h.parts for h in part_hypotheses(segs, off))
+    with pytest.raises(InputError, match="needs rgb"):
+        part_hypotheses(segs, on)
+    # a library whose config asks for colour but whose parts have none was not learned with it
+    plain = PartModel(**{**{f: getattr(cup, f) for f in cup.__slots__}, "colour_histogram": None})
+    bad = PartLibrary(parts=(plain,), part_names={"cup": ("body",)}, config=PartLearningConfig(colour_bins=4))
+    with pytest.raises(InputError, match="no 4×4 colour histogram"):
+        part_hypotheses(segs, bad, rgb=rgb)
+
+
+def _coloured(
+    frame: Frame, gt: FrameGroundTruth, colours: dict[int, tuple[int, int, int]], seed: int
+) -> Frame:
+    """``frame`` with a colour image: each part (part-mask value) its colour, the rest grey, with noise."""
+    from dataclasses import replace
+
+    rng = np.random.default_rng(seed)
+    pm = np.asarray(gt.part_mask)
+    rgb = np.full((*pm.shape, 3), 120.0)
+    for value, c in colours.items():
+        rgb[pm == value] = c
+    rgb = np.clip(rgb * rng.uniform(0.7, 1.0, (*pm.shape, 1)) + rng.normal(0, 4, rgb.shape), 0, 255)
+    return replace(frame, rgb=rgb.astype(np.uint8))
+
+
+def test_library_learns_part_colours_and_the_colour_test_tells_a_recoloured_chair(render_part_frame) -> None:
+    """Trained on a chair with a red back and a green seat, the colour test keeps the chair's
+    hypotheses on a new view of it and drops them when the same chair is blue."""
+    from mvrec.sim.objects import make_object
+
+    chair = make_object("chair", rng=0)
+    names = chair.part_names
+    colours = {1001 + i: ((200, 40, 40) if n == "back" else (40, 190, 50)) for i, n in enumerate(names)}
+    train = [
+        render_part_frame([chair], [yaw], _around(1.9, az, 1.2), (0.0, 0.0, 0.45), seed)
+        for seed, (yaw, az) in enumerate([(0.3, -0.4), (2.0, 0.5)])
+    ]
+    frames = [_coloured(f, g, {k + 1000 * (g.objects[0].instance_id - 1): c for k, c in colours.items()}, i)
+              for i, (f, g) in enumerate(train)]  # fmt: skip
+    cfg = PartLearningConfig(colour_bins=4)
+    library = learn_part_library(frames, [g for _, g in train], [chair], config=cfg)
+    assert library.parts
+    for p in library.parts:
+        assert p.colour_histogram is not None and p.colour_histogram.shape == (16,)
+        assert p.colour_histogram.sum() == pytest.approx(1.0)
+        assert -1.0 <= p.colour_corr_min <= cfg.corr_min_ceiling
+    back = library.get(chair.name, "back")  # red: r ≈ 0.71 (bin 2 of 4), g ≈ 0.14 (bin 0)
+    assert back.colour_histogram is not None
+    assert int(np.argmax(back.colour_histogram)) == 2 * 4 + 0
+    with pytest.raises(InputError, match="no colour image"):
+        learn_part_library([f for f, _ in train], [g for _, g in train], [chair], config=cfg)
+
+    test, gt = render_part_frame([chair], [1.0], _around(1.8, -1.0, 1.1), (0.0, 0.0, 0.45), 99)
+    shift = 1000 * (gt.objects[0].instance_id - 1)
+    own = _coloured(test, gt, {k + shift: c for k, c in colours.items()}, 7)
+    blue = _coloured(test, gt, {k + shift: (40, 60, 200) for k in colours}, 7)
+    gravity = gravity_from_pose(test.T_world_cam)
+    seg = segment_cat(test.depth, test.intrinsics, gravity, config=cfg.segmentation)
+    labels = label_segments(seg, gt)
+
+    def chair_hyps(rgb: np.ndarray) -> int:
+        hs = part_hypotheses(seg, library, rgb=rgb)
+        return sum(1 for h in hs if h.label in labels for p in h.parts if p.model == chair.name)
+
+    assert chair_hyps(np.asarray(own.rgb)) >= 1
+    assert chair_hyps(np.asarray(blue.rgb)) == 0

@@ -835,3 +835,31 @@ def test_the_front_end_gives_the_part_hypotheses_gravity_for_the_extent_test():
     assert len(found[2]) <= len(found[0])
     back = IgnoranceConfig.from_json(cfg.to_json())
     assert back == cfg and back.learning.max_extent_factor == 1.0
+
+
+def test_the_front_end_gives_the_part_hypotheses_the_colour_image_for_the_colour_test():
+    """With PartLearningConfig.colour_bins the library learns each part's colours from the
+    training scenes' colour images (strided like the depth), and observe() passes the frame's;
+    a frame without colour is refused naming it; the config round-trips through JSON."""
+    from mvrec.perception.part_hypotheses import PartLearningConfig
+
+    db = office_models(0)
+    training = office_training_scenarios(seed=0, n_scenes=2, width=320, height=240, models=db)
+    frame = office_scene("easy", frames=1, seed=1, width=320, height=240, models=db).simulate().frames[0]
+    cfg = IgnoranceConfig(pixel_stride=2, learning=PartLearningConfig(colour_bins=8))
+    kn = train_ignorance(db, training, config=cfg)
+    assert kn.library.parts
+    for p in kn.library.parts:
+        assert p.colour_histogram is not None and p.colour_histogram.shape == (64,)
+        assert p.colour_histogram.sum() == pytest.approx(1.0)
+    ev = IgnoranceRecognizer(kn, config=cfg, rng=0).observe(frame)
+    plain = IgnoranceConfig(pixel_stride=2)
+    ev_plain = IgnoranceRecognizer(train_ignorance(db, training, config=plain), config=plain, rng=0).observe(
+        frame
+    )
+    assert ev_plain.hypotheses  # so that "fewer" below can mean something
+    assert len(ev.hypotheses) <= len(ev_plain.hypotheses)
+    with pytest.raises(InputError, match=r"observer 'robot1'.* no colour image.*colour_bins=8"):
+        IgnoranceRecognizer(kn, config=cfg, rng=0).observe(replace(frame, rgb=None))
+    back = IgnoranceConfig.from_json(cfg.to_json())
+    assert back == cfg and back.learning.colour_bins == 8

@@ -10,7 +10,12 @@ segment too large to be the part (area above ``max_area_factor`` times the part'
 area in a training frame).  Optionally (``max_extent_factor``; not in the paper) none either for a
 segment whose 3-D extent — its height along gravity or the longer side of its footprint
 (:func:`segment_extent`) — exceeds ``max_extent_factor`` times the part's largest in a training
-frame: a bottle twice a cup's height is not the cup, whatever its histogram.
+frame: a bottle twice a cup's height is not the cup, whatever its histogram.  Optionally
+(``colour_bins``; not in the paper, which uses geometry only) none either for a segment whose
+colour does not match the part's: the segment's rg-chromaticity histogram
+(:func:`colour_histogram`) must correlate with the part's learned one by at least the part's
+``colour_corr_min``, learned as ``corr_min`` is.  A known object is one object, with its own
+colours; a lookalike drawn from the same shapes (a mug for the cup) usually has others.
 
 Training (:func:`learn_part_library`), as the paper does with manually labelled scenes: the
 labelled training frames of the simulator are segmented with the same algorithm
@@ -29,6 +34,10 @@ is a training segment of that (model, part).  Per part:
 * ``area_m2`` (A_M of eq. 14) is the median over the training frames of the part's area in
   the frame (its training segments there, summed: a part may be split into several segments),
   ``max_area_m2`` the largest;
+* with ``colour_bins``, the colour histogram is the pixel-weighted mean of its training
+  segments' :func:`colour_histogram`, and ``colour_corr_min`` the Youden threshold on the
+  correlation with it (own training segments against all others), clipped to
+  [−1, ``corr_min_ceiling``];
 * ``max_height_m`` and ``max_length_m``: the largest height along gravity and footprint length
   (:func:`segment_extent`) of the part's training segments in one frame, taken together.
 
@@ -77,6 +86,7 @@ __all__ = [
     "PartLibrary",
     "PartModel",
     "SegmentHypotheses",
+    "colour_histogram",
     "label_segments",
     "learn_part_library",
     "part_hypotheses",
@@ -118,6 +128,16 @@ class PartLearningConfig:
         cup, a bowl wider).  :func:`part_hypotheses` then needs ``gravity_cam``.  None: no such
         test.  Not in the paper; figures in ``docs/decisions/ignorance.md`` (2026-12-25, "a
         3-D size test").
+    colour_bins : int or None, default None
+        With a number (≥ 2): a colour test — no hypothesis for a segment whose
+        :func:`colour_histogram` (``colour_bins`` × ``colour_bins`` rg-chromaticity bins)
+        correlates with the part's by less than :attr:`PartModel.colour_corr_min`.  Training
+        frames and scenes then need their colour image (``Frame.rgb``, registered to the depth
+        image).  None: no colour test, the paper's system.  Not in the paper; figures in
+        ``docs/decisions/ignorance.md`` (2026-12-25, "a colour test").
+    colour_min_sum : float, default 30
+        Pixels with R + G + B below this (of 765) have no defined chromaticity and are left out
+        of the colour histograms (8-bit intensity units).
     """
 
     segmentation: CatSegmentationConfig = field(default_factory=CatSegmentationConfig)
@@ -127,6 +147,8 @@ class PartLearningConfig:
     corr_min_ceiling: float = 0.95
     max_area_factor: float = 1.5
     max_extent_factor: float | None = None
+    colour_bins: int | None = None
+    colour_min_sum: float = 30.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.segmentation, CatSegmentationConfig):
@@ -143,6 +165,10 @@ class PartLearningConfig:
         check_positive(self.max_area_factor, "max_area_factor")
         if self.max_extent_factor is not None:
             check_positive(self.max_extent_factor, "max_extent_factor")
+        if self.colour_bins is not None and not is_count(self.colour_bins, 2):
+            raise ConfigError(f"colour_bins must be None or an integer ≥ 2; got {self.colour_bins!r}")
+        if not 0.0 <= check_finite(self.colour_min_sum, "colour_min_sum") < 765.0:
+            raise ConfigError(f"colour_min_sum must be in [0, 765); got {self.colour_min_sum}")
         if not is_count(self.min_training_segments, 1):
             raise ConfigError(
                 f"min_training_segments must be an integer ≥ 1; got {self.min_training_segments}"
@@ -174,6 +200,11 @@ class PartModel:
         The largest height along gravity and footprint length (:func:`segment_extent`) of the
         part's training segments in one training frame (all of them there, together), metres;
         inf: not known (no extent test).
+    colour_histogram : ndarray, (colour_bins²,), float64, or None, default None
+        Normalised rg-chromaticity histogram (:func:`colour_histogram`); None without the colour
+        test (:attr:`PartLearningConfig.colour_bins`).
+    colour_corr_min : float, default −1
+        Colour correlation needed for a hypothesis; −1: every colour passes.
     """
 
     model: str
@@ -186,6 +217,8 @@ class PartModel:
     n_training: int
     max_height_m: float = math.inf
     max_length_m: float = math.inf
+    colour_histogram: FloatArray | None = None
+    colour_corr_min: float = -1.0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -354,6 +387,51 @@ def pearson(x: ArrayLike, y: ArrayLike) -> float:
     return float(pearson_matrix(xa[None], ya[None])[0, 0])
 
 
+def colour_histogram(
+    rgb: ArrayLike, pixels: ArrayLike, *, bins: int = 8, min_sum: float = 30.0
+) -> FloatArray:
+    """Normalised rg-chromaticity histogram of some pixels of a colour image.
+
+    r = R / (R + G + B) and g = G / (R + G + B), each in [0, 1], binned ``bins`` × ``bins``
+    (row-major over r, then g); the chromaticity does not change with the brightness of the
+    light, only with its colour.  Pixels with R + G + B < ``min_sum`` (too dark to have a
+    defined colour) are left out; with none left the histogram is all zero (and correlates 0
+    with anything, :func:`pearson_matrix`).
+
+    Parameters
+    ----------
+    rgb : (H, W, 3) uint8 array
+    pixels : (n,) int array
+        Flat pixel indices ``row * W + column`` (:attr:`Segment.pixels`).
+    bins : int, default 8
+    min_sum : float, default 30
+        In 8-bit intensity units (of 765).
+
+    Returns
+    -------
+    ndarray, (bins²,), float64
+        Sums to 1, or all zero.
+    """
+    img = np.asarray(rgb)
+    if img.ndim != 3 or img.shape[2] != 3:
+        raise InputError(f"rgb must be an (H, W, 3) colour image; got shape {img.shape}")
+    idx = np.asarray(pixels, dtype=np.int64).reshape(-1)
+    if idx.size and (idx.min() < 0 or idx.max() >= img.shape[0] * img.shape[1]):
+        raise InputError(
+            f"pixels must be flat indices into the {img.shape[0]} × {img.shape[1]} image; "
+            f"got {idx.min()}..{idx.max()} (is rgb registered to the segmented depth image?)"
+        )
+    c = img.reshape(-1, 3)[idx].astype(np.float64)
+    total = c.sum(axis=1)
+    keep = total >= min_sum
+    r = c[keep, 0] / total[keep]
+    g = c[keep, 1] / total[keep]
+    h2, _, _ = np.histogram2d(r, g, bins=bins, range=[[0.0, 1.0], [0.0, 1.0]])
+    h: FloatArray = h2.ravel()
+    n = h.sum()
+    return h / n if n > 0 else h
+
+
 def segment_extent(points_cam: ArrayLike, gravity_cam: ArrayLike) -> tuple[float, float]:
     """Height along gravity and footprint length of a set of points, metres.
 
@@ -409,6 +487,7 @@ def part_hypotheses(
     library: PartLibrary,
     *,
     gravity_cam: ArrayLike | None = None,
+    rgb: ArrayLike | None = None,
 ) -> tuple[SegmentHypotheses, ...]:
     """Part hypotheses and the null hypothesis for every segment (paper §4, eq. 11).
 
@@ -420,6 +499,9 @@ def part_hypotheses(
     gravity_cam : (3,) array, optional
         Gravity in the segments' camera frame; needed (and used) only for the extent test of
         :attr:`PartLearningConfig.max_extent_factor`.
+    rgb : (H, W, 3) uint8 array, optional
+        The colour image registered to the segmented depth image; needed (and used) only for
+        the colour test of :attr:`PartLearningConfig.colour_bins`.
 
     Returns
     -------
@@ -430,7 +512,8 @@ def part_hypotheses(
     ------
     InputError
         If ``library`` is not a PartLibrary, the histograms' bins differ from the library's, or
-        the library's config has ``max_extent_factor`` and ``gravity_cam`` is not given.
+        the library's config has ``max_extent_factor`` and ``gravity_cam`` is not given, or
+        ``colour_bins`` and ``rgb`` is not given.
     """
     segs = segments.segments if isinstance(segments, CatSegmentation) else tuple(segments)
     if not isinstance(library, PartLibrary):
@@ -440,6 +523,12 @@ def part_hypotheses(
         raise InputError(
             f"the library's max_extent_factor is {factor}: part_hypotheses needs gravity_cam (gravity "
             "in the camera frame, e.g. gravity_from_pose(T_world_cam)) for the extent test"
+        )
+    cbins = library.config.colour_bins
+    if cbins is not None and rgb is None:
+        raise InputError(
+            f"the library's colour_bins is {cbins}: part_hypotheses needs rgb (the colour image "
+            "registered to the depth image) for the colour test; or train without colour_bins"
         )
     if not segs:
         return ()
@@ -460,6 +549,14 @@ def part_hypotheses(
             max_h = np.array([p.max_height_m for p in library.parts]) * factor
             max_l = np.array([p.max_length_m for p in library.parts]) * factor
             ok &= (ext[:, 0:1] <= max_h[None, :]) & (ext[:, 1:2] <= max_l[None, :])
+        if cbins is not None and rgb is not None:
+            cfg = library.config
+            C_S = np.stack(
+                [colour_histogram(rgb, s.pixels, bins=cbins, min_sum=cfg.colour_min_sum) for s in segs]
+            )
+            C_M = np.stack([_colour_of(p, cbins) for p in library.parts])
+            colour_min = np.array([p.colour_corr_min for p in library.parts])
+            ok &= pearson_matrix(C_S, C_M) >= colour_min[None, :]
     else:
         corr = np.zeros((len(segs), 0))
         ok = np.zeros((len(segs), 0), dtype=bool)
@@ -480,6 +577,16 @@ def part_hypotheses(
         null = PartHypothesis(segment=s.label, model=UNKNOWN, part=UNKNOWN, correlation=0.0, corr_min=0.0)
         out.append(SegmentHypotheses(segment=s, parts=hyps, null=null))
     return tuple(out)
+
+
+def _colour_of(part: PartModel, bins: int) -> FloatArray:
+    """The part's colour histogram, which a library trained with ``colour_bins`` must have."""
+    if part.colour_histogram is None or part.colour_histogram.shape != (bins * bins,):
+        raise InputError(
+            f"part {part.model}/{part.part} has no {bins}×{bins} colour histogram but the library's "
+            "colour_bins asks for one; learn the library with that config"
+        )
+    return part.colour_histogram
 
 
 def label_segments(
@@ -592,10 +699,17 @@ def learn_part_library(
     samples_label: list[tuple[str, str] | None] = []
     samples_frame: list[int] = []
     samples_points: list[Points3D] = []
+    samples_colour: list[FloatArray] = []
     frame_gravity: list[FloatArray] = []
+    cbins = cfg.colour_bins
     for i, (f, gt) in enumerate(zip(frames, gts, strict=True)):
         if f.depth is None or f.T_world_cam is None:
             raise InputError(f"training frame {i} needs depth and T_world_cam (for gravity)")
+        if cbins is not None and f.rgb is None:
+            raise InputError(
+                f"training frame {i} has no colour image (rgb), which colour_bins={cbins} needs; "
+                "give colour training frames or set colour_bins=None"
+            )
         gravity = gravity_from_pose(f.T_world_cam, gravity_world)
         frame_gravity.append(gravity)
         seg = segment_cat(f.depth, f.intrinsics, gravity, config=cfg.segmentation)
@@ -608,11 +722,17 @@ def learn_part_library(
             samples_label.append(lab if lab is not None and lab[0] in known else None)
             samples_frame.append(i)
             samples_points.append(s.points_cam)
+            if cbins is not None and f.rgb is not None:
+                hc = colour_histogram(f.rgb, s.pixels, bins=cbins, min_sum=cfg.colour_min_sum)
+                samples_colour.append(hc * s.n_pixels)
     H = np.stack(samples_h) if samples_h else np.zeros((0, 3 * cfg.segmentation.histogram_bins))
     px = np.asarray(samples_n, dtype=np.float64)
     area = np.asarray(samples_area, dtype=np.float64)
     frame_of = np.asarray(samples_frame, dtype=np.int64)
     hist_norm = H / np.maximum(H.sum(axis=1, keepdims=True), 1e-12)
+    if cbins is not None:
+        Hc = np.stack(samples_colour) if samples_colour else np.zeros((0, cbins * cbins))
+        colour_norm = Hc / np.maximum(Hc.sum(axis=1, keepdims=True), 1e-12)
     parts: list[PartModel] = []
     untrained: list[tuple[str, str]] = []
     for model, names in known.items():
@@ -626,6 +746,15 @@ def learn_part_library(
             corr = pearson_matrix(hist_norm, h[None])[:, 0]
             t = _youden_threshold(corr[own], corr[~own])
             t = float(np.clip(t, cfg.corr_min_floor, cfg.corr_min_ceiling))
+            colour_h: FloatArray | None = None
+            t_colour = -1.0
+            if cbins is not None:
+                hc = Hc[own].sum(axis=0)
+                colour_h = hc / hc.sum() if hc.sum() > 0 else hc
+                corr_c = pearson_matrix(colour_norm, colour_h[None])[:, 0]
+                t_colour = float(
+                    np.clip(_youden_threshold(corr_c[own], corr_c[~own]), -1.0, cfg.corr_min_ceiling)
+                )
             # the part's area in one frame: its training segments there, summed
             fr = frame_of[own]
             per_frame_area = np.bincount(fr, weights=area[own])[np.unique(fr)]
@@ -652,6 +781,8 @@ def learn_part_library(
                     n_training=int(own.sum()),
                     max_height_m=float(extents[:, 0].max()),
                     max_length_m=float(extents[:, 1].max()),
+                    colour_histogram=None if colour_h is None else readonly(colour_h),
+                    colour_corr_min=t_colour,
                 )
             )
     return PartLibrary(parts=tuple(parts), part_names=dict(known), untrained=tuple(untrained), config=cfg)

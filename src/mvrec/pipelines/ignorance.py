@@ -626,10 +626,11 @@ def _strided_frame(frame: Frame, stride: int) -> Frame:
     if stride == 1 or frame.depth is None:
         return frame
     depth = np.ascontiguousarray(np.asarray(frame.depth)[::stride, ::stride])
+    rgb = None if frame.rgb is None else np.ascontiguousarray(np.asarray(frame.rgb)[::stride, ::stride])
     return replace(
         frame,
         depth=depth,
-        rgb=None,
+        rgb=rgb,
         mask=None,
         rois=(),
         intrinsics=_strided_intrinsics(frame.intrinsics, stride),
@@ -1234,6 +1235,14 @@ class IgnoranceRecognizer(DepthGate):
         if not isinstance(frame, Frame):
             raise InputError(f"frame must be a Frame; got {type(frame).__name__}")
         _require_depth_and_pose(frame, "frame")
+        colour_bins = self.knowledge.library.config.colour_bins
+        if colour_bins is not None and frame.rgb is None:
+            raise InputError(
+                f"frame (observer {frame.observer!r}, t={frame.t}) has no colour image, which the "
+                f"colour test needs (the part library was learned with colour_bins={colour_bins}); "
+                "give RGB-D frames, or train with learning.colour_bins=None",
+                source="frames",
+            )
         T_wc = frame.T_odom_cam if frame.T_odom_cam is not None else frame.T_world_cam
         T_world_cam = np.asarray(T_wc, dtype=np.float64)
         view = self._n_views
@@ -1243,7 +1252,7 @@ class IgnoranceRecognizer(DepthGate):
         depth = np.asarray(small.depth, dtype=np.float32)
         gravity = gravity_from_pose(T_world_cam)
         seg = segment_cat(depth, K, gravity, config=self.config.segmentation)  # §4
-        hyps = part_hypotheses(seg, self.knowledge.library, gravity_cam=gravity)  # eq. 11
+        hyps = part_hypotheses(seg, self.knowledge.library, gravity_cam=gravity, rgb=small.rgb)  # eq. 11
         altitudes = self.config.altitudes
 
         def within_altitude(model: str, T_cam_obj: Transform) -> bool:

@@ -2,7 +2,14 @@ import numpy as np
 import pytest
 
 from mvrec.errors import InputError
-from mvrec.geometry import estimate_normals, even_stride, plane_ransac, radius_search, voxel_downsample
+from mvrec.geometry import (
+    estimate_normals,
+    even_stride,
+    plane_basis,
+    plane_ransac,
+    radius_search,
+    voxel_downsample,
+)
 
 
 def test_normals_of_a_plane_point_to_the_viewpoint(rng):
@@ -208,3 +215,82 @@ def test_whole_float_counts_still_work(rng):
     pts = rng.random((50, 3))
     assert np.array_equal(estimate_normals(pts, k=10.0), estimate_normals(pts, k=10))
     assert np.array_equal(even_stride(pts, 4.0), even_stride(pts, 4))
+
+
+def _unit(v):
+    """``v`` (3,) or each row of ``v`` (n, 3) divided by its length."""
+    v = np.asarray(v, dtype=np.float64)
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+#: The axes, both sides of the |n_x| = 0.9 switch, and normals a hair off an axis.
+NEAR_AXIS = [
+    *np.eye(3),
+    *-np.eye(3),
+    _unit([0.9, np.sqrt(1 - 0.81), 0.0]),
+    _unit([np.nextafter(0.9, 0.0), np.sqrt(1 - 0.81), 0.0]),
+    _unit([-0.9, 0.0, np.sqrt(1 - 0.81)]),
+    _unit([1.0, 1e-12, 0.0]),
+    _unit([1e-12, 1.0, 1e-12]),
+    _unit([1e-15, 1e-15, -1.0]),
+]
+
+
+def _check_frame(n, e1, e2):
+    frame = np.stack([e1, e2, n])
+    np.testing.assert_allclose(frame @ frame.T, np.eye(3), atol=1e-12)  # orthonormal
+    np.testing.assert_allclose(np.cross(e1, e2), n, atol=1e-12)  # right-handed: e1 × e2 = n
+    assert e1.dtype == e2.dtype == np.float64 and e1.shape == e2.shape == (3,)
+
+
+def test_plane_basis_is_a_right_handed_orthonormal_frame(rng):
+    for n in [*_unit(rng.normal(size=(200, 3))), *NEAR_AXIS]:
+        _check_frame(n, *plane_basis(n))
+
+
+def test_plane_basis_near_an_axis():
+    for n in NEAR_AXIS:
+        e1, e2 = plane_basis(n)
+        _check_frame(n, e1, e2)
+        assert np.all(np.isfinite(e1)) and np.all(np.isfinite(e2))
+    # which axis the first vector is crossed with switches at |n_x| = 0.9
+    assert plane_basis([0.0, 0.0, 1.0])[0].tolist() == [0.0, 1.0, 0.0]  # n × x̂
+    assert plane_basis([1.0, 0.0, 0.0])[0].tolist() == [0.0, 0.0, 1.0]  # n × ŷ
+
+
+def test_plane_basis_uses_a_unit_normal_bit_for_bit(rng):
+    """The construction the segmentation, CAT segmentation and part hypotheses each wrote out."""
+    for n in [*_unit(rng.normal(size=(50, 3))), *NEAR_AXIS]:
+        want1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+        want1 /= np.linalg.norm(want1)
+        e1, e2 = plane_basis(n)
+        np.testing.assert_array_equal(e1, want1)
+        np.testing.assert_array_equal(e2, np.cross(n, want1))
+
+
+def test_plane_basis_normalises_a_normal_of_another_length(rng):
+    for n in _unit(rng.normal(size=(20, 3))):
+        for scale in (1e-6, 3.0, 1 + 1e-6):
+            for got, want in zip(plane_basis(scale * n), plane_basis(n), strict=True):
+                np.testing.assert_allclose(got, want, atol=1e-12)
+    _check_frame(_unit([0, 0, 2]), *plane_basis([0, 0, 2]))  # a list of ints
+
+
+@pytest.mark.parametrize(
+    ("normal", "match"),
+    [
+        (
+            [0.0, 0.0, 0.0],
+            r"normal must be a non-zero vector \(the plane's normal\); got \[0\.0, 0\.0, 0\.0\]",
+        ),
+        ([1e-13, 0.0, 0.0], "normal must be a non-zero vector"),
+        ([0.0, np.nan, 1.0], "normal must be finite; 1 of 3 values are NaN or inf"),
+        ([np.inf, 0.0, 0.0], "normal must be finite"),
+        ([0.0, 1.0], r"normal must have shape \(3\); got \(2,\)"),
+        ([[0.0, 0.0, 1.0]], r"normal must have shape \(3\); got \(1, 3\)"),
+        ("up", "normal must be convertible to a float64 array"),
+    ],
+)
+def test_plane_basis_bad_normal(normal, match):
+    with pytest.raises(InputError, match=match):
+        plane_basis(normal)

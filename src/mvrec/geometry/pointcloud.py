@@ -1,4 +1,5 @@
-"""Point-cloud helpers: normals, voxel down-sampling, even strides, radius search, plane RANSAC.
+"""Point-cloud helpers: normals, voxel down-sampling, even strides, radius search, plane RANSAC,
+an orthonormal basis of a plane.
 
 Each helper uses whichever library was faster when measured on this project's 2-core machine
 (200,000 uniform random points in a unit cube, median of 3, 2026-12-12):
@@ -34,6 +35,7 @@ __all__ = [
     "estimate_normals",
     "even_stride",
     "orient_normals_towards",
+    "plane_basis",
     "plane_ransac",
     "radius_search",
     "voxel_downsample",
@@ -222,6 +224,47 @@ def even_stride(rows: np.ndarray, at_most: int) -> np.ndarray:
     """
     n = check_count(at_most, "at_most", minimum=1)
     return rows[:: max(1, -(-len(rows) // n))]
+
+
+def plane_basis(normal: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Two unit vectors ``(e1, e2)`` spanning the plane orthogonal to ``normal``.
+
+    ``(e1, e2, n)`` is a right-handed orthonormal frame (``e1 × e2 = n``), so ``(p · e1, p · e2)``
+    are the coordinates of ``p`` in the plane (a bird's-eye view when ``n`` is up).  ``e1`` is
+    ``n × x̂``, or ``n × ŷ`` when ``n`` is within about 26° of the x axis (``|n_x| ≥ 0.9``), so
+    the cross product never nears zero; ``e2 = n × e1``.
+
+    Parameters
+    ----------
+    normal : array-like, shape (3,)
+        The plane's normal: finite and non-zero.  A unit normal (length within 1e-9 of 1) is
+        used as given, bit for bit; any other length is divided by its length first.
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        ``e1`` and ``e2``, each shape (3,), float64.
+
+    Raises
+    ------
+    InputError
+        If ``normal`` is not a 3-vector, has NaN or inf, or is zero.
+
+    Examples
+    --------
+    >>> e1, e2 = plane_basis([0.0, 0.0, 1.0])
+    >>> e1.tolist(), e2.tolist()
+    ([0.0, 1.0, 0.0], [-1.0, 0.0, 0.0])
+    """
+    n = check_array(normal, "normal", shape=(3,), finite=True)
+    length = float(np.linalg.norm(n))
+    if length < 1e-12:
+        raise InputError(f"normal must be a non-zero vector (the plane's normal); got {n.tolist()}")
+    if abs(length - 1.0) > 1e-9:  # a unit normal is used as given, bit for bit
+        n = n / length
+    e1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(n, e1)
 
 
 def plane_ransac(

@@ -70,7 +70,7 @@ from numpy.typing import ArrayLike
 from mvrec._checks import check_array, check_positive, is_count, readonly
 from mvrec._typing import BoolArray, FloatArray, IntArray, Points3D, UInt8Array
 from mvrec.errors import ConfigError, InputError
-from mvrec.geometry import CameraIntrinsics
+from mvrec.geometry import CameraIntrinsics, plane_basis
 from mvrec.perception.cat import CatConfig, CatFeatures, cat_features
 from mvrec.perception.segmentation import SegmentationConfig, SupportPlane, _refit, segment_clusters
 
@@ -453,13 +453,6 @@ def _depth_edges(features: CatFeatures, cfg: CatSegmentationConfig) -> np.ndarra
 MAX_SUPPORTS = 4
 
 
-def _plane_basis(normal: FloatArray) -> FloatArray:
-    """(2, 3) two unit vectors spanning the plane orthogonal to ``normal``."""
-    e1 = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
-    e1 /= np.linalg.norm(e1)
-    return np.stack([e1, np.cross(normal, e1)])
-
-
 def _support_planes(
     points: Points3D, normals: FloatArray, valid: BoolArray, up: FloatArray, cfg: CatSegmentationConfig
 ) -> list[tuple[SupportPlane, BoolArray]]:
@@ -579,7 +572,7 @@ def support_clusters(
     planes = _support_planes(points, features.normals.reshape(-1, 3), features.valid.reshape(-1), up, cfg)
     supports = []
     for plane, inliers in planes:
-        basis = _plane_basis(np.asarray(plane.normal))
+        basis = np.stack(plane_basis(plane.normal))  # (2, 3): the plane's in-plane axes
         extent, origin = _support_extent(points, inliers, basis, cfg)
         if extent.any():
             supports.append((plane, inliers, basis, extent, origin))

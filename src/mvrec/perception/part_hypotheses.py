@@ -466,6 +466,8 @@ def segment_extent(points_cam: ArrayLike, gravity_cam: ArrayLike) -> tuple[float
     """
     import cv2
 
+    from mvrec.geometry import plane_basis
+
     P = check_array(points_cam, "points_cam", shape=(None, 3), finite=True)
     if len(P) == 0:
         raise InputError("points_cam has no points; give the (n ≥ 1, 3) points of a segment")
@@ -475,9 +477,8 @@ def segment_extent(points_cam: ArrayLike, gravity_cam: ArrayLike) -> tuple[float
         raise InputError("gravity_cam must be a non-zero vector (gravity in the camera frame)")
     up = -g / norm
     h = P @ up
-    e1 = np.cross(up, [1.0, 0.0, 0.0] if abs(up[0]) < 0.9 else [0.0, 1.0, 0.0])
-    e1 /= np.linalg.norm(e1)
-    uv = np.stack([P @ e1, P @ np.cross(up, e1)], axis=1).astype(np.float32)
+    e1, e2 = plane_basis(up)
+    uv = np.stack([P @ e1, P @ e2], axis=1).astype(np.float32)
     (_, _), sides, _ = cv2.minAreaRect(uv)
     return float(h.max() - h.min()), float(max(sides))
 

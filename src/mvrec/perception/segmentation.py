@@ -67,6 +67,7 @@ from mvrec.errors import Failed, InputError
 from mvrec.geometry import (
     CameraIntrinsics,
     estimate_normals,
+    plane_basis,
     plane_ransac,
     transform_points,
     voxel_downsample,
@@ -668,10 +669,7 @@ def _remove_walls(
 
 def _on_plane(q: Points3D, plane: SupportPlane) -> Points3D:
     """Coordinates of ``q`` in the support plane (third coordinate 0): the bird's-eye view."""
-    n = np.asarray(plane.normal)
-    e1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(n, e1)
+    e1, e2 = plane_basis(plane.normal)
     out = np.zeros_like(q)
     out[:, 0], out[:, 1] = q @ e1, q @ e2
     return out

@@ -169,6 +169,37 @@ def test_floor_below_says_how_much_of_the_frame_lies_under_the_plane_and_how_far
     assert floor_below(np.concatenate([pts, lower(1000)]), plane, max_range=0.5) is None
 
 
+def test_floor_below_reads_the_cloud_once(rng, monkeypatch):
+    # floor_below took the share from share_below, which flattened, filtered and measured the
+    # cloud, then did it all again for the median depth: the heights are now computed once and
+    # feed both, with the same answer as share_below and an independent count.
+    import importlib
+
+    from mvrec.perception.segmentation import BELOW_FLOOR_DEPTH, floor_below
+
+    seg = importlib.import_module("mvrec.perception.segmentation")
+    pts, _, T = _scene(rng, wall=False)
+    plane = estimate_support_plane(pts, rng=0)
+    assert isinstance(plane, SupportPlane)
+    patch = np.column_stack([np.full(1000, 1.0), rng.uniform(-0.5, 0.5, 1000), np.full(1000, -0.5)])
+    cloud = np.concatenate([pts, transform_points(np.linalg.inv(T), patch), np.full((5, 3), np.nan)])
+    calls = []
+    real = seg._flat_points
+    monkeypatch.setattr(seg, "_flat_points", lambda p: calls.append(1) or real(p))
+    found = floor_below(cloud, plane, max_range=3.0)
+    assert len(calls) == 1
+    assert found is not None
+    p = cloud[np.all(np.isfinite(cloud), axis=1)]
+    h = plane.heights(p[np.linalg.norm(p, axis=1) <= 3.0])
+    assert found == (float(np.mean(h < -BELOW_FLOOR_DEPTH)), float(np.median(-h[h < -BELOW_FLOOR_DEPTH])))
+    assert found[0] == plane.share_below(cloud, BELOW_FLOOR_DEPTH, max_range=3.0)
+    # max_range is a number here (it was a TypeError from `None ** 2`); None is share_below's "every point"
+    with pytest.raises(InputError, match="max_range must be a number; got None"):
+        floor_below(cloud, plane, max_range=None)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="max_range must be > 0"):
+        floor_below(cloud, plane, max_range=0.0)
+
+
 @pytest.mark.data
 def test_nothing_lies_below_a_real_floor(data_dir):
     # Real Kinect floors (PCL's grabber frame: a laptop and a box on the floor; two pairwise

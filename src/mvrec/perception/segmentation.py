@@ -303,14 +303,23 @@ class SupportPlane:
         0.3333333333333333
         """
         d = check_positive(depth, "depth")
-        p, ok = _flat_points(points_cam)
-        p = p[ok]
-        if max_range is not None:
-            r = check_positive(max_range, "max_range")
-            p = p[np.einsum("ij,ij->i", p, p) <= r * r]
-        if len(p) == 0:
-            return 0.0
-        return float(np.mean(self.heights(p) < -d))
+        return _share_under(_heights_in_range(self, points_cam, max_range), d)
+
+
+def _heights_in_range(plane: SupportPlane, points_cam: ArrayLike, max_range: float | None) -> FloatArray:
+    """Heights above ``plane`` of the finite points within ``max_range`` of the camera (all if None):
+    the points :meth:`SupportPlane.share_below` and :func:`floor_below` count."""
+    p, ok = _flat_points(points_cam)
+    p = p[ok]
+    if max_range is not None:
+        r = check_positive(max_range, "max_range")
+        p = p[np.einsum("ij,ij->i", p, p) <= r * r]
+    return plane.heights(p)
+
+
+def _share_under(h: FloatArray, depth: float) -> float:
+    """Share of the heights ``h`` below ``-depth``; 0.0 when there are none."""
+    return float(np.mean(h < -depth)) if len(h) else 0.0
 
 
 def not_floor_warning(
@@ -366,12 +375,11 @@ def floor_below(
     >>> floor_below([[0, 0.5, 1], [0, 0.5, 1.5]], top, max_range=3.0) is None
     True
     """
-    share = plane.share_below(points_cam, BELOW_FLOOR_DEPTH, max_range=max_range)
+    r = check_positive(max_range, "max_range")  # a number here: None (every point) is share_below's
+    h = _heights_in_range(plane, points_cam, r)  # once, for the share and the median
+    share = _share_under(h, BELOW_FLOOR_DEPTH)
     if share < BELOW_FLOOR_SHARE:
         return None
-    p, ok = _flat_points(points_cam)
-    p = p[ok]
-    h = plane.heights(p[np.einsum("ij,ij->i", p, p) <= max_range**2])
     return share, float(np.median(-h[h < -BELOW_FLOOR_DEPTH]))
 
 

@@ -565,3 +565,16 @@ def test_run_sequence_checks_its_bop_output_before_any_work(two_robot_bop, tmp_p
         with pytest.raises(InputError, match=r"^bop_csv: " + message):
             run_sequence(seq, models, bop_csv=bop)
     assert not list(tmp_path.iterdir())
+
+
+def test_pose_recall_threshold_is_v4r_s():
+    # POSE_ROT_DEG restated V4R_ROT_DEG (30.0 written twice), free to drift from the threshold
+    # its docstring names; it is now that very constant, so a change to one is a change to both.
+    import importlib
+
+    from mvrec.eval.featint import V4R_ROT_DEG
+
+    rs = importlib.import_module("mvrec.eval.run_sequence")
+
+    assert rs.POSE_ROT_DEG == 30.0
+    assert rs.POSE_ROT_DEG is V4R_ROT_DEG

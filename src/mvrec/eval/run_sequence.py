@@ -39,6 +39,7 @@ from mvrec._typing import FloatArray
 from mvrec.data import CameraIntrinsics, Frame, FrameGroundTruth, ObjectGroundTruth, Sequence
 from mvrec.data.recognizer import Recognizer, check_depth_seen
 from mvrec.errors import InputError
+from mvrec.eval.featint import V4R_ROT_DEG
 from mvrec.geometry import invert
 from mvrec.perception.segmentation import (  # re-exported: their home was here
     BELOW_FLOOR_DEPTH,
@@ -410,9 +411,10 @@ def _has_depth(frame: Frame) -> bool:
 SCORINGS = ("pose", "aspect")
 """How :func:`evaluate_recognizer` scores: ``"pose"`` as the featint pipelines (6-DoF poses),
 ``"aspect"`` as the VFH pipelines (model origins and aspects)."""
-POSE_ROT_DEG = 30.0
+POSE_ROT_DEG = V4R_ROT_DEG
 """Largest rotation error of a true positive counted in ``pose_recall`` (degrees, modulo the
-model's symmetries): V4R's recognition-rate threshold (:data:`mvrec.eval.featint.V4R_ROT_DEG`)."""
+model's symmetries): V4R's recognition-rate threshold (:data:`mvrec.eval.featint.V4R_ROT_DEG`,
+30°), defined from it so that the two cannot drift apart."""
 
 
 def _pooled_truth(

@@ -71,6 +71,7 @@ from mvrec._typing import FloatArray, Points3D
 from mvrec.data.frame import Frame, FrameGroundTruth
 from mvrec.data.model import ObjectModel
 from mvrec.errors import ConfigError, InputError
+from mvrec.geometry import plane_basis
 from mvrec.perception.cat import gravity_from_pose
 from mvrec.perception.cat_segmentation import (
     CatSegmentation,
@@ -465,8 +466,6 @@ def segment_extent(points_cam: ArrayLike, gravity_cam: ArrayLike) -> tuple[float
     (0.3, 0.1)
     """
     import cv2
-
-    from mvrec.geometry import plane_basis
 
     P = check_array(points_cam, "points_cam", shape=(None, 3), finite=True)
     if len(P) == 0:

@@ -1563,3 +1563,43 @@ def test_run_bop_csv_is_refused_where_it_cannot_be_written(tiny_bop, tmp_path, c
         err = capsys.readouterr().err
         assert err.startswith("mvrec: error: --bop-csv") and message in err and err.count("\n") == 1, err
     assert not list(tmp_path.glob("*.csv"))
+
+
+def test_bench_ignorance_takes_the_pipelines_settings_from_a_config_file(tmp_path, monkeypatch, capsys):
+    """--config: a JSON of IgnoranceConfig (only what it changes) reaches bench_ignorance as the
+    config; a missing file or an unknown key exits 2 naming the file, before any work."""
+    import mvrec.eval.ignorance as bench_module
+    from mvrec.perception.part_hypotheses import PartLearningConfig
+    from mvrec.pipelines.ignorance import IgnoranceConfig
+
+    seen = []
+
+    def fake(**kw):
+        seen.append(kw["config"])
+        return {"ok": True}
+
+    monkeypatch.setattr(bench_module, "bench_ignorance", fake)
+    cfg = tmp_path / "colour.json"
+    cfg.write_text('{"learning": {"colour_bins": 8}}')
+    out = str(tmp_path / "b.json")
+    assert main(["bench", "ignorance", "--quick", "--config", str(cfg), "--json", out]) == 0
+    assert seen[-1] == IgnoranceConfig(learning=PartLearningConfig(colour_bins=8))
+    assert main(["bench", "ignorance", "--quick", "--json", out]) == 0
+    assert seen[-1] is None  # no file: the paper's system
+    capsys.readouterr()
+    _no_work(monkeypatch, "mvrec.eval.ignorance.bench_ignorance")
+    assert main(["bench", "ignorance", "--config", str(tmp_path / "none.json"), "--json", out]) == 2
+    err = capsys.readouterr().err
+    assert "--config" in err and "none.json" in err and "no such file" in err and "Traceback" not in err
+    cfg.write_text('{"learning": {"colour_binz": 8}}')
+    assert main(["bench", "ignorance", "--config", str(cfg), "--json", out]) == 2
+    err = capsys.readouterr().err
+    assert "colour.json" in err and "colour_binz" in err and "Traceback" not in err
+
+
+def test_bench_ignorance_refuses_a_config_that_is_not_one():
+    from mvrec.errors import InputError
+    from mvrec.eval.ignorance import bench_ignorance
+
+    with pytest.raises(InputError, match="config must be an IgnoranceConfig; got dict"):
+        bench_ignorance(quick=True, config={"learning": {"colour_bins": 8}})  # type: ignore[arg-type]

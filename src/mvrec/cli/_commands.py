@@ -297,11 +297,16 @@ def register(sub: Any) -> None:
     b.add_argument(
         "--units", choices=("m", "mm"), help="units of the --models files (default m); only with --models"
     )
-    _add_bench(
+    b = _add_bench(
         bench,
         "ignorance",
         "Dempster–Shafer scene understanding with ignorance: 4 variants, easy/hard offices (paper §5)",
         _bench_ignorance,
+    )
+    b.add_argument(
+        "--config",
+        help="JSON file of the pipeline's settings (IgnoranceConfig.to_json; keys left out keep their "
+        'defaults), e.g. {"learning": {"colour_bins": 8}} for the colour test; default: the paper\'s system',
     )
 
     p = sub.add_parser(
@@ -672,8 +677,26 @@ def _bench_featint(args: argparse.Namespace) -> int:
 def _bench_ignorance(args: argparse.Namespace) -> int:
     from mvrec.eval.ignorance import bench_ignorance
 
+    config = None
+    if args.config is not None:
+        from mvrec.pipelines.ignorance import IgnoranceConfig
+
+        path = Path(args.config)
+        if not path.is_file():
+            raise InputError(
+                f"--config {path}: no such file; give a JSON file of IgnoranceConfig settings "
+                '(e.g. {"learning": {"colour_bins": 8}})'
+            )
+        try:
+            config = IgnoranceConfig.from_json(path.read_text(encoding="utf-8"))
+        except ConfigError as exc:
+            raise ConfigError(f"--config {path}: {exc}") from None
     figures = bench_ignorance(
-        quick=args.quick, seed=args.seed, json_path=args.json, progress=_progress("bench ignorance")
+        quick=args.quick,
+        seed=args.seed,
+        json_path=args.json,
+        progress=_progress("bench ignorance"),
+        config=config,
     )
     print(json.dumps(figures, indent=2))
     print(f"wrote {args.json}")

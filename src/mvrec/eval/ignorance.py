@@ -48,7 +48,7 @@ from collections.abc import Callable, Mapping
 from collections.abc import Sequence as SequenceABC
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -57,6 +57,9 @@ from mvrec._checks import check_seed
 from mvrec.data import UNKNOWN, FrameGroundTruth, ObjectEstimate, ObjectModel, SceneEstimate
 from mvrec.errors import Failed, InputError
 from mvrec.fusion.part_masses import IgnoranceVariant
+
+if TYPE_CHECKING:
+    from mvrec.pipelines.ignorance import IgnoranceConfig
 
 __all__ = [
     "FN_WEIGHT",
@@ -386,6 +389,7 @@ def bench_ignorance(
     seed: int = 0,
     json_path: str | os.PathLike[str] | None = None,
     progress: Progress | None = None,
+    config: IgnoranceConfig | None = None,
 ) -> dict[str, Any]:
     """Run the §5 experiment and the multi-view extension; write the JSON of ``mvrec bench ignorance``.
 
@@ -403,6 +407,11 @@ def bench_ignorance(
         Where to write the JSON; the two PNG plots go beside it (``ignorance_fig5.png``,
         ``ignorance_multiview.png``).  None writes nothing.
     progress : callable(done, total), optional
+    config : IgnoranceConfig, optional
+        The pipeline's settings for training and every variant (its ``variant`` is replaced by
+        each of the four); default ``IgnoranceConfig()``, the paper's system.  With ``quick``
+        its ``pixel_stride`` is replaced by 1, as for the default.  E.g. the colour test
+        (``learning=PartLearningConfig(colour_bins=8)``), not in the paper.
 
     Returns
     -------
@@ -430,14 +439,16 @@ def bench_ignorance(
     )
 
     s = check_seed(seed)
+    if config is not None and not isinstance(config, IgnoranceConfig):
+        raise InputError(f"config must be an IgnoranceConfig; got {type(config).__name__}", source="config")
+    base = IgnoranceConfig() if config is None else config
     if quick:
         width, height = 320, 240
         n_easy, n_hard, n_train, n_multi = 1, 1, 4, 1
-        base = IgnoranceConfig(pixel_stride=1)
+        base = replace(base, pixel_stride=1)
     else:
         width, height = 640, 480
         n_easy, n_hard, n_train, n_multi = EASY_SCENES, HARD_SCENES, 18, HARD_SCENES
-        base = IgnoranceConfig()
     n_views = 5
     db = office_models(0)
     models = {m.name: m for m in db}

@@ -110,6 +110,7 @@ _VERSION = 1
 _MODELS_EXT = "models_mvrec.json"
 _SCENE_EXT = "scene_mvrec.json"
 _DATASET_INFO = "dataset_info.json"
+_CAMERA_HINT = "every BOP scene folder needs scene_camera.json"
 _BOP19_HEADER = ["scene_id", "im_id", "obj_id", "score", "R", "t", "time"]
 _ROT_TOL = 1e-6
 """Rotations off by more than this (max |R Rᵀ − I|) are re-orthonormalised on reading."""
@@ -181,9 +182,10 @@ def _mkdir(path: Path) -> Path:
     return path
 
 
-def _obj(value: Any, what: str) -> dict[str, Any]:
+def _obj(value: Any, what: str, *, keyed_by: str = "") -> dict[str, Any]:
     if not isinstance(value, dict):
-        raise InputError(f"{what} must be a JSON object; got {type(value).__name__}")
+        by = f" keyed by {keyed_by}" if keyed_by else ""
+        raise InputError(f"{what} must be a JSON object{by}; got {type(value).__name__}")
     return value
 
 
@@ -250,16 +252,17 @@ def _whole_numbers(value: Any, what: str) -> NDArray[np.int64]:
     return np.asarray(value, dtype=np.int64)
 
 
-def _int_keyed(mapping: Mapping[str, Any], what: str) -> dict[int, Any]:
-    """``{"3": v}`` → ``{3: v}``, sorted by key; keys must be distinct integers."""
+def _int_keyed(mapping: Mapping[str, Any], what: str, *, ids: str = "id") -> dict[int, Any]:
+    """``{"3": v}`` → ``{3: v}``, sorted by key; keys must be distinct integers (``ids``: what
+    they are, for the messages)."""
     out: dict[int, Any] = {}
     for k, v in mapping.items():
         try:
             i = int(k)
         except ValueError:
-            raise InputError(f"{what} keys must be integer ids; got {k!r}") from None
+            raise InputError(f"{what} keys must be integer {ids}s; got {k!r}") from None
         if i in out:
-            raise InputError(f"{what} lists id {i} twice")
+            raise InputError(f"{what} lists {ids} {i} twice")
         out[i] = v
     return dict(sorted(out.items()))
 
@@ -820,6 +823,31 @@ def _read_scene_ext(root: Path) -> tuple[dict[str, Any] | None, dict[int, dict[s
     return ext, images
 
 
+def _scene_json(root: Path, name: str, hint: str) -> dict[int, Any]:
+    """The entries of the scene folder ``root``'s ``name`` (``scene_camera.json``,
+    ``scene_gt.json``, ``scene_gt_info.json``) by image id, in id order; ``hint`` is added to
+    "file not found"."""
+    path = root / name
+    raw = _load_json(path, hint=hint)
+    with _in_file(path):
+        return _int_keyed(_obj(raw, name, keyed_by="image id"), name, ids="image id")
+
+
+def _frame_id(root: Path, im: int, e: Mapping[str, Any] | None) -> tuple[float, str, int]:
+    """``(t, observer, index)`` of image ``im`` of the scene folder ``root``, as its Frame gets
+    them: from its ``scene_mvrec.json`` entry ``e``, else (``im`` seconds, the folder's name,
+    ``im``) as for plain BOP data.  :func:`read_bop_scene` and :func:`bop_image_ids` both read
+    them here, so a frame is always found by what it was read with."""
+    if e is None:
+        return float(im), root.name, im
+    with _in_file(root / _SCENE_EXT, f"image {im}: "):
+        return (
+            _float(_key(e, "t", "the entry"), "t"),
+            str(_key(e, "observer", "the entry")),
+            _int(e.get("index", im), "index"),
+        )
+
+
 def _names_by_obj_id(models: Seq[ObjectModel] | ModelDatabase | Mapping[int, str] | None) -> dict[int, str]:
     if models is None:
         return {}
@@ -855,7 +883,8 @@ def _read_frame(
             R = _rotation(_numbers(cam["cam_R_w2c"], 9, "cam_R_w2c"), "cam_R_w2c")
             t = _numbers(cam["cam_t_w2c"], 3, "cam_t_w2c") / 1000.0
             T_world_cam = invert(_transform(R, t))
-    t_s, observer, index, size = float(im), root.name, im, image_size
+    t_s, observer, index = _frame_id(root, im, e)
+    size = image_size
     want_rgb: bool | None = None
     want_depth: bool | None = None
     frame_mask = None
@@ -863,9 +892,6 @@ def _read_frame(
     T_odom_cam = None
     if e is not None:
         with _in_file(ext_path, where):
-            t_s = _float(_key(e, "t", "the entry"), "t")
-            observer = str(_key(e, "observer", "the entry"))
-            index = _int(e.get("index", im), "index")
             size = (
                 _int(_key(e, "height", "the entry"), "height"),
                 _int(_key(e, "width", "the entry"), "width"),
@@ -1104,10 +1130,7 @@ def read_bop_scene(
     root = Path(scene_dir)
     if not root.is_dir():
         raise InputError("BOP scene folder not found", source=str(root))
-    cam_path = root / "scene_camera.json"
-    cams_raw = _load_json(cam_path, hint="every BOP scene folder needs scene_camera.json")
-    with _in_file(cam_path):
-        cams = _int_keyed(_obj(cams_raw, "scene_camera.json"), "scene_camera.json")
+    cams = _scene_json(root, "scene_camera.json", _CAMERA_HINT)
     ext, ext_images = _read_scene_ext(root)
     if ext is not None and set(ext_images) != set(cams):
         missing = sorted(set(cams) - set(ext_images))
@@ -1679,22 +1702,10 @@ def bop_image_ids(
     for d in _scene_dirs(split_dir, _dataset_info(base), base / _DATASET_INFO):
         if not d.name.isdigit():
             continue
-        cam_path = d / "scene_camera.json"
-        raw = _load_json(cam_path, hint="every BOP scene folder needs scene_camera.json")
-        with _in_file(cam_path):
-            im_ids = list(_int_keyed(_obj(raw, "scene_camera.json"), "scene_camera.json"))
         _, ext_images = _read_scene_ext(d)
-        for im in im_ids:
-            key = (d.name, float(im), im)
-            e = ext_images.get(im)
-            if e is not None:  # as _read_frame reads them
-                with _in_file(d / _SCENE_EXT, f"image {im}: "):
-                    key = (
-                        str(_key(e, "observer", "the entry")),
-                        _float(_key(e, "t", "the entry"), "t"),
-                        _int(e.get("index", im), "index"),
-                    )
-            images.setdefault(key, []).append((int(d.name), im))
+        for im in _scene_json(d, "scene_camera.json", _CAMERA_HINT):
+            t, observer, index = _frame_id(d, im, ext_images.get(im))
+            images.setdefault((observer, t, index), []).append((int(d.name), im))
     out = []
     for i, f in enumerate(frames):
         if not isinstance(f, Frame):

@@ -515,3 +515,101 @@ def test_wrong_depth_scale_is_refused(dataset: Path, tmp_path: Path) -> None:
         InputError, match=r"depth/000000.png: .*depth_scale .* looks wrong: expected about 0.1"
     ):
         score_bop19(copy, csv, obj_ids=[2])
+
+
+def test_models_info_is_parsed_once_per_run(
+    dataset: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # score_bop19 read the models with read_bop_models, which parses models_info.json, and then
+    # parsed the file again for the diameters; it now takes them from the one parse.
+    csv = tmp_path / "gt.csv"
+    write_bop19_csv(csv, _gt_rows(dataset))
+    reads: list[str] = []
+    read_text = Path.read_text
+
+    def counted(self: Path, *args: object, **kw: object) -> str:
+        reads.append(self.name)
+        return read_text(self, *args, **kw)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(Path, "read_text", counted)
+    assert score_bop19(dataset, csv, obj_ids=[2])["bop19_average_recall"] == 1.0
+    assert reads.count("models_info.json") == 1
+    assert reads.count("scene_gt.json") == reads.count("scene_camera.json") == 1
+
+
+def _edited(dataset: Path, tmp_path: Path, name: str, edit: object) -> Path:
+    """A copy of ``dataset`` whose file ``name`` of scene 1 (or of models/) is edited; its path."""
+    copy = tmp_path / "ds"
+    shutil.copytree(dataset, copy)
+    path = copy / ("models" if name == "models_info.json" else "test/000001") / name
+    data = json.loads(path.read_text())
+    path.write_text(edit(data) if callable(edit) else edit)  # type: ignore[operator]
+    return path
+
+
+def _set(key: str, value: object, entry: int | None = 0) -> object:
+    def edit(data: dict) -> str:
+        target = data["0"] if entry is None else data["0"][entry]
+        target[key] = value
+        return json.dumps(data)
+
+    return edit
+
+
+@pytest.mark.parametrize(
+    ("name", "edit", "match"),
+    [
+        ("scene_camera.json", _set("cam_K", [1.0] * 8, None), r"image 0: cam_K must have 9 values; got 8"),
+        ("scene_camera.json", _set("cam_K", [500.0, 0, 160, 0, -500.0, 120, 0, 0, 1], None), "fx, fy > 0"),
+        ("scene_camera.json", _set("depth_scale", -1, None), r"image 0: depth_scale must be > 0"),
+        ("scene_camera.json", "[]", r"must be a JSON object keyed by image id; got list"),
+        ("scene_gt.json", _set("cam_R_m2c", [2.0] * 9), r"image 0\W+entry 0: cam_R_m2c is not a rotation"),
+        (
+            "scene_gt.json",
+            _set("cam_t_m2c", "far"),
+            r"image 0\W+entry 0: cam_t_m2c must be a list of 3 numbers",
+        ),
+        ("scene_gt.json", _set("obj_id", 0), r"image 0\W+entry 0: obj_id must be an integer ≥ 1"),
+        ("scene_gt.json", lambda d: json.dumps({"x": d["0"]}), r"keys must be integer image ids; got 'x'"),
+        ("scene_gt.json", lambda d: json.dumps({"1": d["0"]}), r"image 0\W+listed in scene_camera.json"),
+        ("scene_gt_info.json", _set("visib_fract", 1.5), r"image 0\W+entry 0: visib_fract must .*\[0, 1\]"),
+        ("scene_gt_info.json", lambda d: json.dumps({"0": d["0"][:-1]}), r"image 0: .*entries"),
+    ],
+)
+def test_bad_scene_files_name_the_file_and_the_entry(
+    dataset: Path, tmp_path: Path, name: str, edit: object, match: str
+) -> None:
+    path = _edited(dataset, tmp_path, name, edit)
+    csv = tmp_path / "gt.csv"
+    write_bop19_csv(csv, _gt_rows(dataset))
+    with pytest.raises(InputError, match=match) as info:
+        score_bop19(path.parents[2], csv)
+    assert str(info.value).startswith(f"{path}: "), str(info.value)
+
+
+def test_an_image_listed_twice_is_refused(dataset: Path, tmp_path: Path) -> None:
+    # "0" and "00" are one image id: score_bop19 scored against whichever came last and dropped
+    # the other without a word (read_bop_scene refused the file)
+    def twice(d: dict) -> str:
+        moved = json.loads(json.dumps(d["0"]))
+        moved[0]["cam_t_m2c"][0] += 100.0
+        return json.dumps({"0": d["0"], "00": moved})
+
+    path = _edited(dataset, tmp_path, "scene_gt.json", twice)
+    csv = tmp_path / "gt.csv"
+    write_bop19_csv(csv, _gt_rows(dataset))
+    with pytest.raises(InputError, match="lists image id 0 twice") as info:
+        score_bop19(path.parents[2], csv)
+    assert str(info.value).startswith(f"{path}: ")
+
+
+def test_a_model_without_a_diameter_is_refused(dataset: Path, tmp_path: Path) -> None:
+    def no_diameter(d: dict) -> str:
+        del d["2"]["diameter"]
+        return json.dumps(d)
+
+    path = _edited(dataset, tmp_path, "models_info.json", no_diameter)
+    csv = tmp_path / "gt.csv"
+    write_bop19_csv(csv, _gt_rows(dataset))
+    with pytest.raises(InputError, match=r"obj_id 2: diameter must be a number > 0 \(mm\); got None"):
+        score_bop19(path.parents[1], csv)

@@ -267,8 +267,10 @@ def _int_keyed(mapping: Mapping[str, Any], what: str, *, ids: str = "id") -> dic
     return dict(sorted(out.items()))
 
 
-def _rotation(values: NDArray[np.float64], what: str) -> NDArray[np.float64]:
-    """3×3 rotation from 9 row-major values; tiny errors (printed precision) are projected away."""
+def _rotation(values: NDArray[np.float64], what: str, *, always_project: bool = False) -> NDArray[np.float64]:
+    """3×3 rotation from 9 row-major values; tiny errors (printed precision) are projected away,
+    or with ``always_project`` every rotation is (as :func:`mvrec.eval.bop_metrics.score_bop19`
+    has always taken the ground truth's, so its scores do not move by a rounding)."""
     R = values.reshape(3, 3)
     err = float(np.max(np.abs(R @ R.T - np.eye(3))))
     det = float(np.linalg.det(R))
@@ -277,7 +279,7 @@ def _rotation(values: NDArray[np.float64], what: str) -> NDArray[np.float64]:
             f"{what} is not a rotation matrix (max |R Rᵀ − I| = {err:.3g}, det = {det:.4g}); "
             "it must hold 9 row-major values of an orthonormal matrix with det +1"
         )
-    if err > _ROT_TOL:
+    if err > _ROT_TOL or always_project:
         U, _, Vt = np.linalg.svd(R)
         R = U @ Vt
     return R
@@ -489,10 +491,17 @@ def read_bop_models(models_dir: str | os.PathLike[str]) -> tuple[ObjectModel, ..
         ``models_mvrec.json`` holds aspects that are not 3-vectors or part labels that are not
         whole numbers.
     """
-    root = Path(models_dir)
+    return _read_models_with_info(Path(models_dir))[0]
+
+
+def _read_models_with_info(root: Path) -> tuple[tuple[ObjectModel, ...], dict[int, dict[str, Any]]]:
+    """:func:`read_bop_models` and the ``models_info.json`` entries it read them from (JSON
+    objects, by obj_id), for a reader that needs more of them (the diameters) without parsing
+    the file again."""
     info_path, ext_path = root / "models_info.json", root / _MODELS_EXT
     entries, ext = _models_files(root)
     out = []
+    checked: dict[int, dict[str, Any]] = {}
     for oid, entry in entries.items():
         where = f"obj_id {oid}: "
         ply = root / f"obj_{oid:06d}.ply"
@@ -504,7 +513,7 @@ def read_bop_models(models_dir: str | os.PathLike[str]) -> tuple[ObjectModel, ..
         mesh_mm = read_ply_mesh(ply)
         mesh = dataclasses.replace(mesh_mm, vertices=mesh_mm.vertices / 1000.0)
         with _in_file(info_path, where):
-            entry = _obj(entry, "entry")
+            entry = checked[oid] = _obj(entry, "entry")
             sym_d = []
             for i, s in enumerate(_list(entry.get("symmetries_discrete", []), "symmetries_discrete")):
                 S = _T16(s, f"symmetries_discrete[{i}]")
@@ -556,7 +565,7 @@ def read_bop_models(models_dir: str | os.PathLike[str]) -> tuple[ObjectModel, ..
                     obj_id=oid,
                 )
             )
-    return tuple(out)
+    return tuple(out), checked
 
 
 # ============================================================================ scenes: writing
@@ -848,6 +857,62 @@ def _frame_id(root: Path, im: int, e: Mapping[str, Any] | None) -> tuple[float, 
         )
 
 
+def _camera_entry(cam: Any) -> tuple[NDArray[np.float64], float | None]:
+    """An image's ``scene_camera.json`` entry: ``cam_K`` (3×3, px) and ``depth_scale`` (mm per
+    depth unit; None when the entry has none).  Call inside ``_in_file(path, "image N: ")``."""
+    cam = _obj(cam, "the entry")
+    K = _numbers(_key(cam, "cam_K", "the entry"), 9, "cam_K").reshape(3, 3)
+    depth_scale = None
+    if "depth_scale" in cam:
+        depth_scale = _float(cam["depth_scale"], "depth_scale")
+        if depth_scale <= 0:
+            raise InputError(f"depth_scale must be > 0 (mm per depth unit); got {depth_scale}")
+    return K, depth_scale
+
+
+def _gt_lists(
+    root: Path, im: int, gt_all: Mapping[int, Any], info_all: Mapping[int, Any]
+) -> tuple[list[Any], list[Any]]:
+    """Image ``im``'s entries of ``scene_gt.json`` (``gt_all``) and ``scene_gt_info.json``
+    (``info_all``, :func:`_scene_json`) of the scene folder ``root``: lists of one length."""
+    gt_path, info_path = root / "scene_gt.json", root / "scene_gt_info.json"
+    where = f"image {im}: "
+    if im not in gt_all:
+        raise InputError(f"{where}listed in scene_camera.json but has no entry here", source=str(gt_path))
+    if im not in info_all:
+        raise InputError(f"{where}listed in scene_camera.json but has no entry here", source=str(info_path))
+    with _in_file(gt_path, where):
+        entries = _list(gt_all[im], "the entry")
+    with _in_file(info_path, where):
+        infos = _list(info_all[im], "the entry")
+        if len(infos) != len(entries):
+            raise InputError(f"has {len(infos)} entries but scene_gt.json has {len(entries)} for this image")
+    return entries, infos
+
+
+def _gt_pose(
+    entry: Any, *, always_project: bool = False
+) -> tuple[int, NDArray[np.float64], NDArray[np.float64]]:
+    """A ``scene_gt.json`` entry: ``obj_id``, ``cam_R_m2c`` (3×3, see :func:`_rotation` for
+    ``always_project``) and ``cam_t_m2c`` (mm, as in the file).  Call inside ``_in_file``."""
+    ge = _obj(entry, "the entry")
+    oid = _int(_key(ge, "obj_id", "the entry"), "obj_id")
+    R = _rotation(
+        _numbers(_key(ge, "cam_R_m2c", "the entry"), 9, "cam_R_m2c"),
+        "cam_R_m2c",
+        always_project=always_project,
+    )
+    return oid, R, _numbers(_key(ge, "cam_t_m2c", "the entry"), 3, "cam_t_m2c")
+
+
+def _visib_fract(entry: Any) -> float:
+    """A ``scene_gt_info.json`` entry's ``visib_fract``, in [0, 1].  Call inside ``_in_file``."""
+    vf = _float(_key(_obj(entry, "the entry"), "visib_fract", "the entry"), "visib_fract")
+    if not 0.0 <= vf <= 1.0:
+        raise InputError(f"visib_fract must lie in [0, 1] (visible over all pixels); got {vf}")
+    return vf
+
+
 def _names_by_obj_id(models: Seq[ObjectModel] | ModelDatabase | Mapping[int, str] | None) -> dict[int, str]:
     if models is None:
         return {}
@@ -868,13 +933,8 @@ def _read_frame(
     where = f"image {im}: "
     stem = f"{im:06d}"
     with _in_file(cam_path, where):
+        K, depth_scale = _camera_entry(cam)
         cam = _obj(cam, "the entry")
-        K = _numbers(_key(cam, "cam_K", "the entry"), 9, "cam_K").reshape(3, 3)
-        depth_scale = None
-        if "depth_scale" in cam:
-            depth_scale = _float(cam["depth_scale"], "depth_scale")
-            if depth_scale <= 0:
-                raise InputError(f"depth_scale must be > 0 (mm per depth unit); got {depth_scale}")
         has_R, has_t = "cam_R_w2c" in cam, "cam_t_w2c" in cam
         if has_R != has_t:
             raise InputError("cam_R_w2c and cam_t_w2c must be given together (or neither)")
@@ -967,38 +1027,23 @@ def _read_scene_gt(
     gt_path = root / "scene_gt.json"
     info_path = root / "scene_gt_info.json"
     ext_path = root / _SCENE_EXT
-    gt_raw = _load_json(
-        gt_path,
-        hint="BOP scenes keep object poses in scene_gt.json; pass with_ground_truth=False to read the "
+    gt_all = _scene_json(
+        root,
+        "scene_gt.json",
+        "BOP scenes keep object poses in scene_gt.json; pass with_ground_truth=False to read the "
         "images without ground truth",
     )
-    info_raw = _load_json(
-        info_path,
-        hint="mvrec needs the visible fractions it holds; compute it with the BOP toolkit's "
+    info_all = _scene_json(
+        root,
+        "scene_gt_info.json",
+        "mvrec needs the visible fractions it holds; compute it with the BOP toolkit's "
         "scripts/calc_gt_info.py, or pass with_ground_truth=False",
     )
-    with _in_file(gt_path):
-        gt_all = _int_keyed(_obj(gt_raw, "scene_gt.json"), "scene_gt.json")
-    with _in_file(info_path):
-        info_all = _int_keyed(_obj(info_raw, "scene_gt_info.json"), "scene_gt_info.json")
     out = []
     for im, f in zip(im_ids, frames, strict=True):
         stem = f"{im:06d}"
         where = f"image {im}: "
-        if im not in gt_all:
-            raise InputError(f"{where}listed in scene_camera.json but has no entry here", source=str(gt_path))
-        if im not in info_all:
-            raise InputError(
-                f"{where}listed in scene_camera.json but has no entry here", source=str(info_path)
-            )
-        with _in_file(gt_path, where):
-            entries = _list(gt_all[im], "the entry")
-        with _in_file(info_path, where):
-            infos = _list(info_all[im], "the entry")
-            if len(infos) != len(entries):
-                raise InputError(
-                    f"has {len(infos)} entries but scene_gt.json has {len(entries)} for this image"
-                )
+        entries, infos = _gt_lists(root, im, gt_all, info_all)
         e_gt: dict[str, Any] | None = None
         e_objs: list[Any] = []
         if im in ext_images:
@@ -1011,18 +1056,14 @@ def _read_scene_gt(
         poses: list[Transform] = []
         for k, ge in enumerate(entries):
             with _in_file(gt_path, f"{where}entry {k}: "):
-                ge = _obj(ge, "the entry")
-                obj_ids.append(_int(_key(ge, "obj_id", "the entry"), "obj_id"))
-                R = _rotation(_numbers(_key(ge, "cam_R_m2c", "the entry"), 9, "cam_R_m2c"), "cam_R_m2c")
-                t = _numbers(_key(ge, "cam_t_m2c", "the entry"), 3, "cam_t_m2c") / 1000.0
-                poses.append(_transform(R, t))
+                oid, R, t_mm = _gt_pose(ge)
+                obj_ids.append(oid)
+                poses.append(_transform(R, t_mm / 1000.0))
         objects = []
         for k, (oid, T) in enumerate(zip(obj_ids, poses, strict=True)):
             with _in_file(info_path, f"{where}entry {k}: "):
+                vf = _visib_fract(infos[k])
                 ie = _obj(infos[k], "the entry")
-                vf = _float(_key(ie, "visib_fract", "the entry"), "visib_fract")
-                if not 0.0 <= vf <= 1.0:
-                    raise InputError(f"visib_fract must lie in [0, 1] (visible over all pixels); got {vf}")
                 px_all = _int(ie.get("px_count_all", 0), "px_count_all")
                 px_visib = _int(ie.get("px_count_visib", 0), "px_count_visib")
                 bbox = _numbers(ie.get("bbox_visib", [-1, -1, -1, -1]), 4, "bbox_visib")
@@ -1653,6 +1694,12 @@ def _scene_dirs(split_dir: Path, info: dict[str, Any] | None, info_path: Path) -
         with _in_file(info_path):
             observers = _obj(_key(info, "observers", _DATASET_INFO), "'observers'")
             return [split_dir / f"{_int(v, f'scene id of {k!r}'):06d}" for k, v in observers.items()]
+    return _numeric_scene_dirs(split_dir)
+
+
+def _numeric_scene_dirs(split_dir: Path) -> list[Path]:
+    """Every folder of the split named by a scene id (``000001`` …), by scene id: the scenes of
+    plain BOP data."""
     return sorted(
         (d for d in split_dir.iterdir() if d.is_dir() and d.name.isdigit()), key=lambda d: int(d.name)
     )

@@ -35,8 +35,9 @@ unit; VSD's ``δ`` is a length and must match.  :func:`score_bop19` converts at 
 boundary: the BOP19 CSV and the PLY models are read by mvrec's readers
 (:func:`~mvrec.data.bop.read_bop19_csv`, :func:`~mvrec.data.bop.read_bop_models`), which
 return metres, and multiplied by 1000; ``scene_gt.json``, the diameters of
-``models_info.json`` and the depth PNGs (× ``depth_scale``) are used in their own mm.  Files
-that look like metres are refused (see :func:`score_bop19`).
+``models_info.json`` and the depth PNGs (× ``depth_scale``) are used in their own mm, read
+and checked by the helpers :func:`~mvrec.data.bop.read_bop_scene` reads them with (one parse
+of each file per run).  Files that look like metres are refused (see :func:`score_bop19`).
 
 **BOP19 score** (:func:`score_bop19`, the BOP Challenge 2019/2020 protocol [2]):
 
@@ -100,7 +101,19 @@ from numpy.typing import ArrayLike, NDArray
 
 from mvrec._checks import check_array, check_count, check_positive, check_transform, is_count
 from mvrec._typing import FloatArray, IntArray
-from mvrec.data.bop import BopResult, load_bop_json, read_bop19_csv, read_bop_models
+from mvrec.data.bop import (
+    BopResult,
+    _camera_entry,
+    _gt_lists,
+    _gt_pose,
+    _in_file,
+    _numeric_scene_dirs,
+    _read_models_with_info,
+    _scene_json,
+    _visib_fract,
+    load_bop_json,
+    read_bop19_csv,
+)
 from mvrec.data.images import read_depth_png
 from mvrec.data.model import MODEL_EXTENT, ObjectModel
 from mvrec.errors import InputError
@@ -818,111 +831,46 @@ class _Model:
         return self.renderer
 
 
-def _id_keyed(raw: Any, path: Path) -> dict[int, Any]:
-    if not isinstance(raw, dict):
-        raise InputError(
-            f"must hold a JSON object keyed by image id; got {type(raw).__name__}", source=str(path)
-        )
-    out: dict[int, Any] = {}
-    for k, v in raw.items():
-        if not k.strip().isdigit():
-            raise InputError(f"keys must be integer image ids; got {k!r}", source=str(path))
-        out[int(k)] = v
-    return out
-
-
-def _field(entry: Any, key: str, n: int, where: str, path: Path) -> FloatArray:
-    if not isinstance(entry, dict) or key not in entry:
-        raise InputError(f"{where}: expected an object with {key!r}; got {str(entry)[:80]}", source=str(path))
-    v = entry[key]
-    if (
-        not isinstance(v, list)
-        or len(v) != n
-        or any(isinstance(x, bool) or not isinstance(x, int | float) for x in v)
-    ):
-        raise InputError(f"{where}: {key} must be a list of {n} numbers; got {str(v)[:80]}", source=str(path))
-    a = np.asarray(v, dtype=np.float64)
-    if not np.all(np.isfinite(a)):
-        raise InputError(f"{where}: {key} must be finite; got {v}", source=str(path))
-    return a
-
-
-def _gt_rotation(values: FloatArray, where: str, path: Path) -> FloatArray:
-    R = values.reshape(3, 3)
-    err = float(np.abs(R @ R.T - np.eye(3)).max())
-    if err > 1e-3 or np.linalg.det(R) <= 0:
-        raise InputError(
-            f"{where}: cam_R_m2c is not a rotation (max |R Rᵀ − I| = {err:.3g}); it must hold 9 row-major "
-            "values of an orthonormal matrix with det +1",
-            source=str(path),
-        )
-    U, _, Vt = np.linalg.svd(R)
-    return np.asarray(U @ Vt)
-
-
 def _read_scene(split_dir: Path, scene_id: int) -> dict[int, _Image]:
+    """The cameras and ground truth of a scene, read by :mod:`mvrec.data.bop`'s readers (as
+    :func:`~mvrec.data.bop.read_bop_scene` reads them) in the files' own mm."""
     root = split_dir / f"{scene_id:06d}"
     cam_path = root / "scene_camera.json"
     gt_path = root / "scene_gt.json"
     info_path = root / "scene_gt_info.json"
-    cams = _id_keyed(load_bop_json(cam_path, hint="every BOP scene folder has one"), cam_path)
-    gts = _id_keyed(load_bop_json(gt_path, hint="scoring needs the ground-truth poses"), gt_path)
-    infos = _id_keyed(
-        load_bop_json(
-            info_path, hint="scoring needs the visible fractions (the BOP toolkit's scripts/calc_gt_info.py)"
-        ),
-        info_path,
+    cams = _scene_json(root, "scene_camera.json", "every BOP scene folder has one")
+    gts = _scene_json(root, "scene_gt.json", "scoring needs the ground-truth poses")
+    infos = _scene_json(
+        root,
+        "scene_gt_info.json",
+        "scoring needs the visible fractions (the BOP toolkit's scripts/calc_gt_info.py)",
     )
     out: dict[int, _Image] = {}
     for im, cam in cams.items():
-        where = f"image {im}"
-        K = _field(cam, "cam_K", 9, where, cam_path).reshape(3, 3)
-        if K[0, 0] <= 0 or K[1, 1] <= 0 or K[1, 0] != 0 or not np.allclose(K[2], [0.0, 0.0, 1.0]):
-            raise InputError(
-                f"{where}: cam_K must be 9 row-major values of [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] with "
-                f"fx, fy > 0; got {K.ravel().tolist()}",
-                source=str(cam_path),
-            )
-        scale = cam.get("depth_scale")
-        if scale is not None and (
-            isinstance(scale, bool) or not isinstance(scale, int | float) or not scale > 0
-        ):
-            raise InputError(
-                f"{where}: depth_scale must be a number > 0 (mm per unit); got {scale!r}",
-                source=str(cam_path),
-            )
-        if im not in gts or im not in infos:
-            missing = gt_path if im not in gts else info_path
-            raise InputError(
-                f"{where} is listed in scene_camera.json but has no entry here", source=str(missing)
-            )
-        g_list, i_list = gts[im], infos[im]
-        if not isinstance(g_list, list) or not isinstance(i_list, list) or len(g_list) != len(i_list):
-            raise InputError(
-                f"{where}: scene_gt.json and scene_gt_info.json must hold lists of the same length; got "
-                f"{len(g_list) if isinstance(g_list, list) else type(g_list).__name__} and "
-                f"{len(i_list) if isinstance(i_list, list) else type(i_list).__name__}",
-                source=str(info_path),
-            )
+        where = f"image {im}: "
+        with _in_file(cam_path, where):
+            K, scale = _camera_entry(cam)
+            if K[0, 0] <= 0 or K[1, 1] <= 0 or K[1, 0] != 0 or not np.allclose(K[2], [0.0, 0.0, 1.0]):
+                raise InputError(
+                    "cam_K must be 9 row-major values of [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] with "
+                    f"fx, fy > 0; got {K.ravel().tolist()}"
+                )
+        g_list, i_list = _gt_lists(root, im, gts, infos)
         objs = []
         for k, (g, info) in enumerate(zip(g_list, i_list, strict=True)):
-            w = f"{where}, entry {k}"
-            oid = g.get("obj_id") if isinstance(g, dict) else None
-            if not is_count(oid, 1):
-                raise InputError(f"{w}: obj_id must be an integer ≥ 1; got {oid!r}", source=str(gt_path))
-            R = _gt_rotation(_field(g, "cam_R_m2c", 9, w, gt_path), w, gt_path)
-            t = _field(g, "cam_t_m2c", 3, w, gt_path)
-            vf = info.get("visib_fract") if isinstance(info, dict) else None
-            if isinstance(vf, bool) or not isinstance(vf, int | float) or not 0.0 <= vf <= 1.0:
-                raise InputError(
-                    f"{w}: visib_fract must be a number in [0, 1]; got {vf!r}", source=str(info_path)
-                )
-            objs.append(_Gt(obj_id=int(oid or 0), R=R, t=t, visib_fract=float(vf)))
+            w = f"{where}entry {k}: "
+            with _in_file(gt_path, w):
+                oid, R, t = _gt_pose(g, always_project=True)
+                if oid < 1:
+                    raise InputError(f"obj_id must be an integer ≥ 1 (BOP numbers objects from 1); got {oid}")
+            with _in_file(info_path, w):
+                vf = _visib_fract(info)
+            objs.append(_Gt(obj_id=oid, R=R, t=t, visib_fract=vf))
         out[im] = _Image(
             scene_id=scene_id,
             im_id=im,
             K=K,
-            depth_scale=None if scale is None else float(scale),
+            depth_scale=scale,
             depth_path=root / "depth" / f"{im:06d}.png",
             gts=tuple(objs),
         )
@@ -930,16 +878,15 @@ def _read_scene(split_dir: Path, scene_id: int) -> dict[int, _Image]:
 
 
 def _read_models(models_dir: Path) -> dict[int, _Model]:
+    """The models (mm) with their diameters, ``models_info.json`` read once."""
     info_path = models_dir / "models_info.json"
-    models = read_bop_models(models_dir)
-    info = _id_keyed(load_bop_json(info_path, hint="a BOP models folder has models_info.json"), info_path)
+    models, info = _read_models_with_info(models_dir)
     out: dict[int, _Model] = {}
     for m in models:
         ply = models_dir / f"obj_{m.obj_id:06d}.ply"
         if m.mesh is None:  # pragma: no cover - read_bop_models reads a mesh for every model
             raise InputError("no mesh read", source=str(ply))
-        entry = info[m.obj_id]
-        d = entry.get("diameter") if isinstance(entry, dict) else None
+        d = info[m.obj_id].get("diameter")
         if isinstance(d, bool) or not isinstance(d, int | float) or not math.isfinite(d) or d <= 0:
             raise InputError(
                 f"obj_id {m.obj_id}: diameter must be a number > 0 (mm); got {d!r}. BOP scores need it: "
@@ -987,7 +934,7 @@ def _read_targets(path: Path) -> dict[tuple[int, int, int], int]:
 
 
 def _scene_ids(split_dir: Path) -> list[int]:
-    return sorted(int(d.name) for d in split_dir.iterdir() if d.is_dir() and d.name.isdigit())
+    return [int(d.name) for d in _numeric_scene_dirs(split_dir)]
 
 
 def _read_depth_mm(image: _Image) -> FloatArray:

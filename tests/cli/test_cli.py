@@ -340,21 +340,6 @@ def test_a_disk_that_fills_up_at_the_end_is_named_by_its_flag(tmp_path, capsys, 
     assert capsys.readouterr().err.startswith(f"mvrec: error: {tmp_path / 'elsewhere.ply'}: Input/output")
 
 
-def test_a_late_write_failure_of_a_bop_csv_is_named_by_its_flag(tmp_path):
-    # --bop-csv was not among the output flags: a disk that filled up while the run's CSVs were
-    # written (the main pipeline's, or the baseline's beside it) gave no flag.
-    import argparse
-    import errno
-
-    from mvrec.cli._main import _output_of
-
-    csv = tmp_path / "featint_sim-test.csv"
-    args = argparse.Namespace(bop_csv=str(csv), json=None)
-    for failed in (csv, tmp_path / "single-view_sim-test.csv"):
-        msg = _output_of(args, OSError(errno.ENOSPC, "No space left on device", str(failed)))
-        assert msg is not None and msg.startswith(f"--bop-csv {csv}") and "No space left on device" in msg
-
-
 def test_simulate_refuses_a_non_empty_folder(tmp_path, capsys):
     (tmp_path / "keep.txt").write_text("mine")
     assert main(["simulate", "--scenario", "tabletop", "--frames", "1", "--out", str(tmp_path)]) == 2
@@ -1603,3 +1588,48 @@ def test_bench_ignorance_refuses_a_config_that_is_not_one():
 
     with pytest.raises(InputError, match="config must be an IgnoranceConfig; got dict"):
         bench_ignorance(quick=True, config={"learning": {"colour_bins": 8}})  # type: ignore[arg-type]
+
+
+def test_a_bop_csv_that_cannot_be_written_is_one_line_naming_the_file(
+    tiny_bop, tmp_path, capsys, monkeypatch
+):
+    # --bop-csv was listed among main's output flags, for a write that fails after the checks
+    # (a disk that fills up), but write_bop19_csv reports such a failure as an InputError naming
+    # the file, so main's OSError handler never saw one: through the CLI the message names the
+    # file (the given one, or the baseline's beside it), in one line and without a traceback.
+    import errno
+    import io
+    import pathlib
+
+    from mvrec.data.bop import write_bop19_csv
+
+    class Full(io.StringIO):
+        def write(self, _: str) -> int:
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+    def writes_the_csvs(*_: object, bop_csv: object, **__: object) -> None:
+        real_open = pathlib.Path.open
+        monkeypatch.setattr(
+            pathlib.Path, "open", lambda p, *a, **k: Full() if p.suffix == ".csv" else real_open(p, *a, **k)
+        )
+        for path in reversed(bop_csv.paths.values()):  # type: ignore[attr-defined]  # the baseline's first
+            write_bop19_csv(path, [])
+
+    given = tmp_path / "featint_tiny-test.csv"
+    baseline = tmp_path / "single-view_tiny-test.csv"
+    capsys.readouterr()
+    for compare, failed in (([], given), (["--compare"], baseline)):
+        monkeypatch.setattr("mvrec.eval.run_sequence.run_sequence", writes_the_csvs)
+        assert main(["run", "--sequence", str(tiny_bop), *compare, "--bop-csv", str(given)]) == 2
+        err = capsys.readouterr().err
+        assert err == f"mvrec: error: {failed}: cannot write the file (No space left on device)\n", err
+        monkeypatch.undo()
+    # and a folder, before any work
+    _no_work(monkeypatch, "mvrec.eval.run_sequence.run_sequence")
+    assert main(["run", "--sequence", str(tiny_bop), "--bop-csv", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert (
+        err
+        == f"mvrec: error: --bop-csv {tmp_path} is a folder; give a file name such as {tmp_path / 'out.csv'}\n"
+    )
+    assert not list(tmp_path.glob("*.csv"))

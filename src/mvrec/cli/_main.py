@@ -62,15 +62,18 @@ def _show_warning(
     print(f"mvrec: warning: {message}", file=sys.stderr)
 
 
-_OUTPUT_FLAGS = (("--json", "json"), ("--out", "out"), ("--cache", "cache"), ("--bop-csv", "bop_csv"))
-"""The flags that name where a command writes, and their argparse destinations."""
+_OUTPUT_FLAGS = (("--json", "json"), ("--out", "out"), ("--cache", "cache"))
+"""The flags that name where a command writes, and their argparse destinations.  ``--bop-csv``
+(``mvrec run``) is checked before the work like them, but its files are written by
+:func:`mvrec.data.bop.write_bop19_csv`, which reports a write that fails after the checks as an
+InputError naming the file, so no OSError of them reaches :func:`_output_of`."""
 
 _WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG})
 """Errors only a write raises; Python gives them no file name (the file was opened before)."""
 
-_BESIDE = frozenset({".png", ".anno", ".csv"})
+_BESIDE = frozenset({".png", ".anno"})
 """What commands write beside an output file: plots (the benches), the V4R annotation
-(recognize), the baseline's BOP19 CSV beside ``--bop-csv``'s (run --compare)."""
+(recognize)."""
 
 
 def _output_of(args: argparse.Namespace, exc: OSError) -> str | None:

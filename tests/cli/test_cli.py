@@ -1571,6 +1571,11 @@ def test_bench_ignorance_takes_the_pipelines_settings_from_a_config_file(tmp_pat
     assert seen[-1] == IgnoranceConfig(learning=PartLearningConfig(colour_bins=8))
     assert main(["bench", "ignorance", "--quick", "--json", out]) == 0
     assert seen[-1] is None  # no file: the paper's system
+    assert main(["bench", "ignorance", "--quick", "--rgbd", "--json", out]) == 0
+    assert seen[-1] == IgnoranceConfig.rgbd()
+    with pytest.raises(SystemExit) as exc:  # one or the other
+        main(["bench", "ignorance", "--rgbd", "--config", str(cfg), "--json", out])
+    assert exc.value.code == 2
     capsys.readouterr()
     _no_work(monkeypatch, "mvrec.eval.ignorance.bench_ignorance")
     assert main(["bench", "ignorance", "--config", str(tmp_path / "none.json"), "--json", out]) == 2

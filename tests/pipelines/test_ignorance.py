@@ -863,3 +863,20 @@ def test_the_front_end_gives_the_part_hypotheses_the_colour_image_for_the_colour
         IgnoranceRecognizer(kn, config=cfg, rng=0).observe(replace(frame, rgb=None))
     back = IgnoranceConfig.from_json(cfg.to_json())
     assert back == cfg and back.learning.colour_bins == 8
+
+
+def test_the_rgbd_preset_is_the_paper_system_with_the_three_front_end_options():
+    """IgnoranceConfig.rgbd(): support segments, 50 px segments and the colour test; everything
+    else the defaults; training segments as the scenes' (the learning's segmentation replaced)."""
+    from dataclasses import replace as dc_replace
+
+    from mvrec.perception.cat_segmentation import CatSegmentationConfig
+    from mvrec.perception.part_hypotheses import PartLearningConfig
+
+    cfg = IgnoranceConfig.rgbd()
+    seg = CatSegmentationConfig(support_segments=True, min_pixels=50)
+    assert cfg.segmentation == seg and cfg.learning.segmentation == seg
+    assert cfg.learning == PartLearningConfig(segmentation=seg, colour_bins=8)
+    default = IgnoranceConfig()
+    assert dc_replace(cfg, segmentation=default.segmentation, learning=default.learning) == default
+    assert IgnoranceConfig.from_json(cfg.to_json()) == cfg

@@ -303,10 +303,17 @@ def register(sub: Any) -> None:
         "Dempster–Shafer scene understanding with ignorance: 4 variants, easy/hard offices (paper §5)",
         _bench_ignorance,
     )
-    b.add_argument(
+    which = b.add_mutually_exclusive_group()
+    which.add_argument(
         "--config",
         help="JSON file of the pipeline's settings (IgnoranceConfig.to_json; keys left out keep their "
         'defaults), e.g. {"learning": {"colour_bins": 8}} for the colour test; default: the paper\'s system',
+    )
+    which.add_argument(
+        "--rgbd",
+        action="store_true",
+        help="the RGB-D front end (IgnoranceConfig.rgbd(): segments from 3-D clusters, down to 50 px, "
+        "and a colour test), not the paper's depth-only one",
     )
 
     p = sub.add_parser(
@@ -678,7 +685,11 @@ def _bench_ignorance(args: argparse.Namespace) -> int:
     from mvrec.eval.ignorance import bench_ignorance
 
     config = None
-    if args.config is not None:
+    if args.rgbd:
+        from mvrec.pipelines.ignorance import IgnoranceConfig
+
+        config = IgnoranceConfig.rgbd()
+    elif args.config is not None:
         from mvrec.pipelines.ignorance import IgnoranceConfig
 
         path = Path(args.config)

@@ -534,6 +534,30 @@ class IgnoranceConfig:
         return json.dumps(plain(self), sort_keys=True)
 
     @classmethod
+    def rgbd(cls) -> IgnoranceConfig:
+        """The paper's system with mvrec's front end for RGB-D frames (not in the paper).
+
+        Three changes to the defaults, each an option described where it lives:
+
+        * ``segmentation.support_segments=True``: segments also from 3-D clusters above the
+          horizontal supports (desk tops), which the small objects need
+          (:attr:`CatSegmentationConfig.support_segments`);
+        * ``segmentation.min_pixels=50``: segments down to 50 px of the strided image;
+        * ``learning.colour_bins=8``: the colour test of the part hypotheses
+          (:attr:`PartLearningConfig.colour_bins`), which rejects the lookalikes those smaller
+          segments bring.
+
+        Frames then need their colour image, registered to the depth image.  On the held-out
+        seeds 1–4 of ``mvrec bench ignorance`` the full system's E1 fell from 0.65–0.76 to
+        0.39–0.56 and E2 from 0.17–0.23 to 0.09–0.11, at 0.27–0.37 s per scene
+        (``docs/decisions/ignorance.md``, 2026-12-25, "a colour test").
+        """
+        return cls(
+            segmentation=CatSegmentationConfig(support_segments=True, min_pixels=50),
+            learning=PartLearningConfig(colour_bins=8),
+        )
+
+    @classmethod
     def from_json(cls, text: str) -> IgnoranceConfig:
         """Inverse of :meth:`to_json`: ``IgnoranceConfig.from_json(c.to_json()) == c``.
 

@@ -186,6 +186,7 @@ def test_bench_quick_writes_every_key_and_the_plots(tmp_path):
             mv[f"{key}_by_views"][0] == mv[f"single_{key}_by_views"][0] == mv[f"single_own_{key}_by_views"][0]
         )
     assert data["s_per_scene_median"] > 0
+    assert data["settings"]["front_end"] == "the paper's front end"  # no config: IgnoranceConfig()
     for v in VARIANTS:  # per class, adding up to the combined counts
         by = data["by_class"][v]
         for key in ("TP", "FP", "FN", "NO"):

@@ -297,6 +297,14 @@ def _rates_json(count: SceneCount) -> dict[str, float | None]:
 
 
 # ------------------------------------------------------------------------------------- plots
+_SETTINGS_NAMES = {
+    "paper": "the paper's front end",
+    "rgbd": "RGB-D front end (IgnoranceConfig.rgbd())",
+    "custom": "custom settings (settings.config)",
+}
+"""How the JSON's ``settings.front_end`` and the plots name the bench's pipeline settings."""
+
+
 def _plots(out_dir: Path, report: dict[str, Any]) -> list[str]:
     import matplotlib
 
@@ -320,7 +328,8 @@ def _plots(out_dir: Path, report: dict[str, Any]) -> list[str]:
         ax.grid(axis="y", alpha=0.3)
     axes[0].set_ylabel("% of visible known objects (NO)")
     axes[0].legend(fontsize=8)
-    fig.suptitle("Ignorance-aware recognition, four systems (cf. paper Fig. 5)", fontsize=11)
+    front_end = report.get("settings", {}).get("front_end", _SETTINGS_NAMES["paper"])
+    fig.suptitle(f"Ignorance-aware recognition, four systems (cf. paper Fig. 5); {front_end}", fontsize=11)
     fig.tight_layout()
     p1 = out_dir / "ignorance_fig5.png"
     fig.savefig(p1, dpi=100)
@@ -345,7 +354,7 @@ def _plots(out_dir: Path, report: dict[str, Any]) -> list[str]:
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    ax.set_title("hard scenes: error rates vs views (beyond the paper)", fontsize=10)
+    ax.set_title(f"hard scenes: error rates vs views (beyond the paper)\n{front_end}", fontsize=10)
     fig.tight_layout()
     p2 = out_dir / "ignorance_multiview.png"
     fig.savefig(p2, dpi=100)
@@ -442,6 +451,9 @@ def bench_ignorance(
     if config is not None and not isinstance(config, IgnoranceConfig):
         raise InputError(f"config must be an IgnoranceConfig; got {type(config).__name__}", source="config")
     base = IgnoranceConfig() if config is None else config
+    settings_name = _SETTINGS_NAMES.get(
+        "paper" if base == IgnoranceConfig() else "rgbd" if base == IgnoranceConfig.rgbd() else "custom"
+    )
     if quick:
         width, height = 320, 240
         n_easy, n_hard, n_train, n_multi = 1, 1, 4, 1
@@ -559,6 +571,7 @@ def bench_ignorance(
         "min_visible_fraction": MIN_VISIBLE_FRACTION,
         "min_visible_px": MIN_VISIBLE_PX,
         "config": base.to_json(),
+        "front_end": settings_name,
     }
     report["plots"] = []
     if json_path is not None:

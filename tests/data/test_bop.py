@@ -668,3 +668,17 @@ def test_models_dir_without_models_info_says_why_it_is_needed(tmp_path, sequence
         r"its files cannot be matched to the ground truth's obj_ids",
     ):
         read_bop_dataset(root, models_dir=tmp_path / "meshes")
+
+
+@pytest.mark.parametrize("key", ["1_0", "-1", "+1", "1.0", "１", "x"])
+def test_image_ids_must_be_digits(scene, key):
+    """int() reads "1_0" as 10 and takes signs and full-width digits; a BOP image id is digits."""
+
+    def edit(data):
+        data[key] = data.pop("1")
+
+    _edit_json(scene / "scene_camera.json", edit)
+    with pytest.raises(
+        InputError, match=r"scene_camera\.json.*keys must be integer image ids \(digits 0-9 only\)"
+    ):
+        read_bop_scene(scene)

@@ -483,3 +483,19 @@ def test_table_plane_refuses_bad_parameters():
         estimate_table_plane(pts, score_points=2.5)
     with pytest.raises(InputError, match="points_cam"):
         estimate_table_plane(np.zeros((10, 2)))
+
+
+def test_a_support_plane_needs_a_unit_normal_and_finite_numbers():
+    """Its heights are normal · p + offset: a normal that is not a unit vector scales them."""
+    ok = SupportPlane(normal=(0.0, -0.6, 0.8), offset=1.0, n_inliers=3)
+    assert ok.heights([[0.0, 0.0, 0.0]])[0] == 1.0
+    with pytest.raises(InputError, match=r"SupportPlane\.normal must be a unit vector.*length 2: divide"):
+        SupportPlane(normal=(0.0, -2.0, 0.0), offset=1.0)
+    with pytest.raises(InputError, match=r"SupportPlane\.normal"):
+        SupportPlane(normal=(0.0, float("nan"), 1.0), offset=1.0)
+    with pytest.raises(InputError, match=r"SupportPlane\.normal"):
+        SupportPlane(normal=(0.0, 1.0), offset=1.0)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match=r"SupportPlane\.offset"):
+        SupportPlane(normal=(0.0, -1.0, 0.0), offset=float("inf"))
+    with pytest.raises(InputError, match=r"SupportPlane\.n_inliers"):
+        SupportPlane(normal=(0.0, -1.0, 0.0), offset=1.0, n_inliers=-1)

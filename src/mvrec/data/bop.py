@@ -257,10 +257,10 @@ def _int_keyed(mapping: Mapping[str, Any], what: str, *, ids: str = "id") -> dic
     they are, for the messages)."""
     out: dict[int, Any] = {}
     for k, v in mapping.items():
-        try:
-            i = int(k)
-        except ValueError:
-            raise InputError(f"{what} keys must be integer {ids}s; got {k!r}") from None
+        # digits only: int() would also take "1_0" (as 10), "-3" and "+3"
+        if not isinstance(k, str) or not k.strip().isascii() or not k.strip().isdigit():
+            raise InputError(f"{what} keys must be integer {ids}s (digits 0-9 only); got {k!r}")
+        i = int(k)
         if i in out:
             raise InputError(f"{what} lists {ids} {i} twice")
         out[i] = v

@@ -57,6 +57,7 @@ from mvrec._checks import (
     as_rng,
     check_array,
     check_count,
+    check_finite,
     check_positive,
     check_transform,
     is_count,
@@ -262,6 +263,18 @@ class SupportPlane:
     normal: tuple[float, float, float]
     offset: float
     n_inliers: int = 0
+
+    def __post_init__(self) -> None:
+        n = check_array(self.normal, "SupportPlane.normal", shape=(3,), finite=True)
+        length = float(np.linalg.norm(n))
+        if abs(length - 1.0) > 1e-6:
+            raise InputError(
+                f"SupportPlane.normal must be a unit vector (the plane's upward normal); got "
+                f"{n.tolist()}, of length {length:.6g}: divide it by its length"
+            )
+        check_finite(self.offset, "SupportPlane.offset")
+        if not is_count(self.n_inliers, 0):
+            raise InputError(f"SupportPlane.n_inliers must be an integer ≥ 0; got {self.n_inliers!r}")
 
     def heights(self, points_cam: ArrayLike) -> FloatArray:
         """Signed heights (metres) of (n, 3) camera-frame points above the plane."""

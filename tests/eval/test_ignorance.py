@@ -199,3 +199,19 @@ def test_bench_quick_writes_every_key_and_the_plots(tmp_path):
     for p in report["plots"]:
         assert (tmp_path / p.split("/")[-1]).stat().st_size > 1000
     assert {p.split("/")[-1] for p in report["plots"]} == {"ignorance_fig5.png", "ignorance_multiview.png"}
+
+
+@pytest.mark.slow
+def test_bench_quick_runs_the_rgbd_front_end_and_says_so(tmp_path):
+    """config=IgnoranceConfig.rgbd(): trained and run with the colour images (no InputError for a
+    frame without colour), the settings name it, and every class is counted."""
+    from mvrec.pipelines.ignorance import IgnoranceConfig
+
+    report = bench_ignorance(
+        quick=True, seed=0, json_path=str(tmp_path / "i.json"), config=IgnoranceConfig.rgbd()
+    )
+    assert report["settings"]["front_end"] == "RGB-D front end (IgnoranceConfig.rgbd())"
+    cfg = IgnoranceConfig.from_json(report["settings"]["config"])
+    assert cfg.learning.colour_bins == 8 and cfg.segmentation.support_segments and cfg.pixel_stride == 1
+    c = report["counts"]["combined"]["full"]
+    assert c["TP"] + c["FN"] == c["NO"] > 0

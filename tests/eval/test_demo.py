@@ -21,3 +21,4 @@ def test_demo_writes_the_contact_sheet_and_the_comparisons(tmp_path, capsys):
     assert "cooperative" in out and "single view" in out and "HMM" in out
     assert "featint" in out and "single_view" in out
     assert "ignorance-aware DS recognition" in out and "accumulated" in out
+    assert out.count("RGB-D accumulated") == 5  # the RGB-D front end beside the paper's, at each view

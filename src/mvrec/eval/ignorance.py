@@ -589,9 +589,11 @@ def run_ignorance_demo(
     """The Dempster–Shafer part of ``mvrec demo``: full multi-view system against its single-view baseline.
 
     One hard office scene seen in five views (rendered at 320 × 240 and used whole, part
-    histograms from 6 training scenes): after each view, the full system accumulating over the views is counted against
-    the same system on that view alone.  Saves ``ignorance_demo.png`` in ``out_dir`` and returns
-    the printed comparison.
+    histograms from 6 training scenes): after each view, the full system accumulating over the
+    views is counted against the same system on that view alone and against the variant without
+    ignorance; and, beside them, the full system accumulating with the RGB-D front end
+    (:meth:`~mvrec.pipelines.ignorance.IgnoranceConfig.rgbd`, trained on the same scenes).
+    Saves ``ignorance_demo.png`` in ``out_dir`` and returns the printed comparison.
     """
     from mvrec.pipelines.ignorance import IgnoranceConfig, IgnoranceRecognizer, train_ignorance
     from mvrec.sim.office import TRAINING_LOOKALIKES, office_models, office_scene, office_training_scenarios
@@ -605,8 +607,11 @@ def run_ignorance_demo(
     train = office_training_scenarios(
         seed=s, n_scenes=6, width=width, height=height, models=db, lookalikes=TRAINING_LOOKALIKES
     )
+    train_seqs = [sc.simulate() for sc in train]  # rendered once for both front ends
     base = IgnoranceConfig(pixel_stride=1)  # 320 × 240 used whole: the bench's pixels
-    trained = train_ignorance(db, train, config=base, rng=s)
+    trained = train_ignorance(db, train_seqs, config=base, rng=s)
+    rgbd = replace(IgnoranceConfig.rgbd(), pixel_stride=1)
+    rgbd_multi = IgnoranceRecognizer(train_ignorance(db, train_seqs, config=rgbd, rng=s), config=rgbd, rng=s)
     multi = IgnoranceRecognizer(trained, config=replace(base, variant="full"), rng=s)
     single = IgnoranceRecognizer(trained, config=replace(base, variant="full"), rng=s)
     none = IgnoranceRecognizer(trained, config=replace(base, variant="none"), rng=s)
@@ -621,11 +626,13 @@ def run_ignorance_demo(
         none.reset()
         est_s = single.integrate([ev], t=frame.t)
         est_n = none.integrate([ev], t=frame.t)
+        est_r = rgbd_multi.step([frame])
         rows.append(
             (
                 count_scene(est_m, gts[: n + 1], models),
                 count_scene(est_s, gts[: n + 1], models),
                 count_scene(est_n, gts[: n + 1], models),
+                count_scene(est_r, gts[: n + 1], models),
             )
         )
         if progress is not None:
@@ -646,6 +653,7 @@ def run_ignorance_demo(
             ("full, views accumulated", "o-"),
             ("full, this view only", "x--"),
             ("no uncertainty, this view only", "s:"),
+            ("full, views accumulated, RGB-D front end", "d-"),
         )
     ):
         ax.plot(x, [rate(r[k], "E2") for r in rows], style, label=f"E2, {lab}")
@@ -661,12 +669,13 @@ def run_ignorance_demo(
     plt.close(fig)
     lines = [
         "ignorance-aware DS recognition, one hard office scene, 5 views (TP/FP/FN of NO, the known",
-        "objects visible in views 1..n, for all three):",
+        "objects visible in views 1..n, for all four; the last column with the RGB-D front end,",
+        "IgnoranceConfig.rgbd()):",
     ]
-    for n, (a, b, c) in enumerate(rows, start=1):
+    for n, (a, b, c, d) in enumerate(rows, start=1):
         lines.append(
             f"  view {n}: accumulated {a.tp}/{a.fp}/{a.fn} of {a.no}   single view {b.tp}/{b.fp}/{b.fn}"
-            f"   no-uncertainty {c.tp}/{c.fp}/{c.fn}"
+            f"   no-uncertainty {c.tp}/{c.fp}/{c.fn}   RGB-D accumulated {d.tp}/{d.fp}/{d.fn}"
         )
     lines.append(f"  plot: {plot}")
     return "\n".join(lines)

@@ -247,7 +247,9 @@ def test_each_observer_keeps_its_own_floor_plane(database, chair_run, high_chair
     assert set(rec.planes) == {"A", "B"}
     assert rec.planes["A"].offset == pytest.approx(1.1, abs=0.02)  # the camera's height
     assert rec.planes["B"].offset == pytest.approx(0.6, abs=0.02)
-    plane_b = dataclasses.replace(rec.planes["B"], n_inliers=-1)  # marked, to be told apart
+    plane_b = dataclasses.replace(
+        rec.planes["B"], n_inliers=10**9
+    )  # marked (no frame has so many points), to be told apart
     rec.reset()
     assert rec.planes == {}
     # Calibrated planes, one per observer: the others are estimated, reset() keeps the given ones.

@@ -570,7 +570,11 @@ def _set(key: str, value: object, entry: int | None = 0) -> object:
             r"image 0\W+entry 0: cam_t_m2c must be a list of 3 numbers",
         ),
         ("scene_gt.json", _set("obj_id", 0), r"image 0\W+entry 0: obj_id must be an integer ≥ 1"),
-        ("scene_gt.json", lambda d: json.dumps({"x": d["0"]}), r"keys must be integer image ids \(digits 0-9 only\); got 'x'"),
+        (
+            "scene_gt.json",
+            lambda d: json.dumps({"x": d["0"]}),
+            r"keys must be integer image ids \(digits 0-9 only\); got 'x'",
+        ),
         ("scene_gt.json", lambda d: json.dumps({"1": d["0"]}), r"image 0\W+listed in scene_camera.json"),
         ("scene_gt_info.json", _set("visib_fract", 1.5), r"image 0\W+entry 0: visib_fract must .*\[0, 1\]"),
         ("scene_gt_info.json", lambda d: json.dumps({"0": d["0"][:-1]}), r"image 0: .*entries"),

@@ -351,6 +351,8 @@ def test_colour_test_drops_hypotheses_of_segments_of_another_colour() -> None:
     assert all(h.parts for h in part_hypotheses(segs, off))
     with pytest.raises(InputError, match="needs rgb"):
         part_hypotheses(segs, on)
+    with pytest.raises(InputError, match=r"rgb is 1 × 80 pixels but the segments are of a 1 × 40 image"):
+        part_hypotheses(segs, on, rgb=np.zeros((1, 80, 3), np.uint8))  # not the segmented image's
     # a library whose config asks for colour but whose parts have none was not learned with it
     plain = PartModel(**{**{f: getattr(cup, f) for f in cup.__slots__}, "colour_histogram": None})
     bad = PartLibrary(parts=(plain,), part_names={"cup": ("body",)}, config=PartLearningConfig(colour_bins=4))

@@ -551,6 +551,13 @@ def part_hypotheses(
             ok &= (ext[:, 0:1] <= max_h[None, :]) & (ext[:, 1:2] <= max_l[None, :])
         if cbins is not None and rgb is not None:
             cfg = library.config
+            shape = np.shape(rgb)[:2]
+            if tuple(shape) != tuple(segs[0].image_shape):
+                raise InputError(
+                    f"rgb is {shape[0]} × {shape[1]} pixels but the segments are of a "
+                    f"{segs[0].image_shape[0]} × {segs[0].image_shape[1]} image; give the colour image "
+                    "registered to (and strided like) the segmented depth image"
+                )
             C_S = np.stack(
                 [colour_histogram(rgb, s.pixels, bins=cbins, min_sum=cfg.colour_min_sum) for s in segs]
             )

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from mvrec._checks import check_transform
+from mvrec._checks import check_transform, json_object
 from mvrec.errors import InputError
 
 
@@ -183,3 +183,12 @@ def test_an_error_names_its_source_once():
     assert str(InputError("no such file", source="a.pcd")) == "a.pcd: no such file"
     e = InputError("seed must be ≥ 0", source="seed")
     assert (e.source, e.detail) == ("seed", "seed must be ≥ 0")
+
+
+def test_json_object_refuses_a_key_twice_at_any_depth_and_keeps_the_rest():
+    import json
+
+    assert json.loads('{"a": 1, "b": {"a": 2}}', object_pairs_hook=json_object) == {"a": 1, "b": {"a": 2}}
+    for text in ('{"a": 1, "a": 1}', '{"b": {"c": 1, "c": 2}}', '[{"a": 1}, {"d": 1, "d": 2}]'):
+        with pytest.raises(InputError, match=r"holds the key '[acd]' twice; .*drops the first"):
+            json.loads(text, object_pairs_hook=json_object)

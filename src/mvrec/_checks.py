@@ -25,6 +25,7 @@ __all__ = [
     "check_probabilities",
     "check_transform",
     "det3",
+    "json_object",
     "readonly",
 ]
 
@@ -170,6 +171,24 @@ def check_items(value: object, name: str, kind: type[_T], *, holder: str = "list
         if not isinstance(x, kind):
             raise InputError(f"{name}[{i}] must be {article} {what}; got {type(x).__name__}", source=name)
     return items
+
+
+def json_object(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """``object_pairs_hook`` for :func:`json.loads` that refuses a key given twice in one object.
+
+    ``json.loads`` keeps the last of two equal keys and drops the first without a word, so a
+    config file that sets ``"pixel_stride"`` twice, or a BOP file with an image listed twice,
+    would lose one of them silently.  Raises InputError naming the key; the caller adds the file.
+    """
+    d: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in d:
+            raise InputError(
+                f"the JSON object holds the key {key!r} twice; a JSON reader keeps only the last "
+                f"value and drops the first without a word: remove one of them"
+            )
+        d[key] = value
+    return d
 
 
 def check_seed(seed: Any) -> int:

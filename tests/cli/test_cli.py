@@ -1585,6 +1585,10 @@ def test_bench_ignorance_takes_the_pipelines_settings_from_a_config_file(tmp_pat
     assert main(["bench", "ignorance", "--config", str(cfg), "--json", out]) == 2
     err = capsys.readouterr().err
     assert "colour.json" in err and "colour_binz" in err and "Traceback" not in err
+    cfg.write_text('{"pixel_stride": 1, "miss_disbelief": 0.25, "pixel_stride": 2}')  # json.loads kept 2
+    assert main(["bench", "ignorance", "--config", str(cfg), "--json", out]) == 2
+    err = capsys.readouterr().err
+    assert "colour.json" in err and "'pixel_stride' twice" in err and "Traceback" not in err
 
 
 def test_bench_ignorance_refuses_a_config_that_is_not_one():

@@ -435,6 +435,15 @@ def test_nan_in_json(scene):
         read_bop_scene(scene)
 
 
+def test_an_image_listed_twice_in_a_json_file_is_refused(scene):
+    # json.loads keeps the last of two equal keys, so the first image 0's poses were dropped
+    p = scene / "scene_gt.json"
+    items = list(json.loads(p.read_text()).items())
+    p.write_text("{" + ", ".join(f"{json.dumps(k)}: {json.dumps(v)}" for k, v in [*items, items[0]]) + "}")
+    with pytest.raises(InputError, match=rf"scene_gt\.json.*the key '{items[0][0]}' twice"):
+        read_bop_scene(scene)
+
+
 def test_malformed_json(scene):
     p = scene / "scene_camera.json"
     p.write_text(p.read_text()[:-10])

@@ -127,6 +127,19 @@ def test_camera_json_pinhole_camera_parameters(tmp_path):
     assert (K.fx, K.fy, K.cx, K.cy, K.width, K.height) == (525, 520, 319.5, 239.5, 640, 480)
 
 
+def test_a_camera_file_with_a_key_twice_is_refused(tmp_path):
+    # json.loads kept the last width (320) for a 640-pixel camera without a word
+    p = tmp_path / "camera.json"
+    p.write_text(
+        '{"width": 640, "height": 480, "width": 320, '
+        '"intrinsic_matrix": [525, 0, 0, 0, 525, 0, 319.5, 239.5, 1]}'
+    )
+    with pytest.raises(
+        InputError, match=re.escape(str(p)) + r": the JSON object holds the key 'width' twice"
+    ):
+        read_camera_json(p)
+
+
 def test_a_camera_file_that_is_not_json_says_what_is_expected_and_how_to_make_it(tmp_path):
     # A user gave Open3D's trajectory.log as --camera: the error said only 'not valid JSON
     # (Extra data: line 1 column 3 (char 2))', not what a camera file is nor how to write one.

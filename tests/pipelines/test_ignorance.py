@@ -808,6 +808,10 @@ def test_a_saved_config_loads_back_nested_configs_and_altitudes_included():
         ('{"pixel_stride": 0}', r"pixel_stride must be an integer ≥ 1"),
         ("[1, 2]", r"IgnoranceConfig must be a JSON object of its fields; got list"),
         ("{'variant': 'full'}", r"takes the JSON text of to_json; got invalid JSON"),
+        (  # json.loads keeps the last of two equal keys: the file's radius 0.02 was lost
+            '{"segmentation": {"cat": {"radius": 0.02, "radius": 0.03}}}',
+            r"IgnoranceConfig\.from_json: the JSON object holds the key 'radius' twice.*remove one",
+        ),
     ],
 )
 def test_a_config_file_with_an_unknown_key_or_a_bad_value_is_refused_naming_it(text, match):

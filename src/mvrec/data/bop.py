@@ -62,7 +62,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mvrec._checks import is_count
+from mvrec._checks import is_count, json_object
 from mvrec._typing import Transform
 from mvrec.data.frame import (
     Frame,
@@ -146,7 +146,7 @@ def _load_json(path: Path, *, hint: str = "") -> Any:
         raise InputError(f"cannot read the file ({exc})", source=str(path)) from None
     with _in_file(path):
         try:
-            return json.loads(text, parse_constant=_reject_constant)
+            return json.loads(text, parse_constant=_reject_constant, object_pairs_hook=json_object)
         except json.JSONDecodeError as exc:
             raise InputError(
                 f"malformed JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}; fix or regenerate the file",

@@ -38,7 +38,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mvrec._checks import check_array
+from mvrec._checks import check_array, json_object
 from mvrec._typing import DepthImage, FloatArray, Transform
 from mvrec.errors import DepthScaleWarning, InputError
 from mvrec.geometry.camera import CameraIntrinsics
@@ -441,7 +441,9 @@ def read_camera_json(path: str | os.PathLike[str]) -> CameraIntrinsics:
     src = str(path)
     text = _read_text(path, "camera JSON")
     try:
-        obj = json.loads(text)
+        obj = json.loads(text, object_pairs_hook=json_object)
+    except InputError as exc:  # a key given twice
+        raise InputError(f"{exc.detail}; {_CAMERA_JSON_FORM}.", source=src) from None
     except json.JSONDecodeError as exc:
         log = (  # a Redwood trajectory given for the camera (the Open3D layout has both)
             "; a .log file is a camera trajectory (odometry.log, trajectory.log), not intrinsics"

@@ -50,7 +50,15 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import check_array, check_finite, check_positive, check_transform, is_count, readonly
+from mvrec._checks import (
+    check_array,
+    check_finite,
+    check_positive,
+    check_transform,
+    is_count,
+    json_object,
+    readonly,
+)
 from mvrec._typing import FloatArray
 from mvrec.data.frame import Frame
 from mvrec.errors import ConfigError, Failed, InputError
@@ -215,7 +223,7 @@ class FrontEndConfig:
     @classmethod
     def from_json(cls, text: str) -> FrontEndConfig:
         """Inverse of :meth:`to_json`."""
-        d = json.loads(text)
+        d = json.loads(text, object_pairs_hook=json_object)
         d["descriptors"] = tuple(d["descriptors"])
         return cls(**d)
 

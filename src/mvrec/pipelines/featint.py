@@ -86,7 +86,7 @@ from typing import Any
 
 import numpy as np
 
-from mvrec._checks import check_finite, check_items, check_positive, fresh_rng, replayable_seed
+from mvrec._checks import check_finite, check_items, check_positive, fresh_rng, json_object, replayable_seed
 from mvrec._typing import FloatArray, Transform
 from mvrec.data import Frame, ObjectEstimate, SceneEstimate
 from mvrec.data.recognizer import (
@@ -432,7 +432,7 @@ class FeatIntConfig:
         """Inverse of :meth:`to_json`."""
         from mvrec.perception.pose import RansacConfig
 
-        d = json.loads(text)
+        d = json.loads(text, object_pairs_hook=json_object)
         r = d["recognition"]
         d["recognition"] = LocalRecognitionConfig(
             **{

@@ -91,7 +91,7 @@ from typing import Any
 
 import numpy as np
 
-from mvrec._checks import as_rng, check_finite, fresh_rng, replayable_seed
+from mvrec._checks import as_rng, check_finite, fresh_rng, json_object, replayable_seed
 from mvrec._typing import DepthImage, FloatArray, Transform
 from mvrec.data import UNKNOWN, Frame, FrameGroundTruth, ObjectEstimate, ObjectModel, SceneEstimate
 from mvrec.data.recognizer import (
@@ -573,11 +573,13 @@ class IgnoranceConfig:
             entry is not a (min, max) pair, or a value is out of range (the configs' own checks).
         """
         try:
-            d = json.loads(text)
+            d = json.loads(text, object_pairs_hook=json_object)
         except (TypeError, json.JSONDecodeError) as exc:
             raise ConfigError(
                 f"IgnoranceConfig.from_json takes the JSON text of to_json; got invalid JSON ({exc})"
             ) from None
+        except InputError as exc:  # a key given twice
+            raise ConfigError(f"IgnoranceConfig.from_json: {exc.detail}") from None
         return _config_from_dict(cls, d, "IgnoranceConfig")
 
 

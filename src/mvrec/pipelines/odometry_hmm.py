@@ -150,7 +150,7 @@ from typing import Any
 
 import numpy as np
 
-from mvrec._checks import as_rng, check_finite, check_positive
+from mvrec._checks import as_rng, check_finite, check_positive, json_object
 from mvrec._typing import FloatArray, Transform
 from mvrec.data import UNKNOWN, Frame, ObjectEstimate, SceneEstimate
 from mvrec.data.recognizer import (
@@ -328,7 +328,7 @@ class OdometryHmmConfig:
     @classmethod
     def from_json(cls, text: str) -> OdometryHmmConfig:
         """Inverse of :meth:`to_json`."""
-        d = json.loads(text)
+        d = json.loads(text, object_pairs_hook=json_object)
         d["segmentation"] = SegmentationConfig(**d["segmentation"])
         d["tracker"] = TrackerConfig(**d["tracker"])
         d["up_hint"] = tuple(d["up_hint"])

@@ -39,7 +39,7 @@ from mvrec._typing import FloatArray
 from mvrec.data import CameraIntrinsics, Frame, FrameGroundTruth, ObjectGroundTruth, Sequence
 from mvrec.data.recognizer import Recognizer, check_depth_seen
 from mvrec.errors import InputError
-from mvrec.eval.featint import V4R_ROT_DEG
+from mvrec.eval.featint import V4R_ROT_DEG, camera_detections, model_centroid, score_frame, summarise
 from mvrec.geometry import invert
 from mvrec.perception.segmentation import (  # re-exported: their home was here
     BELOW_FLOOR_DEPTH,
@@ -616,7 +616,6 @@ def _step_and_score(
     :func:`evaluate_recognizer`); ``pose_back`` takes the poses back
     from the frame the recogniser ran in (the VFH pipelines' levelled one).  ``bop``: the BOP
     ids and the list to which each step's BOP19 rows are added (:func:`_bop_rows`)."""
-    from mvrec.eval.featint import camera_detections, score_frame, summarise
     from mvrec.eval.odometry import oriented_share, score_aspect_frame
     from mvrec.pipelines.featint import camera_pose_of
 
@@ -760,8 +759,6 @@ def evaluate_recognizer(
         if progress is not None:
             progress(done, len(steps))
 
-    from mvrec.eval.featint import model_centroid
-
     frame_index = {id(f): i for i, f in enumerate(sequence.frames)}
     return _step_and_score(
         recognizer,
@@ -847,7 +844,6 @@ def run_sequence(
         (:mod:`mvrec.pipelines.featint`) gives the featint pipelines' estimates, whose
         ``T_world_obj`` are the poses here.
     """
-    from mvrec.eval.featint import model_centroid
     from mvrec.pipelines.featint import build_database, make_recognizer
     from mvrec.pipelines.odometry_hmm import OdometryHmmRecognizer, SingleViewVfhRecognizer
 

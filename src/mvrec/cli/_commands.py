@@ -683,15 +683,12 @@ def _bench_featint(args: argparse.Namespace) -> int:
 
 def _bench_ignorance(args: argparse.Namespace) -> int:
     from mvrec.eval.ignorance import bench_ignorance
+    from mvrec.pipelines.ignorance import IgnoranceConfig
 
     config = None
     if args.rgbd:
-        from mvrec.pipelines.ignorance import IgnoranceConfig
-
         config = IgnoranceConfig.rgbd()
     elif args.config is not None:
-        from mvrec.pipelines.ignorance import IgnoranceConfig
-
         path = Path(args.config)
         if not path.is_file():
             raise InputError(

@@ -451,9 +451,9 @@ def bench_ignorance(
     if config is not None and not isinstance(config, IgnoranceConfig):
         raise InputError(f"config must be an IgnoranceConfig; got {type(config).__name__}", source="config")
     base = IgnoranceConfig() if config is None else config
-    settings_name = _SETTINGS_NAMES.get(
+    settings_name = _SETTINGS_NAMES[
         "paper" if base == IgnoranceConfig() else "rgbd" if base == IgnoranceConfig.rgbd() else "custom"
-    )
+    ]
     if quick:
         width, height = 320, 240
         n_easy, n_hard, n_train, n_multi = 1, 1, 4, 1

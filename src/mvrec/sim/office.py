@@ -62,7 +62,14 @@ import numpy as np
 from mvrec._checks import check_seed
 from mvrec.data import ObjectModel
 from mvrec.errors import InputError
-from mvrec.geometry import CameraIntrinsics, TriangleMesh, invert, transform_points, yaw_transform
+from mvrec.geometry import (
+    CameraIntrinsics,
+    TriangleMesh,
+    invert,
+    project_points,
+    transform_points,
+    yaw_transform,
+)
 from mvrec.sim.objects import make_object
 from mvrec.sim.scene import (
     Placement,
@@ -782,8 +789,8 @@ def _image_box(
     p = transform_points(T_cam_world @ T_world_obj, corners)
     if np.any(p[:, 2] <= 0.05):
         return None
-    u = K.fx * p[:, 0] / p[:, 2] + K.cx
-    v = K.fy * p[:, 1] / p[:, 2] + K.cy
+    uv = project_points(p, K)
+    u, v = uv[:, 0], uv[:, 1]
     return (
         float(u.min()),
         float(v.min()),

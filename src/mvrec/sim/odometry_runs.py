@@ -35,7 +35,7 @@ from mvrec.data import ObjectModel
 from mvrec.errors import InputError
 from mvrec.geometry import CameraIntrinsics, yaw_transform
 from mvrec.sim.objects import make_object
-from mvrec.sim.scene import Placement, World, check_image_size, compose_floor, make_floor
+from mvrec.sim.scene import Placement, World, check_image_size, check_scenario_args, compose_floor, make_floor
 from mvrec.sim.sensor import SensorModel
 from mvrec.sim.trajectory import Observer, circle, odometry
 
@@ -289,10 +289,7 @@ def scenario_floor_multi(
     """
     from mvrec.sim.sequence import Scenario
 
-    check_image_size(width, height)
-    if isinstance(frames, bool) or not isinstance(frames, int | np.integer) or frames < 1:
-        raise InputError(f"frames must be an integer ≥ 1; got {frames!r}", source="frames")
-    check_seed(seed)
+    check_scenario_args(frames, seed, width, height)
     models = odometry_models(0)
     r_choice, r_layout, r_odo = (
         np.random.default_rng(s) for s in np.random.SeedSequence([int(seed), 44]).spawn(3)

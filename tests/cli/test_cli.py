@@ -1589,6 +1589,14 @@ def test_bench_ignorance_takes_the_pipelines_settings_from_a_config_file(tmp_pat
     assert main(["bench", "ignorance", "--config", str(cfg), "--json", out]) == 2
     err = capsys.readouterr().err
     assert "colour.json" in err and "'pixel_stride' twice" in err and "Traceback" not in err
+    cfg.write_text('{"masses": {"null_q": "0.2"}}')  # a number as text
+    assert main(["bench", "ignorance", "--config", str(cfg), "--json", out]) == 2
+    err = capsys.readouterr().err
+    assert "colour.json" in err and "null_q" in err and "without quotes" in err and "Traceback" not in err
+    cfg.write_text('{"surface_margin": [0.03]}')  # refused by the config's own number check
+    assert main(["bench", "ignorance", "--config", str(cfg), "--json", out]) == 2
+    err = capsys.readouterr().err
+    assert "colour.json" in err and "surface_margin must be a number" in err and "Traceback" not in err
 
 
 def test_bench_ignorance_refuses_a_config_that_is_not_one():

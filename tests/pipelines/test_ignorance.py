@@ -806,6 +806,14 @@ def test_a_saved_config_loads_back_nested_configs_and_altitudes_included():
         ('{"theory": 12}', r"IgnoranceConfig\.theory must be a JSON object of its fields; got int 12"),
         ('{"altitudes": {"cup": [0.5]}}', r"IgnoranceConfig\.altitudes\['cup'\] must be \[min, max\]"),
         ('{"pixel_stride": 0}', r"pixel_stride must be an integer ≥ 1"),
+        (  # a number written as text: said so, not "convert text with float()"
+            '{"masses": {"null_q": "0.2"}}',
+            r"IgnoranceConfig\.masses\.null_q must be a number; got the text '0\.2': write it without quotes",
+        ),
+        (
+            '{"surface_margin": [0.03]}',
+            r"IgnoranceConfig\.from_json: surface_margin must be a number; got \[0\.03\]",
+        ),
         ("[1, 2]", r"IgnoranceConfig must be a JSON object of its fields; got list"),
         ("{'variant': 'full'}", r"takes the JSON text of to_json; got invalid JSON"),
         (  # json.loads keeps the last of two equal keys: the file's radius 0.02 was lost

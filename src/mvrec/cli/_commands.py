@@ -697,7 +697,7 @@ def _bench_ignorance(args: argparse.Namespace) -> int:
             )
         try:
             config = IgnoranceConfig.from_json(path.read_text(encoding="utf-8"))
-        except ConfigError as exc:
+        except InputError as exc:  # ConfigError, or a value a config's own checks refuse
             raise ConfigError(f"--config {path}: {exc}") from None
     figures = bench_ignorance(
         quick=args.quick,

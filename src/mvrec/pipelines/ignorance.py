@@ -580,7 +580,12 @@ class IgnoranceConfig:
             ) from None
         except InputError as exc:  # a key given twice
             raise ConfigError(f"IgnoranceConfig.from_json: {exc.detail}") from None
-        return _config_from_dict(cls, d, "IgnoranceConfig")
+        try:
+            return _config_from_dict(cls, d, "IgnoranceConfig")
+        except ConfigError:
+            raise
+        except InputError as exc:  # a value the configs' own number checks refuse
+            raise ConfigError(f"IgnoranceConfig.from_json: {exc}") from None
 
 
 def _config_from_dict(cls: type[Any], d: object, where: str) -> Any:
@@ -612,6 +617,11 @@ def _config_from_dict(cls: type[Any], d: object, where: str) -> Any:
                 kw[name][model] = (float(pair[0]), float(pair[1]))
         elif isinstance(current, tuple) and isinstance(value, list):  # JSON has no tuples
             kw[name] = tuple(value)
+        elif _is_real(current) and isinstance(value, str):
+            raise ConfigError(
+                f"{where}.{name} must be a number; got the text {value!r}: write it without quotes "
+                f"(the default is {current!r})"
+            )
         else:
             kw[name] = value
     return cls(**kw)

@@ -12,7 +12,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "mvrec"
 # Rank of each top-level part of the package; a module may import only lower ranks or its own
 # subpackage.  sim and perception are peers and must not import each other.
 RANK = {
-    "": 0,  # mvrec/__init__.py, errors.py, _checks.py, _typing.py
+    "": 0,  # mvrec/__init__.py, errors.py, _checks.py, _config_json.py, _typing.py
     "geometry": 1,
     "data": 2,
     "sim": 3,
@@ -24,7 +24,7 @@ RANK = {
     "cli": 8,
     "__main__": 9,  # mvrec/__main__.py (python -m mvrec): above the CLI it runs
 }
-BASE_MODULES = {"errors", "_checks", "_typing"}
+BASE_MODULES = {"errors", "_checks", "_config_json", "_typing"}
 
 
 def _layer_of_module(parts: list[str]) -> str:

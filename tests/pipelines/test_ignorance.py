@@ -804,7 +804,18 @@ def test_a_saved_config_loads_back_nested_configs_and_altitudes_included():
             r"unknown IgnoranceConfig\.segmentation\.cat keys \['radus'\]; known: \[.*'radius'",
         ),
         ('{"theory": 12}', r"IgnoranceConfig\.theory must be a JSON object of its fields; got int 12"),
-        ('{"altitudes": {"cup": [0.5]}}', r"IgnoranceConfig\.altitudes\['cup'\] must be \[min, max\]"),
+        (
+            '{"altitudes": {"cup": [0.5]}}',
+            r"IgnoranceConfig\.altitudes\['cup'\] must be a list of 2 values \(float, float\); got \[0\.5\]",
+        ),
+        (  # min above max: the constructor's own check, with the unit
+            '{"altitudes": {"cup": [1.4, 0.58]}}',
+            r"IgnoranceConfig\.altitudes\['cup'\] must be \(min, max\), metres above the floor with min ≤ max",
+        ),
+        (
+            '{"learning": {"colour_bins": "8"}}',
+            r"IgnoranceConfig\.learning\.colour_bins must be a number; got the text '8'",
+        ),
         ('{"pixel_stride": 0}', r"pixel_stride must be an integer ≥ 1"),
         (  # a number written as text: said so, not "convert text with float()"
             '{"masses": {"null_q": "0.2"}}',

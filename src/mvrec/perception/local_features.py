@@ -56,9 +56,9 @@ from mvrec._checks import (
     check_positive,
     check_transform,
     is_count,
-    json_object,
     readonly,
 )
+from mvrec._config_json import config_from_json
 from mvrec._typing import FloatArray
 from mvrec.data.frame import Frame
 from mvrec.errors import ConfigError, Failed, InputError
@@ -222,10 +222,9 @@ class FrontEndConfig:
 
     @classmethod
     def from_json(cls, text: str) -> FrontEndConfig:
-        """Inverse of :meth:`to_json`."""
-        d = json.loads(text, object_pairs_hook=json_object)
-        d["descriptors"] = tuple(d["descriptors"])
-        return cls(**d)
+        """Inverse of :meth:`to_json`; a field left out takes its default
+        (:func:`mvrec._config_json.config_from_json`; ConfigError on a bad key or value)."""
+        return config_from_json(cls, text)
 
     def params(self) -> dict[str, object]:
         """Every parameter as a plain dict (for cache keys)."""

@@ -86,7 +86,8 @@ from typing import Any
 
 import numpy as np
 
-from mvrec._checks import check_finite, check_items, check_positive, fresh_rng, json_object, replayable_seed
+from mvrec._checks import check_finite, check_items, check_positive, fresh_rng, replayable_seed
+from mvrec._config_json import config_from_json
 from mvrec._typing import FloatArray, Transform
 from mvrec.data import Frame, ObjectEstimate, SceneEstimate
 from mvrec.data.recognizer import (
@@ -117,7 +118,7 @@ from mvrec.geometry import (
     voxel_downsample,
 )
 from mvrec.perception.correspondences import Correspondences, FeatureSet
-from mvrec.perception.geometric_consistency import GroupingConfig, group_correspondences
+from mvrec.perception.geometric_consistency import group_correspondences
 from mvrec.perception.keypoints import distance_filter, organised_normals
 from mvrec.perception.local_features import DESCRIPTOR_SIZES, FrontEndConfig, analyse_frame
 from mvrec.perception.local_recognition import (
@@ -429,26 +430,18 @@ class FeatIntConfig:
 
     @classmethod
     def from_json(cls, text: str) -> FeatIntConfig:
-        """Inverse of :meth:`to_json`."""
-        from mvrec.perception.pose import RansacConfig
+        """Inverse of :meth:`to_json`: ``FeatIntConfig.from_json(c.to_json()) == c``.
 
-        d = json.loads(text, object_pairs_hook=json_object)
-        r = d["recognition"]
-        d["recognition"] = LocalRecognitionConfig(
-            **{
-                **r,
-                "grouping": GroupingConfig(**r["grouping"]),
-                "ransac": RansacConfig(**r["ransac"]),
-                "icp": IcpConfig(**r["icp"]),
-                "verification": VerificationConfig(**r["verification"]),
-            }
-        )
-        fe = d["front_end"]
-        d["front_end"] = FrontEndConfig(**{**fe, "descriptors": tuple(fe["descriptors"])})
-        d["memory"] = MemoryConfig(**d["memory"])
-        d["regions"] = tuple(SemanticRegion(name=x["name"], centre=tuple(x["centre"])) for x in d["regions"])
-        d["match_kinds"] = tuple(d["match_kinds"])
-        return cls(**d)
+        A field left out takes its default, so a file may hold only what it changes
+        (:func:`mvrec._config_json.config_from_json`).
+
+        Raises
+        ------
+        ConfigError
+            Invalid JSON, a key that names no field (named, with where it is), a nested config
+            that is not an object, or a value the configs' own checks refuse.
+        """
+        return config_from_json(cls, text)
 
 
 def _match_kinds(value: Any, front_end: FrontEndConfig) -> tuple[str, ...]:

@@ -91,7 +91,8 @@ from typing import Any
 
 import numpy as np
 
-from mvrec._checks import as_rng, check_finite, fresh_rng, json_object, replayable_seed
+from mvrec._checks import as_rng, check_finite, fresh_rng, replayable_seed
+from mvrec._config_json import config_from_json
 from mvrec._typing import DepthImage, FloatArray, Transform
 from mvrec.data import UNKNOWN, Frame, FrameGroundTruth, ObjectEstimate, ObjectModel, SceneEstimate
 from mvrec.data.recognizer import (
@@ -520,6 +521,7 @@ class IgnoranceConfig:
             )
         if not 0.0 <= check_finite(self.min_belief, "min_belief") < 1.0:
             raise ConfigError(f"min_belief must lie in [0, 1); got {self.min_belief!r}")
+        object.__setattr__(self, "altitudes", _checked_altitudes(self.altitudes))
         object.__setattr__(self, "masses", replace(self.masses, variant=self.variant))
         object.__setattr__(self, "learning", replace(self.learning, segmentation=self.segmentation))
 
@@ -564,6 +566,7 @@ class IgnoranceConfig:
         Nested configs are JSON objects of their fields; a field left out takes its default,
         so a file may hold only what it changes.  As in the constructor, ``learning``'s
         segmentation and ``masses``' variant are replaced by ``segmentation`` and ``variant``.
+        Read by :func:`mvrec._config_json.config_from_json`, as every pipeline's config is.
 
         Raises
         ------
@@ -572,64 +575,38 @@ class IgnoranceConfig:
             it is, and the known fields), a nested config is not an object, an ``altitudes``
             entry is not a (min, max) pair, or a value is out of range (the configs' own checks).
         """
-        try:
-            d = json.loads(text, object_pairs_hook=json_object)
-        except (TypeError, json.JSONDecodeError) as exc:
-            raise ConfigError(
-                f"IgnoranceConfig.from_json takes the JSON text of to_json; got invalid JSON ({exc})"
-            ) from None
-        except InputError as exc:  # a key given twice
-            raise ConfigError(f"IgnoranceConfig.from_json: {exc.detail}") from None
-        try:
-            return _config_from_dict(cls, d, "IgnoranceConfig")
-        except ConfigError:
-            raise
-        except InputError as exc:  # a value the configs' own number checks refuse
-            raise ConfigError(f"IgnoranceConfig.from_json: {exc}") from None
+        return config_from_json(cls, text)
 
 
-def _config_from_dict(cls: type[Any], d: object, where: str) -> Any:
-    """``cls`` (a config dataclass whose fields all have defaults) from the plain ``d`` of
-    :meth:`IgnoranceConfig.to_json`, nested configs included; ``where`` names it in errors."""
-    if not isinstance(d, dict):
-        raise ConfigError(f"{where} must be a JSON object of its fields; got {type(d).__name__} {d!r}")
-    known = sorted(f.name for f in fields(cls))
-    extra = sorted(set(d) - set(known))
-    if extra:
-        raise ConfigError(f"unknown {where} keys {extra}; known: {known}")
-    default = cls()
-    kw: dict[str, Any] = {}
-    for name, value in d.items():
-        current = getattr(default, name)
-        if hasattr(current, "__dataclass_fields__"):
-            kw[name] = _config_from_dict(type(current), value, f"{where}.{name}")
-        elif name == "altitudes" and cls is IgnoranceConfig:
-            if not isinstance(value, dict):
-                raise ConfigError(
-                    f"{where}.altitudes must be a JSON object of model name to [min, max]; got {value!r}"
-                )
-            kw[name] = {}
-            for model, pair in value.items():
-                if not isinstance(pair, list) or len(pair) != 2 or not all(_is_real(v) for v in pair):
-                    raise ConfigError(
-                        f"{where}.altitudes[{model!r}] must be [min, max] (metres above the floor); got {pair!r}"
-                    )
-                kw[name][model] = (float(pair[0]), float(pair[1]))
-        elif isinstance(current, tuple) and isinstance(value, list):  # JSON has no tuples
-            kw[name] = tuple(value)
-        elif _is_real(current) and isinstance(value, str):
-            raise ConfigError(
-                f"{where}.{name} must be a number; got the text {value!r}: write it without quotes "
-                f"(the default is {current!r})"
+def _checked_altitudes(value: object) -> dict[str, tuple[float, float]]:
+    """``IgnoranceConfig.altitudes`` checked: model name → (min, max) metres, min ≤ max, no NaN
+    (±inf is "no bound"); a copy of float pairs.  ConfigError naming the model otherwise."""
+    if not isinstance(value, Mapping):
+        raise ConfigError(
+            f"IgnoranceConfig.altitudes must be a mapping of model name to (min, max) metres above the "
+            f"floor; got {type(value).__name__} {value!r}"
+        )
+    out: dict[str, tuple[float, float]] = {}
+    for model, pair in value.items():
+        ok = (
+            isinstance(model, str)
+            and isinstance(pair, tuple | list)
+            and len(pair) == 2
+            and all(
+                isinstance(v, int | float | np.integer | np.floating) and not isinstance(v, bool)
+                for v in pair
             )
-        else:
-            kw[name] = value
-    return cls(**kw)
-
-
-def _is_real(v: object) -> bool:
-    """Whether a JSON value is a number (not a truth value); ±inf bounds are numbers too."""
-    return isinstance(v, int | float) and not isinstance(v, bool)
+        )
+        if ok:
+            lo, hi = float(pair[0]), float(pair[1])
+            ok = not (math.isnan(lo) or math.isnan(hi)) and lo <= hi
+        if not ok:
+            raise ConfigError(
+                f"IgnoranceConfig.altitudes[{model!r}] must be (min, max), metres above the floor with "
+                f"min ≤ max (±inf: no bound); got {pair!r}"
+            )
+        out[model] = (lo, hi)
+    return out
 
 
 # ----------------------------------------------------------------------------------- strides

@@ -150,7 +150,8 @@ from typing import Any
 
 import numpy as np
 
-from mvrec._checks import as_rng, check_finite, check_positive, json_object
+from mvrec._checks import as_rng, check_array, check_finite, check_positive
+from mvrec._config_json import config_from_json
 from mvrec._typing import FloatArray, Transform
 from mvrec.data import UNKNOWN, Frame, ObjectEstimate, SceneEstimate
 from mvrec.data.recognizer import (
@@ -306,6 +307,15 @@ class OdometryHmmConfig:
                 raise ConfigError(f"{name} must be an integer ≥ 1; got {v!r}")
         if self.decode not in ("joint", "per_object"):
             raise ConfigError(f"decode must be 'joint' or 'per_object'; got {self.decode!r}")
+        try:  # checked where the floor is first estimated, too late for a config read from a file
+            up = check_array(self.up_hint, "up_hint", shape=(3,), finite=True)
+        except InputError as exc:
+            raise ConfigError(f"{exc.detail} (world up in the camera frame, e.g. (0, -1, 0))") from None
+        if not np.any(up):
+            raise ConfigError(
+                "up_hint must be a non-zero vector (world up in the camera frame, e.g. (0, -1, 0))"
+            )
+        object.__setattr__(self, "up_hint", tuple(float(v) for v in up))
         check_positive(self.emission_floor, "emission_floor", strict=False)
         check_positive(self.kappa, "kappa", strict=False)
         check_positive(self.open_set_distance, "open_set_distance")
@@ -327,12 +337,17 @@ class OdometryHmmConfig:
 
     @classmethod
     def from_json(cls, text: str) -> OdometryHmmConfig:
-        """Inverse of :meth:`to_json`."""
-        d = json.loads(text, object_pairs_hook=json_object)
-        d["segmentation"] = SegmentationConfig(**d["segmentation"])
-        d["tracker"] = TrackerConfig(**d["tracker"])
-        d["up_hint"] = tuple(d["up_hint"])
-        return cls(**d)
+        """Inverse of :meth:`to_json`: ``OdometryHmmConfig.from_json(c.to_json()) == c``.
+
+        A field left out takes its default (:func:`mvrec._config_json.config_from_json`).
+
+        Raises
+        ------
+        ConfigError
+            Invalid JSON, a key that names no field, a nested config that is not an object, or a
+            value the configs' own checks refuse.
+        """
+        return config_from_json(cls, text)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)

@@ -156,8 +156,13 @@ def test_learning_bad_input(trained) -> None:
         learn_part_library([frame], [], [chair])
     from mvrec.data.model import ObjectModel
 
-    with pytest.raises(InputError, match="no model has labelled parts"):
+    with pytest.raises(InputError, match="models is empty"):
+        learn_part_library([frame], [gt], [])
+    with pytest.raises(InputError, match="model 'blob' has no labelled parts"):
         learn_part_library([frame], [gt], [ObjectModel(name="blob")])
+    # beside a labelled one it was left out of the library without a word, never to be recognised
+    with pytest.raises(InputError, match=r"model 'blob' has no labelled parts.*label its mesh"):
+        learn_part_library([frame], [gt], [chair, ObjectModel(name="blob")])
     no_pose = Frame(t=0.0, observer="cam", intrinsics=K, depth=frame.depth)
     with pytest.raises(InputError, match="T_world_cam"):
         learn_part_library([no_pose], [gt], [chair])

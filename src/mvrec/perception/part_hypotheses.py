@@ -685,7 +685,7 @@ def learn_part_library(
     ------
     InputError
         If the frames and ground truths differ in number, a frame lacks depth or pose, a ground
-        truth lacks a part mask, or no model has parts.
+        truth lacks a part mask, no model is given, or a model has no labelled parts.
     """
     cfg = config or PartLearningConfig()
     frames = list(frames)
@@ -696,10 +696,17 @@ def learn_part_library(
     for m in models:
         if not isinstance(m, ObjectModel):
             raise InputError(f"models must be ObjectModel values; got {type(m).__name__}")
-        if m.part_names:
-            known[m.name] = m.part_names
+        if not m.part_names:  # it was left out of the library without a word: never recognised
+            raise InputError(
+                f"model {m.name!r} has no labelled parts (mesh.part_names is empty), so no part of it "
+                "can be learnt: label its mesh's triangles (TriangleMesh.triangle_parts and "
+                "part_names, e.g. one part 'body' for a one-piece object), or leave it out of the "
+                "known models (its objects in the frames are then negatives)",
+                source="models",
+            )
+        known[m.name] = m.part_names
     if not known:
-        raise InputError("no model has labelled parts; pass models whose meshes carry part names")
+        raise InputError("models is empty; pass the known models, whose meshes carry part names")
     samples_h: list[FloatArray] = []
     samples_n: list[int] = []
     samples_area: list[float] = []

@@ -72,6 +72,7 @@ from mvrec.pipelines.ignorance import (
     group_ground_truth,
     group_parts,
     office_knowledge,
+    single_part,
     train_ignorance,
 )
 from mvrec.pipelines.odometry_hmm import (
@@ -146,6 +147,7 @@ __all__ = [
     "roi_hypotheses",
     "roi_points",
     "shift_aspects",
+    "single_part",
     "support_plane_from_pose",
     "train_ignorance",
     "training_poses",

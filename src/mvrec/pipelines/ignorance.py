@@ -156,6 +156,7 @@ __all__ = [
     "group_ground_truth",
     "group_parts",
     "office_knowledge",
+    "single_part",
     "train_ignorance",
 ]
 
@@ -688,6 +689,63 @@ def group_parts(model: ObjectModel, groups: Mapping[str, Sequence[str]]) -> Obje
     return replace(model, mesh=new_mesh)
 
 
+def single_part(model: ObjectModel, part: str = "body") -> ObjectModel:
+    """The model as one part named ``part``: every triangle of its mesh labelled 0.
+
+    For a one-piece object whose mesh carries no part labels, as a BOP dataset's models do
+    (:func:`mvrec.data.bop.read_bop_models`).  :func:`train_ignorance` then learns its part from
+    training frames whose ground truth has only instance masks (BOP's ``mask_visib``).  The
+    paper's complex objects (§5: chair, lamp, laptop, monitor, table) need their parts labelled.
+
+    Raises
+    ------
+    InputError
+        If the model has no mesh, or ``part`` is not a non-empty string.
+    """
+    if not isinstance(model, ObjectModel):
+        raise InputError(f"model must be an ObjectModel; got {type(model).__name__}", source="model")
+    if not isinstance(part, str) or not part:
+        raise InputError(f"part must be a non-empty name; got {part!r}", source="part")
+    mesh = model.mesh
+    if mesh is None:
+        raise InputError(
+            f"model {model.name!r} has no mesh; one part needs the triangles to label", source="model"
+        )
+    labels = np.zeros(len(mesh.triangles), dtype=np.int64)
+    return replace(model, mesh=replace(mesh, triangle_parts=labels, part_names=(part,)))
+
+
+def _one_part_truth(gt: FrameGroundTruth, models: Mapping[str, ObjectModel], where: str) -> FrameGroundTruth:
+    """A ground truth without part masks given the one made from its instance mask: each visible
+    instance is one part (``instance_id * 1000 + 1``), which is right for one-part models only.
+
+    InputError naming the model if a known model of several parts is visible in the frame, or if
+    the ground truth has no instance mask either."""
+    if gt.instance_mask is None:
+        raise InputError(
+            f"{where}: the ground truth has neither a part mask nor an instance mask; the part histograms "
+            "are learnt from labelled pixels (FrameGroundTruth.part_mask, or instance_mask for one-part "
+            "models)",
+            source="training",
+        )
+    inst = np.asarray(gt.instance_mask).astype(np.int64)
+    seen = set(np.unique(inst).tolist())
+    names: dict[str, tuple[str, ...]] = {}
+    for o in gt.objects:
+        m = models.get(o.model)
+        parts = ("object",) if m is None else m.part_names  # an unknown object: one negative part
+        if len(parts) > 1 and o.instance_id in seen:  # (no parts: learn_part_library says so)
+            raise InputError(
+                f"{where} has no part mask, and {o.model!r} (instance {o.instance_id}) is visible with "
+                f"{len(parts)} parts {list(parts)}: an instance mask cannot tell them apart. Give the "
+                "frames part masks (FrameGroundTruth.part_mask: instance_id * 1000 + part index + 1), or "
+                "make the model one part (single_part)",
+                source="training",
+            )
+        names[o.model] = parts
+    return replace(gt, part_mask=np.where(inst > 0, inst * 1000 + 1, 0), part_names=names)
+
+
 def group_ground_truth(
     gt: FrameGroundTruth, groups: Mapping[str, Mapping[str, Sequence[str]]]
 ) -> FrameGroundTruth:
@@ -779,10 +837,14 @@ def train_ignorance(
     Parameters
     ----------
     models : sequence of ObjectModel
-        The database models (with labelled mesh parts).
+        The database models (with labelled mesh parts; a one-piece model without labels, such
+        as a BOP dataset's, as :func:`single_part` makes it).
     training : sequence of Scenario or Sequence
-        Labelled training scenes (:func:`mvrec.sim.office.office_training_scenarios`), rendered
-        here if they are scenarios; their ground truth must have part masks.
+        Labelled training scenes (:func:`mvrec.sim.office.office_training_scenarios`, or a
+        recorded :class:`~mvrec.data.Sequence` with ground truth, e.g. from
+        :func:`mvrec.data.bop.read_bop_dataset`), rendered here if they are scenarios.  Their
+        ground truth needs part masks; a frame with only an instance mask is used when every
+        known model visible in it has one part (each instance is then its part).
     config : IgnoranceConfig, optional
         Segmentation and learning parameters (the variant does not matter here).
     part_groups : mapping, optional
@@ -802,7 +864,8 @@ def train_ignorance(
     Raises
     ------
     InputError
-        If no training scene is given, a scene lacks ground truth, or a model lacks parts.
+        If no training scene is given, a scene lacks ground truth, a model lacks parts, or a
+        frame without a part mask shows a known model of several parts.
     """
     from mvrec.data import Sequence as FrameSequence
 
@@ -817,6 +880,7 @@ def train_ignorance(
             "training is empty; give labelled training scenes (office_training_scenarios)", source="training"
         )
     grouped = tuple(group_parts(m, part_groups[m.name]) if m.name in part_groups else m for m in models)
+    by_name = {m.name: m for m in grouped}
     frames: list[Frame] = []
     gts: list[FrameGroundTruth] = []
     for i, item in enumerate(items):
@@ -825,7 +889,9 @@ def train_ignorance(
             raise InputError(
                 f"training scene {i} has no ground truth; it must be labelled", source="training"
             )
-        for f, g in zip(seq.frames, seq.ground_truth, strict=True):
+        for k, (f, g) in enumerate(zip(seq.frames, seq.ground_truth, strict=True)):
+            if g.part_mask is None:  # one-part models: their instance masks are their part masks
+                g = _one_part_truth(g, by_name, f"training scene {i}, frame {k}")
             frames.append(_strided_frame(f, cfg.pixel_stride))
             gts.append(_strided_truth(group_ground_truth(g, part_groups), cfg.pixel_stride))
         if progress is not None:

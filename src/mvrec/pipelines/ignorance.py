@@ -716,8 +716,8 @@ def single_part(model: ObjectModel, part: str = "body") -> ObjectModel:
 
 
 def _one_part_truth(gt: FrameGroundTruth, models: Mapping[str, ObjectModel], where: str) -> FrameGroundTruth:
-    """A ground truth without part masks given the one made from its instance mask: each visible
-    instance is one part (``instance_id * 1000 + 1``), which is right for one-part models only.
+    """The ground truth with a part mask made from its instance mask: each visible instance is
+    one part (``instance_id * 1000 + 1``), which is right for one-part models only.
 
     InputError naming the model if a known model of several parts is visible in the frame, or if
     the ground truth has no instance mask either."""

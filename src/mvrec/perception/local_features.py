@@ -50,14 +50,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mvrec._checks import (
-    check_array,
-    check_finite,
-    check_positive,
-    check_transform,
-    is_count,
-    readonly,
-)
+from mvrec._checks import check_array, check_finite, check_positive, check_transform, is_count, readonly
 from mvrec._config_json import config_from_json
 from mvrec._typing import FloatArray
 from mvrec.data.frame import Frame
